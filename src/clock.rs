@@ -1,0 +1,288 @@
+//! Simulated time and the multi-rate schedule (DESIGN.md, "Time").
+//!
+//! Time is an integer count of microseconds. The schedule ticks at the DSP period (0.5 ms) and,
+//! at each tick, says which loops fire: the DSP loop, the rapier world, the CAN cycle, the TX-40
+//! controller, the visual servo loop, the camera. Loops fire at integer multiples of their
+//! period, so a lockstep run is exactly reproducible. [`Pacer`] paces ticks to the wall clock for
+//! `--realtime` and measures each loop's lateness.
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+/// Simulated time since the start of a run, in microseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize)]
+pub struct SimTime(pub u64);
+
+impl SimTime {
+    /// Microseconds.
+    pub fn us(self) -> u64 {
+        self.0
+    }
+
+    /// Seconds.
+    pub fn secs(self) -> f64 {
+        self.0 as f64 * 1e-6
+    }
+}
+
+/// The loops of the schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LoopKind {
+    /// The DSP motor loop: joint PD controllers and the actuator model.
+    Dsp,
+    /// A step of the rapier world.
+    Physics,
+    /// Mybot-KSR's CAN bus cycle.
+    CanCycle,
+    /// The TX-40 joint controller cycle.
+    Controller,
+    /// The visual servo loop.
+    Servo,
+    /// A camera frame.
+    Camera,
+}
+
+impl LoopKind {
+    /// Every loop, in the order they run within a tick.
+    pub const ALL: [LoopKind; 6] = [
+        LoopKind::CanCycle,
+        LoopKind::Controller,
+        LoopKind::Servo,
+        LoopKind::Camera,
+        LoopKind::Dsp,
+        LoopKind::Physics,
+    ];
+
+    fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+
+    /// The loop's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LoopKind::Dsp => "dsp",
+            LoopKind::Physics => "physics",
+            LoopKind::CanCycle => "can-cycle",
+            LoopKind::Controller => "controller",
+            LoopKind::Servo => "servo",
+            LoopKind::Camera => "camera",
+        }
+    }
+}
+
+/// One tick of the schedule: the time and the loops that fire at it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tick {
+    /// Tick number since the start.
+    pub index: u64,
+    /// Simulated time of the tick.
+    pub now: SimTime,
+    fired: u8,
+}
+
+impl Tick {
+    /// Whether `kind` fires at this tick.
+    pub fn fires(&self, kind: LoopKind) -> bool {
+        self.fired & kind.bit() != 0
+    }
+}
+
+/// A set of loops with their periods, ticking at the shortest one.
+#[derive(Debug, Clone)]
+pub struct Schedule {
+    tick_us: u64,
+    loops: Vec<(LoopKind, u64)>,
+    next_index: u64,
+}
+
+impl Schedule {
+    /// A schedule ticking every `tick_us` with `loops` as (kind, period); every period must be a
+    /// positive multiple of the tick (the config validation guarantees it for user input).
+    pub fn new(tick_us: u64, loops: &[(LoopKind, u64)]) -> Self {
+        assert!(tick_us > 0, "tick must be positive");
+        for &(k, p) in loops {
+            assert!(
+                p >= tick_us && p % tick_us == 0,
+                "{} period {p} us is not a multiple of the {tick_us} us tick",
+                k.name()
+            );
+        }
+        Self {
+            tick_us,
+            loops: loops.to_vec(),
+            next_index: 0,
+        }
+    }
+
+    /// The tick period (us).
+    pub fn tick_us(&self) -> u64 {
+        self.tick_us
+    }
+
+    /// The period of `kind`, if it is scheduled.
+    pub fn period_us(&self, kind: LoopKind) -> Option<u64> {
+        self.loops.iter().find(|(k, _)| *k == kind).map(|&(_, p)| p)
+    }
+
+    /// The loops and their periods.
+    pub fn loops(&self) -> &[(LoopKind, u64)] {
+        &self.loops
+    }
+
+    /// The next tick.
+    pub fn next_tick(&mut self) -> Tick {
+        let index = self.next_index;
+        self.next_index += 1;
+        let now = index * self.tick_us;
+        let mut fired = 0;
+        for &(k, p) in &self.loops {
+            if now % p == 0 {
+                fired |= k.bit();
+            }
+        }
+        Tick {
+            index,
+            now: SimTime(now),
+            fired,
+        }
+    }
+}
+
+/// Lateness statistics of one loop under `--realtime`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JitterReport {
+    /// The loop.
+    pub loop_name: &'static str,
+    /// Its period (us).
+    pub period_us: u64,
+    /// Cycles measured.
+    pub cycles: u64,
+    /// Median lateness of a cycle's start against its ideal time (us).
+    pub p50_us: f64,
+    /// 99th percentile lateness (us).
+    pub p99_us: f64,
+    /// Largest lateness (us).
+    pub max_us: f64,
+    /// Cycles that started a whole period or more late (a missed cycle).
+    pub missed: u64,
+}
+
+/// Paces ticks to the wall clock and records each loop's lateness.
+#[derive(Debug)]
+pub struct Pacer {
+    start: Instant,
+    spin: Duration,
+    lateness: Vec<(LoopKind, u64, Vec<u32>)>,
+}
+
+impl Pacer {
+    /// A pacer starting now, spinning for the last `spin` before each tick, measuring `loops`.
+    pub fn new(spin: Duration, loops: &[(LoopKind, u64)]) -> Self {
+        Self {
+            start: Instant::now(),
+            spin,
+            lateness: loops.iter().map(|&(k, p)| (k, p, Vec::new())).collect(),
+        }
+    }
+
+    /// Waits until the wall clock reaches the tick's time, then records how late each loop that
+    /// fires at this tick starts.
+    pub fn wait(&mut self, tick: &Tick) {
+        let due = self.start + Duration::from_micros(tick.now.us());
+        loop {
+            let now = Instant::now();
+            if now >= due {
+                break;
+            }
+            let left = due - now;
+            if left > self.spin {
+                std::thread::sleep(left - self.spin);
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+        let late = Instant::now().saturating_duration_since(due).as_micros();
+        let late = u32::try_from(late).unwrap_or(u32::MAX);
+        for (k, _, v) in &mut self.lateness {
+            if tick.fires(*k) {
+                v.push(late);
+            }
+        }
+    }
+
+    /// The lateness statistics per loop.
+    pub fn report(&self) -> Vec<JitterReport> {
+        self.lateness
+            .iter()
+            .map(|(k, period, v)| {
+                let mut s = v.clone();
+                s.sort_unstable();
+                let pct = |p: f64| -> f64 {
+                    if s.is_empty() {
+                        0.0
+                    } else {
+                        let i = ((s.len() - 1) as f64 * p).round() as usize;
+                        f64::from(s[i])
+                    }
+                };
+                JitterReport {
+                    loop_name: k.name(),
+                    period_us: *period,
+                    cycles: s.len() as u64,
+                    p50_us: pct(0.5),
+                    p99_us: pct(0.99),
+                    max_us: s.last().map_or(0.0, |&m| f64::from(m)),
+                    missed: s.iter().filter(|&&l| u64::from(l) >= *period).count() as u64,
+                }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loops_fire_at_multiples_of_their_periods() {
+        let mut s = Schedule::new(
+            500,
+            &[
+                (LoopKind::Dsp, 500),
+                (LoopKind::CanCycle, 10_000),
+                (LoopKind::Camera, 33_000),
+            ],
+        );
+        let ticks: Vec<Tick> = (0..200).map(|_| s.next_tick()).collect();
+        assert!(ticks.iter().all(|t| t.fires(LoopKind::Dsp)));
+        let can: Vec<u64> = ticks
+            .iter()
+            .filter(|t| t.fires(LoopKind::CanCycle))
+            .map(|t| t.now.us())
+            .collect();
+        assert_eq!(can, (0..10).map(|i| i * 10_000).collect::<Vec<_>>());
+        let cam: Vec<u64> = ticks
+            .iter()
+            .filter(|t| t.fires(LoopKind::Camera))
+            .map(|t| t.now.us())
+            .collect();
+        assert_eq!(cam, vec![0, 33_000, 66_000, 99_000]);
+        assert!(!ticks[1].fires(LoopKind::Physics));
+    }
+
+    #[test]
+    fn pacer_reports_missed_cycles() {
+        let mut p = Pacer::new(Duration::from_micros(0), &[(LoopKind::CanCycle, 1000)]);
+        let mut s = Schedule::new(1000, &[(LoopKind::CanCycle, 1000)]);
+        let t = s.next_tick();
+        p.wait(&t);
+        std::thread::sleep(Duration::from_millis(5));
+        let t = s.next_tick();
+        p.wait(&t);
+        let r = &p.report()[0];
+        assert_eq!(r.cycles, 2);
+        assert!(r.missed >= 1, "{r:?}");
+    }
+}

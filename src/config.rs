@@ -1,0 +1,554 @@
+//! Every tunable of robotd, as one serde struct tree, loaded in layers: `config/default.toml`
+//! (compiled in, so robotd always has a complete configuration), then `--config FILE`, then each
+//! `--set key=value`. Unknown keys, wrong types and values out of range are errors that name the
+//! layer, the key, the value and what is allowed.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::robot::Fidelity;
+
+/// The built-in defaults: the text of `config/default.toml`.
+pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
+
+/// Which simulation fidelity to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FidelityChoice {
+    /// The robot's own default (`default_fidelity` in `robots/<name>.toml`).
+    RobotDefault,
+    /// The actuator model; see [`Fidelity::Actuator`].
+    Actuator,
+    /// Full multibody dynamics; see [`Fidelity::FullDynamics`].
+    FullDynamics,
+}
+
+impl FidelityChoice {
+    /// The fidelity to use for a robot whose default is `robot_default`.
+    pub fn resolve(self, robot_default: Fidelity) -> Fidelity {
+        match self {
+            FidelityChoice::RobotDefault => robot_default,
+            FidelityChoice::Actuator => Fidelity::Actuator,
+            FidelityChoice::FullDynamics => Fidelity::FullDynamics,
+        }
+    }
+}
+
+/// `[sim]`: the simulated body.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// Joint simulation fidelity.
+    pub fidelity: FidelityChoice,
+    /// Step of the rapier contact world at actuator fidelity (us; a multiple of the DSP period,
+    /// 500 to 2000). At full dynamics rapier steps at the DSP period.
+    pub physics_step_us: u64,
+    /// rapier solver iterations per step.
+    pub solver_iterations: usize,
+    /// Gravitational acceleration (m/s^2).
+    pub gravity: f64,
+    /// Whether the actuator model feeds the links' inertial coupling (off-diagonal inverse
+    /// dynamics terms from the previous step's accelerations) into each joint's load torque.
+    pub inertial_coupling: bool,
+}
+
+/// `[schedule]`: the periods of the multi-rate schedule (DESIGN.md, "Time").
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleConfig {
+    /// The DSP motor loop and the schedule's tick (us).
+    pub dsp_period_us: u64,
+    /// Mybot-KSR's CAN bus cycle (us).
+    pub can_cycle_us: u64,
+    /// The TX-40 joint controller period (us).
+    pub controller_period_us: u64,
+    /// The visual servo loop (us).
+    pub servo_period_us: u64,
+    /// Camera frames (us).
+    pub camera_period_us: u64,
+}
+
+/// `[can]`: the CAN bus.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CanConfig {
+    /// Bit rate (bit/s).
+    pub bitrate: u32,
+    /// A node whose state frames are missing for this many consecutive cycles is declared dead,
+    /// and the master commands a safe hold.
+    pub deadline_cycles: u32,
+}
+
+/// `[faults]`: fault injection on the CAN bus.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultConfig {
+    /// Probability that a frame is lost on the bus.
+    pub drop_rate: f64,
+    /// Extra latency added to every frame's delivery (us).
+    pub delay_us: u64,
+    /// Nodes that stop answering (and stop accepting commands) at `dead_after_s`.
+    pub dead_nodes: Vec<u8>,
+    /// When the dead nodes die (s of simulated time).
+    pub dead_after_s: f64,
+}
+
+/// `[run]`: what a run records.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Period of the joint-state samples in the event log (ms).
+    pub state_sample_ms: u64,
+    /// Period of the progress lines on stderr (s of simulated time).
+    pub progress_every_s: f64,
+}
+
+/// `[realtime]`: pacing with `--realtime`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RealtimeConfig {
+    /// How long before each tick the pacer stops sleeping and spins (us).
+    pub spin_us: u64,
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub sim: SimConfig,
+    pub schedule: ScheduleConfig,
+    pub can: CanConfig,
+    pub faults: FaultConfig,
+    pub run: RunConfig,
+    pub realtime: RealtimeConfig,
+}
+
+/// Why a configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// A file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file is not valid TOML.
+    #[error("{source_name}: {message}")]
+    Syntax {
+        source_name: String,
+        message: String,
+    },
+    /// A `--set` argument is not `key=value`.
+    #[error("--set {arg}: {why}")]
+    BadSet { arg: String, why: String },
+    /// A key is unknown or has the wrong type.
+    #[error("{source_name}: key '{key}': {message}")]
+    Schema {
+        source_name: String,
+        key: String,
+        message: String,
+    },
+    /// A value is out of its range.
+    #[error("{source_name}: key '{key}' = {value}: {allowed}")]
+    OutOfRange {
+        source_name: String,
+        key: String,
+        value: String,
+        allowed: String,
+    },
+}
+
+/// Formats a TOML parse error as "line L, column C: message".
+pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = span.start - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+            format!("line {line}, column {col}: {}", e.message().trim())
+        }
+        None => e.message().trim().to_string(),
+    }
+}
+
+/// Builds a configuration from layers and remembers which layer set each key.
+#[derive(Debug, Clone)]
+pub struct ConfigLoader {
+    merged: toml::Table,
+    origin: BTreeMap<String, String>,
+}
+
+impl Default for ConfigLoader {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ConfigLoader {
+    /// A loader holding the built-in defaults.
+    pub fn new() -> Self {
+        let mut l = Self {
+            merged: toml::Table::new(),
+            origin: BTreeMap::new(),
+        };
+        l.add_toml(DEFAULT_TOML, "config/default.toml (built in)")
+            .expect("the built-in default config parses");
+        l
+    }
+
+    /// Adds the TOML text of a layer named `source_name`.
+    pub fn add_toml(&mut self, text: &str, source_name: &str) -> Result<(), ConfigError> {
+        let table: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                    source_name: source_name.to_owned(),
+                    message: describe_toml_error(text, &e),
+                })?;
+        merge(&mut self.merged, table, "", source_name, &mut self.origin);
+        Ok(())
+    }
+
+    /// Adds a config file.
+    pub fn add_file(&mut self, path: &Path) -> Result<(), ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        self.add_toml(&text, &path.display().to_string())
+    }
+
+    /// Adds one `key=value` override; the value is read as TOML (`0.5`, `true`, `"text"`,
+    /// `[1, 2]`), or taken as a string when it does not parse.
+    pub fn add_set(&mut self, arg: &str) -> Result<(), ConfigError> {
+        let (key, value) = arg.split_once('=').ok_or_else(|| ConfigError::BadSet {
+            arg: arg.to_owned(),
+            why: "expected key=value, for example --set can.deadline_cycles=5".into(),
+        })?;
+        let key = key.trim();
+        if key.is_empty() || key.split('.').any(str::is_empty) {
+            return Err(ConfigError::BadSet {
+                arg: arg.to_owned(),
+                why: "the key must be a dotted path such as sim.physics_step_us".into(),
+            });
+        }
+        let value = value.trim();
+        let parsed = format!("v = {value}")
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+        // Build the nested table for the dotted key and merge it as its own layer.
+        let mut layer = toml::Table::new();
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut cursor = &mut layer;
+        for p in &parts[..parts.len() - 1] {
+            cursor = cursor
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .expect("just inserted a table");
+        }
+        cursor.insert(parts[parts.len() - 1].to_string(), parsed);
+        merge(
+            &mut self.merged,
+            layer,
+            "",
+            &format!("--set {arg}"),
+            &mut self.origin,
+        );
+        Ok(())
+    }
+
+    /// The layer that last set `key` (or its nearest parent table).
+    fn source_of(&self, key: &str) -> String {
+        let mut k = key.to_owned();
+        loop {
+            if let Some(s) = self.origin.get(&k) {
+                return s.clone();
+            }
+            // A key below `k` was set by some layer: take the last such.
+            if let Some((_, s)) = self
+                .origin
+                .iter()
+                .filter(|(o, _)| o.starts_with(&format!("{k}.")))
+                .last()
+            {
+                return s.clone();
+            }
+            match k.rfind('.') {
+                Some(p) => k.truncate(p),
+                None => return "configuration".into(),
+            }
+        }
+    }
+
+    /// Deserialises and validates the merged layers.
+    pub fn build(&self) -> Result<Config, ConfigError> {
+        let value = toml::Value::Table(self.merged.clone());
+        let config: Config = serde_path_to_error::deserialize(value).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            let message = inner.message().trim().to_string();
+            // For an unknown field serde's path stops at the parent table: name the key itself.
+            let key = match message
+                .strip_prefix("unknown field `")
+                .and_then(|m| m.split('`').next())
+            {
+                Some(field) if key == "." || key.is_empty() => field.to_owned(),
+                Some(field) if !key.ends_with(field) => format!("{key}.{field}"),
+                _ => key,
+            };
+            ConfigError::Schema {
+                source_name: self.source_of(&key),
+                key,
+                message,
+            }
+        })?;
+        config
+            .validate()
+            .map_err(|(key, value, allowed)| ConfigError::OutOfRange {
+                source_name: self.source_of(key),
+                key: key.to_owned(),
+                value,
+                allowed,
+            })?;
+        Ok(config)
+    }
+}
+
+fn merge(
+    into: &mut toml::Table,
+    from: toml::Table,
+    prefix: &str,
+    source: &str,
+    origin: &mut BTreeMap<String, String>,
+) {
+    for (k, v) in from {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (into.get_mut(&k), v) {
+            (Some(toml::Value::Table(dst)), toml::Value::Table(src)) => {
+                merge(dst, src, &path, source, origin);
+            }
+            (_, v) => {
+                origin.insert(path, source.to_owned());
+                into.insert(k, v);
+            }
+        }
+    }
+}
+
+impl Config {
+    /// The built-in defaults.
+    pub fn builtin() -> Self {
+        ConfigLoader::new()
+            .build()
+            .expect("the built-in defaults are valid")
+    }
+
+    /// Loads defaults, then `file`, then the `sets`.
+    pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Self, ConfigError> {
+        let mut loader = ConfigLoader::new();
+        if let Some(f) = file {
+            loader.add_file(f)?;
+        }
+        for s in sets {
+            loader.add_set(s)?;
+        }
+        loader.build()
+    }
+
+    /// Checks every range; on failure returns (key, value, what is allowed).
+    fn validate(&self) -> Result<(), (&'static str, String, String)> {
+        fn check(
+            ok: bool,
+            key: &'static str,
+            value: impl std::fmt::Display,
+            allowed: &str,
+        ) -> Result<(), (&'static str, String, String)> {
+            if ok {
+                Ok(())
+            } else {
+                Err((key, value.to_string(), allowed.to_owned()))
+            }
+        }
+        let s = &self.schedule;
+        check(
+            s.dsp_period_us > 0 && s.dsp_period_us <= 1000,
+            "schedule.dsp_period_us",
+            s.dsp_period_us,
+            "allowed: 1 to 1000 us (the iOA paper's DSPs run every 500 us)",
+        )?;
+        let tick = s.dsp_period_us;
+        for (key, v) in [
+            ("schedule.can_cycle_us", s.can_cycle_us),
+            ("schedule.controller_period_us", s.controller_period_us),
+            ("schedule.servo_period_us", s.servo_period_us),
+            ("schedule.camera_period_us", s.camera_period_us),
+        ] {
+            check(
+                v >= tick && v % tick == 0 && v <= 1_000_000,
+                key,
+                v,
+                &format!("allowed: a multiple of schedule.dsp_period_us ({tick} us), at most 1 s"),
+            )?;
+        }
+        let sim = &self.sim;
+        check(
+            sim.physics_step_us >= tick
+                && sim.physics_step_us % tick == 0
+                && sim.physics_step_us <= 2000,
+            "sim.physics_step_us",
+            sim.physics_step_us,
+            &format!("allowed: a multiple of schedule.dsp_period_us ({tick} us) up to 2000 us"),
+        )?;
+        check(
+            (1..=50).contains(&sim.solver_iterations),
+            "sim.solver_iterations",
+            sim.solver_iterations,
+            "allowed: 1 to 50",
+        )?;
+        check(
+            sim.gravity.is_finite() && (0.0..=20.0).contains(&sim.gravity),
+            "sim.gravity",
+            sim.gravity,
+            "allowed: 0 to 20 m/s^2",
+        )?;
+        let c = &self.can;
+        check(
+            (10_000..=1_000_000).contains(&c.bitrate),
+            "can.bitrate",
+            c.bitrate,
+            "allowed: 10000 to 1000000 bit/s (CAN 2.0)",
+        )?;
+        check(
+            (1..=100).contains(&c.deadline_cycles),
+            "can.deadline_cycles",
+            c.deadline_cycles,
+            "allowed: 1 to 100 cycles",
+        )?;
+        let f = &self.faults;
+        check(
+            f.drop_rate.is_finite() && (0.0..=1.0).contains(&f.drop_rate),
+            "faults.drop_rate",
+            f.drop_rate,
+            "allowed: a probability from 0 to 1",
+        )?;
+        check(
+            f.delay_us <= 1_000_000,
+            "faults.delay_us",
+            f.delay_us,
+            "allowed: 0 to 1000000 us",
+        )?;
+        for &n in &f.dead_nodes {
+            check(
+                (1..=63).contains(&n),
+                "faults.dead_nodes",
+                n,
+                "allowed: CAN node ids 1 to 63",
+            )?;
+        }
+        check(
+            f.dead_after_s.is_finite() && f.dead_after_s >= 0.0,
+            "faults.dead_after_s",
+            f.dead_after_s,
+            "allowed: a time >= 0 s",
+        )?;
+        check(
+            self.run.state_sample_ms >= 1,
+            "run.state_sample_ms",
+            self.run.state_sample_ms,
+            "allowed: at least 1 ms",
+        )?;
+        check(
+            self.run.progress_every_s.is_finite() && self.run.progress_every_s > 0.0,
+            "run.progress_every_s",
+            self.run.progress_every_s,
+            "allowed: more than 0 s",
+        )?;
+        check(
+            self.realtime.spin_us <= 5000,
+            "realtime.spin_us",
+            self.realtime.spin_us,
+            "allowed: 0 to 5000 us",
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_defaults_match_the_design_schedule() {
+        let c = Config::builtin();
+        assert_eq!(c.schedule.dsp_period_us, 500);
+        assert_eq!(c.schedule.can_cycle_us, 10_000);
+        assert_eq!(c.schedule.controller_period_us, 4_000);
+        assert_eq!(c.schedule.servo_period_us, 15_000);
+        assert_eq!(c.schedule.camera_period_us, 33_000);
+    }
+
+    #[test]
+    fn set_overrides_and_types_are_checked() {
+        let c = Config::load(None, &["can.deadline_cycles=7".into()]).unwrap();
+        assert_eq!(c.can.deadline_cycles, 7);
+        let e = Config::load(None, &["can.deadline_cycles=\"many\"".into()]).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("--set can.deadline_cycles") && msg.contains("deadline_cycles"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn unknown_key_names_key_and_source() {
+        let mut l = ConfigLoader::new();
+        l.add_toml("[can]\ndeadline_cycle = 3\n", "my.toml")
+            .unwrap();
+        let msg = l.build().unwrap_err().to_string();
+        assert!(
+            msg.starts_with("my.toml: key 'can.deadline_cycle'"),
+            "{msg}"
+        );
+        assert!(msg.contains("unknown field"), "{msg}");
+    }
+
+    #[test]
+    fn out_of_range_names_value_and_allowed() {
+        let msg = Config::load(None, &["faults.drop_rate=1.5".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("faults.drop_rate' = 1.5") && msg.contains("probability"),
+            "{msg}"
+        );
+        let msg = Config::load(None, &["sim.physics_step_us=700".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("multiple of"), "{msg}");
+    }
+
+    #[test]
+    fn syntax_error_names_line() {
+        let mut l = ConfigLoader::new();
+        let e = l
+            .add_toml("[can]\nbitrate = = 5\n", "bad.toml")
+            .unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("bad.toml: line 2"), "{msg}");
+    }
+
+    #[test]
+    fn malformed_set_is_rejected() {
+        let e = Config::load(None, &["nokey".into()]).unwrap_err();
+        assert!(matches!(e, ConfigError::BadSet { .. }));
+    }
+}

@@ -1,0 +1,342 @@
+//! The rapier3d simulation backend of [`Hardware`], for either robot, at either fidelity.
+//!
+//! Each tick: the link runs its cycle (CAN frames or controller exchange), every joint's servo
+//! computes a torque from the true joint state (the encoders), the plant advances the joints by
+//! one DSP period, and rapier steps the contact world: at the DSP period for full dynamics, at
+//! `sim.physics_step_us` for the actuator model, whose link poses drive kinematic bodies.
+
+mod actuator;
+mod convert;
+mod link;
+mod multibody;
+mod world;
+
+use nalgebra::Isometry3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+pub use actuator::ActuatorPlant;
+pub use link::SimLink;
+pub use multibody::MultibodyPlant;
+pub use world::{LinkBodies, SimWorld};
+
+use crate::clock::{LoopKind, SimTime, Tick};
+use crate::config::Config;
+use crate::hardware::dsp::JointServo;
+use crate::hardware::{
+    FaultEvent, Hardware, HardwareError, JointState, JointTargets, LinkStats, SensorFrame,
+};
+use crate::robot::{Fidelity, RobotSpec};
+use crate::task::Scene;
+
+/// What the simulator knows and the brain must not: used to score runs, never to control.
+pub trait SimTruth {
+    /// True joint positions (rad).
+    fn true_positions(&self) -> &[f64];
+    /// True joint velocities (rad/s).
+    fn true_velocities(&self) -> &[f64];
+    /// A scene object's pose in the world.
+    fn object_pose(&self, name: &str) -> Option<Isometry3<f64>>;
+    /// Bodies rapier is simulating (awake).
+    fn active_bodies(&self) -> usize;
+}
+
+#[derive(Debug)]
+enum Plant {
+    Actuator(Box<ActuatorPlant>),
+    Multibody(MultibodyPlant),
+}
+
+/// A simulated robot in its scene.
+#[derive(Debug)]
+pub struct SimHardware {
+    spec: RobotSpec,
+    fidelity: Fidelity,
+    world: SimWorld,
+    plant: Plant,
+    servos: Vec<JointServo>,
+    link: SimLink,
+    sensors: SensorFrame,
+    faults: Vec<FaultEvent>,
+    tau: Vec<f64>,
+    dt: f64,
+}
+
+/// Builds a [`SimHardware`].
+#[derive(Debug, Clone)]
+pub struct SimBuilder<'a> {
+    spec: RobotSpec,
+    scene: Scene,
+    config: &'a Config,
+    seed: u64,
+    fidelity: Option<Fidelity>,
+    start: Option<Vec<f64>>,
+}
+
+impl<'a> SimBuilder<'a> {
+    /// A builder for `spec` with `config`.
+    pub fn new(spec: RobotSpec, config: &'a Config) -> Self {
+        Self {
+            spec,
+            scene: Scene::default(),
+            config,
+            seed: 0,
+            fidelity: None,
+            start: None,
+        }
+    }
+
+    /// The world around the robot.
+    pub fn scene(mut self, scene: &Scene) -> Self {
+        self.scene = scene.clone();
+        self
+    }
+
+    /// The seed of every random draw in the simulation.
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Overrides the fidelity chosen by the config.
+    pub fn fidelity(mut self, f: Fidelity) -> Self {
+        self.fidelity = Some(f);
+        self
+    }
+
+    /// Starts the joints at `q` instead of the home posture (clamped into the limits).
+    pub fn start(mut self, q: Vec<f64>) -> Self {
+        self.start = Some(q);
+        self
+    }
+
+    /// Builds the simulation.
+    pub fn build(self) -> SimHardware {
+        let c = self.config;
+        let spec = self.spec;
+        let fidelity = self
+            .fidelity
+            .unwrap_or_else(|| c.sim.fidelity.resolve(spec.default_fidelity));
+        let mut q0 = self.start.unwrap_or_else(|| spec.home.clone());
+        q0.resize(spec.dof_count(), 0.0);
+        for (d, q) in q0.iter_mut().enumerate() {
+            *q = spec.model.dof_joint(d).limit.clamp(*q);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let dt = c.schedule.dsp_period_us as f64 * 1e-6;
+        let (bodies, world_dt) = match fidelity {
+            Fidelity::Actuator => (LinkBodies::Kinematic, c.sim.physics_step_us as f64 * 1e-6),
+            Fidelity::FullDynamics => (LinkBodies::Dynamic, dt),
+        };
+        let mut world = SimWorld::new(
+            &spec.model,
+            spec.base_pose,
+            &q0,
+            &self.scene,
+            bodies,
+            c.sim.gravity,
+            world_dt,
+            c.sim.solver_iterations,
+            &mut rng,
+        );
+        let plant = match fidelity {
+            Fidelity::Actuator => Plant::Actuator(Box::new(ActuatorPlant::new(
+                &spec,
+                &q0,
+                c.sim.gravity,
+                c.sim.inertial_coupling,
+            ))),
+            Fidelity::FullDynamics => Plant::Multibody(MultibodyPlant::new(&spec, &mut world, &q0)),
+        };
+        let link = SimLink::new(&spec, c, self.seed, &q0);
+        let interp = match link.cycle_loop() {
+            LoopKind::CanCycle => c.schedule.can_cycle_us,
+            _ => c.schedule.controller_period_us,
+        } as f64
+            * 1e-6;
+        let servos = (0..spec.dof_count())
+            .map(|d| {
+                JointServo::new(
+                    spec.actuators[d],
+                    spec.model.dof_joint(d).limit,
+                    q0[d],
+                    interp,
+                )
+            })
+            .collect();
+        let camera_pose = spec.base_pose * spec.model.link_pose(&q0, spec.camera_link);
+        let sensors = SensorFrame {
+            stamp: SimTime(0),
+            joints: q0
+                .iter()
+                .map(|&p| JointState {
+                    position: p,
+                    velocity: 0.0,
+                })
+                .collect(),
+            camera_pose,
+        };
+        let n = spec.dof_count();
+        SimHardware {
+            spec,
+            fidelity,
+            world,
+            plant,
+            servos,
+            link,
+            sensors,
+            faults: Vec::new(),
+            tau: vec![0.0; n],
+            dt,
+        }
+    }
+}
+
+impl SimHardware {
+    /// The fidelity in use.
+    pub fn fidelity(&self) -> Fidelity {
+        self.fidelity
+    }
+
+    /// The loop on which the link exchanges targets and states (CAN cycle or controller).
+    pub fn link_loop(&self) -> LoopKind {
+        self.link.cycle_loop()
+    }
+
+    /// The loops this simulation needs in the schedule, with their periods from `config`.
+    pub fn schedule_loops(&self, config: &Config) -> Vec<(LoopKind, u64)> {
+        let s = &config.schedule;
+        let physics = match self.fidelity {
+            Fidelity::Actuator => config.sim.physics_step_us,
+            Fidelity::FullDynamics => s.dsp_period_us,
+        };
+        let mut loops = vec![
+            (LoopKind::Dsp, s.dsp_period_us),
+            (LoopKind::Physics, physics),
+            (LoopKind::Camera, s.camera_period_us),
+        ];
+        match self.link.cycle_loop() {
+            LoopKind::CanCycle => loops.push((LoopKind::CanCycle, s.can_cycle_us)),
+            _ => {
+                loops.push((LoopKind::Controller, s.controller_period_us));
+                loops.push((LoopKind::Servo, s.servo_period_us));
+            }
+        }
+        loops
+    }
+
+    /// The torques the servos commanded in the last DSP period (N m).
+    pub fn torques(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// The world (for inspection).
+    pub fn world(&self) -> &SimWorld {
+        &self.world
+    }
+}
+
+impl Hardware for SimHardware {
+    fn spec(&self) -> &RobotSpec {
+        &self.spec
+    }
+
+    fn sensors(&self) -> &SensorFrame {
+        &self.sensors
+    }
+
+    fn command(&mut self, targets: &JointTargets) -> Result<(), HardwareError> {
+        let n = self.spec.dof_count();
+        if targets.len() != n {
+            return Err(HardwareError::WrongLength {
+                expected: n,
+                got: targets.len(),
+            });
+        }
+        self.link
+            .command(targets, self.sensors.stamp.us(), &mut self.faults);
+        Ok(())
+    }
+
+    fn step(&mut self, tick: &Tick) {
+        let (q, qd) = match &self.plant {
+            Plant::Actuator(p) => (p.q(), p.qd()),
+            Plant::Multibody(p) => (p.q(), p.qd()),
+        };
+        self.link.on_tick(
+            tick,
+            &mut self.servos,
+            q,
+            qd,
+            &mut self.sensors,
+            &mut self.faults,
+        );
+        if tick.fires(LoopKind::Dsp) {
+            for (d, s) in self.servos.iter_mut().enumerate() {
+                self.tau[d] = s.update(q[d], qd[d], self.dt);
+            }
+            match &mut self.plant {
+                Plant::Actuator(p) => {
+                    p.step(&self.tau, self.dt);
+                    if tick.fires(LoopKind::Physics) {
+                        self.world.pose_kinematic_links(p.link_poses());
+                        self.world.step();
+                    }
+                }
+                Plant::Multibody(p) => p.step(&self.tau, &mut self.world),
+            }
+        }
+        if tick.fires(LoopKind::Camera) {
+            let q = self.true_positions();
+            self.sensors.camera_pose =
+                self.spec.base_pose * self.spec.model.link_pose(q, self.spec.camera_link);
+        }
+    }
+
+    fn drain_faults(&mut self) -> Vec<FaultEvent> {
+        std::mem::take(&mut self.faults)
+    }
+
+    fn link_stats(&self) -> LinkStats {
+        self.link.stats()
+    }
+}
+
+impl SimTruth for SimHardware {
+    fn true_positions(&self) -> &[f64] {
+        match &self.plant {
+            Plant::Actuator(p) => p.q(),
+            Plant::Multibody(p) => p.q(),
+        }
+    }
+
+    fn true_velocities(&self) -> &[f64] {
+        match &self.plant {
+            Plant::Actuator(p) => p.qd(),
+            Plant::Multibody(p) => p.qd(),
+        }
+    }
+
+    fn object_pose(&self, name: &str) -> Option<Isometry3<f64>> {
+        self.world.object_pose(name)
+    }
+
+    fn active_bodies(&self) -> usize {
+        self.world.active_bodies()
+    }
+}
+
+impl<H: SimTruth + Hardware> SimTruth for crate::hardware::SafetyLimits<H> {
+    fn true_positions(&self) -> &[f64] {
+        self.inner().true_positions()
+    }
+    fn true_velocities(&self) -> &[f64] {
+        self.inner().true_velocities()
+    }
+    fn object_pose(&self, name: &str) -> Option<Isometry3<f64>> {
+        self.inner().object_pose(name)
+    }
+    fn active_bodies(&self) -> usize {
+        self.inner().active_bodies()
+    }
+}

@@ -1,0 +1,296 @@
+//! The rapier world: floor, table and objects from the task's scene, and the robot's links as
+//! rigid bodies. Links joined by fixed joints share one body (a "group"); each movable joint
+//! starts a new group. The robot's colliders touch the task's objects only: robot-table and
+//! robot-robot contacts are not simulated (see the README).
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::*;
+
+use super::convert::{from_pose, to_mat3, to_pose, to_vector};
+use crate::model::{Geometry, JointId, JointKind, LinkId, RobotModel, ShapeInstance};
+use crate::task::{Scene, ShapeSpec};
+
+const ROBOT: Group = Group::GROUP_1;
+const STATIC: Group = Group::GROUP_2;
+const OBJECT: Group = Group::GROUP_3;
+
+/// Links welded together by fixed joints, simulated as one rigid body.
+#[derive(Debug, Clone)]
+pub struct BodyGroup {
+    /// The group's first link; its frame is the body frame.
+    pub root_link: LinkId,
+    /// The rapier body.
+    pub body: RigidBodyHandle,
+    /// The group holding the parent of `root_link` (`None` for the robot's base).
+    pub parent_group: Option<usize>,
+    /// The movable joint above `root_link` (`None` for the base).
+    pub joint: Option<JointId>,
+}
+
+/// Whether the robot's links are posed from outside or simulated by rapier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkBodies {
+    /// Kinematic bodies posed from joint states computed elsewhere.
+    Kinematic,
+    /// Dynamic bodies (to be joined in a multibody).
+    Dynamic,
+}
+
+/// The rapier world of one run.
+pub struct SimWorld {
+    /// rapier's world.
+    pub physics: PhysicsWorld,
+    /// The robot's body groups; `groups[0]` is the base.
+    pub groups: Vec<BodyGroup>,
+    /// Group of each link.
+    pub link_group: Vec<usize>,
+    /// Pose of each link in its group's body frame.
+    pub link_in_group: Vec<Isometry3<f64>>,
+    /// Where the robot's base stands.
+    pub base_pose: Isometry3<f64>,
+    objects: Vec<(String, RigidBodyHandle)>,
+}
+
+impl std::fmt::Debug for SimWorld {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimWorld")
+            .field("groups", &self.groups.len())
+            .field("objects", &self.objects)
+            .finish()
+    }
+}
+
+fn shape_collider(shape: &ShapeInstance, in_body: &Isometry3<f64>) -> ColliderBuilder {
+    let pose = in_body * shape.origin;
+    let (builder, pose) = match &shape.geometry {
+        Geometry::Box { half_extents: h } => (
+            ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32),
+            pose,
+        ),
+        // parry's cylinders run along y; URDF's along z.
+        Geometry::Cylinder { radius, length } => (
+            ColliderBuilder::cylinder((*length / 2.0) as f32, *radius as f32),
+            pose * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        ),
+        Geometry::Capsule { radius, length } => (
+            ColliderBuilder::capsule_z((*length / 2.0) as f32, *radius as f32),
+            pose,
+        ),
+        Geometry::Sphere { radius } => (ColliderBuilder::ball(*radius as f32), pose),
+    };
+    builder.position(to_pose(&pose))
+}
+
+impl SimWorld {
+    /// Builds the world: gravity, the solver settings, the scene (objects shifted by up to their
+    /// `jitter`, drawn from `rng`) and the robot at `q0`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        model: &RobotModel,
+        base_pose: Isometry3<f64>,
+        q0: &[f64],
+        scene: &Scene,
+        bodies: LinkBodies,
+        gravity: f64,
+        dt: f64,
+        solver_iterations: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = rapier3d::math::Vector::new(0.0, 0.0, -gravity as f32);
+        physics.integration_parameters.dt = dt as f32;
+        physics.integration_parameters.num_solver_iterations = solver_iterations;
+
+        let statics = InteractionGroups::new(STATIC, OBJECT, InteractionTestMode::And);
+        let floor = physics.bodies.insert(
+            RigidBodyBuilder::fixed().translation(rapier3d::math::Vector::new(0.0, 0.0, -0.05)),
+        );
+        let c = ColliderBuilder::cuboid(10.0, 10.0, 0.05)
+            .collision_groups(statics)
+            .friction(0.8);
+        physics
+            .colliders
+            .insert_with_parent(c, floor, &mut physics.bodies);
+        if let Some(t) = &scene.table {
+            let body = physics.bodies.insert(RigidBodyBuilder::fixed().translation(
+                rapier3d::math::Vector::new(
+                    t.center[0] as f32,
+                    t.center[1] as f32,
+                    t.center[2] as f32,
+                ),
+            ));
+            let h = t.half_extents;
+            let c = ColliderBuilder::cuboid(h[0] as f32, h[1] as f32, h[2] as f32)
+                .collision_groups(statics)
+                .friction(0.7);
+            physics
+                .colliders
+                .insert_with_parent(c, body, &mut physics.bodies);
+        }
+        let mut objects = Vec::new();
+        for o in &scene.objects {
+            let (dx, dy) = if o.jitter > 0.0 {
+                (
+                    rng.random_range(-o.jitter..=o.jitter),
+                    rng.random_range(-o.jitter..=o.jitter),
+                )
+            } else {
+                (0.0, 0.0)
+            };
+            let p = o.position;
+            let pose = crate::model::isometry_from_xyz_rpy([p[0] + dx, p[1] + dy, p[2]], o.rpy);
+            let body = physics.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(to_pose(&pose))
+                    .can_sleep(false),
+            );
+            let builder = match &o.shape {
+                ShapeSpec::Box { half_extents: h } => {
+                    ColliderBuilder::cuboid(h[0] as f32, h[1] as f32, h[2] as f32)
+                }
+                ShapeSpec::Cylinder { radius, height } => {
+                    ColliderBuilder::cylinder((*height / 2.0) as f32, *radius as f32).rotation(
+                        rapier3d::math::Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0),
+                    )
+                }
+                ShapeSpec::Sphere { radius } => ColliderBuilder::ball(*radius as f32),
+            };
+            let c =
+                builder
+                    .mass(o.mass as f32)
+                    .friction(0.8)
+                    .collision_groups(InteractionGroups::new(
+                        OBJECT,
+                        Group::ALL,
+                        InteractionTestMode::And,
+                    ));
+            physics
+                .colliders
+                .insert_with_parent(c, body, &mut physics.bodies);
+            objects.push((o.name.clone(), body));
+        }
+
+        // The robot: one body per group of welded links.
+        let n = model.links.len();
+        let mut link_group = vec![usize::MAX; n];
+        let mut link_in_group = vec![Isometry3::identity(); n];
+        let mut groups: Vec<BodyGroup> = Vec::new();
+        let poses = model.link_poses(q0);
+        let robot_groups = InteractionGroups::new(ROBOT, OBJECT, InteractionTestMode::And);
+        for &l in &model.order {
+            let parent_joint = model.links[l].parent_joint;
+            let starts_group = match parent_joint {
+                None => true,
+                Some(j) => model.joints[j].kind != JointKind::Fixed,
+            };
+            if starts_group {
+                let world = base_pose * poses[l];
+                let builder = if parent_joint.is_none() {
+                    RigidBodyBuilder::fixed()
+                } else {
+                    match bodies {
+                        LinkBodies::Kinematic => RigidBodyBuilder::kinematic_position_based(),
+                        LinkBodies::Dynamic => RigidBodyBuilder::dynamic(),
+                    }
+                }
+                .pose(to_pose(&world))
+                .can_sleep(false);
+                let body = physics.bodies.insert(builder);
+                let parent_group = parent_joint.map(|j| link_group[model.joints[j].parent]);
+                link_group[l] = groups.len();
+                groups.push(BodyGroup {
+                    root_link: l,
+                    body,
+                    parent_group,
+                    joint: parent_joint,
+                });
+            } else {
+                let j = &model.joints[parent_joint.expect("not the root")];
+                link_group[l] = link_group[j.parent];
+                link_in_group[l] = link_in_group[j.parent] * j.origin;
+            }
+        }
+        // Colliders and mass properties per group.
+        for (gi, g) in groups.iter().enumerate() {
+            let mut mprops = MassProperties::default();
+            for (l, link) in model.links.iter().enumerate() {
+                if link_group[l] != gi {
+                    continue;
+                }
+                let in_group = link_in_group[l];
+                for s in &link.collisions {
+                    let c = shape_collider(s, &in_group)
+                        .density(0.0)
+                        .friction(1.0)
+                        .collision_groups(robot_groups);
+                    physics
+                        .colliders
+                        .insert_with_parent(c, g.body, &mut physics.bodies);
+                }
+                let i = &link.inertial;
+                if i.mass > 0.0 {
+                    mprops += MassProperties::with_inertia_matrix(
+                        to_vector(&i.com),
+                        i.mass as f32,
+                        to_mat3(&i.inertia),
+                    )
+                    .transform_by(&to_pose(&in_group));
+                }
+            }
+            if bodies == LinkBodies::Dynamic && g.parent_group.is_some() {
+                if mprops.mass() < 1e-6 {
+                    // A massless moving group would make the multibody singular.
+                    mprops = MassProperties::new(
+                        rapier3d::math::Vector::ZERO,
+                        1e-4,
+                        rapier3d::math::Vector::splat(1e-8),
+                    );
+                }
+                if let Some(b) = physics.bodies.get_mut(g.body) {
+                    b.set_additional_mass_properties(mprops, true);
+                }
+            }
+        }
+        Self {
+            physics,
+            groups,
+            link_group,
+            link_in_group,
+            base_pose,
+            objects,
+        }
+    }
+
+    /// Poses the kinematic link bodies for the next step from link poses in the base frame.
+    pub fn pose_kinematic_links(&mut self, link_poses: &[Isometry3<f64>]) {
+        for g in &self.groups[1..] {
+            let world = self.base_pose * link_poses[g.root_link];
+            if let Some(b) = self.physics.bodies.get_mut(g.body) {
+                b.set_next_kinematic_position(to_pose(&world));
+            }
+        }
+    }
+
+    /// Steps rapier once.
+    pub fn step(&mut self) {
+        self.physics.step();
+    }
+
+    /// The pose of a scene object in the world.
+    pub fn object_pose(&self, name: &str) -> Option<Isometry3<f64>> {
+        let (_, h) = self.objects.iter().find(|(n, _)| n == name)?;
+        self.physics.bodies.get(*h).map(|b| from_pose(b.position()))
+    }
+
+    /// The scene objects' names.
+    pub fn object_names(&self) -> impl Iterator<Item = &str> {
+        self.objects.iter().map(|(n, _)| n.as_str())
+    }
+
+    /// Number of bodies rapier simulates actively (not asleep).
+    pub fn active_bodies(&self) -> usize {
+        self.physics.islands.active_bodies().count()
+    }
+}

@@ -1,0 +1,17 @@
+//! robotd: a robot-brain daemon implementing two published cognitive architectures, iOA
+//! (the humanoid Mybot-KSR) and CRR (the Cognitive Reaching Robot on a Staubli TX-40), on
+//! simulated robots behind one [`hardware::Hardware`] trait.
+//!
+//! The modules follow the papers' architecture figures. Built so far: the body
+//! ([`model`], [`robot`], [`hardware`]), time ([`clock`]), configuration ([`config`]), tasks as
+//! data ([`task`]) and the run loop ([`run`]).
+
+pub mod clock;
+pub mod config;
+pub mod hardware;
+pub mod model;
+pub mod paths;
+pub mod persist;
+pub mod robot;
+pub mod run;
+pub mod task;

@@ -1,0 +1,387 @@
+//! The `robotd` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use robotd::config::Config;
+use robotd::paths::DataRoot;
+use robotd::robot::{Fidelity, available_robots, load_robot};
+use robotd::run::{RunOptions, RunReport, run_task};
+use robotd::task::{available_tasks, load_task};
+
+/// Exit code for bad input (a wrong flag, file, name or value).
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for a task that ran but was not done.
+const EXIT_TASK_FAILED: u8 = 1;
+
+#[derive(Parser)]
+#[command(
+    name = "robotd",
+    version,
+    about = "A robot brain: iOA (Mybot-KSR) and CRR (Staubli TX-40) on simulated robots",
+    long_about = "robotd runs cognitive robot tasks on simulated robots.\n\n\
+        Robots live in robots/ (a URDF plus <name>.toml), tasks in tasks/ (<name>.toml), and every \
+        tunable in config/default.toml. robotd looks for these in $ROBOTD_DATA, else the current \
+        directory, else the source tree it was built from.\n\n\
+        Exit codes: 0 the task was done, 1 it ran but was not done, 2 bad input.",
+    after_help = "Examples:\n  robotd robots\n  robotd tasks\n  robotd run --robot mybot-ksr --task wave\n  \
+        robotd run --robot tx40 --task tx40-sweep --set sim.fidelity=\"actuator\" --json\n  \
+        robotd run --robot mybot-ksr --task hold --set faults.dead_nodes=[7] --set faults.dead_after_s=1.0"
+)]
+struct Cli {
+    /// Log format on stderr.
+    #[arg(long, value_enum, default_value_t = LogFormat::Text, global = true)]
+    log_format: LogFormat,
+    /// Log level (error, warn, info, debug, trace); RUST_LOG overrides.
+    #[arg(long, default_value = "info", global = true)]
+    log_level: String,
+    /// Directory holding robots/ and tasks/ (default: see above).
+    #[arg(long, global = true, value_name = "DIR")]
+    data: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LogFormat {
+    /// Readable lines.
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a task on a simulated robot and report whether it was done.
+    #[command(
+        after_help = "The run is lockstep (as fast as the CPU allows) and deterministic: the \
+        same seed, config and files give the same event log byte for byte. --realtime paces the \
+        schedule to the wall clock and reports each loop's jitter."
+    )]
+    Run {
+        /// Robot name (see `robotd robots`).
+        #[arg(long)]
+        robot: String,
+        /// Task name (see `robotd tasks`).
+        #[arg(long)]
+        task: String,
+        /// A TOML file with any subset of config/default.toml's keys.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Override one key, e.g. --set can.deadline_cycles=5 (repeatable; applied after --config).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Seed of every random draw (object placement, frame losses).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Pace to the wall clock and report loop jitter (p50, p99, max) and missed cycles.
+        #[arg(long)]
+        realtime: bool,
+        /// Simulated seconds to run (default: the task's duration).
+        #[arg(long, value_name = "S")]
+        duration: Option<f64>,
+        /// Simulation fidelity (default: sim.fidelity in the config).
+        #[arg(long, value_enum)]
+        fidelity: Option<FidelityArg>,
+        /// Write events.jsonl and report.json into this directory.
+        #[arg(long, value_name = "DIR")]
+        report: Option<PathBuf>,
+        /// Print the report as one JSON object on the last line of stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the robots.
+    Robots {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the tasks.
+    Tasks {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FidelityArg {
+    /// Actuator model per joint posing kinematic links.
+    Actuator,
+    /// Full multibody dynamics in rapier.
+    FullDynamics,
+}
+
+fn init_logging(format: LogFormat, level: &str) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .or_else(|_| tracing_subscriber::EnvFilter::try_new(level))
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false);
+    match format {
+        LogFormat::Text => builder.init(),
+        LogFormat::Json => builder.json().init(),
+    }
+}
+
+/// A failure with its exit code; printed as `error: <what>: <why>`.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+fn bad_input(e: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: EXIT_BAD_INPUT,
+        message: e.to_string(),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging(cli.log_format, &cli.log_level);
+    let data = cli.data.clone().map_or_else(DataRoot::locate, DataRoot::at);
+    let result = match cli.command {
+        Command::Run {
+            robot,
+            task,
+            config,
+            sets,
+            seed,
+            realtime,
+            duration,
+            fidelity,
+            report,
+            json,
+        } => cmd_run(
+            &data,
+            RunArgs {
+                robot,
+                task,
+                config,
+                sets,
+                seed,
+                realtime,
+                duration,
+                fidelity,
+                report,
+                json,
+            },
+        ),
+        Command::Robots { json } => cmd_robots(&data, json),
+        Command::Tasks { json } => cmd_tasks(&data, json),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+struct RunArgs {
+    robot: String,
+    task: String,
+    config: Option<PathBuf>,
+    sets: Vec<String>,
+    seed: u64,
+    realtime: bool,
+    duration: Option<f64>,
+    fidelity: Option<FidelityArg>,
+    report: Option<PathBuf>,
+    json: bool,
+}
+
+fn cmd_run(data: &DataRoot, a: RunArgs) -> Result<u8, Failure> {
+    let config = Config::load(a.config.as_deref(), &a.sets)
+        .map_err(|e| bad_input(format!("configuration: {e}")))?;
+    let opts = RunOptions {
+        robot: a.robot,
+        task: a.task,
+        seed: a.seed,
+        realtime: a.realtime,
+        duration_s: a.duration,
+        fidelity: a.fidelity.map(|f| match f {
+            FidelityArg::Actuator => Fidelity::Actuator,
+            FidelityArg::FullDynamics => Fidelity::FullDynamics,
+        }),
+    };
+    tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
+    let out = run_task(data, &config, &opts).map_err(|e| bad_input(format!("run: {e}")))?;
+    if let Some(dir) = &a.report {
+        let write = |name: &str, bytes: &[u8]| {
+            robotd::persist::write_atomic(&dir.join(name), bytes).map_err(|e| Failure {
+                code: EXIT_BAD_INPUT,
+                message: format!("--report {}: cannot write {name}: {e}", dir.display()),
+            })
+        };
+        write("events.jsonl", out.events.bytes())?;
+        let json = serde_json::to_vec_pretty(&out.report).expect("reports serialise");
+        write("report.json", &json)?;
+    }
+    print_report(&out.report);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&out.report).expect("reports serialise")
+        );
+    }
+    Ok(if out.report.success {
+        0
+    } else {
+        EXIT_TASK_FAILED
+    })
+}
+
+fn print_report(r: &RunReport) {
+    println!(
+        "robotd run: {} / {} (seed {}, {} fidelity)",
+        r.robot, r.task, r.seed, r.fidelity
+    );
+    println!(
+        "  simulated {:.2} s in {:.2} s ({:.1}x real time)",
+        r.sim_time_s, r.wall_time_s, r.real_time_factor
+    );
+    println!(
+        "  tracking: largest error {:.4} rad ({}), rms {:.5} rad",
+        r.tracking.max_error_rad, r.tracking.worst_joint, r.tracking.rms_error_rad
+    );
+    let l = &r.link;
+    if l.kind == "can" {
+        println!(
+            "  CAN: {} cycles, bus load mean {:.1} % / max {:.1} %, {} frames, {} lost",
+            l.cycles,
+            100.0 * l.bus_load_mean,
+            100.0 * l.bus_load_max,
+            l.frames,
+            l.dropped
+        );
+    } else {
+        println!("  controller link: {} cycles", l.cycles);
+    }
+    if let Some(j) = &r.realtime {
+        println!("  realtime loop lateness (us):");
+        for x in j {
+            println!(
+                "    {:<10} period {:>6}  p50 {:>6.0}  p99 {:>6.0}  max {:>6.0}  missed {} of {}",
+                x.loop_name, x.period_us, x.p50_us, x.p99_us, x.max_us, x.missed, x.cycles
+            );
+        }
+    }
+    println!("  faults: {}", r.faults);
+    println!("  criteria:");
+    for c in &r.criteria {
+        println!(
+            "    {} {:<24} {}",
+            if c.passed { "PASS" } else { "FAIL" },
+            c.kind,
+            c.detail
+        );
+    }
+    println!("  {}", r.summary);
+}
+
+fn cmd_robots(data: &DataRoot, json: bool) -> Result<u8, Failure> {
+    let mut rows = Vec::new();
+    for name in available_robots(&data.robots()) {
+        let spec = load_robot(&data.robots(), &name).map_err(bad_input)?;
+        rows.push(serde_json::json!({
+            "name": spec.name,
+            "dof": spec.dof_count(),
+            "mass_kg": (spec.model.total_mass() * 1000.0).round() / 1000.0,
+            "link": match spec.link { robotd::robot::LinkSpec::Can { .. } => "can", _ => "controller" },
+            "default_fidelity": spec.default_fidelity.name(),
+            "camera": format!("{}x{}{}", spec.camera.width, spec.camera.height, if spec.camera.depth { " RGB-D" } else { "" }),
+            "description": spec.description,
+        }));
+    }
+    if rows.is_empty() {
+        return Err(bad_input(format!(
+            "no robots in {} (set --data or ROBOTD_DATA)",
+            data.robots().display()
+        )));
+    }
+    if json {
+        println!("{}", serde_json::Value::Array(rows));
+    } else {
+        println!(
+            "{:<10} {:>4} {:>7}  {:<10} {:<14} {:<12} description",
+            "robot", "dof", "mass", "link", "fidelity", "camera"
+        );
+        for r in rows {
+            println!(
+                "{:<10} {:>4} {:>5.1}kg  {:<10} {:<14} {:<12} {}",
+                r["name"].as_str().unwrap_or(""),
+                r["dof"],
+                r["mass_kg"].as_f64().unwrap_or(0.0),
+                r["link"].as_str().unwrap_or(""),
+                r["default_fidelity"].as_str().unwrap_or(""),
+                r["camera"].as_str().unwrap_or(""),
+                r["description"].as_str().unwrap_or("")
+            );
+        }
+    }
+    Ok(0)
+}
+
+fn cmd_tasks(data: &DataRoot, json: bool) -> Result<u8, Failure> {
+    let mut rows = Vec::new();
+    for name in available_tasks(&data.tasks()) {
+        let t = load_task(&data.tasks(), &name).map_err(bad_input)?;
+        let missing: Vec<&str> = t.missing_parts().iter().map(|p| p.name()).collect();
+        rows.push(serde_json::json!({
+            "name": t.name,
+            "robots": t.robots,
+            "needs": t.needs.iter().map(|p| p.name()).collect::<Vec<_>>(),
+            "not_built": missing,
+            "runnable_to_success": missing.is_empty(),
+            "duration_s": t.duration_s,
+            "description": t.description,
+        }));
+    }
+    if rows.is_empty() {
+        return Err(bad_input(format!(
+            "no tasks in {} (set --data or ROBOTD_DATA)",
+            data.tasks().display()
+        )));
+    }
+    if json {
+        println!("{}", serde_json::Value::Array(rows));
+    } else {
+        println!(
+            "{:<12} {:<18} {:<34} description",
+            "task", "robots", "needs (not built yet)"
+        );
+        for r in rows {
+            let robots: Vec<&str> = r["robots"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|v| v.as_str())
+                .collect();
+            let not_built: Vec<&str> = r["not_built"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|v| v.as_str())
+                .collect();
+            println!(
+                "{:<12} {:<18} {:<34} {}",
+                r["name"].as_str().unwrap_or(""),
+                robots.join(","),
+                if not_built.is_empty() {
+                    "-".to_string()
+                } else {
+                    not_built.join(",")
+                },
+                r["description"].as_str().unwrap_or("")
+            );
+        }
+    }
+    Ok(0)
+}

@@ -1,0 +1,41 @@
+//! Where robotd finds its data (`robots/`, `tasks/`, `config/`).
+
+use std::path::{Path, PathBuf};
+
+/// The directory holding `robots/` and `tasks/`.
+#[derive(Debug, Clone)]
+pub struct DataRoot(PathBuf);
+
+impl DataRoot {
+    /// `ROBOTD_DATA` if set, else the current directory if it has `robots/`, else the source
+    /// tree robotd was built from.
+    pub fn locate() -> Self {
+        if let Some(p) = std::env::var_os("ROBOTD_DATA") {
+            return Self(PathBuf::from(p));
+        }
+        if Path::new("robots").is_dir() && Path::new("tasks").is_dir() {
+            return Self(PathBuf::from("."));
+        }
+        Self(PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+    }
+
+    /// A data root at `dir`.
+    pub fn at(dir: impl Into<PathBuf>) -> Self {
+        Self(dir.into())
+    }
+
+    /// `robots/`.
+    pub fn robots(&self) -> PathBuf {
+        self.0.join("robots")
+    }
+
+    /// `tasks/`.
+    pub fn tasks(&self) -> PathBuf {
+        self.0.join("tasks")
+    }
+
+    /// The root itself.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}

@@ -1,0 +1,10 @@
+//! A robot as robotd knows it: its URDF model plus `robots/<name>.toml`, the data a URDF cannot
+//! hold (the link between brain and joint controllers, the actuator and gain of every joint, the
+//! camera, the home posture).
+
+mod spec;
+
+pub use spec::{
+    ActuatorGroup, ActuatorParams, CameraSpec, CanNodeSpec, Fidelity, LinkSpec, RobotError,
+    RobotSpec, available_robots, load_robot,
+};

@@ -1,0 +1,197 @@
+//! Scoring a run against its task's success criteria, on the simulator's truth.
+
+use nalgebra::{Point3, Vector3};
+use serde::Serialize;
+
+use crate::clock::{LoopKind, Tick};
+use crate::hardware::Hardware;
+use crate::hardware::sim::SimTruth;
+use crate::robot::RobotSpec;
+use crate::task::{Criterion, ResolvedScript};
+
+use super::TrackingSummary;
+
+/// The verdict on one criterion.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CriterionResult {
+    /// The criterion's kind.
+    pub kind: String,
+    /// Whether it was met.
+    pub passed: bool,
+    /// What was measured.
+    pub detail: String,
+}
+
+fn tilt_deg(pose: &nalgebra::Isometry3<f64>) -> f64 {
+    let up = pose.rotation * Vector3::z();
+    up.z.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+fn inside(p: &Point3<f64>, min: &[f64; 3], max: &[f64; 3]) -> bool {
+    (0..3).all(|i| p[i] >= min[i] && p[i] <= max[i])
+}
+
+/// Accumulates what the criteria need while the run goes.
+pub struct Scorer<'a> {
+    criteria: &'a [Criterion],
+    script: &'a ResolvedScript,
+    names: Vec<String>,
+    reference: Vec<f64>,
+    after_s: f64,
+    max_err: f64,
+    worst: usize,
+    sq_sum: f64,
+    samples: u64,
+    tilted_in_region: Vec<bool>,
+}
+
+impl<'a> Scorer<'a> {
+    /// A scorer for `criteria` on `spec` following `script`.
+    pub fn new(criteria: &'a [Criterion], spec: &RobotSpec, script: &'a ResolvedScript) -> Self {
+        let after_s = criteria
+            .iter()
+            .find_map(|c| match c {
+                Criterion::Tracking { after_s, .. } => Some(*after_s),
+                _ => None,
+            })
+            .unwrap_or(0.0);
+        Self {
+            criteria,
+            script,
+            names: spec.model.dof_names().map(str::to_owned).collect(),
+            reference: vec![0.0; spec.dof_count()],
+            after_s,
+            max_err: 0.0,
+            worst: 0,
+            sq_sum: 0.0,
+            samples: 0,
+            tilted_in_region: vec![false; criteria.len()],
+        }
+    }
+
+    /// Observes the world after a tick (tracking on the camera loop's clock, 30 Hz).
+    pub fn observe<H: Hardware + SimTruth>(&mut self, tick: &Tick, hw: &H) {
+        if !tick.fires(LoopKind::Camera) {
+            return;
+        }
+        let t = tick.now.secs();
+        if t >= self.after_s {
+            self.script.at(t, &mut self.reference);
+            for (d, (&q, &r)) in hw.true_positions().iter().zip(&self.reference).enumerate() {
+                let e = (q - r).abs();
+                if e > self.max_err {
+                    self.max_err = e;
+                    self.worst = d;
+                }
+                self.sq_sum += e * e;
+                self.samples += 1;
+            }
+        }
+        for (i, c) in self.criteria.iter().enumerate() {
+            if let Criterion::ObjectTiltedInRegion {
+                object,
+                min_tilt_deg,
+                min,
+                max,
+            } = c
+            {
+                if let Some(pose) = hw.object_pose(object) {
+                    let p = Point3::from(pose.translation.vector);
+                    if tilt_deg(&pose) >= *min_tilt_deg && inside(&p, min, max) {
+                        self.tilted_in_region[i] = true;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The verdicts and the tracking summary at the end of the run.
+    pub fn finish<H: Hardware + SimTruth>(
+        &self,
+        hw: &H,
+        faults: usize,
+    ) -> (Vec<CriterionResult>, TrackingSummary) {
+        let tracking = TrackingSummary {
+            max_error_rad: self.max_err,
+            rms_error_rad: if self.samples > 0 {
+                (self.sq_sum / self.samples as f64).sqrt()
+            } else {
+                0.0
+            },
+            worst_joint: self.names.get(self.worst).cloned().unwrap_or_default(),
+        };
+        let results = self
+            .criteria
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let (kind, passed, detail) = match c {
+                    Criterion::Tracking { max_error_rad, after_s } => (
+                        "tracking",
+                        self.samples > 0 && tracking.max_error_rad <= *max_error_rad,
+                        format!(
+                            "largest error {:.4} rad ({}) after {after_s} s, allowed {max_error_rad} rad; rms {:.4} rad",
+                            tracking.max_error_rad, tracking.worst_joint, tracking.rms_error_rad
+                        ),
+                    ),
+                    Criterion::FinalPose { tolerance_rad } => {
+                        let (worst, err) = hw
+                            .true_positions()
+                            .iter()
+                            .zip(self.script.final_pose())
+                            .map(|(q, r)| (q - r).abs())
+                            .enumerate()
+                            .fold((0, 0.0), |acc, (d, e)| if e > acc.1 { (d, e) } else { acc });
+                        (
+                            "final-pose",
+                            err <= *tolerance_rad,
+                            format!(
+                                "largest final error {err:.4} rad ({}), allowed {tolerance_rad} rad",
+                                self.names.get(worst).map_or("", String::as_str)
+                            ),
+                        )
+                    }
+                    Criterion::ObjectInRegion { object, min, max } => {
+                        let pose = hw.object_pose(object);
+                        let ok = pose.is_some_and(|p| inside(&Point3::from(p.translation.vector), min, max));
+                        (
+                            "object-in-region",
+                            ok,
+                            match pose {
+                                Some(p) => format!("{object} ended at {:.3?}", p.translation.vector.as_slice()),
+                                None => format!("{object} is not in the world"),
+                            },
+                        )
+                    }
+                    Criterion::ObjectTiltedInRegion { object, min_tilt_deg, .. } => (
+                        "object-tilted-in-region",
+                        self.tilted_in_region[i],
+                        format!(
+                            "{object} {} tilted at least {min_tilt_deg} degrees inside the region",
+                            if self.tilted_in_region[i] { "was" } else { "was never" }
+                        ),
+                    ),
+                    Criterion::ObjectUpright { object, max_tilt_deg } => {
+                        let tilt = hw.object_pose(object).map(|p| tilt_deg(&p));
+                        (
+                            "object-upright",
+                            tilt.is_some_and(|t| t <= *max_tilt_deg),
+                            format!("{object} ends tilted {:.1} degrees, allowed {max_tilt_deg}", tilt.unwrap_or(f64::NAN)),
+                        )
+                    }
+                    Criterion::NoFaults => (
+                        "no-faults",
+                        faults == 0,
+                        format!("{faults} fault events"),
+                    ),
+                };
+                CriterionResult {
+                    kind: kind.to_owned(),
+                    passed,
+                    detail,
+                }
+            })
+            .collect();
+        (results, tracking)
+    }
+}

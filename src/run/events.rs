@@ -1,0 +1,45 @@
+//! The event log of a run: one JSON object per line, in simulated time, with nothing from the
+//! wall clock, so that a lockstep run with a seed gives the same bytes every time.
+
+use serde::Serialize;
+
+/// An append-only JSON-lines log.
+#[derive(Debug, Default, Clone)]
+pub struct EventLog {
+    buf: Vec<u8>,
+    count: usize,
+}
+
+#[derive(Serialize)]
+struct Line<'a, T: Serialize> {
+    t_us: u64,
+    event: &'a str,
+    #[serde(flatten)]
+    body: T,
+}
+
+impl EventLog {
+    /// Appends an event of kind `event` at `t_us` with fields from `body` (a struct or map).
+    pub fn push<T: Serialize>(&mut self, t_us: u64, event: &str, body: T) {
+        let line = Line { t_us, event, body };
+        // Serialising plain data into a Vec cannot fail.
+        serde_json::to_writer(&mut self.buf, &line).expect("events serialise");
+        self.buf.push(b'\n');
+        self.count += 1;
+    }
+
+    /// The log's bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.buf
+    }
+
+    /// Number of events.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    /// Whether the log is empty.
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+}

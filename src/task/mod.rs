@@ -1,0 +1,294 @@
+//! Tasks as data: `tasks/<name>.toml` names the robots that can do the task, the parts of the
+//! brain it needs, the scene (a table and objects), an optional scripted joint trajectory and
+//! the criteria that decide success. Adding a task needs no Rust change.
+
+mod scene;
+mod script;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use scene::{Scene, SceneObject, ShapeSpec, Table};
+pub use script::{ResolvedScript, Script, Waypoint};
+
+/// A part of the brain, as named in the papers' architecture figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Part {
+    /// The Hardware trait, both simulated robots, the schedule and the CAN bus.
+    Hardware,
+    /// Cameras, table plane, objects, CNN, colour features, speech.
+    Perception,
+    /// Fusion-ART procedural memory, episodic and semantic memory.
+    Memory,
+    /// DoC-MoT behaviour selection and the gaze state machine.
+    Reasoning,
+    /// Kinematics, RRT*, GMM/GMR, trajectory morphing, walking.
+    Motion,
+    /// Image-based visual servoing.
+    Visuomotor,
+    /// CRR's Q-learning decision layer.
+    Decision,
+}
+
+impl Part {
+    /// The parts this build of robotd has.
+    pub const BUILT: &'static [Part] = &[Part::Hardware];
+
+    /// Whether this build has the part.
+    pub fn is_built(self) -> bool {
+        Self::BUILT.contains(&self)
+    }
+
+    /// The part's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Part::Hardware => "hardware",
+            Part::Perception => "perception",
+            Part::Memory => "memory",
+            Part::Reasoning => "reasoning",
+            Part::Motion => "motion",
+            Part::Visuomotor => "visuomotor",
+            Part::Decision => "decision",
+        }
+    }
+}
+
+/// A criterion of success, judged on the simulated world's truth.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Criterion {
+    /// Every joint follows the script (or holds its home posture) within `max_error_rad` from
+    /// `after_s` on.
+    Tracking {
+        max_error_rad: f64,
+        #[serde(default)]
+        after_s: f64,
+    },
+    /// At the end every joint is within `tolerance_rad` of the script's last pose.
+    FinalPose { tolerance_rad: f64 },
+    /// At the end the object's centre is inside the box [min, max] (world frame, m).
+    ObjectInRegion {
+        object: String,
+        min: [f64; 3],
+        max: [f64; 3],
+    },
+    /// At some time the object is tilted at least `min_tilt_deg` while its centre is inside the
+    /// box [min, max] (a pour over a bowl).
+    ObjectTiltedInRegion {
+        object: String,
+        min_tilt_deg: f64,
+        min: [f64; 3],
+        max: [f64; 3],
+    },
+    /// At the end the object stands within `max_tilt_deg` of upright.
+    ObjectUpright { object: String, max_tilt_deg: f64 },
+    /// No fault event during the run.
+    NoFaults,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    name: String,
+    description: String,
+    robots: Vec<String>,
+    #[serde(default)]
+    needs: Vec<Part>,
+    duration_s: f64,
+    #[serde(default)]
+    scene: Scene,
+    #[serde(default)]
+    script: Option<Script>,
+    success: Vec<Criterion>,
+}
+
+/// A loaded task.
+#[derive(Debug, Clone)]
+pub struct TaskSpec {
+    /// Task name (the file stem).
+    pub name: String,
+    /// What the task is.
+    pub description: String,
+    /// Robots that can run it.
+    pub robots: Vec<String>,
+    /// Parts of the brain it needs beyond the hardware.
+    pub needs: Vec<Part>,
+    /// Default duration (s of simulated time).
+    pub duration_s: f64,
+    /// The world.
+    pub scene: Scene,
+    /// A scripted joint trajectory, if the task has one.
+    pub script: Option<Script>,
+    /// How success is judged.
+    pub success: Vec<Criterion>,
+    /// Where it was loaded from.
+    pub path: PathBuf,
+}
+
+impl TaskSpec {
+    /// Parts the task needs that this build does not have.
+    pub fn missing_parts(&self) -> Vec<Part> {
+        self.needs
+            .iter()
+            .copied()
+            .filter(|p| !p.is_built())
+            .collect()
+    }
+}
+
+/// Why a task could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    /// No such task.
+    #[error("unknown task '{name}'; available tasks: {}", available.join(", "))]
+    Unknown {
+        name: String,
+        available: Vec<String>,
+    },
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or not the task schema.
+    #[error("{path}: {message}")]
+    Toml { path: PathBuf, message: String },
+    /// Valid TOML that makes no sense.
+    #[error("{path}: {message}")]
+    Invalid { path: PathBuf, message: String },
+}
+
+/// Names of the tasks in `tasks_dir` (every `*.toml`), sorted.
+pub fn available_tasks(tasks_dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(tasks_dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let p = e.path();
+            (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(str::to_owned))?
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// Loads task `name` from `tasks_dir/<name>.toml`.
+pub fn load_task(tasks_dir: &Path, name: &str) -> Result<TaskSpec, TaskError> {
+    let available = available_tasks(tasks_dir);
+    if !available.iter().any(|a| a == name) {
+        return Err(TaskError::Unknown {
+            name: name.to_owned(),
+            available,
+        });
+    }
+    let path = tasks_dir.join(format!("{name}.toml"));
+    let text = std::fs::read_to_string(&path).map_err(|source| TaskError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    parse_task(&text, &path)
+}
+
+/// Parses task TOML; `path` is used in messages and as the task's name.
+pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
+    let file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Toml {
+        path: path.to_owned(),
+        message: crate::config::describe_toml_error(text, &e),
+    })?;
+    let invalid = |message: String| TaskError::Invalid {
+        path: path.to_owned(),
+        message,
+    };
+    if !(file.duration_s.is_finite() && file.duration_s > 0.0 && file.duration_s <= 3600.0) {
+        return Err(invalid(format!(
+            "duration_s = {} must be within (0, 3600]",
+            file.duration_s
+        )));
+    }
+    if file.robots.is_empty() {
+        return Err(invalid("robots must name at least one robot".into()));
+    }
+    file.scene.validate().map_err(&invalid)?;
+    if let Some(s) = &file.script {
+        s.validate().map_err(&invalid)?;
+    }
+    for c in &file.success {
+        match c {
+            Criterion::ObjectInRegion { object, .. }
+            | Criterion::ObjectTiltedInRegion { object, .. }
+            | Criterion::ObjectUpright { object, .. } => {
+                if !file.scene.objects.iter().any(|o| &o.name == object) {
+                    return Err(invalid(format!(
+                        "a success criterion names object '{object}', which is not in the scene"
+                    )));
+                }
+            }
+            Criterion::Tracking { max_error_rad, .. } if !(*max_error_rad > 0.0) => {
+                return Err(invalid("tracking max_error_rad must be positive".into()));
+            }
+            Criterion::FinalPose { .. } if file.script.is_none() => {
+                return Err(invalid("final-pose needs a [script]".into()));
+            }
+            _ => {}
+        }
+    }
+    Ok(TaskSpec {
+        name: file.name,
+        description: file.description,
+        robots: file.robots,
+        needs: file.needs,
+        duration_s: file.duration_s,
+        scene: file.scene,
+        script: file.script,
+        success: file.success,
+        path: path.to_owned(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "t"
+description = "test"
+robots = ["tx40"]
+duration_s = 1.0
+[[success]]
+kind = "no-faults"
+"#;
+
+    #[test]
+    fn minimal_task_parses() {
+        let t = parse_task(MINIMAL, Path::new("t.toml")).unwrap();
+        assert_eq!(t.success, vec![Criterion::NoFaults]);
+        assert!(t.missing_parts().is_empty());
+    }
+
+    #[test]
+    fn unknown_key_is_reported_with_its_line() {
+        let bad = MINIMAL.replace("duration_s", "duraton_s");
+        let msg = parse_task(&bad, Path::new("t.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("line 5") && msg.contains("duraton_s"), "{msg}");
+    }
+
+    #[test]
+    fn missing_parts_are_listed() {
+        let t = parse_task(
+            &MINIMAL.replace(
+                "duration_s",
+                "needs = [\"perception\", \"motion\"]\nduration_s",
+            ),
+            Path::new("t.toml"),
+        )
+        .unwrap();
+        assert_eq!(t.missing_parts(), vec![Part::Perception, Part::Motion]);
+    }
+}
