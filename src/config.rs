@@ -161,14 +161,20 @@ pub enum ConfigError {
     },
 }
 
-/// Formats a TOML parse error as "line L, column C: message".
+/// Formats a TOML parse error as "line L, column C: message (in `the line`)".
 pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     match e.span() {
         Some(span) => {
-            let before = &text[..span.start.min(text.len())];
+            let start = span.start.min(text.len());
+            let before = &text[..start];
             let line = before.matches('\n').count() + 1;
-            let col = span.start - before.rfind('\n').map_or(0, |p| p + 1) + 1;
-            format!("line {line}, column {col}: {}", e.message().trim())
+            let line_start = before.rfind('\n').map_or(0, |p| p + 1);
+            let col = start - line_start + 1;
+            let source_line = text[line_start..].lines().next().unwrap_or("").trim();
+            format!(
+                "line {line}, column {col}: {} (in `{source_line}`)",
+                e.message().trim()
+            )
         }
         None => e.message().trim().to_string(),
     }

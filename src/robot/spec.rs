@@ -58,8 +58,7 @@ pub enum RobotError {
 }
 
 /// Parameters of one joint's drive train and DSP controller.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ActuatorParams {
     /// Harmonic-drive reduction ratio N (motor turns per joint turn).
     pub gear_ratio: f64,
@@ -70,17 +69,13 @@ pub struct ActuatorParams {
     /// Derivative gain at the joint (N m s/rad).
     pub kd: f64,
     /// Integral gain at the joint (N m/(rad s)); 0 for a pure PD.
-    #[serde(default)]
     pub ki: f64,
     /// The integrator runs only while |r - q| is below this (rad): conditional integration, so
     /// that the lag of a moving reference does not wind it up.
-    #[serde(default = "default_integral_zone")]
     pub integral_zone: f64,
     /// Viscous friction of the drive at the joint (N m s/rad).
-    #[serde(default)]
     pub viscous: f64,
     /// Dry (Coulomb) friction of the drive at the joint (N m).
-    #[serde(default)]
     pub coulomb: f64,
 }
 
@@ -95,7 +90,8 @@ impl ActuatorParams {
     }
 }
 
-/// A set of joints sharing actuator parameters.
+/// A set of joints sharing actuator parameters, as written in `[[actuators]]`; the fields are
+/// those of [`ActuatorParams`].
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorGroup {
@@ -103,9 +99,34 @@ pub struct ActuatorGroup {
     pub name: String,
     /// The joints in the group (URDF names).
     pub joints: Vec<String>,
-    /// Their parameters.
-    #[serde(flatten)]
-    pub params: ActuatorParams,
+    gear_ratio: f64,
+    rotor_inertia: f64,
+    kp: f64,
+    kd: f64,
+    #[serde(default)]
+    ki: f64,
+    #[serde(default = "default_integral_zone")]
+    integral_zone: f64,
+    #[serde(default)]
+    viscous: f64,
+    #[serde(default)]
+    coulomb: f64,
+}
+
+impl ActuatorGroup {
+    /// The group's parameters.
+    pub fn params(&self) -> ActuatorParams {
+        ActuatorParams {
+            gear_ratio: self.gear_ratio,
+            rotor_inertia: self.rotor_inertia,
+            kp: self.kp,
+            kd: self.kd,
+            ki: self.ki,
+            integral_zone: self.integral_zone,
+            viscous: self.viscous,
+            coulomb: self.coulomb,
+        }
+    }
 }
 
 /// One DSP node on Mybot-KSR's CAN bus.
@@ -285,7 +306,7 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
 
     let mut actuators: Vec<Option<(ActuatorParams, String)>> = vec![None; n];
     for g in &file.actuators {
-        let p = &g.params;
+        let p = &g.params();
         let checks = [
             ("gear_ratio", p.gear_ratio, p.gear_ratio > 0.0),
             ("rotor_inertia", p.rotor_inertia, p.rotor_inertia >= 0.0),

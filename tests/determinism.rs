@@ -1,0 +1,43 @@
+//! A lockstep run with a seed is reproducible byte for byte.
+
+mod common;
+
+use robotd::config::Config;
+use robotd::run::{RunOptions, run_task};
+
+fn events(task: &str, robot: &str, seed: u64, sets: &[&str]) -> Vec<u8> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let config = Config::load(None, &sets).unwrap();
+    let opts = RunOptions {
+        robot: robot.into(),
+        task: task.into(),
+        seed,
+        realtime: false,
+        duration_s: Some(2.0),
+        fidelity: None,
+    };
+    run_task(&common::data(), &config, &opts)
+        .unwrap()
+        .events
+        .bytes()
+        .to_vec()
+}
+
+#[test]
+fn same_seed_same_event_log() {
+    // Frame losses and object placement both draw from the seed.
+    let sets = ["faults.drop_rate=0.02"];
+    let a = events("pour", "mybot-ksr", 7, &sets);
+    let b = events("pour", "mybot-ksr", 7, &sets);
+    assert!(a.len() > 10_000, "the log has content");
+    assert!(a == b, "two runs with seed 7 differ");
+    let c = events("pour", "mybot-ksr", 8, &sets);
+    assert!(a != c, "another seed gives another run");
+}
+
+#[test]
+fn full_dynamics_is_deterministic_too() {
+    let a = events("tx40-sweep", "tx40", 1, &[]);
+    let b = events("tx40-sweep", "tx40", 1, &[]);
+    assert!(a == b);
+}
