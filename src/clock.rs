@@ -165,8 +165,54 @@ pub struct JitterReport {
     pub p99_us: f64,
     /// Largest lateness (us).
     pub max_us: f64,
+    /// Simulated time of the cycle with the largest lateness (s).
+    pub max_at_s: f64,
     /// Cycles that started a whole period or more late (a missed cycle).
     pub missed: u64,
+}
+
+/// What [`elevate_for_realtime`] managed to do.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct RealtimeSetup {
+    /// SCHED_FIFO priority obtained (0: the normal scheduler).
+    pub fifo_priority: i32,
+    /// Whether the process's memory is locked (no page faults in the loop).
+    pub memory_locked: bool,
+    /// Why something could not be done.
+    pub notes: Vec<String>,
+}
+
+/// Asks Linux for what a real-time control loop needs: the SCHED_FIFO scheduler at `priority`
+/// (1 to 99; 0 skips it), locked memory, and a 1 ns timer slack. Needs root or CAP_SYS_NICE
+/// and CAP_IPC_LOCK; without them the loop runs on the normal scheduler and says so.
+pub fn elevate_for_realtime(priority: i32) -> RealtimeSetup {
+    let mut s = RealtimeSetup {
+        fifo_priority: 0,
+        memory_locked: false,
+        notes: Vec::new(),
+    };
+    // SAFETY: plain system calls on the calling process/thread with valid arguments.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+        if libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0 {
+            s.memory_locked = true;
+        } else {
+            s.notes
+                .push(format!("mlockall: {}", std::io::Error::last_os_error()));
+        }
+        if priority > 0 {
+            let param = libc::sched_param {
+                sched_priority: priority.clamp(1, 99),
+            };
+            if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 {
+                s.fifo_priority = param.sched_priority;
+            } else {
+                s.notes
+                    .push(format!("SCHED_FIFO: {}", std::io::Error::last_os_error()));
+            }
+        }
+    }
+    s
 }
 
 /// Paces ticks to the wall clock and records each loop's lateness.
@@ -175,6 +221,7 @@ pub struct Pacer {
     start: Instant,
     spin: Duration,
     lateness: Vec<(LoopKind, u64, Vec<u32>)>,
+    worst: Vec<(u32, u64)>,
 }
 
 impl Pacer {
@@ -184,6 +231,7 @@ impl Pacer {
             start: Instant::now(),
             spin,
             lateness: loops.iter().map(|&(k, p)| (k, p, Vec::new())).collect(),
+            worst: vec![(0, 0); loops.len()],
         }
     }
 
@@ -205,9 +253,12 @@ impl Pacer {
         }
         let late = Instant::now().saturating_duration_since(due).as_micros();
         let late = u32::try_from(late).unwrap_or(u32::MAX);
-        for (k, _, v) in &mut self.lateness {
+        for ((k, _, v), w) in self.lateness.iter_mut().zip(&mut self.worst) {
             if tick.fires(*k) {
                 v.push(late);
+                if late > w.0 {
+                    *w = (late, tick.now.us());
+                }
             }
         }
     }
@@ -216,7 +267,8 @@ impl Pacer {
     pub fn report(&self) -> Vec<JitterReport> {
         self.lateness
             .iter()
-            .map(|(k, period, v)| {
+            .zip(&self.worst)
+            .map(|((k, period, v), w)| {
                 let mut s = v.clone();
                 s.sort_unstable();
                 let pct = |p: f64| -> f64 {
@@ -234,6 +286,7 @@ impl Pacer {
                     p50_us: pct(0.5),
                     p99_us: pct(0.99),
                     max_us: s.last().map_or(0.0, |&m| f64::from(m)),
+                    max_at_s: w.1 as f64 * 1e-6,
                     missed: s.iter().filter(|&&l| u64::from(l) >= *period).count() as u64,
                 }
             })

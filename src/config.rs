@@ -111,6 +111,8 @@ pub struct RunConfig {
 pub struct RealtimeConfig {
     /// How long before each tick the pacer stops sleeping and spins (us).
     pub spin_us: u64,
+    /// SCHED_FIFO priority of the run loop (1 to 99), 0 for the normal scheduler.
+    pub fifo_priority: i32,
 }
 
 /// The whole configuration.
@@ -279,8 +281,8 @@ impl ConfigLoader {
             if let Some((_, s)) = self
                 .origin
                 .iter()
-                .filter(|(o, _)| o.starts_with(&format!("{k}.")))
-                .last()
+                .rev()
+                .find(|(o, _)| o.starts_with(&format!("{k}.")))
             {
                 return s.clone();
             }
@@ -477,6 +479,12 @@ impl Config {
             "run.progress_every_s",
             self.run.progress_every_s,
             "allowed: more than 0 s",
+        )?;
+        check(
+            (0..=99).contains(&self.realtime.fifo_priority),
+            "realtime.fifo_priority",
+            self.realtime.fifo_priority,
+            "allowed: 0 (normal scheduler) or 1 to 99",
         )?;
         check(
             self.realtime.spin_us <= 5000,

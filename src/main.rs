@@ -264,12 +264,30 @@ fn print_report(r: &RunReport) {
     } else {
         println!("  controller link: {} cycles", l.cycles);
     }
+    if let Some(s) = &r.realtime_setup {
+        println!(
+            "  realtime: SCHED_FIFO priority {}, memory {}",
+            s.fifo_priority,
+            if s.memory_locked {
+                "locked"
+            } else {
+                "not locked"
+            }
+        );
+    }
     if let Some(j) = &r.realtime {
         println!("  realtime loop lateness (us):");
         for x in j {
             println!(
-                "    {:<10} period {:>6}  p50 {:>6.0}  p99 {:>6.0}  max {:>6.0}  missed {} of {}",
-                x.loop_name, x.period_us, x.p50_us, x.p99_us, x.max_us, x.missed, x.cycles
+                "    {:<10} period {:>6}  p50 {:>6.0}  p99 {:>6.0}  max {:>6.0} (at {:.3} s)  missed {} of {}",
+                x.loop_name,
+                x.period_us,
+                x.p50_us,
+                x.p99_us,
+                x.max_us,
+                x.max_at_s,
+                x.missed,
+                x.cycles
             );
         }
     }

@@ -39,7 +39,6 @@ fn step_response(spec: &RobotSpec, fidelity: Fidelity, dof: usize) -> Step {
     let mut overshoot = 0.0f64;
     let mut last_outside = T0;
     let mut final_error = f64::NAN;
-    let n = spec.dof_count();
     common::simulate(
         spec,
         &config,
@@ -67,7 +66,6 @@ fn step_response(spec: &RobotSpec, fidelity: Fidelity, dof: usize) -> Step {
             final_error = (q - goal).abs();
         },
     );
-    let _ = n;
     Step {
         joint: spec.model.dof_joint(dof).name.clone(),
         step,
@@ -86,7 +84,8 @@ fn check_all(robot: &str, fidelity: Fidelity) {
         let s = step_response(&spec, fidelity, d);
         worst_settle = worst_settle.max(s.settle_s);
         worst_overshoot = worst_overshoot.max(s.overshoot);
-        if s.overshoot > 0.10 || s.settle_s > 0.30 || !(s.final_error <= 5e-4) {
+        if s.overshoot > 0.10 || s.settle_s > 0.30 || s.final_error.is_nan() || s.final_error > 5e-4
+        {
             failures.push(format!(
                 "{}: step {:.3} rad, overshoot {:.1} %, settled after {:.3} s, final error {:.2e} rad",
                 s.joint,

@@ -109,6 +109,9 @@ pub struct RunReport {
     /// Loop jitter with `--realtime`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<Vec<JitterReport>>,
+    /// Scheduler and memory setup with `--realtime`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub realtime_setup: Option<crate::clock::RealtimeSetup>,
     /// One sentence saying what happened.
     pub summary: String,
 }
@@ -183,6 +186,13 @@ pub fn run_task(
     let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let tick_us = schedule.tick_us();
     let ticks = ((duration_s * 1e6) / tick_us as f64).round() as u64;
+    let realtime_setup = opts.realtime.then(|| {
+        let s = crate::clock::elevate_for_realtime(config.realtime.fifo_priority);
+        for n in &s.notes {
+            tracing::warn!("realtime: {n}");
+        }
+        s
+    });
     let mut pacer = opts
         .realtime
         .then(|| Pacer::new(Duration::from_micros(config.realtime.spin_us), &loops));
@@ -324,6 +334,7 @@ pub fn run_task(
         link: hw.link_stats(),
         tracking,
         realtime: pacer.map(|p| p.report()),
+        realtime_setup,
         summary,
     };
     Ok(RunOutput {

@@ -221,14 +221,16 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         match c {
             Criterion::ObjectInRegion { object, .. }
             | Criterion::ObjectTiltedInRegion { object, .. }
-            | Criterion::ObjectUpright { object, .. } => {
-                if !file.scene.objects.iter().any(|o| &o.name == object) {
-                    return Err(invalid(format!(
-                        "a success criterion names object '{object}', which is not in the scene"
-                    )));
-                }
+            | Criterion::ObjectUpright { object, .. }
+                if !file.scene.objects.iter().any(|o| &o.name == object) =>
+            {
+                return Err(invalid(format!(
+                    "a success criterion names object '{object}', which is not in the scene"
+                )));
             }
-            Criterion::Tracking { max_error_rad, .. } if !(*max_error_rad > 0.0) => {
+            Criterion::Tracking { max_error_rad, .. }
+                if max_error_rad.is_nan() || *max_error_rad <= 0.0 =>
+            {
                 return Err(invalid("tracking max_error_rad must be positive".into()));
             }
             Criterion::FinalPose { .. } if file.script.is_none() => {

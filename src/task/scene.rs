@@ -90,7 +90,7 @@ impl Scene {
             if !(o.mass.is_finite() && o.mass > 0.0) {
                 return Err(format!("scene object '{}': mass must be positive", o.name));
             }
-            if !finite(&o.position) || !finite(&o.rpy) || !(o.jitter >= 0.0 && o.jitter < 1.0) {
+            if !(finite(&o.position) && finite(&o.rpy) && o.jitter >= 0.0 && o.jitter < 1.0) {
                 return Err(format!(
                     "scene object '{}': position and rpy must be finite, jitter within [0, 1) m",
                     o.name

@@ -71,7 +71,7 @@ impl CanBus {
             bit_ns: 1_000_000_000 / u64::from(bitrate.max(1)),
             drop_rate,
             delay_ns,
-            rng: ChaCha8Rng::seed_from_u64(seed ^ 0xCA4B_05),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x00CA_4B05),
             pending: Vec::new(),
             seq: 0,
             free_at_ns: 0,

@@ -116,8 +116,12 @@ pub fn state_frames(node: u8, states: &[(f64, f64)]) -> Vec<CanFrame> {
         .collect()
 }
 
-/// Decodes a state frame: node, index of its first joint within the node, (position, velocity)s.
-pub fn decode_states(frame: &CanFrame) -> Option<(u8, usize, Vec<(f64, f64)>)> {
+/// A decoded state frame: node, index of its first joint within the node, and (position,
+/// velocity) per joint.
+pub type DecodedStates = (u8, usize, Vec<(f64, f64)>);
+
+/// Decodes a state frame.
+pub fn decode_states(frame: &CanFrame) -> Option<DecodedStates> {
     let id = frame.id();
     if !(STATE_BASE_ID..STATE_BASE_ID + 0x100).contains(&id) {
         return None;

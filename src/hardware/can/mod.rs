@@ -12,9 +12,9 @@ mod master;
 
 pub use bus::{BusCycleStats, CanBus, Delivery, Endpoint};
 pub use codec::{
-    CMD_BASE_ID, JOINTS_PER_COMMAND_FRAME, JOINTS_PER_STATE_FRAME, MAX_JOINTS_PER_NODE, POS_LSB,
-    POS_RANGE, STATE_BASE_ID, SYNC_ID, VEL_LSB, WireTarget, command_frames, decode_command,
-    decode_states, state_frames,
+    CMD_BASE_ID, DecodedStates, JOINTS_PER_COMMAND_FRAME, JOINTS_PER_STATE_FRAME,
+    MAX_JOINTS_PER_NODE, POS_LSB, POS_RANGE, STATE_BASE_ID, SYNC_ID, VEL_LSB, WireTarget,
+    command_frames, decode_command, decode_states, state_frames,
 };
 pub use frame::{CanFrame, FrameError};
 pub use master::{CanMaster, MasterEvent, NodeLayout};

@@ -83,14 +83,14 @@ impl ActuatorPlant {
         }
         self.ws
             .compute(&self.model, &self.q, &self.qd, &self.qdd, self.gravity);
-        for d in 0..self.q.len() {
+        for (d, &tau_d) in tau.iter().enumerate().take(self.q.len()) {
             let diag = self.ws.diag[d];
             let load = self.ws.tau[d] - diag * self.qdd[d];
             let inertia = self.armature[d] + diag;
             let b = self.viscous[d];
             let denom = inertia + b * dt;
             let v0 = self.qd[d];
-            let v_free = (inertia * v0 + dt * (tau[d] - load)) / denom;
+            let v_free = (inertia * v0 + dt * (tau_d - load)) / denom;
             let stop = self.coulomb[d] * dt / denom;
             let mut v = if v_free.abs() <= stop {
                 0.0

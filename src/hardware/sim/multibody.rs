@@ -135,14 +135,14 @@ impl MultibodyPlant {
                 b.reset_torques(false);
             }
         }
-        for d in 0..self.handles.len() {
+        for (d, &tau_d) in tau.iter().enumerate().take(self.handles.len()) {
             let Some(child) = bodies.get(self.child[d]) else {
                 continue;
             };
             // The child's frame is the joint frame rotated about the axis: the axis is fixed in it.
             let r = child.rotation();
             let axis_w = *r * to_vector(&self.axis[d]);
-            let torque = axis_w * tau[d] as f32;
+            let torque = axis_w * tau_d as f32;
             if let Some(b) = bodies.get_mut(self.child[d]) {
                 b.add_torque(torque, true);
             }
