@@ -40,7 +40,7 @@
     <parent link="neck_yaw_link"/><child link="neck_pitch_link"/>
     <origin xyz="0 0 0.04" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.6" upper="0.8" effort="6" velocity="4.0000"/>
+    <limit lower="-0.6" upper="1.0" effort="6" velocity="4.0000"/>
   </joint>
   <link name="neck_pitch_link">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.3000"/><inertia ixx="7.5e-05" ixy="0" ixz="0" iyy="7.5e-05" iyz="0" izz="7.5e-05"/></inertial>

@@ -125,6 +125,10 @@ pub struct Config {
     pub faults: FaultConfig,
     pub run: RunConfig,
     pub realtime: RealtimeConfig,
+    /// iOA's behaviour selection: degrees of consideration, partial evaluations, procedures.
+    pub reasoning: crate::reasoning::DocMotConfig,
+    /// iOA's gaze state machine and head control.
+    pub attention: crate::reasoning::AttentionConfig,
 }
 
 /// Why a configuration was refused.
@@ -151,6 +155,13 @@ pub enum ConfigError {
     Schema {
         source_name: String,
         key: String,
+        message: String,
+    },
+    /// A section is inconsistent.
+    #[error("{source_name}: [{section}] {message}")]
+    Invalid {
+        source_name: String,
+        section: String,
         message: String,
     },
     /// A value is out of its range.
@@ -323,6 +334,16 @@ impl ConfigLoader {
                 value,
                 allowed,
             })?;
+        for (section, check) in [
+            ("reasoning", config.reasoning.validate()),
+            ("attention", config.attention.validate()),
+        ] {
+            check.map_err(|message| ConfigError::Invalid {
+                source_name: self.source_of(section),
+                section: section.to_owned(),
+                message,
+            })?;
+        }
         Ok(config)
     }
 }

@@ -12,6 +12,7 @@ pub mod hardware;
 pub mod model;
 pub mod paths;
 pub mod persist;
+pub mod reasoning;
 pub mod robot;
 pub mod run;
 pub mod task;

@@ -1,5 +1,7 @@
 //! The `robotd` command line.
 
+mod cli;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -11,10 +13,7 @@ use robotd::robot::{Fidelity, available_robots, load_robot};
 use robotd::run::{RunOptions, RunReport, run_task};
 use robotd::task::{available_tasks, load_task};
 
-/// Exit code for bad input (a wrong flag, file, name or value).
-const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code for a task that ran but was not done.
-const EXIT_TASK_FAILED: u8 = 1;
+use cli::{EXIT_BAD_INPUT, EXIT_TASK_FAILED, Failure, bad_input};
 
 #[derive(Parser)]
 #[command(
@@ -40,6 +39,9 @@ struct Cli {
     /// Directory holding robots/ and tasks/ (default: see above).
     #[arg(long, global = true, value_name = "DIR")]
     data: Option<PathBuf>,
+    /// Directory of learned state (link strengths, ...); default $ROBOTD_STATE or ./state.
+    #[arg(long, global = true, value_name = "DIR")]
+    state: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -104,6 +106,82 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Lambda fuzzy measure and fuzzy integrals of given densities and values: the tool to tune
+    /// degrees of consideration (iOA eq. 4).
+    #[command(
+        name = "doc-mot",
+        after_help = "Example:\n  robotd doc-mot --densities 0.35,0.3,0.2,0.25 --values 1,0.8,0,0.2"
+    )]
+    DocMot {
+        /// Singleton densities g1,...,gn, each in [0, 1].
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            required = true
+        )]
+        densities: Vec<f64>,
+        /// Partial evaluations h1,...,hn, one per density.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            required = true
+        )]
+        values: Vec<f64>,
+        /// Print JSON (keys lambda, nested, choquet, sugeno).
+        #[arg(long)]
+        json: bool,
+    },
+    /// iOA's behaviour selection.
+    Behaviors {
+        #[command(subcommand)]
+        command: BehaviorsCommand,
+    },
+    /// Teach the behaviour selector: each line `s1,s2,s3,s4,behaviour` (from --file or stdin)
+    /// is a recommendation that updates the link strengths (iOA eq. 5); they persist in the
+    /// state directory.
+    Teach {
+        /// Recommendations file ("-" or absent: stdin). `#` starts a comment.
+        #[arg(long, value_name = "FILE")]
+        file: Option<PathBuf>,
+        /// A TOML file with config overrides.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Override one config key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum BehaviorsCommand {
+    /// Every behaviour's evaluation E(b) in a situation (Table 1's s1..s4), and the winner.
+    Explain {
+        /// s1,s2,s3,s4: distances in m (body, hand, object to its target), orientation difference in degrees.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            required = true
+        )]
+        situation: Vec<f64>,
+        /// Only the behaviours that serve this procedure (grasp, move, tilt, put-down, push-down, pour).
+        #[arg(long)]
+        procedure: Option<String>,
+        /// A TOML file with config overrides.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Override one config key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -128,23 +206,18 @@ fn init_logging(format: LogFormat, level: &str) {
     }
 }
 
-/// A failure with its exit code; printed as `error: <what>: <why>`.
-struct Failure {
-    code: u8,
-    message: String,
-}
-
-fn bad_input(e: impl std::fmt::Display) -> Failure {
-    Failure {
-        code: EXIT_BAD_INPUT,
-        message: e.to_string(),
-    }
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.log_format, &cli.log_level);
     let data = cli.data.clone().map_or_else(DataRoot::locate, DataRoot::at);
+    let state = cli
+        .state
+        .clone()
+        .or_else(|| std::env::var_os("ROBOTD_STATE").map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("state"));
+    let load_config = |file: Option<&std::path::Path>, sets: &[String]| {
+        Config::load(file, sets).map_err(|e| bad_input(format!("configuration: {e}")))
+    };
     let result = match cli.command {
         Command::Run {
             robot,
@@ -174,6 +247,30 @@ fn main() -> ExitCode {
         ),
         Command::Robots { json } => cmd_robots(&data, json),
         Command::Tasks { json } => cmd_tasks(&data, json),
+        Command::DocMot {
+            densities,
+            values,
+            json,
+        } => cli::reasoning::doc_mot(&densities, &values, json),
+        Command::Behaviors {
+            command:
+                BehaviorsCommand::Explain {
+                    situation,
+                    procedure,
+                    config,
+                    sets,
+                    json,
+                },
+        } => load_config(config.as_deref(), &sets).and_then(|c| {
+            cli::reasoning::explain(&c, &state, &situation, procedure.as_deref(), json)
+        }),
+        Command::Teach {
+            file,
+            config,
+            sets,
+            json,
+        } => load_config(config.as_deref(), &sets)
+            .and_then(|c| cli::reasoning::teach(&c, &state, file.as_deref(), json)),
     };
     match result {
         Ok(code) => ExitCode::from(code),

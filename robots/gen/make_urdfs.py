@@ -163,7 +163,7 @@ def mybot():
     u.joint("neck_yaw", "torso", "neck_yaw_link", (0, 0, 0.37), (0, 0, 1), -1.4, 1.4, 6, 4.0,
             comment="head: neck 3, eyes 3, eyelids 4, eyebrows 2, jaw 1, lips 4 = 17 DOF")
     u.link("neck_yaw_link", 0.30, ("cylinder", 0.030, 0.040), at=(0, 0, 0.02))
-    u.joint("neck_pitch", "neck_yaw_link", "neck_pitch_link", (0, 0, 0.04), (0, 1, 0), -0.6, 0.8, 6, 4.0)
+    u.joint("neck_pitch", "neck_yaw_link", "neck_pitch_link", (0, 0, 0.04), (0, 1, 0), -0.6, 1.0, 6, 4.0)
     u.link("neck_pitch_link", 0.30, ("sphere", 0.025))
     u.joint("neck_roll", "neck_pitch_link", "head", (0, 0, 0), (1, 0, 0), -0.4, 0.4, 6, 4.0)
     u.link("head", 2.0, ("sphere", 0.110), at=(0.0, 0, 0.11))

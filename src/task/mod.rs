@@ -34,7 +34,7 @@ pub enum Part {
 
 impl Part {
     /// The parts this build of robotd has.
-    pub const BUILT: &'static [Part] = &[Part::Hardware];
+    pub const BUILT: &'static [Part] = &[Part::Hardware, Part::Reasoning];
 
     /// Whether this build has the part.
     pub fn is_built(self) -> bool {

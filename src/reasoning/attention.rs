@@ -1,0 +1,352 @@
+//! The attention module (iOA section 2.3.4, Fig. 5): a state machine that decides where the
+//! robot looks, and the head control that turns the decision into neck joint targets.
+//!
+//! States and transitions (Fig. 5's labels in quotes):
+//!
+//! | from | event | to |
+//! |---|---|---|
+//! | Front | look around selected | LookAround |
+//! | LookAround | "the object is found" and "a task is recognized" | GazeOM (or the gaze state it left) |
+//! | LookAround | "the object is found", "a task is not recognized" | LookAround |
+//! | LookAround | objects not found for `search_timeout_s` ("searching is failed") | SearchFailed |
+//! | GazeOM | "grasping OM" (hands moved to grasp) | GazeOA |
+//! | GazeOA | "manipulation is finished" | GazeOM |
+//! | GazeOM, GazeOA | "the object is not found" (objects vanish) | LookAround |
+//! | GazeOM, GazeOA, LookAround | "a task is finished" | Front |
+//! | SearchFailed | a new task | Front |
+//!
+//! OM is the moving object, OA the aimed object.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::model::{DofId, LinkId, RobotModel};
+
+/// Where the robot looks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GazeState {
+    /// Straight ahead at the table.
+    Front,
+    /// Sweeping the head to find objects.
+    LookAround,
+    /// At the moving object.
+    GazeOm,
+    /// At the aimed object.
+    GazeOa,
+    /// Gave up: objects stayed lost too long.
+    SearchFailed,
+}
+
+/// What the rest of the brain tells the attention module.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GazeEvent {
+    /// The behaviour selector chose "look around".
+    LookAroundSelected,
+    /// Perception sees the task's objects; `task_recognized` if memory recalled a task.
+    ObjectsFound { task_recognized: bool },
+    /// Perception lost the objects.
+    ObjectsLost,
+    /// The hands reached OM and grasp it.
+    GraspingOm,
+    /// The manipulation over OA finished.
+    ManipulationFinished,
+    /// The task is done.
+    TaskFinished,
+    /// A new task starts.
+    NewTask,
+    /// Time passes (s).
+    Elapsed(f64),
+}
+
+/// `[attention]` settings.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttentionConfig {
+    /// Searching stops after the objects stay lost this long (s).
+    pub search_timeout_s: f64,
+    /// Neck pitch when looking at the front (rad, positive down).
+    pub front_pitch: f64,
+    /// Half-width of the look-around sweep of the neck yaw (rad).
+    pub sweep_yaw: f64,
+    /// Period of the sweep (s).
+    pub sweep_period_s: f64,
+}
+
+impl AttentionConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.search_timeout_s.is_finite() && self.search_timeout_s > 0.0) {
+            return Err(format!(
+                "search_timeout_s = {}: must be > 0",
+                self.search_timeout_s
+            ));
+        }
+        if !(self.sweep_period_s.is_finite() && self.sweep_period_s > 0.0) {
+            return Err(format!(
+                "sweep_period_s = {}: must be > 0",
+                self.sweep_period_s
+            ));
+        }
+        if !(self.front_pitch.is_finite() && self.sweep_yaw.is_finite() && self.sweep_yaw >= 0.0) {
+            return Err("front_pitch and sweep_yaw must be finite, sweep_yaw >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// The gaze state machine.
+#[derive(Debug, Clone)]
+pub struct Attention {
+    state: GazeState,
+    resume: GazeState,
+    lost_for: f64,
+    searching_for: f64,
+    timeout: f64,
+}
+
+impl Attention {
+    /// Starts at the front.
+    pub fn new(config: &AttentionConfig) -> Self {
+        Self {
+            state: GazeState::Front,
+            resume: GazeState::GazeOm,
+            lost_for: 0.0,
+            searching_for: 0.0,
+            timeout: config.search_timeout_s,
+        }
+    }
+
+    /// The current state.
+    pub fn state(&self) -> GazeState {
+        self.state
+    }
+
+    /// How long the current look-around has lasted (s); drives the sweep.
+    pub fn searching_for(&self) -> f64 {
+        self.searching_for
+    }
+
+    /// Applies an event; returns the new state.
+    pub fn handle(&mut self, event: GazeEvent) -> GazeState {
+        use GazeEvent as E;
+        use GazeState as S;
+        let next = match (self.state, event) {
+            (S::SearchFailed, E::NewTask) => S::Front,
+            (S::SearchFailed, _) => S::SearchFailed,
+            (_, E::TaskFinished) | (_, E::NewTask) => S::Front,
+            (S::Front, E::LookAroundSelected) => S::LookAround,
+            (
+                S::LookAround,
+                E::ObjectsFound {
+                    task_recognized: true,
+                },
+            ) => self.resume,
+            (
+                S::LookAround,
+                E::ObjectsFound {
+                    task_recognized: false,
+                },
+            ) => S::LookAround,
+            (S::LookAround, E::Elapsed(dt)) => {
+                self.lost_for += dt;
+                if self.lost_for >= self.timeout {
+                    S::SearchFailed
+                } else {
+                    S::LookAround
+                }
+            }
+            (s @ (S::GazeOm | S::GazeOa), E::ObjectsLost | E::LookAroundSelected) => {
+                self.resume = s;
+                S::LookAround
+            }
+            (
+                S::Front,
+                E::ObjectsFound {
+                    task_recognized: true,
+                },
+            ) => S::GazeOm,
+            (S::GazeOm, E::GraspingOm) => S::GazeOa,
+            (S::GazeOa, E::ManipulationFinished) => S::GazeOm,
+            (s, _) => s,
+        };
+        if next == S::LookAround {
+            if let E::Elapsed(dt) = event {
+                self.searching_for += dt;
+            }
+        }
+        if next != self.state {
+            if next == S::LookAround {
+                self.lost_for = 0.0;
+                self.searching_for = 0.0;
+            }
+            if next == S::Front {
+                self.resume = S::GazeOm;
+            }
+        }
+        self.state = next;
+        next
+    }
+}
+
+/// Turns a gaze decision into neck yaw and pitch targets.
+#[derive(Debug, Clone)]
+pub struct HeadControl {
+    yaw: DofId,
+    pitch: DofId,
+    camera: LinkId,
+    config: AttentionConfig,
+}
+
+impl HeadControl {
+    /// Head control for a robot whose neck has DOFs `yaw` (about z) and `pitch` (about y,
+    /// positive looking down) carrying the camera link `camera`.
+    pub fn new(yaw: DofId, pitch: DofId, camera: LinkId, config: AttentionConfig) -> Self {
+        Self {
+            yaw,
+            pitch,
+            camera,
+            config,
+        }
+    }
+
+    /// The neck (yaw, pitch) that points the camera's optical axis at `target` (world frame),
+    /// given the robot's base pose and the other joints at `q`. Solved by fixed-point iteration
+    /// on the camera's forward kinematics (the camera sits off the neck axes).
+    pub fn aim(
+        &self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        q: &[f64],
+        target: &Point3<f64>,
+    ) -> (f64, f64) {
+        let mut q = q.to_vec();
+        let (ly, lp) = (
+            model.dof_joint(self.yaw).limit,
+            model.dof_joint(self.pitch).limit,
+        );
+        for _ in 0..6 {
+            let cam = base * model.link_pose(&q, self.camera);
+            let to = cam.inverse() * target;
+            // Camera frame: z forward, x right, y down. Error angles about the head's yaw and
+            // pitch axes.
+            let d = to.coords;
+            if d.z <= 1e-6 && d.norm() < 1e-9 {
+                break;
+            }
+            let yaw_err = (-d.x).atan2(d.z);
+            let pitch_err = d.y.atan2(Vector3::new(d.x, 0.0, d.z).norm());
+            q[self.yaw] = ly.clamp(q[self.yaw] + yaw_err);
+            q[self.pitch] = lp.clamp(q[self.pitch] + pitch_err);
+        }
+        (q[self.yaw], q[self.pitch])
+    }
+
+    /// Neck (yaw, pitch) targets for `state`: the front, the look-around sweep, OM, OA.
+    #[allow(clippy::too_many_arguments)]
+    pub fn targets(
+        &self,
+        attention: &Attention,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        q: &[f64],
+        om: Option<&Point3<f64>>,
+        oa: Option<&Point3<f64>>,
+    ) -> (f64, f64) {
+        let front = (0.0, self.config.front_pitch);
+        match attention.state() {
+            GazeState::Front | GazeState::SearchFailed => front,
+            GazeState::LookAround => {
+                let phase =
+                    std::f64::consts::TAU * attention.searching_for() / self.config.sweep_period_s;
+                (self.config.sweep_yaw * phase.sin(), self.config.front_pitch)
+            }
+            GazeState::GazeOm => om.map_or(front, |p| self.aim(model, base, q, p)),
+            GazeState::GazeOa => oa.map_or(front, |p| self.aim(model, base, q, p)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config() -> AttentionConfig {
+        AttentionConfig {
+            search_timeout_s: 3.0,
+            front_pitch: 0.35,
+            sweep_yaw: 0.8,
+            sweep_period_s: 4.0,
+        }
+    }
+
+    #[test]
+    fn every_transition_of_fig_5() {
+        use GazeEvent as E;
+        use GazeState as S;
+        let mut a = Attention::new(&config());
+        assert_eq!(a.state(), S::Front);
+        assert_eq!(a.handle(E::LookAroundSelected), S::LookAround);
+        assert_eq!(
+            a.handle(E::ObjectsFound {
+                task_recognized: false
+            }),
+            S::LookAround,
+            "task not recognized"
+        );
+        assert_eq!(
+            a.handle(E::ObjectsFound {
+                task_recognized: true
+            }),
+            S::GazeOm,
+            "task recognized"
+        );
+        assert_eq!(a.handle(E::GraspingOm), S::GazeOa, "grasping OM");
+        assert_eq!(a.handle(E::ObjectsLost), S::LookAround, "object not found");
+        assert_eq!(
+            a.handle(E::ObjectsFound {
+                task_recognized: true
+            }),
+            S::GazeOa,
+            "gaze control resumes"
+        );
+        assert_eq!(
+            a.handle(E::ManipulationFinished),
+            S::GazeOm,
+            "manipulation finished"
+        );
+        assert_eq!(a.handle(E::TaskFinished), S::Front, "task finished");
+        // Search fails after the timeout, and only a new task leaves that state.
+        a.handle(E::LookAroundSelected);
+        assert_eq!(a.handle(E::Elapsed(2.0)), S::LookAround);
+        assert_eq!(
+            a.handle(E::Elapsed(1.5)),
+            S::SearchFailed,
+            "searching is failed"
+        );
+        assert_eq!(
+            a.handle(E::ObjectsFound {
+                task_recognized: true
+            }),
+            S::SearchFailed
+        );
+        assert_eq!(a.handle(E::NewTask), S::Front);
+        // The front goes straight to gaze control when a task is recognized.
+        assert_eq!(
+            a.handle(E::ObjectsFound {
+                task_recognized: true
+            }),
+            S::GazeOm
+        );
+        assert_eq!(
+            a.handle(E::LookAroundSelected),
+            S::LookAround,
+            "look around selected"
+        );
+        assert_eq!(
+            a.handle(E::Elapsed(2.9)),
+            S::LookAround,
+            "timer restarted on entry"
+        );
+    }
+}
