@@ -129,6 +129,16 @@ pub struct Config {
     pub reasoning: crate::reasoning::DocMotConfig,
     /// iOA's gaze state machine and head control.
     pub attention: crate::reasoning::AttentionConfig,
+    /// iOA's procedural memory.
+    pub memory: MemoryConfig,
+}
+
+/// `[memory]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MemoryConfig {
+    /// The F1 -> F2 -> F3 fusion ARTs.
+    pub procedural: crate::memory::ProceduralConfig,
 }
 
 /// Why a configuration was refused.
@@ -337,6 +347,12 @@ impl ConfigLoader {
         for (section, check) in [
             ("reasoning", config.reasoning.validate()),
             ("attention", config.attention.validate()),
+            (
+                "memory.procedural",
+                crate::memory::ProceduralMemory::new(&config.memory.procedural)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string()),
+            ),
         ] {
             check.map_err(|message| ConfigError::Invalid {
                 source_name: self.source_of(section),

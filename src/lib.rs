@@ -9,6 +9,7 @@
 pub mod clock;
 pub mod config;
 pub mod hardware;
+pub mod memory;
 pub mod model;
 pub mod paths;
 pub mod persist;

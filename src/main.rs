@@ -133,6 +133,32 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Learn tasks from their demonstrations into the procedural memory (persisted in the state
+    /// directory).
+    Learn {
+        /// The task to learn (default: every task that has a demonstration).
+        #[arg(long)]
+        task: Option<String>,
+        /// A TOML file with config overrides.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Override one config key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The procedural memory.
+    Memory {
+        #[command(subcommand)]
+        command: MemoryCommand,
+    },
+    /// Adaptive resonance tools.
+    Art {
+        #[command(subcommand)]
+        command: ArtCommand,
+    },
     /// iOA's behaviour selection.
     Behaviors {
         #[command(subcommand)]
@@ -155,6 +181,85 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(Subcommand)]
+enum MemoryCommand {
+    /// Print the procedural memory: F2 procedures with their weights, F3 tasks with their order.
+    Show {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Perceive a task's scene and recall the most adequate task and its procedures.
+    Recall {
+        /// The task whose scene is perceived.
+        #[arg(long)]
+        task: String,
+        /// Seed of the objects' placement.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum ArtCommand {
+    /// Cluster the rows of a CSV (values in [0, 1]) with a (fusion) ART: stdout gets each row's
+    /// 0-based category in order of creation, stderr a summary.
+    #[command(
+        after_help = "Example:\n  robotd art cluster --input data.csv --channels 2,3 --rho 0.8 --alpha 0.01 --beta 1"
+    )]
+    Cluster {
+        /// The CSV file (a first row that is not numbers is taken as a header).
+        #[arg(long, value_name = "F.csv")]
+        input: PathBuf,
+        /// Channel sizes, adding up to the row width (default: one channel).
+        #[arg(long, value_delimiter = ',')]
+        channels: Option<Vec<usize>>,
+        /// Contribution of each channel (sum 1; default equal).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        gamma: Option<Vec<f64>>,
+        /// Vigilance: one value, or one per channel.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            required = true
+        )]
+        rho: Vec<f64>,
+        /// Choice parameter alpha.
+        #[arg(long, allow_negative_numbers = true)]
+        alpha: f64,
+        /// Learning rate beta.
+        #[arg(long, allow_negative_numbers = true)]
+        beta: f64,
+        /// Norm: l1 (fuzzy ART) or paper (iOA).
+        #[arg(long, value_enum, default_value_t = NormArg::L1)]
+        norm: NormArg,
+        /// Complement coding.
+        #[arg(long, value_enum, default_value_t = OnOff::On)]
+        complement: OnOff,
+        /// Min-max normalise every column into [0, 1] first.
+        #[arg(long)]
+        normalize: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum NormArg {
+    /// Standard fuzzy ART (L1).
+    L1,
+    /// iOA's: Euclidean norm of the element-wise minimum.
+    Paper,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OnOff {
+    On,
+    Off,
 }
 
 #[derive(Subcommand)]
@@ -263,6 +368,47 @@ fn main() -> ExitCode {
                 },
         } => load_config(config.as_deref(), &sets).and_then(|c| {
             cli::reasoning::explain(&c, &state, &situation, procedure.as_deref(), json)
+        }),
+        Command::Learn {
+            task,
+            config,
+            sets,
+            json,
+        } => load_config(config.as_deref(), &sets)
+            .and_then(|c| cli::memory::learn(&c, &data, &state, task.as_deref(), json)),
+        Command::Memory {
+            command: MemoryCommand::Show { json },
+        } => load_config(None, &[]).and_then(|c| cli::memory::show(&c, &state, json)),
+        Command::Memory {
+            command: MemoryCommand::Recall { task, seed, json },
+        } => load_config(None, &[])
+            .and_then(|c| cli::memory::recall(&c, &data, &state, &task, seed, json)),
+        Command::Art {
+            command:
+                ArtCommand::Cluster {
+                    input,
+                    channels,
+                    gamma,
+                    rho,
+                    alpha,
+                    beta,
+                    norm,
+                    complement,
+                    normalize,
+                },
+        } => cli::memory::cluster(&cli::memory::ClusterArgs {
+            input: &input,
+            channels,
+            gamma,
+            rho,
+            alpha,
+            beta,
+            norm: match norm {
+                NormArg::L1 => robotd::memory::Norm::L1,
+                NormArg::Paper => robotd::memory::Norm::Paper,
+            },
+            complement: matches!(complement, OnOff::On),
+            normalize,
         }),
         Command::Teach {
             file,

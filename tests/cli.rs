@@ -82,7 +82,7 @@ fn a_task_needing_unbuilt_parts_is_not_reported_done() {
         .iter()
         .map(|m| m.as_str().unwrap())
         .collect();
-    assert_eq!(missing, ["perception", "memory", "motion"]);
+    assert_eq!(missing, ["perception", "motion"]);
     assert!(out.contains("does not have yet"));
 }
 
@@ -97,7 +97,7 @@ fn unknown_robot_and_task_list_the_available_ones() {
     let (code, _, err) = run(&["run", "--robot", "tx40", "--task", "dance"]);
     assert_eq!(code, 2);
     assert!(
-        err.contains("unknown task 'dance'; available tasks: hold, pour, tx40-sweep, wave"),
+        err.contains("unknown task 'dance'; available tasks: bread-on-dish, hold, pour, toast, toy-in-box, toy-on-dish, tx40-sweep, water-flowers, wave"),
         "{err}"
     );
     let (code, _, err) = run(&["run", "--robot", "tx40", "--task", "wave"]);

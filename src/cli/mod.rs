@@ -1,5 +1,6 @@
 //! The command line's subcommands beyond `run` (which lives in main.rs).
 
+pub mod memory;
 pub mod reasoning;
 
 /// A failure with its exit code; printed as `error: <what>: <why>`.

@@ -34,7 +34,7 @@ pub enum Part {
 
 impl Part {
     /// The parts this build of robotd has.
-    pub const BUILT: &'static [Part] = &[Part::Hardware, Part::Reasoning];
+    pub const BUILT: &'static [Part] = &[Part::Hardware, Part::Memory, Part::Reasoning];
 
     /// Whether this build has the part.
     pub fn is_built(self) -> bool {
@@ -101,6 +101,8 @@ struct TaskFile {
     scene: Scene,
     #[serde(default)]
     script: Option<Script>,
+    #[serde(default)]
+    demonstration: Option<String>,
     success: Vec<Criterion>,
 }
 
@@ -123,6 +125,9 @@ pub struct TaskSpec {
     pub script: Option<Script>,
     /// How success is judged.
     pub success: Vec<Criterion>,
+    /// A demonstration of the task for the procedural memory (a CSV file, resolved against the
+    /// task file's directory).
+    pub demonstration: Option<PathBuf>,
     /// Where it was loaded from.
     pub path: PathBuf,
 }
@@ -248,6 +253,9 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         scene: file.scene,
         script: file.script,
         success: file.success,
+        demonstration: file
+            .demonstration
+            .map(|d| path.parent().unwrap_or(Path::new(".")).join(d)),
         path: path.to_owned(),
     })
 }

@@ -1,0 +1,360 @@
+//! Procedural memory (iOA section 2.2, Figs. 2, 3 and 7): a fusion ART from the five-channel
+//! input field F1 to procedure nodes F2, and an ART from the activation set of F2 to task nodes
+//! F3. Learning a demonstration commits or refines the F2 procedures its situations resonate
+//! with, in order; the set of them is the F3 input, and the task node keeps their order. Recall
+//! goes the other way: the procedures the perceived objects support form the cue for F3, and the
+//! chosen task yields its ordered procedures.
+
+use serde::{Deserialize, Serialize};
+
+use super::art::{ArtError, ChannelParams, FusionArt, Norm};
+
+/// F1^1: moving objects.
+pub const MOVING: [&str; 4] = ["bread", "toy", "bottle", "watering pot"];
+/// F1^2: aimed objects.
+pub const AIMED: [&str; 5] = ["toaster", "dish", "box", "bowl", "flowerpot"];
+/// F1^5: actions.
+pub const ACTIONS: [&str; 6] = ["grasp", "move", "tilt", "put down", "push down", "pour"];
+/// Relative positions are normalised by 10 m (F1^3) ...
+pub const POSITION_SCALE_M: f64 = 10.0;
+
+/// The memory's object category for a perceived class: a coloured bottle is a bottle.
+pub fn memory_object(class: &str) -> &str {
+    if class.ends_with("bottle") {
+        "bottle"
+    } else {
+        class
+    }
+}
+
+/// One perceived situation of a demonstration: the F1 input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Situation {
+    /// The moving object (one of [`MOVING`]).
+    pub moving: String,
+    /// The aimed object (one of [`AIMED`]).
+    pub aimed: String,
+    /// Position of the moving object relative to the aimed one, x y z (m).
+    pub relative: [f64; 3],
+    /// Inclination of the moving object, roll pitch yaw (rad).
+    pub inclination: [f64; 3],
+    /// The action performed (one of [`ACTIONS`]).
+    pub action: String,
+}
+
+fn one_hot(names: &[&str], name: &str, what: &str) -> Result<Vec<f64>, String> {
+    let i = names
+        .iter()
+        .position(|n| *n == name)
+        .ok_or_else(|| format!("unknown {what} '{name}'; known: {}", names.join(", ")))?;
+    let mut v = vec![0.0; names.len()];
+    v[i] = 1.0;
+    Ok(v)
+}
+
+impl Situation {
+    /// The five F1 channels. Positions are mapped to [0, 1] as 0.5 + d / (2 * 10 m) and angles
+    /// as 0.5 + a / (2 pi): the paper normalises by 10 m and by pi, which gives [-1, 1]; the
+    /// shift by a half puts that into fuzzy ART's [0, 1].
+    pub fn encode(&self) -> Result<Vec<Vec<f64>>, String> {
+        let unit = |v: f64| (0.5 + v).clamp(0.0, 1.0);
+        for v in self.relative.iter().chain(&self.inclination) {
+            if !v.is_finite() {
+                return Err("relative position and inclination must be finite".into());
+            }
+        }
+        Ok(vec![
+            one_hot(&MOVING, &self.moving, "moving object")?,
+            one_hot(&AIMED, &self.aimed, "aimed object")?,
+            self.relative
+                .iter()
+                .map(|d| unit(d / (2.0 * POSITION_SCALE_M)))
+                .collect(),
+            self.inclination
+                .iter()
+                .map(|a| unit(a / (2.0 * std::f64::consts::PI)))
+                .collect(),
+            one_hot(&ACTIONS, &self.action, "action")?,
+        ])
+    }
+}
+
+/// `[memory.procedural]`: the two ARTs' parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralConfig {
+    /// Norm of the F1 -> F2 ART.
+    pub norm: Norm,
+    /// Complement coding of every F1 channel.
+    pub complement: bool,
+    /// alpha, gamma, rho, beta per F1 channel (moving, aimed, relative, inclination, action).
+    pub alpha: [f64; 5],
+    pub gamma: [f64; 5],
+    pub rho: [f64; 5],
+    pub beta: [f64; 5],
+    /// The F2 -> F3 ART: alpha, rho, beta of its one channel, and its norm.
+    pub task_norm: Norm,
+    pub task_alpha: f64,
+    pub task_rho: f64,
+    pub task_beta: f64,
+    /// The most procedures F2 may hold (the length of the F3 input).
+    pub max_procedures: usize,
+}
+
+/// A task node of F3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskNode {
+    /// Names of the demonstrations learned into it.
+    pub names: Vec<String>,
+    /// Its procedures (F2 nodes), in the order last demonstrated.
+    pub sequence: Vec<usize>,
+}
+
+/// A procedure decoded from its F2 weights.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProcedureView {
+    /// F2 node.
+    pub node: usize,
+    /// Strongest moving object.
+    pub moving: &'static str,
+    /// Strongest aimed object.
+    pub aimed: &'static str,
+    /// Strongest action.
+    pub action: &'static str,
+}
+
+/// What learning a demonstration did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LearnReport {
+    /// The F3 task node.
+    pub task_node: usize,
+    /// Whether that node is new.
+    pub new_task: bool,
+    /// The procedures, in order.
+    pub sequence: Vec<usize>,
+    /// F2 nodes committed by this demonstration.
+    pub new_procedures: usize,
+    /// Situations presented.
+    pub situations: usize,
+}
+
+/// A recalled task.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Recall {
+    /// The F3 node.
+    pub task_node: usize,
+    /// The task's name (its first demonstration's).
+    pub task: String,
+    /// F3 choice value.
+    pub choice: f64,
+    /// The ordered procedures.
+    pub procedures: Vec<ProcedureView>,
+}
+
+/// Why the procedural memory refused something.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProceduralError {
+    /// A situation that cannot be encoded.
+    #[error("situation {index}: {message}")]
+    Situation { index: usize, message: String },
+    /// An empty demonstration.
+    #[error("the demonstration has no situations")]
+    Empty,
+    /// F2 is full.
+    #[error("F2 holds {0} procedures, the configured maximum (memory.procedural.max_procedures)")]
+    Full(usize),
+    /// An ART error.
+    #[error(transparent)]
+    Art(#[from] ArtError),
+}
+
+/// The procedural memory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProceduralMemory {
+    f2: FusionArt,
+    f3: FusionArt,
+    tasks: Vec<TaskNode>,
+    max_procedures: usize,
+    /// Each F2 node decoded (moving, aimed, action indices); derived from the weights, kept
+    /// in step with them so that recall does not decode every node each time.
+    #[serde(skip)]
+    views: Vec<[usize; 3]>,
+}
+
+fn argmax(v: &[f64]) -> usize {
+    v.iter()
+        .enumerate()
+        .fold(
+            (0, f64::MIN),
+            |acc, (i, &x)| if x > acc.1 { (i, x) } else { acc },
+        )
+        .0
+}
+
+impl ProceduralMemory {
+    /// An empty memory.
+    pub fn new(c: &ProceduralConfig) -> Result<Self, ArtError> {
+        let sizes = [MOVING.len(), AIMED.len(), 3, 3, ACTIONS.len()];
+        let channels = (0..5)
+            .map(|k| ChannelParams {
+                size: sizes[k],
+                complement: c.complement,
+                alpha: c.alpha[k],
+                gamma: c.gamma[k],
+                rho: c.rho[k],
+                beta: c.beta[k],
+            })
+            .collect();
+        let f3 = FusionArt::new(
+            vec![ChannelParams {
+                size: c.max_procedures.max(1),
+                complement: false,
+                alpha: c.task_alpha,
+                gamma: 1.0,
+                rho: c.task_rho,
+                beta: c.task_beta,
+            }],
+            c.task_norm,
+        )?;
+        Ok(Self {
+            f2: FusionArt::new(channels, c.norm)?,
+            f3,
+            tasks: Vec::new(),
+            max_procedures: c.max_procedures.max(1),
+            views: Vec::new(),
+        })
+    }
+
+    /// Checks a loaded memory and rebuilds caches.
+    pub fn check(&mut self) -> Result<(), ArtError> {
+        self.f2.check()?;
+        self.f3.check()?;
+        self.views = (0..self.f2.len()).map(|j| self.decode(j)).collect();
+        Ok(())
+    }
+
+    fn decode(&self, j: usize) -> [usize; 3] {
+        let w = self.f2.node(j);
+        // The first half of a complement-coded channel is the (min-learned) input itself.
+        [
+            argmax(&w[0][..MOVING.len()]),
+            argmax(&w[1][..AIMED.len()]),
+            argmax(&w[4][..ACTIONS.len()]),
+        ]
+    }
+
+    /// The F1 -> F2 ART.
+    pub fn f2(&self) -> &FusionArt {
+        &self.f2
+    }
+
+    /// The task nodes.
+    pub fn tasks(&self) -> &[TaskNode] {
+        &self.tasks
+    }
+
+    /// Decodes F2 node `j`.
+    pub fn procedure(&self, j: usize) -> ProcedureView {
+        let [m, a, act] = self.views[j];
+        ProcedureView {
+            node: j,
+            moving: MOVING[m],
+            aimed: AIMED[a],
+            action: ACTIONS[act],
+        }
+    }
+
+    /// Learns one demonstration named `name`.
+    pub fn learn(
+        &mut self,
+        name: &str,
+        demo: &[Situation],
+    ) -> Result<LearnReport, ProceduralError> {
+        if demo.is_empty() {
+            return Err(ProceduralError::Empty);
+        }
+        let inputs: Vec<Vec<Vec<f64>>> = demo
+            .iter()
+            .enumerate()
+            .map(|(index, s)| {
+                s.encode()
+                    .map_err(|message| ProceduralError::Situation { index, message })
+            })
+            .collect::<Result<_, _>>()?;
+        let before = self.f2.len();
+        let mut sequence: Vec<usize> = Vec::new();
+        for x in &inputs {
+            if self.f2.len() >= self.max_procedures {
+                // Learning may still refine an existing node, but not commit another.
+                let probe = self.f2.recall(x, &[true; 5])?;
+                if probe.is_none() {
+                    return Err(ProceduralError::Full(self.max_procedures));
+                }
+            }
+            let r = self.f2.learn(x)?;
+            let view = self.decode(r.node);
+            if r.committed {
+                self.views.push(view);
+            } else {
+                self.views[r.node] = view;
+            }
+            if sequence.last() != Some(&r.node) {
+                sequence.push(r.node);
+            }
+        }
+        let mut y = vec![0.0; self.max_procedures];
+        for &j in &sequence {
+            y[j] = 1.0;
+        }
+        let r = self.f3.learn(&[y])?;
+        if r.committed {
+            self.tasks.push(TaskNode {
+                names: vec![name.to_owned()],
+                sequence: sequence.clone(),
+            });
+        } else {
+            let t = &mut self.tasks[r.node];
+            if !t.names.iter().any(|n| n == name) {
+                t.names.push(name.to_owned());
+            }
+            t.sequence = sequence.clone();
+        }
+        Ok(LearnReport {
+            task_node: r.node,
+            new_task: r.committed,
+            sequence,
+            new_procedures: self.f2.len() - before,
+            situations: demo.len(),
+        })
+    }
+
+    /// Recalls the most adequate task for the perceived object classes: the F2 procedures whose
+    /// moving and aimed objects are both perceived form the F3 cue.
+    pub fn recall(&self, perceived: &[&str]) -> Option<Recall> {
+        let present: Vec<&str> = perceived.iter().map(|c| memory_object(c)).collect();
+        let moving: Vec<bool> = MOVING.iter().map(|m| present.contains(m)).collect();
+        let aimed: Vec<bool> = AIMED.iter().map(|a| present.contains(a)).collect();
+        let mut y = vec![0.0; self.max_procedures];
+        let mut any = false;
+        for (j, [m, a, _]) in self.views.iter().enumerate() {
+            if moving[*m] && aimed[*a] {
+                y[j] = 1.0;
+                any = true;
+            }
+        }
+        if !any {
+            return None;
+        }
+        let (node, choice) = self.f3.recall_activity(&[y], &[true], false)?;
+        if choice <= 0.0 {
+            return None;
+        }
+        let t = &self.tasks[node];
+        Some(Recall {
+            task_node: node,
+            task: t.names[0].clone(),
+            choice,
+            procedures: t.sequence.iter().map(|&j| self.procedure(j)).collect(),
+        })
+    }
+}

@@ -1,0 +1,62 @@
+//! The procedural memory in the state directory: `memory/procedural.json`, versioned, written
+//! atomically (a crash mid-write leaves the previous version).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::procedural::{ProceduralConfig, ProceduralMemory};
+
+const FORMAT: &str = "robotd-procedural-memory";
+const VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    format: String,
+    version: u32,
+    memory: ProceduralMemory,
+}
+
+/// The file in `state`.
+pub fn procedural_path(state: &Path) -> PathBuf {
+    state.join("memory").join("procedural.json")
+}
+
+/// Loads the procedural memory from `state`, or a new one from `config` if there is none.
+pub fn load_procedural(
+    state: &Path,
+    config: &ProceduralConfig,
+) -> Result<ProceduralMemory, String> {
+    let path = procedural_path(state);
+    if !path.exists() {
+        return ProceduralMemory::new(config).map_err(|e| format!("[memory.procedural]: {e}"));
+    }
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let f: File = serde_json::from_slice(&bytes)
+        .map_err(|e| format!("{}: not a procedural memory file: {e}", path.display()))?;
+    if f.format != FORMAT || f.version != VERSION {
+        return Err(format!(
+            "{}: format '{}' version {}, expected '{FORMAT}' version {VERSION}",
+            path.display(),
+            f.format,
+            f.version
+        ));
+    }
+    let mut m = f.memory;
+    m.check().map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(m)
+}
+
+/// Saves `memory` into `state` atomically.
+pub fn save_procedural(state: &Path, memory: &ProceduralMemory) -> Result<PathBuf, String> {
+    let path = procedural_path(state);
+    let f = File {
+        format: FORMAT.into(),
+        version: VERSION,
+        memory: memory.clone(),
+    };
+    let bytes = serde_json::to_vec(&f).expect("memories serialise");
+    crate::persist::write_atomic(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}

@@ -1,0 +1,141 @@
+//! iOA's procedural memory learned from the shipped demonstrations, CRR's episodic and
+//! semantic memory, and persistence.
+
+mod common;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use robotd::config::Config;
+use robotd::memory::demo::load_demonstration;
+use robotd::memory::store::{load_procedural, procedural_path, save_procedural};
+use robotd::memory::{ProceduralMemory, SemanticMemory, Valence};
+use robotd::task::load_task;
+
+const FIVE: [&str; 5] = [
+    "pour",
+    "toast",
+    "water-flowers",
+    "toy-in-box",
+    "bread-on-dish",
+];
+
+fn learn(memory: &mut ProceduralMemory, task: &str) -> Vec<String> {
+    let t = load_task(&common::data().tasks(), task).unwrap();
+    let demo = load_demonstration(&t.demonstration.unwrap()).unwrap();
+    memory.learn(task, &demo).unwrap();
+    // The demonstrated order of actions.
+    let mut actions: Vec<String> = Vec::new();
+    for s in &demo {
+        if actions.last() != Some(&s.action) {
+            actions.push(s.action.clone());
+        }
+    }
+    actions
+}
+
+/// The object classes of a task's scene, as perception reports them; the order is shuffled by
+/// the seed (as is the placement, which the recall does not depend on).
+fn perceived(task: &str, seed: u64) -> Vec<String> {
+    let t = load_task(&common::data().tasks(), task).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut classes: Vec<String> = t.scene.objects.iter().map(|o| o.class.clone()).collect();
+    for i in (1..classes.len()).rev() {
+        let j = rng.random_range(0..=i);
+        classes.swap(i, j);
+    }
+    classes
+}
+
+fn check_recall(memory: &ProceduralMemory, task: &str, actions: &[String]) {
+    for seed in 0..50 {
+        let p = perceived(task, seed);
+        let classes: Vec<&str> = p.iter().map(String::as_str).collect();
+        let r = memory
+            .recall(&classes)
+            .unwrap_or_else(|| panic!("{task}, seed {seed}: nothing recalled"));
+        assert_eq!(r.task, task, "seed {seed}: perceived {classes:?}");
+        let got: Vec<&str> = r.procedures.iter().map(|p| p.action).collect();
+        assert_eq!(got, actions, "{task}: procedure order");
+    }
+}
+
+#[test]
+fn five_tasks_are_recalled_with_their_procedures_and_a_sixth_does_not_disturb_them() {
+    let config = Config::builtin();
+    let mut memory = ProceduralMemory::new(&config.memory.procedural).unwrap();
+    let orders: Vec<Vec<String>> = FIVE.iter().map(|t| learn(&mut memory, t)).collect();
+    assert_eq!(
+        orders[0],
+        ["grasp", "move", "pour", "put down"],
+        "iOA Fig. 7"
+    );
+    for (t, a) in FIVE.iter().zip(&orders) {
+        check_recall(&memory, t, a);
+    }
+    let before = memory.clone();
+    let sixth = learn(&mut memory, "toy-on-dish");
+    check_recall(&memory, "toy-on-dish", &sixth);
+    for (t, a) in FIVE.iter().zip(&orders) {
+        check_recall(&memory, t, a);
+    }
+    // Stability: the old nodes' weights did not move.
+    for j in 0..before.f2().len() {
+        assert_eq!(
+            before.f2().node(j),
+            memory.f2().node(j),
+            "F2 node {j} changed"
+        );
+    }
+    assert_eq!(&memory.tasks()[..5], before.tasks());
+    // A scene with none of the learned pairs recalls nothing.
+    assert!(memory.recall(&["mustard", "bowl", "toy"]).is_none());
+}
+
+#[test]
+fn relearning_a_task_refines_rather_than_duplicates() {
+    let config = Config::builtin();
+    let mut memory = ProceduralMemory::new(&config.memory.procedural).unwrap();
+    learn(&mut memory, "pour");
+    let n = memory.f2().len();
+    learn(&mut memory, "pour");
+    assert_eq!(memory.f2().len(), n);
+    assert_eq!(memory.tasks().len(), 1);
+}
+
+#[test]
+fn persistence_round_trips_and_survives_an_interrupted_write() {
+    let config = Config::builtin();
+    let state = std::env::temp_dir().join(format!("robotd-mem-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&state);
+    let mut memory = ProceduralMemory::new(&config.memory.procedural).unwrap();
+    learn(&mut memory, "pour");
+    save_procedural(&state, &memory).unwrap();
+    let back = load_procedural(&state, &config.memory.procedural).unwrap();
+    assert_eq!(back, memory);
+    // A crash in the middle of the next save leaves a half-written temporary file beside the
+    // state; the previous state is still what loads.
+    let path = procedural_path(&state);
+    let mut next = memory.clone();
+    learn(&mut next, "toast");
+    let bytes = serde_json::to_vec(&next).unwrap();
+    let tmp = path.with_file_name(".procedural.json.tmp-99999");
+    std::fs::write(&tmp, &bytes[..bytes.len() / 2]).unwrap();
+    let after_crash = load_procedural(&state, &config.memory.procedural).unwrap();
+    assert_eq!(after_crash, memory);
+    // A corrupt state file is an error, not a panic and not a silent reset.
+    std::fs::write(&path, &bytes[..bytes.len() / 3]).unwrap();
+    let e = load_procedural(&state, &config.memory.procedural).unwrap_err();
+    assert!(e.contains("not a procedural memory file"), "{e}");
+    std::fs::remove_dir_all(&state).unwrap();
+}
+
+#[test]
+fn crr_stimuli_have_their_valences() {
+    let path = common::data().tasks().join("memory/crr-stimuli.toml");
+    let m = SemanticMemory::load(&path).unwrap();
+    assert_eq!(m.lookup("great").unwrap().valence, Valence::Positive);
+    assert_eq!(m.lookup("stop").unwrap().valence, Valence::Negative);
+    assert_eq!(m.lookup("go").unwrap().valence, Valence::Neutral);
+    assert!(m.lookup("hello").is_none());
+}
