@@ -236,7 +236,7 @@ enum ArtCommand {
         /// Learning rate beta.
         #[arg(long, allow_negative_numbers = true)]
         beta: f64,
-        /// Norm: l1 (fuzzy ART) or paper (iOA).
+        /// Norm: l1 (fuzzy ART) or paper / l2 (iOA's).
         #[arg(long, value_enum, default_value_t = NormArg::L1)]
         norm: NormArg,
         /// Complement coding.
@@ -252,7 +252,8 @@ enum ArtCommand {
 enum NormArg {
     /// Standard fuzzy ART (L1).
     L1,
-    /// iOA's: Euclidean norm of the element-wise minimum.
+    /// iOA's: Euclidean norm of the element-wise minimum (also accepted as l2).
+    #[value(alias = "l2")]
     Paper,
 }
 

@@ -101,7 +101,7 @@ fn art_cluster_prints_one_category_per_row() {
             "--beta",
             "1",
             "--norm",
-            "paper",
+            "l2",
             "--complement",
             "off",
         ],

@@ -131,6 +131,31 @@ fn persistence_round_trips_and_survives_an_interrupted_write() {
 }
 
 #[test]
+fn episodic_memory_persists() {
+    use robotd::memory::store::{load_episodic, save_episodic};
+    use robotd::memory::{Episode, EpisodicMemory};
+    use std::collections::BTreeMap;
+    let state = std::env::temp_dir().join(format!("robotd-epi-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&state);
+    assert!(load_episodic(&state).unwrap().episodes().is_empty());
+    let mut m = EpisodicMemory::new();
+    for (t, side) in [(1, "left"), (2, "right")] {
+        m.record(Episode {
+            time: t,
+            state: BTreeMap::from([("phase".into(), "release".into())]),
+            action: format!("release-{side}"),
+            outcome: 2.0,
+        });
+    }
+    save_episodic(&state, &m).unwrap();
+    let back = load_episodic(&state).unwrap();
+    assert_eq!(back, m);
+    let cue = BTreeMap::from([("phase".to_string(), "release".to_string())]);
+    assert_eq!(back.query(&cue).unwrap().action, "release-right");
+    std::fs::remove_dir_all(&state).unwrap();
+}
+
+#[test]
 fn crr_stimuli_have_their_valences() {
     let path = common::data().tasks().join("memory/crr-stimuli.toml");
     let m = SemanticMemory::load(&path).unwrap();

@@ -1,10 +1,12 @@
-//! The procedural memory in the state directory: `memory/procedural.json`, versioned, written
-//! atomically (a crash mid-write leaves the previous version).
+//! Learned memories in the state directory: `memory/procedural.json` and
+//! `memory/episodic.json`, versioned, written atomically (a crash mid-write leaves the previous
+//! version).
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::episodic::EpisodicMemory;
 use super::procedural::{ProceduralConfig, ProceduralMemory};
 
 const FORMAT: &str = "robotd-procedural-memory";
@@ -53,6 +55,54 @@ pub fn save_procedural(state: &Path, memory: &ProceduralMemory) -> Result<PathBu
     let path = procedural_path(state);
     let f = File {
         format: FORMAT.into(),
+        version: VERSION,
+        memory: memory.clone(),
+    };
+    let bytes = serde_json::to_vec(&f).expect("memories serialise");
+    crate::persist::write_atomic(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}
+
+const EPISODIC_FORMAT: &str = "robotd-episodic-memory";
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EpisodicFile {
+    format: String,
+    version: u32,
+    memory: EpisodicMemory,
+}
+
+/// The episodic memory's file in `state`.
+pub fn episodic_path(state: &Path) -> PathBuf {
+    state.join("memory").join("episodic.json")
+}
+
+/// Loads the episodic memory from `state` (empty if there is none).
+pub fn load_episodic(state: &Path) -> Result<EpisodicMemory, String> {
+    let path = episodic_path(state);
+    if !path.exists() {
+        return Ok(EpisodicMemory::new());
+    }
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let f: EpisodicFile = serde_json::from_slice(&bytes)
+        .map_err(|e| format!("{}: not an episodic memory file: {e}", path.display()))?;
+    if f.format != EPISODIC_FORMAT || f.version != VERSION {
+        return Err(format!(
+            "{}: format '{}' version {}, expected '{EPISODIC_FORMAT}' version {VERSION}",
+            path.display(),
+            f.format,
+            f.version
+        ));
+    }
+    Ok(f.memory)
+}
+
+/// Saves the episodic memory into `state` atomically.
+pub fn save_episodic(state: &Path, memory: &EpisodicMemory) -> Result<PathBuf, String> {
+    let path = episodic_path(state);
+    let f = EpisodicFile {
+        format: EPISODIC_FORMAT.into(),
         version: VERSION,
         memory: memory.clone(),
     };
