@@ -290,3 +290,44 @@ fn head_control_keeps_the_moving_object_in_view() {
     assert!(lo < -0.3 && hi > 0.3, "sweep from {lo} to {hi}");
     assert!(hw.sensors().joints.len() == 50);
 }
+
+#[test]
+fn situational_information_from_the_world_drives_the_choice() {
+    use robotd::reasoning::situation::{SituationFrames, SituationObjects, at, situation};
+    let spec = common::robot("mybot-ksr");
+    let (c, s) = selector();
+    let grasp = &c.reasoning.procedure("grasp").unwrap().candidates;
+    let frames = SituationFrames::for_model(&spec.model, "torso", &["l_hand", "r_hand"]).unwrap();
+    let q = &spec.home;
+    let sit = |target: Option<Vector3<f64>>| {
+        situation(
+            &spec.model,
+            &spec.base_pose,
+            q,
+            &frames,
+            &SituationObjects {
+                target: target.map(at),
+                grasped: None,
+            },
+        )
+    };
+    // The red bottle on the pour table, 1.5 m away, and not seen at all.
+    let on_table = sit(Some(Vector3::new(0.40, -0.12, 0.81)));
+    let far = sit(Some(Vector3::new(1.9, -0.12, 0.81)));
+    let lost = sit(None);
+    assert!(on_table[0] < 0.6 && on_table[1] < 0.5, "{on_table:?}");
+    assert!((far[0] - 1.93).abs() < 0.1, "{far:?}");
+    assert_eq!(lost, [5.0, 5.0, 0.0, 0.0]);
+    assert_eq!(s.select(&far, grasp).unwrap(), Behaviour::Approach);
+    assert_eq!(s.select(&lost, grasp).unwrap(), Behaviour::LookAround);
+    // Within reach of the body but below the hands at home: bend, then grasp once a hand is there.
+    assert_eq!(s.select(&on_table, grasp).unwrap(), Behaviour::BendBody);
+    let hand = spec.model.link_by_name("r_hand").unwrap();
+    let at_hand = (spec.base_pose * spec.model.link_poses(q)[hand])
+        .translation
+        .vector
+        + Vector3::new(0.0, 0.0, -0.05);
+    let near = sit(Some(at_hand));
+    assert!(near[1] < 0.1, "{near:?}");
+    assert_eq!(s.select(&near, grasp).unwrap(), Behaviour::Grasp);
+}

@@ -7,6 +7,7 @@ pub mod doc_mot;
 pub mod fuzzy;
 pub mod learning;
 pub mod sequencing;
+pub mod situation;
 
 pub use attention::{Attention, AttentionConfig, GazeEvent, GazeState, HeadControl};
 pub use doc_mot::{
