@@ -39,3 +39,18 @@ impl DataRoot {
         &self.0
     }
 }
+
+/// The stems of the `*.toml` files directly in `dir`, sorted (empty if `dir` cannot be read).
+pub fn toml_stems(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let p = e.path();
+            (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(str::to_owned))?
+        })
+        .collect();
+    names.sort();
+    names
+}

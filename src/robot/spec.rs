@@ -234,17 +234,7 @@ impl RobotSpec {
 
 /// Names of the robots in `robots_dir` (every `*.toml`), sorted.
 pub fn available_robots(robots_dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(robots_dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let p = e.path();
-            (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(str::to_owned))?
-        })
-        .collect();
-    names.sort();
-    names
+    crate::paths::toml_stems(robots_dir)
 }
 
 /// Loads robot `name` from `robots_dir/<name>.toml` and the URDF it names.

@@ -169,17 +169,7 @@ pub enum TaskError {
 
 /// Names of the tasks in `tasks_dir` (every `*.toml`), sorted.
 pub fn available_tasks(tasks_dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(tasks_dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let p = e.path();
-            (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(str::to_owned))?
-        })
-        .collect();
-    names.sort();
-    names
+    crate::paths::toml_stems(tasks_dir)
 }
 
 /// Loads task `name` from `tasks_dir/<name>.toml`.
