@@ -17,3 +17,4 @@ pub mod reasoning;
 pub mod robot;
 pub mod run;
 pub mod task;
+pub mod visuomotor;

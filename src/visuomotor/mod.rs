@@ -1,0 +1,11 @@
+//! Visuomotor coordination (CRR sections 2.3 and 2.5.3): image-based visual servoing with point
+//! features, eqs. (2.1)-(2.5) and (2.11); joint-limit avoidance by activation thresholds in the
+//! null space of the primary task, eqs. (2.13)-(2.15); and a free-flying camera to tune gains.
+
+pub mod control;
+pub mod features;
+pub mod free_flying;
+pub mod joint_limits;
+
+pub use control::{InteractionScheme, ServoError, ServoStep, camera_velocity, joint_velocity};
+pub use features::{PointFeature, interaction_matrix};
