@@ -171,3 +171,53 @@ fn tx40_camera_is_on_the_flange_looking_along_the_tool() {
     assert!((rel.rotation * Vector3::z() - Vector3::z()).norm() < 1e-9);
     assert!(rel.translation.vector.norm() < 0.1);
 }
+
+#[test]
+fn mybot_hands_close_around_a_bottle() {
+    // A 6.6 cm bottle held against the palm with its axis along the fingers' flexion axis: each
+    // finger, flexing within its limits, reaches the bottle's surface without starting inside it.
+    let spec = common::robot("mybot-ksr");
+    let m = &spec.model;
+    let r_bottle = 0.033;
+    for side in ["l", "r"] {
+        let hand = m.link_by_name(&format!("{side}_hand")).unwrap();
+        let s = if side == "l" { 1.0 } else { -1.0 };
+        for finger in ["index", "middle", "ring", "little"] {
+            let d = m.dof_by_name(&format!("{side}_{finger}")).unwrap();
+            let link = m.dof_joint(d).child;
+            let lim = m.dof_joint(d).limit;
+            let mut touched = None;
+            for k in 0..=150 {
+                let theta = lim.lower + (lim.upper - lim.lower) * k as f64 / 150.0;
+                let mut q = vec![0.0; m.dof_count()];
+                q[d] = theta;
+                let poses = m.link_poses(&q);
+                let in_hand = poses[hand].inverse() * poses[link];
+                // Bottle axis: along the hand's x, against the palm (palm face at y = -s 0.0125).
+                let axis_y = -s * (0.0125 + r_bottle);
+                let base = in_hand.translation.vector;
+                let tip = in_hand * Point3::new(0.0, 0.0, -0.078);
+                let dist =
+                    |p: &Vector3<f64>| ((p.y - axis_y).powi(2) + (p.z + 0.06).powi(2)).sqrt();
+                let closest = (0..=20)
+                    .map(|i| base + (tip.coords - base) * (i as f64 / 20.0))
+                    .map(|p| dist(&p))
+                    .fold(f64::MAX, f64::min);
+                if k == 0 {
+                    assert!(
+                        closest > r_bottle,
+                        "{side}_{finger} starts inside the bottle"
+                    );
+                }
+                if closest <= r_bottle + 0.009 {
+                    touched = Some(theta);
+                    break;
+                }
+            }
+            assert!(
+                touched.is_some(),
+                "{side}_{finger} never reaches the bottle"
+            );
+        }
+    }
+}
