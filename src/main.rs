@@ -46,6 +46,24 @@ struct Cli {
     command: Command,
 }
 
+/// The configuration layers on top of config/default.toml.
+#[derive(clap::Args)]
+struct ConfigArgs {
+    /// A TOML file with any subset of config/default.toml's keys.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Override one key, e.g. --set can.deadline_cycles=5 (repeatable; applied after --config).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+impl ConfigArgs {
+    fn load(&self) -> Result<Config, Failure> {
+        Config::load(self.config.as_deref(), &self.sets)
+            .map_err(|e| bad_input(format!("configuration: {e}")))
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum LogFormat {
     /// Readable lines.
@@ -69,12 +87,8 @@ enum Command {
         /// Task name (see `robotd tasks`).
         #[arg(long)]
         task: String,
-        /// A TOML file with any subset of config/default.toml's keys.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// Override one key, e.g. --set can.deadline_cycles=5 (repeatable; applied after --config).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
         /// Seed of every random draw (object placement, frame losses).
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -139,12 +153,8 @@ enum Command {
         /// The task to learn (default: every task that has a demonstration).
         #[arg(long)]
         task: Option<String>,
-        /// A TOML file with config overrides.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// Override one config key (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -171,12 +181,8 @@ enum Command {
         /// Recommendations file ("-" or absent: stdin). `#` starts a comment.
         #[arg(long, value_name = "FILE")]
         file: Option<PathBuf>,
-        /// A TOML file with config overrides.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// Override one config key (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -278,12 +284,8 @@ enum BehaviorsCommand {
         /// Only the behaviours that serve this procedure (grasp, move, tilt, put-down, push-down, pour).
         #[arg(long)]
         procedure: Option<String>,
-        /// A TOML file with config overrides.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// Override one config key (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -321,15 +323,11 @@ fn main() -> ExitCode {
         .clone()
         .or_else(|| std::env::var_os("ROBOTD_STATE").map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("state"));
-    let load_config = |file: Option<&std::path::Path>, sets: &[String]| {
-        Config::load(file, sets).map_err(|e| bad_input(format!("configuration: {e}")))
-    };
     let result = match cli.command {
         Command::Run {
             robot,
             task,
-            config,
-            sets,
+            cfg,
             seed,
             realtime,
             duration,
@@ -341,8 +339,7 @@ fn main() -> ExitCode {
             RunArgs {
                 robot,
                 task,
-                config,
-                sets,
+                cfg,
                 seed,
                 realtime,
                 duration,
@@ -363,26 +360,24 @@ fn main() -> ExitCode {
                 BehaviorsCommand::Explain {
                     situation,
                     procedure,
-                    config,
-                    sets,
+                    cfg,
                     json,
                 },
-        } => load_config(config.as_deref(), &sets).and_then(|c| {
+        } => cfg.load().and_then(|c| {
             cli::reasoning::explain(&c, &state, &situation, procedure.as_deref(), json)
         }),
-        Command::Learn {
-            task,
-            config,
-            sets,
-            json,
-        } => load_config(config.as_deref(), &sets)
+        Command::Learn { task, cfg, json } => cfg
+            .load()
             .and_then(|c| cli::memory::learn(&c, &data, &state, task.as_deref(), json)),
         Command::Memory {
             command: MemoryCommand::Show { json },
-        } => load_config(None, &[]).and_then(|c| cli::memory::show(&c, &state, json)),
+        } => Config::load(None, &[])
+            .map_err(|e| bad_input(format!("configuration: {e}")))
+            .and_then(|c| cli::memory::show(&c, &state, json)),
         Command::Memory {
             command: MemoryCommand::Recall { task, seed, json },
-        } => load_config(None, &[])
+        } => Config::load(None, &[])
+            .map_err(|e| bad_input(format!("configuration: {e}")))
             .and_then(|c| cli::memory::recall(&c, &data, &state, &task, seed, json)),
         Command::Art {
             command:
@@ -411,12 +406,8 @@ fn main() -> ExitCode {
             complement: matches!(complement, OnOff::On),
             normalize,
         }),
-        Command::Teach {
-            file,
-            config,
-            sets,
-            json,
-        } => load_config(config.as_deref(), &sets)
+        Command::Teach { file, cfg, json } => cfg
+            .load()
             .and_then(|c| cli::reasoning::teach(&c, &state, file.as_deref(), json)),
     };
     match result {
@@ -431,8 +422,7 @@ fn main() -> ExitCode {
 struct RunArgs {
     robot: String,
     task: String,
-    config: Option<PathBuf>,
-    sets: Vec<String>,
+    cfg: ConfigArgs,
     seed: u64,
     realtime: bool,
     duration: Option<f64>,
@@ -442,8 +432,7 @@ struct RunArgs {
 }
 
 fn cmd_run(data: &DataRoot, a: RunArgs) -> Result<u8, Failure> {
-    let config = Config::load(a.config.as_deref(), &a.sets)
-        .map_err(|e| bad_input(format!("configuration: {e}")))?;
+    let config = a.cfg.load()?;
     let opts = RunOptions {
         robot: a.robot,
         task: a.task,
