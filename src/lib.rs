@@ -8,11 +8,13 @@
 
 pub mod clock;
 pub mod config;
+pub mod crr;
 pub mod hardware;
 pub mod memory;
 pub mod model;
 pub mod paths;
 pub mod persist;
+pub mod plot;
 pub mod reasoning;
 pub mod robot;
 pub mod run;

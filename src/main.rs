@@ -169,6 +169,11 @@ enum Command {
         #[command(subcommand)]
         command: ArtCommand,
     },
+    /// CRR's visual servoing tools.
+    Servo {
+        #[command(subcommand)]
+        command: ServoCommand,
+    },
     /// iOA's behaviour selection.
     Behaviors {
         #[command(subcommand)]
@@ -267,6 +272,87 @@ enum NormArg {
 enum OnOff {
     On,
     Off,
+}
+
+#[derive(Subcommand)]
+enum ServoCommand {
+    /// A free-flying camera servoed on a planar target (CRR eq. 2.4): the tool to tune gains.
+    #[command(
+        after_help = "Example (the classic four-point case):\n  robotd servo simulate --start \"0.15 -0.1 1 0.1745 -0.1745 0.8727\" \\\n    --goal \"0 0 0.75 0 0 0\" --points square:0.2 --lambda 0.5 --dt 0.04 --iterations 300 --csv ibvs.csv --plot ibvs.png"
+    )]
+    Simulate {
+        /// The target's pose in the camera frame at the start: \"tx ty tz rx ry rz\" (m; rotation vector, rad).
+        #[arg(long, allow_hyphen_values = true)]
+        start: String,
+        /// The desired pose of the target in the camera frame.
+        #[arg(long, allow_hyphen_values = true)]
+        goal: String,
+        /// square:SIDE, or a CSV file of x,y,z points in the target frame.
+        #[arg(long, default_value = "square:0.2")]
+        points: String,
+        /// Gain lambda (> 0).
+        #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+        lambda: f64,
+        /// Where the interaction matrix is evaluated.
+        #[arg(long, value_enum, default_value_t = SchemeArg::Current)]
+        interaction: SchemeArg,
+        /// Integration step (s): the velocity is held as a constant twist over it.
+        #[arg(long, default_value_t = 0.04, allow_negative_numbers = true)]
+        dt: f64,
+        /// Iterations.
+        #[arg(long, default_value_t = 200)]
+        iterations: usize,
+        /// Write iter, err_sq, vx, vy, vz, wx, wy, wz per iteration.
+        #[arg(long, value_name = "FILE")]
+        csv: Option<PathBuf>,
+        /// Write a PNG plot of the velocities and the error.
+        #[arg(long, value_name = "FILE.png")]
+        plot: Option<PathBuf>,
+        /// Print a JSON summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The visuomotor experiments on the simulated TX-40.
+    Experiment {
+        #[command(subcommand)]
+        command: ExperimentCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum ExperimentCommand {
+    /// CRR Figs. 2.9-2.11: the TX-40 at q = (0, 90, -90, 0, 0, 0) deg, the object rotated -10 deg
+    /// about the camera's z axis, q6 limited to +-5 deg; servoed without and with joint-limit
+    /// avoidance.
+    JointLimits {
+        /// Write CSV logs and PNG plots of both runs here.
+        #[arg(long, value_name = "DIR")]
+        report: Option<PathBuf>,
+        /// Activation margin rho (eqs. 2.13-2.14), in (0, 0.5].
+        #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+        rho: f64,
+        /// Amplitude beta of the secondary task (eq. 2.15).
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        beta: f64,
+        /// Gain lambda.
+        #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+        lambda: f64,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SchemeArg {
+    /// L_e at the current features.
+    Current,
+    /// L_e* at the desired features.
+    Desired,
+    /// (L_e + L_e*) / 2.
+    Mean,
 }
 
 #[derive(Subcommand)]
@@ -405,6 +491,60 @@ fn main() -> ExitCode {
             },
             complement: matches!(complement, OnOff::On),
             normalize,
+        }),
+        Command::Servo {
+            command:
+                ServoCommand::Simulate {
+                    start,
+                    goal,
+                    points,
+                    lambda,
+                    interaction,
+                    dt,
+                    iterations,
+                    csv,
+                    plot,
+                    json,
+                },
+        } => cli::servo::simulate(&cli::servo::SimulateArgs {
+            start: &start,
+            goal: &goal,
+            points: &points,
+            lambda,
+            scheme: match interaction {
+                SchemeArg::Current => robotd::visuomotor::InteractionScheme::Current,
+                SchemeArg::Desired => robotd::visuomotor::InteractionScheme::Desired,
+                SchemeArg::Mean => robotd::visuomotor::InteractionScheme::Mean,
+            },
+            dt,
+            iterations,
+            csv,
+            plot,
+            json,
+        }),
+        Command::Servo {
+            command:
+                ServoCommand::Experiment {
+                    command:
+                        ExperimentCommand::JointLimits {
+                            report,
+                            rho,
+                            beta,
+                            lambda,
+                            cfg,
+                            json,
+                        },
+                },
+        } => cfg.load().and_then(|c| {
+            cli::servo::joint_limit_experiment(
+                &data,
+                &c,
+                report.as_deref(),
+                rho,
+                beta,
+                lambda,
+                json,
+            )
         }),
         Command::Teach { file, cfg, json } => cfg
             .load()

@@ -2,6 +2,7 @@
 
 pub mod memory;
 pub mod reasoning;
+pub mod servo;
 
 /// A failure with its exit code; printed as `error: <what>: <why>`.
 pub struct Failure {

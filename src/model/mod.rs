@@ -4,6 +4,7 @@
 //! live here; they take numbers and return numbers and know nothing of rapier.
 
 mod dynamics;
+mod jacobian;
 mod tree;
 mod urdf;
 

@@ -65,6 +65,38 @@ pub struct Iteration {
     pub velocity: Vector6<f64>,
 }
 
+/// Like [`simulate`], but a feature lost mid-way (a point at or behind the camera) stops the run
+/// safely: the log so far comes back with the reason. Only an unusable start or goal is an error.
+pub fn simulate_logged(
+    start: Isometry3<f64>,
+    goal: Isometry3<f64>,
+    points: &[Point3<f64>],
+    lambda: f64,
+    scheme: InteractionScheme,
+    dt: f64,
+    iterations: usize,
+) -> Result<(Vec<Iteration>, Option<ServoError>), ServoError> {
+    let desired = features(&goal, points)?;
+    features(&start, points)?;
+    let mut c_m_o = start;
+    let mut out = Vec::with_capacity(iterations);
+    for iter in 0..iterations {
+        let step = features(&c_m_o, points)
+            .and_then(|current| camera_velocity(&current, &desired, scheme, lambda));
+        let step = match step {
+            Ok(s) => s,
+            Err(e) => return Ok((out, Some(e))),
+        };
+        out.push(Iteration {
+            iter,
+            err_sq: step.error.norm_squared(),
+            velocity: step.velocity,
+        });
+        c_m_o = twist_exp(&step.velocity, dt).inverse() * c_m_o;
+    }
+    Ok((out, None))
+}
+
 /// Servos from `start` to `goal` (target poses in the camera frame) for `iterations` steps.
 pub fn simulate(
     start: Isometry3<f64>,

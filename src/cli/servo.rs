@@ -1,0 +1,319 @@
+//! `robotd servo simulate`: a free-flying camera servoed on a planar target, to tune gains.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use robotd::plot::{Series, line_chart};
+use robotd::visuomotor::InteractionScheme;
+use robotd::visuomotor::free_flying::{Iteration, simulate_logged, square};
+
+use super::{EXIT_TASK_FAILED, Failure, bad_input};
+
+/// Parses "tx ty tz rx ry rz" (metres; rotation vector theta u in radians).
+pub fn parse_pose(s: &str, what: &str) -> Result<Isometry3<f64>, Failure> {
+    let v: Vec<f64> = s
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| {
+            bad_input(format!(
+                "{what} '{s}': expected six numbers \"tx ty tz rx ry rz\""
+            ))
+        })?;
+    if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
+        return Err(bad_input(format!(
+            "{what} '{s}': expected six finite numbers \"tx ty tz rx ry rz\""
+        )));
+    }
+    Ok(Isometry3::new(
+        Vector3::new(v[0], v[1], v[2]),
+        Vector3::new(v[3], v[4], v[5]),
+    ))
+}
+
+/// `--points`: "square:SIDE" or a CSV file of x,y,z per line (target frame, metres).
+pub fn parse_points(s: &str) -> Result<Vec<Point3<f64>>, Failure> {
+    if let Some(side) = s.strip_prefix("square:") {
+        let side: f64 = side
+            .parse()
+            .map_err(|_| bad_input(format!("--points {s}: the side must be a number of metres")))?;
+        if !(side.is_finite() && side > 0.0) {
+            return Err(bad_input(format!(
+                "--points {s}: the side must be positive"
+            )));
+        }
+        return Ok(square(side));
+    }
+    let text = std::fs::read_to_string(s).map_err(|e| bad_input(format!("--points {s}: {e}")))?;
+    let mut pts = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|t| t.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad_input(format!("{s}:{}: expected x,y,z", i + 1)))?;
+        if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+            return Err(bad_input(format!(
+                "{s}:{}: expected three finite numbers x,y,z",
+                i + 1
+            )));
+        }
+        pts.push(Point3::new(v[0], v[1], v[2]));
+    }
+    if pts.is_empty() {
+        return Err(bad_input(format!("{s}: no points")));
+    }
+    Ok(pts)
+}
+
+/// The options of `robotd servo simulate`.
+pub struct SimulateArgs<'a> {
+    pub start: &'a str,
+    pub goal: &'a str,
+    pub points: &'a str,
+    pub lambda: f64,
+    pub scheme: InteractionScheme,
+    pub dt: f64,
+    pub iterations: usize,
+    pub csv: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+    pub json: bool,
+}
+
+fn write_csv(path: &Path, log: &[Iteration]) -> Result<(), Failure> {
+    let mut out = String::from("iter,err_sq,vx,vy,vz,wx,wy,wz\n");
+    for it in log {
+        let v = it.velocity;
+        out.push_str(&format!(
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+            it.iter, it.err_sq, v[0], v[1], v[2], v[3], v[4], v[5]
+        ));
+    }
+    robotd::persist::write_atomic(path, out.as_bytes())
+        .map_err(|e| bad_input(format!("--csv {}: {e}", path.display())))
+}
+
+fn write_plot(path: &Path, log: &[Iteration]) -> Result<(), Failure> {
+    let names = ["vx", "vy", "vz", "wx", "wy", "wz"];
+    let mut series: Vec<Series> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| Series {
+            label: n,
+            points: log
+                .iter()
+                .map(|it| (it.iter as f64, it.velocity[k]))
+                .collect(),
+        })
+        .collect();
+    series.push(Series {
+        label: "|e|",
+        points: log
+            .iter()
+            .map(|it| (it.iter as f64, it.err_sq.sqrt()))
+            .collect(),
+    });
+    line_chart(
+        path,
+        "IBVS: camera velocity and feature error",
+        "iteration",
+        "m/s, rad/s; |e|",
+        &series,
+    )
+    .map_err(bad_input)
+}
+
+/// Runs the simulation and writes what was asked.
+pub fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
+    let start = parse_pose(a.start, "--start")?;
+    let goal = parse_pose(a.goal, "--goal")?;
+    let points = parse_points(a.points)?;
+    if !(a.lambda.is_finite() && a.lambda > 0.0) {
+        return Err(bad_input(format!(
+            "--lambda {}: the gain must be positive",
+            a.lambda
+        )));
+    }
+    if !(a.dt.is_finite() && a.dt > 0.0) {
+        return Err(bad_input(format!(
+            "--dt {}: must be a positive number of seconds",
+            a.dt
+        )));
+    }
+    if a.iterations == 0 {
+        return Err(bad_input("--iterations: at least 1"));
+    }
+    let (log, stopped) =
+        simulate_logged(start, goal, &points, a.lambda, a.scheme, a.dt, a.iterations)
+            .map_err(|e| bad_input(format!("at the start or goal: {e}")))?;
+    if let Some(p) = &a.csv {
+        write_csv(p, &log)?;
+    }
+    if let Some(p) = &a.plot {
+        write_plot(p, &log)?;
+    }
+    let (first, last) = (
+        log.first().map_or(0.0, |i| i.err_sq),
+        log.last().map_or(0.0, |i| i.err_sq),
+    );
+    let monotonic = log.windows(2).all(|w| w[1].err_sq <= w[0].err_sq);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "iterations": log.len(),
+                "err_sq_first": first,
+                "err_sq_last": last,
+                "monotonic": monotonic,
+                "stopped": stopped.as_ref().map(|e| e.to_string()),
+            })
+        );
+    } else {
+        println!(
+            "{} iterations: squared feature error {:.3e} -> {:.3e} ({}decreasing at every step)",
+            log.len(),
+            first,
+            last,
+            if monotonic { "" } else { "not " }
+        );
+        if let Some(e) = &stopped {
+            println!("stopped safely at iteration {}: {e}", log.len());
+        }
+    }
+    Ok(if stopped.is_some() {
+        EXIT_TASK_FAILED
+    } else {
+        0
+    })
+}
+
+/// `robotd servo experiment joint-limits`: CRR's Figs. 2.9-2.11, with and without the
+/// secondary task; CSV logs and PNG plots into `report`.
+pub fn joint_limit_experiment(
+    data: &robotd::paths::DataRoot,
+    config: &robotd::config::Config,
+    report: Option<&Path>,
+    rho: f64,
+    beta: f64,
+    lambda: f64,
+    json: bool,
+) -> Result<u8, Failure> {
+    use robotd::crr::servo::{ServoSettings, joint_limit_setup, run};
+    if !(rho > 0.0
+        && rho <= 0.5
+        && beta.is_finite()
+        && beta > 0.0
+        && lambda.is_finite()
+        && lambda > 0.0)
+    {
+        return Err(bad_input(format!(
+            "--rho {rho} --beta {beta} --lambda {lambda}: rho in (0, 0.5], beta and lambda positive"
+        )));
+    }
+    let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
+    let (spec, q0, points, desired) = joint_limit_setup(&spec, -10.0, 5.0);
+    let mut results = Vec::new();
+    for (name, secondary) in [
+        ("without-secondary", None),
+        ("with-secondary", Some((rho, beta))),
+    ] {
+        let settings = ServoSettings {
+            lambda,
+            scheme: InteractionScheme::Current,
+            joint_limits: secondary,
+            duration_s: 12.0,
+        };
+        let out = run(&spec, config, &q0, &points, &desired, &settings);
+        if let Some(dir) = report {
+            let mut csv = String::from(
+                "t,q1,q2,q3,q4,q5,q6,qd1,qd2,qd3,qd4,qd5,qd6,e1,e2,e3,e4,vx,vy,vz,wx,wy,wz\n",
+            );
+            for r in &out.log {
+                let row: Vec<String> = std::iter::once(r.t)
+                    .chain(r.q.iter().copied())
+                    .chain(r.qd.iter().copied())
+                    .chain(r.error.iter().copied())
+                    .chain(r.camera_velocity.iter().copied())
+                    .map(|v| format!("{v:e}"))
+                    .collect();
+                csv.push_str(&row.join(","));
+                csv.push('\n');
+            }
+            let p = dir.join(format!("{name}.csv"));
+            robotd::persist::write_atomic(&p, csv.as_bytes())
+                .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+            let joints: Vec<Series> = (0..6)
+                .map(|k| Series {
+                    label: ["q1", "q2", "q3", "q4", "q5", "q6"][k],
+                    points: out
+                        .log
+                        .iter()
+                        .map(|r| (r.t, (r.q[k] - q0[k]).to_degrees()))
+                        .collect(),
+                })
+                .collect();
+            line_chart(
+                &dir.join(format!("{name}-joints.png")),
+                &format!("TX-40 joints, {name} (q - q0)"),
+                "t (s)",
+                "degrees",
+                &joints,
+            )
+            .map_err(bad_input)?;
+            let errors: Vec<Series> = (0..4)
+                .map(|k| Series {
+                    label: ["e1 (x1)", "e2 (y1)", "e3 (x2)", "e4 (y2)"][k],
+                    points: out.log.iter().map(|r| (r.t, r.error[k])).collect(),
+                })
+                .collect();
+            line_chart(
+                &dir.join(format!("{name}-error.png")),
+                &format!("feature error, {name}"),
+                "t (s)",
+                "normalised image units",
+                &errors,
+            )
+            .map_err(bad_input)?;
+        }
+        let q6_max = out
+            .log
+            .iter()
+            .map(|r| r.q[5].abs())
+            .fold(0.0, f64::max)
+            .to_degrees();
+        let first: f64 = out
+            .log
+            .first()
+            .map_or(0.0, |r| r.error.iter().map(|e| e * e).sum());
+        results.push(serde_json::json!({
+            "run": name,
+            "err_sq_first": first,
+            "err_sq_final": out.final_err_sq(),
+            "q6_max_abs_deg": q6_max,
+            "stopped": out.stopped.as_ref().map(|e| e.to_string()),
+        }));
+    }
+    if json {
+        println!("{}", serde_json::json!({ "runs": results }));
+    } else {
+        for r in &results {
+            println!(
+                "{:<18} squared feature error {:.3e} -> {:.3e}, |q6| at most {:.2} deg (limit 5)",
+                r["run"].as_str().unwrap_or(""),
+                r["err_sq_first"].as_f64().unwrap_or(f64::NAN),
+                r["err_sq_final"].as_f64().unwrap_or(f64::NAN),
+                r["q6_max_abs_deg"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        if let Some(dir) = report {
+            println!("CSV logs and PNG plots in {}", dir.display());
+        }
+    }
+    Ok(0)
+}

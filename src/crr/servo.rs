@@ -1,0 +1,224 @@
+//! The TX-40's visual servo loop (CRR section 2.5.3): every servo period (15 ms, 66 Hz) the two
+//! point features are measured, the joint velocities of eq. (2.5) with J_e = L_e cVn nJ(q)
+//! (eq. (2.10)) are computed, optionally with the joint-limit secondary task in the null space
+//! (eqs. (2.13)-(2.15)), and sent to the arm through the Hardware trait as velocity targets.
+//!
+//! Until the perception part exists, "measuring" the features projects the object's two
+//! feature points (beside its centroid on a -45 degree line) through the simulated camera at its
+//! true pose; depths come from the same projection.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Vector3};
+
+use crate::clock::{LoopKind, Schedule};
+use crate::config::Config;
+use crate::hardware::sim::{SimBuilder, SimTruth};
+use crate::hardware::{Hardware, JointTarget, SafetyLimits};
+use crate::robot::RobotSpec;
+use crate::visuomotor::control::pseudo_inverse;
+use crate::visuomotor::joint_limits::secondary_task;
+use crate::visuomotor::{InteractionScheme, PointFeature, ServoError, interaction_matrix};
+
+/// The servo's settings.
+#[derive(Debug, Clone)]
+pub struct ServoSettings {
+    /// Gain lambda.
+    pub lambda: f64,
+    /// Where the interaction matrix is evaluated.
+    pub scheme: InteractionScheme,
+    /// Joint-limit avoidance (rho, beta), or none.
+    pub joint_limits: Option<(f64, f64)>,
+    /// Simulated duration (s).
+    pub duration_s: f64,
+}
+
+/// One servo iteration's log line (CRR's VSL mode).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServoRow {
+    /// Time (s).
+    pub t: f64,
+    /// Measured joint positions (rad).
+    pub q: Vec<f64>,
+    /// Commanded joint velocities (rad/s).
+    pub qd: Vec<f64>,
+    /// Feature error e (4 values).
+    pub error: Vec<f64>,
+    /// Camera velocity L_e^+-equivalent: cVn nJ qd (m/s, rad/s).
+    pub camera_velocity: [f64; 6],
+}
+
+/// How a servo run ended.
+#[derive(Debug, Clone)]
+pub struct ServoOutcome {
+    /// Every iteration.
+    pub log: Vec<ServoRow>,
+    /// Why the loop stopped early (features lost), if it did.
+    pub stopped: Option<ServoError>,
+}
+
+impl ServoOutcome {
+    /// The last squared feature error.
+    pub fn final_err_sq(&self) -> f64 {
+        self.log
+            .last()
+            .map_or(f64::NAN, |r| r.error.iter().map(|e| e * e).sum())
+    }
+}
+
+/// The 6 x 6 twist transformation cVn for the pose `c_m_n` of frame n in the camera frame.
+pub fn twist_transform(c_m_n: &Isometry3<f64>) -> DMatrix<f64> {
+    let r = c_m_n.rotation.to_rotation_matrix().into_inner();
+    let t: Matrix3<f64> = c_m_n.translation.vector.cross_matrix();
+    let mut v = DMatrix::zeros(6, 6);
+    v.view_mut((0, 0), (3, 3)).copy_from(&r);
+    v.view_mut((0, 3), (3, 3)).copy_from(&(t * r));
+    v.view_mut((3, 3), (3, 3)).copy_from(&r);
+    v
+}
+
+/// Two feature points beside `centroid` on a line of -45 degrees in the image, `half` metres
+/// from it, in the plane facing the camera at `camera` (CRR section 2.5.2).
+pub fn feature_points(
+    camera: &Isometry3<f64>,
+    centroid: &Point3<f64>,
+    half: f64,
+) -> [Point3<f64>; 2] {
+    // Image x right, y down: a -45 degree slope goes right and up, i.e. (+x, -y).
+    let dir = camera.rotation * Vector3::new(1.0, -1.0, 0.0).normalize();
+    [centroid + dir * half, centroid - dir * half]
+}
+
+fn project(
+    camera: &Isometry3<f64>,
+    points: &[Point3<f64>],
+) -> Result<Vec<PointFeature>, ServoError> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let c = camera.inverse() * p;
+            PointFeature::project(&c).ok_or(ServoError::BadFeature { index: i, z: c.z })
+        })
+        .collect()
+}
+
+/// Runs the servo on the simulated `spec` from `q0` towards `desired` features of `points`
+/// (world frame).
+pub fn run(
+    spec: &RobotSpec,
+    config: &Config,
+    q0: &[f64],
+    points: &[Point3<f64>],
+    desired: &[PointFeature],
+    settings: &ServoSettings,
+) -> ServoOutcome {
+    let flange = spec
+        .model
+        .link_by_name("flange")
+        .unwrap_or(spec.camera_link);
+    let sim = SimBuilder::new(spec.clone(), config)
+        .start(q0.to_vec())
+        .build();
+    let loops = sim.schedule_loops(config);
+    let link = sim.link_loop();
+    let mut hw = SafetyLimits::new(sim);
+    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    // The camera's pose on the flange, and the twist transform from flange to camera.
+    let zero = vec![0.0; spec.dof_count()];
+    let f_m_c = spec.model.link_pose(&zero, flange).inverse()
+        * spec.model.link_pose(&zero, spec.camera_link);
+    let c_v_n = twist_transform(&f_m_c.inverse());
+    let limits = spec.model.position_limits();
+    let ticks = (settings.duration_s * 1e6 / schedule.tick_us() as f64).round() as u64;
+    let mut log = Vec::new();
+    let mut command: Vec<Option<JointTarget>> =
+        vec![Some(JointTarget::Velocity(0.0)); spec.dof_count()];
+    for _ in 0..=ticks {
+        let tick = schedule.next_tick();
+        if tick.fires(LoopKind::Servo) {
+            let q: Vec<f64> = hw.sensors().joints.iter().map(|j| j.position).collect();
+            let camera =
+                spec.base_pose * spec.model.link_pose(hw.true_positions(), spec.camera_link);
+            let current = match project(&camera, points) {
+                Ok(c) => c,
+                Err(e) => {
+                    // Features lost: stop the arm and report.
+                    let stop = vec![Some(JointTarget::Velocity(0.0)); spec.dof_count()];
+                    let _ = hw.command(&stop);
+                    return ServoOutcome {
+                        log,
+                        stopped: Some(e),
+                    };
+                }
+            };
+            let l = match settings.scheme {
+                InteractionScheme::Current => interaction_matrix(&current),
+                InteractionScheme::Desired => interaction_matrix(desired),
+                InteractionScheme::Mean => {
+                    (interaction_matrix(&current) + interaction_matrix(desired)) * 0.5
+                }
+            };
+            let e = DVector::from_iterator(
+                2 * current.len(),
+                current
+                    .iter()
+                    .zip(desired)
+                    .flat_map(|(c, d)| [c.x - d.x, c.y - d.y]),
+            );
+            let n_j = spec.model.link_jacobian(&q, flange);
+            // eq. (2.10)
+            let j_e = &l * &c_v_n * &n_j;
+            let (pinv, _) = pseudo_inverse(&j_e);
+            let mut qd = -(&pinv * &e) * settings.lambda;
+            if let Some((rho, beta)) = settings.joint_limits {
+                let es = secondary_task(&q, &limits, rho, beta);
+                let p = DMatrix::identity(q.len(), q.len()) - &pinv * &j_e;
+                qd -= p * es;
+            }
+            let v_cam = &c_v_n * &n_j * &qd;
+            for (c, v) in command.iter_mut().zip(qd.iter()) {
+                *c = Some(JointTarget::Velocity(*v));
+            }
+            log.push(ServoRow {
+                t: tick.now.secs(),
+                q,
+                qd: qd.iter().copied().collect(),
+                error: e.iter().copied().collect(),
+                camera_velocity: std::array::from_fn(|k| v_cam[k]),
+            });
+        }
+        if tick.fires(link) {
+            let _ = hw.command(&command);
+        }
+        hw.step(&tick);
+    }
+    ServoOutcome { log, stopped: None }
+}
+
+/// The CRR joint-limit experiment (Figs. 2.9-2.11): the TX-40 at q = (0, 90, -90, 0, 0, 0)
+/// degrees, the object presented rotated `rotation_deg` about the camera's z axis, q6 limited
+/// to +-`q6_limit_deg`; returns the spec with that limit, q0, the object's feature points and
+/// the desired features.
+pub fn joint_limit_setup(
+    spec: &RobotSpec,
+    rotation_deg: f64,
+    q6_limit_deg: f64,
+) -> (RobotSpec, Vec<f64>, Vec<Point3<f64>>, Vec<PointFeature>) {
+    let mut spec = spec.clone();
+    let j6 = spec.model.dofs[5];
+    spec.model.joints[j6].limit.lower = -q6_limit_deg.to_radians();
+    spec.model.joints[j6].limit.upper = q6_limit_deg.to_radians();
+    let q0 = vec![0.0, 90f64.to_radians(), -90f64.to_radians(), 0.0, 0.0, 0.0];
+    let camera = spec.base_pose * spec.model.link_pose(&q0, spec.camera_link);
+    // The object 0.30 m in front of the camera, its feature points 3 cm either side.
+    let centroid = camera * Point3::new(0.0, 0.0, 0.30);
+    let desired_points = feature_points(&camera, &centroid, 0.03);
+    let desired = project(&camera, &desired_points).expect("in front of the camera");
+    // Presented rotated about the camera's optical axis.
+    let axis = camera.rotation * Vector3::z_axis();
+    let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, rotation_deg.to_radians());
+    let points = desired_points
+        .iter()
+        .map(|p| centroid + rot * (p - centroid))
+        .collect();
+    (spec, q0, points, desired)
+}

@@ -1,0 +1,143 @@
+//! `robotd servo simulate` and `robotd servo experiment joint-limits`.
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_robotd"))
+        .env("ROBOTD_DATA", env!("CARGO_MANIFEST_DIR"))
+        .env_remove("RUST_LOG")
+        .args(["--log-level", "error"])
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("robotd-clis-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const START: &str = "0.15 -0.1 1 0.174533 -0.174533 0.872665";
+
+#[test]
+fn simulate_writes_the_csv_and_the_plot() {
+    let d = scratch("sim");
+    let csv = d.join("ibvs.csv");
+    let png = d.join("ibvs.png");
+    let (code, out, err) = run(&[
+        "servo",
+        "simulate",
+        "--start",
+        START,
+        "--goal",
+        "0 0 0.75 0 0 0",
+        "--points",
+        "square:0.2",
+        "--lambda",
+        "0.5",
+        "--dt",
+        "0.04",
+        "--iterations",
+        "250",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["monotonic"], true);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "iter,err_sq,vx,vy,vz,wx,wy,wz"
+    );
+    assert_eq!(text.lines().count(), 251);
+    let png_bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&png_bytes[1..4], b"PNG");
+}
+
+#[test]
+fn simulate_rejects_bad_input_and_stops_safely_when_features_are_lost() {
+    for (args, want) in [
+        (
+            vec!["--start", "0 0 1 0 0", "--goal", "0 0 1 0 0 0"],
+            "expected six finite numbers",
+        ),
+        (
+            vec!["--start", "0 0 -1 0 0 0", "--goal", "0 0 1 0 0 0"],
+            "at or behind the camera",
+        ),
+        (
+            vec!["--start", START, "--goal", "0 0 1 0 0 0", "--lambda", "0"],
+            "gain must be positive",
+        ),
+        (
+            vec![
+                "--start",
+                START,
+                "--goal",
+                "0 0 1 0 0 0",
+                "--points",
+                "square:-1",
+            ],
+            "side must be positive",
+        ),
+    ] {
+        let mut a = vec!["servo", "simulate"];
+        a.extend(args);
+        let (code, _, err) = run(&a);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(want), "{err}");
+    }
+    // A gain far too high for the step overshoots the target plane: the points end up behind
+    // the camera, and the run stops there.
+    let (code, out, _) = run(&[
+        "servo",
+        "simulate",
+        "--start",
+        START,
+        "--goal",
+        "0 0 0.2 0 0 0",
+        "--lambda",
+        "60",
+        "--dt",
+        "0.1",
+    ]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("stopped safely"), "{out}");
+}
+
+#[test]
+fn the_joint_limit_experiment_writes_its_report() {
+    let d = scratch("jl");
+    let (code, out, err) = run(&[
+        "servo",
+        "experiment",
+        "joint-limits",
+        "--report",
+        d.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert!(runs[0]["q6_max_abs_deg"].as_f64().unwrap() > 4.9);
+    assert!(runs[1]["q6_max_abs_deg"].as_f64().unwrap() < 4.5);
+    for f in [
+        "with-secondary.csv",
+        "without-secondary.csv",
+        "with-secondary-joints.png",
+        "without-secondary-error.png",
+    ] {
+        assert!(d.join(f).exists(), "{f}");
+    }
+}
