@@ -6,6 +6,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
+use robotd::config::Config;
+use robotd::crr::servo::{ServoSettings, reach_setup, run};
+use robotd::paths::DataRoot;
+use robotd::robot::load_robot;
 use robotd::visuomotor::{InteractionScheme, PointFeature, camera_velocity};
 
 fn bench(c: &mut Criterion) {
@@ -41,5 +45,32 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// One servo iteration in simulation: 15 ms of the TX-40 at full dynamics (30 DSP ticks, the
+/// controller link), the feature projection and the joint-space law. Rendering and perceiving a
+/// camera frame are not in it: they come with the perception part.
+fn servo_iteration(c: &mut Criterion) {
+    let data = DataRoot::at(env!("CARGO_MANIFEST_DIR"));
+    let spec = load_robot(&data.robots(), "tx40").unwrap();
+    let config = Config::builtin();
+    let (q0, points, desired) = reach_setup(&spec, 1);
+    let mut g = c.benchmark_group("tx40_servo");
+    g.sample_size(10);
+    // 1 s of servoing is 66 iterations; report per iteration by dividing.
+    g.bench_function("one_second_66_iterations", |b| {
+        let settings = ServoSettings {
+            lambda: 1.0,
+            scheme: InteractionScheme::Current,
+            joint_limits: None,
+            duration_s: 1.0,
+        };
+        b.iter(|| {
+            run(&spec, &config, &q0, &points, &desired, &settings)
+                .log
+                .len()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, servo_iteration);
 criterion_main!(benches);

@@ -312,6 +312,30 @@ enum ServoCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The TX-40 servos onto an object presented in view (CRR's reaching, 66 Hz).
+    Reach {
+        /// Seed of the object's placement and turn.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// vs: servo only; vsi: also camera frames with the features drawn; vsl: also CSV logs;
+        /// vsil: both.
+        #[arg(long, value_enum, default_value_t = ModeArg::Vs)]
+        mode: ModeArg,
+        /// Where vsi/vsl/vsil write.
+        #[arg(long, value_name = "DIR")]
+        report: Option<PathBuf>,
+        /// Gain lambda.
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        lambda: f64,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
+        duration: f64,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// The visuomotor experiments on the simulated TX-40.
     Experiment {
         #[command(subcommand)]
@@ -343,6 +367,14 @@ enum ExperimentCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Vs,
+    Vsi,
+    Vsl,
+    Vsil,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -543,6 +575,35 @@ fn main() -> ExitCode {
                 rho,
                 beta,
                 lambda,
+                json,
+            )
+        }),
+        Command::Servo {
+            command:
+                ServoCommand::Reach {
+                    seed,
+                    mode,
+                    report,
+                    lambda,
+                    duration,
+                    cfg,
+                    json,
+                },
+        } => cfg.load().and_then(|c| {
+            let mode = match mode {
+                ModeArg::Vs => cli::servo::Mode::Vs,
+                ModeArg::Vsi => cli::servo::Mode::Vsi,
+                ModeArg::Vsl => cli::servo::Mode::Vsl,
+                ModeArg::Vsil => cli::servo::Mode::Vsil,
+            };
+            cli::servo::reach(
+                &data,
+                &c,
+                seed,
+                mode,
+                report.as_deref(),
+                lambda,
+                duration,
                 json,
             )
         }),

@@ -98,3 +98,45 @@ pub fn line_chart(
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// A camera frame with the current (red) and desired (green) point features drawn, at half the
+/// camera's resolution (CRR's VSI mode). The scene itself is not drawn: image rendering comes
+/// with the perception part.
+#[allow(clippy::too_many_arguments)]
+pub fn feature_frame(
+    path: &Path,
+    camera: &crate::robot::CameraSpec,
+    current: &[(f64, f64)],
+    desired: &[(f64, f64)],
+    caption: &str,
+) -> Result<(), String> {
+    font()?;
+    let (w, h) = (camera.width / 2, camera.height / 2);
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    root.fill(&RGBColor(40, 40, 40)).map_err(|e| err(&e))?;
+    let px = |(x, y): (f64, f64)| -> (i32, i32) {
+        (
+            ((camera.fx * x + camera.cx) / 2.0).round() as i32,
+            ((camera.fy * y + camera.cy) / 2.0).round() as i32,
+        )
+    };
+    for &p in desired {
+        let (u, v) = px(p);
+        root.draw(&Cross::new((u, v), 8, GREEN.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+    }
+    for &p in current {
+        let (u, v) = px(p);
+        root.draw(&Circle::new((u, v), 6, RED.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+    }
+    root.draw(&Text::new(
+        caption.to_string(),
+        (10, 10),
+        ("sans-serif", 16).into_font().color(&WHITE),
+    ))
+    .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

@@ -141,3 +141,32 @@ fn the_joint_limit_experiment_writes_its_report() {
         assert!(d.join(f).exists(), "{f}");
     }
 }
+
+#[test]
+fn reach_modes_write_what_they_say() {
+    let d = scratch("reach");
+    let (code, out, err) = run(&[
+        "servo",
+        "reach",
+        "--seed",
+        "2",
+        "--mode",
+        "vsil",
+        "--report",
+        d.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["reached"], true);
+    let csv = std::fs::read_to_string(d.join("reach.csv")).unwrap();
+    assert!(csv.starts_with("t,q1,q2,q3,q4,q5,q6,qd1"));
+    assert_eq!(
+        csv.lines().count() as u64,
+        v["iterations"].as_u64().unwrap() + 1
+    );
+    assert!(d.join("frame-00000.png").exists());
+    let (code, _, err) = run(&["servo", "reach", "--mode", "vsl"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("give --report DIR"), "{err}");
+}

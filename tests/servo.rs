@@ -48,3 +48,27 @@ fn joint_limit_avoidance_lets_the_task_converge_with_q6_inside() {
     assert!(last_with < 1e-4 * first, "with: {last_with} of {first}");
     assert!(q6_with < limit - 0.005, "q6 reached {q6_with}");
 }
+
+#[test]
+fn the_tx40_reaches_the_object_from_50_seeded_placements() {
+    use robotd::crr::servo::reach_setup;
+    let spec = common::robot("tx40");
+    let config = Config::builtin();
+    let settings = ServoSettings {
+        lambda: 1.0,
+        scheme: InteractionScheme::Current,
+        joint_limits: None,
+        duration_s: 6.0,
+    };
+    for seed in 0..50 {
+        let (q0, points, desired) = reach_setup(&spec, seed);
+        let out = run(&spec, &config, &q0, &points, &desired, &settings);
+        assert!(out.stopped.is_none(), "seed {seed}: {:?}", out.stopped);
+        let first: f64 = out.log[0].error.iter().map(|e| e * e).sum();
+        assert!(
+            out.final_err_sq() < 1e-4 * first,
+            "seed {seed}: {first} -> {}",
+            out.final_err_sq()
+        );
+    }
+}

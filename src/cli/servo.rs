@@ -231,23 +231,7 @@ pub fn joint_limit_experiment(
         };
         let out = run(&spec, config, &q0, &points, &desired, &settings);
         if let Some(dir) = report {
-            let mut csv = String::from(
-                "t,q1,q2,q3,q4,q5,q6,qd1,qd2,qd3,qd4,qd5,qd6,e1,e2,e3,e4,vx,vy,vz,wx,wy,wz\n",
-            );
-            for r in &out.log {
-                let row: Vec<String> = std::iter::once(r.t)
-                    .chain(r.q.iter().copied())
-                    .chain(r.qd.iter().copied())
-                    .chain(r.error.iter().copied())
-                    .chain(r.camera_velocity.iter().copied())
-                    .map(|v| format!("{v:e}"))
-                    .collect();
-                csv.push_str(&row.join(","));
-                csv.push('\n');
-            }
-            let p = dir.join(format!("{name}.csv"));
-            robotd::persist::write_atomic(&p, csv.as_bytes())
-                .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+            write_servo_csv(&dir.join(format!("{name}.csv")), &out.log)?;
             let joints: Vec<Series> = (0..6)
                 .map(|k| Series {
                     label: ["q1", "q2", "q3", "q4", "q5", "q6"][k],
@@ -316,4 +300,119 @@ pub fn joint_limit_experiment(
         }
     }
     Ok(0)
+}
+
+/// Writes a TX-40 servo log (CRR's VSL content): t, q1..q6, qd1..qd6, e1..e4, camera velocity.
+fn write_servo_csv(path: &Path, log: &[robotd::crr::servo::ServoRow]) -> Result<(), Failure> {
+    let mut csv =
+        String::from("t,q1,q2,q3,q4,q5,q6,qd1,qd2,qd3,qd4,qd5,qd6,e1,e2,e3,e4,vx,vy,vz,wx,wy,wz\n");
+    for r in log {
+        let row: Vec<String> = std::iter::once(r.t)
+            .chain(r.q.iter().copied())
+            .chain(r.qd.iter().copied())
+            .chain(r.error.iter().copied())
+            .chain(r.camera_velocity.iter().copied())
+            .map(|v| format!("{v:e}"))
+            .collect();
+        csv.push_str(&row.join(","));
+        csv.push('\n');
+    }
+    robotd::persist::write_atomic(path, csv.as_bytes())
+        .map_err(|e| bad_input(format!("{}: {e}", path.display())))
+}
+
+/// CRR's visuomotor modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Visual servoing only.
+    Vs,
+    /// Plus camera frames with the current and desired features.
+    Vsi,
+    /// Plus CSV logs.
+    Vsl,
+    /// Both.
+    Vsil,
+}
+
+/// `robotd servo reach`: the TX-40 servos onto an object presented in view (placed by the seed).
+#[allow(clippy::too_many_arguments)]
+pub fn reach(
+    data: &robotd::paths::DataRoot,
+    config: &robotd::config::Config,
+    seed: u64,
+    mode: Mode,
+    report: Option<&Path>,
+    lambda: f64,
+    duration_s: f64,
+    json: bool,
+) -> Result<u8, Failure> {
+    use robotd::crr::servo::{ServoSettings, reach_setup, run};
+    if !(lambda.is_finite() && lambda > 0.0) {
+        return Err(bad_input(format!(
+            "--lambda {lambda}: the gain must be positive"
+        )));
+    }
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 600.0) {
+        return Err(bad_input(format!("--duration {duration_s}: 0 to 600 s")));
+    }
+    let images = matches!(mode, Mode::Vsi | Mode::Vsil);
+    let logs = matches!(mode, Mode::Vsl | Mode::Vsil);
+    if (images || logs) && report.is_none() {
+        return Err(bad_input(
+            "--mode vsi, vsl and vsil write files: give --report DIR",
+        ));
+    }
+    let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
+    let (q0, points, desired) = reach_setup(&spec, seed);
+    let settings = ServoSettings {
+        lambda,
+        scheme: InteractionScheme::Current,
+        joint_limits: None,
+        duration_s,
+    };
+    let out = run(&spec, config, &q0, &points, &desired, &settings);
+    if let Some(dir) = report {
+        if logs {
+            write_servo_csv(&dir.join("reach.csv"), &out.log)?;
+        }
+        if images {
+            let want: Vec<(f64, f64)> = desired.iter().map(|d| (d.x, d.y)).collect();
+            for (i, r) in out.log.iter().enumerate().step_by(10) {
+                let p = dir.join(format!("frame-{i:05}.png"));
+                let caption = format!("t = {:.2} s   red: current   green: desired", r.t);
+                robotd::plot::feature_frame(&p, &spec.camera, &r.features, &want, &caption)
+                    .map_err(bad_input)?;
+            }
+        }
+    }
+    let first: f64 = out
+        .log
+        .first()
+        .map_or(0.0, |r| r.error.iter().map(|e| e * e).sum());
+    let last = out.final_err_sq();
+    let reached = out.stopped.is_none() && last < 1e-4 * first.max(1e-12);
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "reached": reached,
+                "iterations": out.log.len(),
+                "err_sq_first": first,
+                "err_sq_final": last,
+                "stopped": out.stopped.as_ref().map(|e| e.to_string()),
+            })
+        );
+    } else {
+        println!(
+            "{} after {} servo iterations (66 Hz): squared feature error {:.3e} -> {:.3e}",
+            if reached { "reached" } else { "not reached" },
+            out.log.len(),
+            first,
+            last
+        );
+        if let Some(e) = &out.stopped {
+            println!("stopped safely: {e}");
+        }
+    }
+    Ok(if reached { 0 } else { EXIT_TASK_FAILED })
 }

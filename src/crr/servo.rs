@@ -14,9 +14,10 @@ use crate::config::Config;
 use crate::hardware::sim::{SimBuilder, SimTruth};
 use crate::hardware::{Hardware, JointTarget, SafetyLimits};
 use crate::robot::RobotSpec;
-use crate::visuomotor::control::pseudo_inverse;
 use crate::visuomotor::joint_limits::secondary_task;
-use crate::visuomotor::{InteractionScheme, PointFeature, ServoError, interaction_matrix};
+use crate::visuomotor::{
+    InteractionScheme, PointFeature, ServoError, interaction_matrix, joint_velocity,
+};
 
 /// The servo's settings.
 #[derive(Debug, Clone)]
@@ -34,6 +35,8 @@ pub struct ServoSettings {
 /// One servo iteration's log line (CRR's VSL mode).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ServoRow {
+    /// Current features (x, y), normalised image coordinates.
+    pub features: Vec<(f64, f64)>,
     /// Time (s).
     pub t: f64,
     /// Measured joint positions (rad).
@@ -167,18 +170,17 @@ pub fn run(
             let n_j = spec.model.link_jacobian(&q, flange);
             // eq. (2.10)
             let j_e = &l * &c_v_n * &n_j;
-            let (pinv, _) = pseudo_inverse(&j_e);
-            let mut qd = -(&pinv * &e) * settings.lambda;
-            if let Some((rho, beta)) = settings.joint_limits {
-                let es = secondary_task(&q, &limits, rho, beta);
-                let p = DMatrix::identity(q.len(), q.len()) - &pinv * &j_e;
-                qd -= p * es;
-            }
+            // eq. (2.5), static target; the joint-limit task moves against e_s.
+            let g = settings
+                .joint_limits
+                .map(|(rho, beta)| -secondary_task(&q, &limits, rho, beta));
+            let (qd, _) = joint_velocity(&j_e, &e, settings.lambda, None, g.as_ref());
             let v_cam = &c_v_n * &n_j * &qd;
             for (c, v) in command.iter_mut().zip(qd.iter()) {
                 *c = Some(JointTarget::Velocity(*v));
             }
             log.push(ServoRow {
+                features: current.iter().map(|f| (f.x, f.y)).collect(),
                 t: tick.now.secs(),
                 q,
                 qd: qd.iter().copied().collect(),
@@ -221,4 +223,38 @@ pub fn joint_limit_setup(
         .map(|p| centroid + rot * (p - centroid))
         .collect();
     (spec, q0, points, desired)
+}
+
+/// CRR's reaching task: the TX-40 starts at its home pose and the object is presented in view
+/// 18 to 24 cm from the camera, placed and turned by `seed`; the desired features put it centred
+/// in the image at a depth of 0.15 m, its two feature points on the -45 degree line (the grasp
+/// pose in front of it). (Much farther and the arm must stretch through its elbow singularity.)
+pub fn reach_setup(spec: &RobotSpec, seed: u64) -> (Vec<f64>, Vec<Point3<f64>>, Vec<PointFeature>) {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let q0 = spec.home.clone();
+    let camera = spec.base_pose * spec.model.link_pose(&q0, spec.camera_link);
+    let half = 0.03;
+    let centroid = camera
+        * Point3::new(
+            rng.random_range(-0.06..0.06),
+            rng.random_range(-0.06..0.06),
+            rng.random_range(0.18..0.24),
+        );
+    let turn = nalgebra::UnitQuaternion::from_axis_angle(
+        &(camera.rotation * Vector3::z_axis()),
+        rng.random_range(-0.5..0.5),
+    );
+    let points: Vec<Point3<f64>> = feature_points(&camera, &centroid, half)
+        .iter()
+        .map(|p| centroid + turn * (p - centroid))
+        .collect();
+    // Desired: centred, at Z* = 0.15 m, on the -45 degree line.
+    let z = 0.15;
+    let d = half / z / std::f64::consts::SQRT_2;
+    let desired = vec![
+        PointFeature { x: d, y: -d, z },
+        PointFeature { x: -d, y: d, z },
+    ];
+    (q0, points, desired)
 }

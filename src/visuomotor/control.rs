@@ -145,17 +145,23 @@ pub fn camera_velocity(
     })
 }
 
-/// eq. (2.5): joint velocities from the task Jacobian `j_e` (k x n), the error `e`, the gain,
-/// and an optional secondary-task velocity `g` (n) projected on the null space of `j_e`.
-/// Returns the joint velocities and the rank of `j_e`.
+/// eq. (2.5): qdot = -lambda J_e^+ e - J_e^+ de/dt + (I - J_e^+ J_e) g, from the task Jacobian
+/// `j_e` (k x n), the error `e`, the gain, an optional estimate of the error's change due to
+/// the target's own motion `de_dt` (k; none for a static target) and an optional secondary-task
+/// velocity `g` (n) projected on the null space of `j_e`. Returns the joint velocities and the
+/// rank of `j_e`.
 pub fn joint_velocity(
     j_e: &DMatrix<f64>,
     e: &DVector<f64>,
     lambda: f64,
+    de_dt: Option<&DVector<f64>>,
     g: Option<&DVector<f64>>,
 ) -> (DVector<f64>, usize) {
     let (pinv, rank) = pseudo_inverse(j_e);
     let mut qd = -(&pinv * e) * lambda;
+    if let Some(d) = de_dt {
+        qd -= &pinv * d;
+    }
     if let Some(g) = g {
         let n = j_e.ncols();
         let p = DMatrix::identity(n, n) - &pinv * j_e;
@@ -244,8 +250,8 @@ mod tests {
         let l = interaction_matrix(&pts(&[(0.1, 0.0, 1.0), (-0.1, 0.05, 1.2)]));
         let e = DVector::from_vec(vec![0.01, -0.02, 0.03, 0.0]);
         let g = DVector::from_vec(vec![1.0, -2.0, 0.5, 0.3, 0.0, 1.0]);
-        let (with, _) = joint_velocity(&l, &e, 0.5, Some(&g));
-        let (without, rank) = joint_velocity(&l, &e, 0.5, None);
+        let (with, _) = joint_velocity(&l, &e, 0.5, None, Some(&g));
+        let (without, rank) = joint_velocity(&l, &e, 0.5, None, None);
         assert_eq!(rank, 4);
         assert!((&l * &with - &l * &without).norm() < 1e-12);
         assert!((&with - &without).norm() > 0.1);
