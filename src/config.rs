@@ -131,6 +131,8 @@ pub struct Config {
     pub attention: crate::reasoning::AttentionConfig,
     /// iOA's procedural memory.
     pub memory: MemoryConfig,
+    /// CRR's decision layer.
+    pub decision: crate::decision::DecisionConfig,
 }
 
 /// `[memory]`.
@@ -347,6 +349,7 @@ impl ConfigLoader {
         for (section, check) in [
             ("reasoning", config.reasoning.validate()),
             ("attention", config.attention.validate()),
+            ("decision", config.decision.validate()),
             (
                 "memory.procedural",
                 crate::memory::ProceduralMemory::new(&config.memory.procedural)

@@ -9,6 +9,7 @@
 pub mod clock;
 pub mod config;
 pub mod crr;
+pub mod decision;
 pub mod hardware;
 pub mod memory;
 pub mod model;

@@ -169,6 +169,16 @@ enum Command {
         #[command(subcommand)]
         command: ArtCommand,
     },
+    /// CRR's experiments: ES1 (when to reach, Table 2.1) and ES2 (where to release, Table 2.2).
+    Experiment {
+        #[command(subcommand)]
+        command: CrrExperiment,
+    },
+    /// CRR's decision layer.
+    Decision {
+        #[command(subcommand)]
+        command: DecisionCommand,
+    },
     /// CRR's visual servoing tools.
     Servo {
         #[command(subcommand)]
@@ -272,6 +282,57 @@ enum NormArg {
 enum OnOff {
     On,
     Off,
+}
+
+#[derive(Subcommand)]
+enum CrrExperiment {
+    /// ES1: five cue orders C1-C5, each under the RL policy and a random one, from no prior
+    /// knowledge; prints Table 2.1.
+    #[command(name = "crr-es1")]
+    CrrEs1 {
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Responses per case.
+        #[arg(long, default_value_t = 20)]
+        responses: usize,
+        /// Reach with the TX-40's visual servo in the loop (a failed reach is punished).
+        #[arg(long)]
+        embodied: bool,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Print JSON (key `cases`).
+        #[arg(long)]
+        json: bool,
+    },
+    /// ES2: the object grasped, learn where to release it; prints Table 2.2.
+    #[command(name = "crr-es2")]
+    CrrEs2 {
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Responses.
+        #[arg(long, default_value_t = 20)]
+        responses: usize,
+        /// Reach the object with the TX-40's visual servo before each release.
+        #[arg(long)]
+        embodied: bool,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum DecisionCommand {
+    /// Print the Q-table the last experiment learned.
+    Show {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -607,6 +668,33 @@ fn main() -> ExitCode {
                 json,
             )
         }),
+        Command::Experiment {
+            command:
+                CrrExperiment::CrrEs1 {
+                    seed,
+                    responses,
+                    embodied,
+                    cfg,
+                    json,
+                },
+        } => cfg.load().and_then(|c| {
+            cli::decision::crr_es1(&data, &c, &state, seed, responses, embodied, json)
+        }),
+        Command::Experiment {
+            command:
+                CrrExperiment::CrrEs2 {
+                    seed,
+                    responses,
+                    embodied,
+                    cfg,
+                    json,
+                },
+        } => cfg.load().and_then(|c| {
+            cli::decision::crr_es2(&data, &c, &state, seed, responses, embodied, json)
+        }),
+        Command::Decision {
+            command: DecisionCommand::Show { json },
+        } => cli::decision::show(&state, json),
         Command::Teach { file, cfg, json } => cfg
             .load()
             .and_then(|c| cli::reasoning::teach(&c, &state, file.as_deref(), json)),

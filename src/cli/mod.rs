@@ -1,5 +1,6 @@
 //! The command line's subcommands beyond `run` (which lives in main.rs).
 
+pub mod decision;
 pub mod memory;
 pub mod reasoning;
 pub mod servo;

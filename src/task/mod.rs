@@ -34,7 +34,13 @@ pub enum Part {
 
 impl Part {
     /// The parts this build of robotd has.
-    pub const BUILT: &'static [Part] = &[Part::Hardware, Part::Memory, Part::Reasoning];
+    pub const BUILT: &'static [Part] = &[
+        Part::Hardware,
+        Part::Memory,
+        Part::Reasoning,
+        Part::Visuomotor,
+        Part::Decision,
+    ];
 
     /// Whether this build has the part.
     pub fn is_built(self) -> bool {

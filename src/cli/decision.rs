@@ -1,0 +1,210 @@
+//! `robotd experiment crr-es1|crr-es2` and `robotd decision show`.
+
+use std::path::{Path, PathBuf};
+
+use robotd::config::Config;
+use robotd::decision::Mdp;
+use robotd::decision::experiment::{World, es1, es2};
+use robotd::memory::SemanticMemory;
+use robotd::paths::DataRoot;
+
+use super::{Failure, bad_input};
+
+const FORMAT: &str = "robotd-q-table";
+
+fn q_path(state: &Path) -> PathBuf {
+    state.join("decision").join("q-table.json")
+}
+
+fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
+    let mdp = Mdp::load(&data.tasks().join("mdp/crr-reach.toml")).map_err(bad_input)?;
+    let sem =
+        SemanticMemory::load(&data.tasks().join("memory/crr-stimuli.toml")).map_err(bad_input)?;
+    Ok((mdp, sem))
+}
+
+fn save(state: &Path, world: &World, experiment: &str) -> Result<PathBuf, Failure> {
+    let entries: Vec<_> = world
+        .q_entries()
+        .into_iter()
+        .map(|(s, c, a, q)| serde_json::json!({ "state": s, "heard": c, "action": a, "q": q }))
+        .collect();
+    let v = serde_json::json!({ "format": FORMAT, "version": 1, "experiment": experiment, "entries": entries });
+    let p = q_path(state);
+    robotd::persist::write_atomic(&p, serde_json::to_vec_pretty(&v).expect("json").as_slice())
+        .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+    Ok(p)
+}
+
+/// A reacher that asks the TX-40's visual servo to reach an object placed by the seed.
+fn embodied_reacher(
+    data: &DataRoot,
+    config: &Config,
+    seed: u64,
+) -> Result<impl FnMut(u64) -> bool, Failure> {
+    use robotd::crr::servo::{ServoSettings, reach_setup, run};
+    let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
+    let config = config.clone();
+    Ok(move |t: u64| {
+        let (q0, points, desired) = reach_setup(&spec, seed.wrapping_mul(1000).wrapping_add(t));
+        let settings = ServoSettings {
+            lambda: 1.0,
+            scheme: robotd::visuomotor::InteractionScheme::Current,
+            joint_limits: None,
+            duration_s: 6.0,
+        };
+        let out = run(&spec, &config, &q0, &points, &desired, &settings);
+        let first: f64 = out
+            .log
+            .first()
+            .map_or(0.0, |r| r.error.iter().map(|e| e * e).sum());
+        out.stopped.is_none() && out.final_err_sq() < 1e-4 * first
+    })
+}
+
+/// `robotd experiment crr-es1`.
+pub fn crr_es1(
+    data: &DataRoot,
+    config: &Config,
+    state: &Path,
+    seed: u64,
+    responses: usize,
+    embodied: bool,
+    json: bool,
+) -> Result<u8, Failure> {
+    if responses == 0 {
+        return Err(bad_input("--responses: at least 1"));
+    }
+    let (mdp, sem) = load(data)?;
+    let mut always = |_: u64| true;
+    let mut servo;
+    let reach: &mut robotd::decision::experiment::Reacher = if embodied {
+        servo = embodied_reacher(data, config, seed)?;
+        &mut servo
+    } else {
+        &mut always
+    };
+    let cases = es1(&mdp, &sem, &config.decision, responses, seed, reach).map_err(bad_input)?;
+    // Keep what an agent learns from the last case's cues, for `robotd decision show`.
+    let mut w = World::new(&mdp, &sem, config.decision.clone(), seed).map_err(bad_input)?;
+    for cue in robotd::decision::experiment::es1_cases(responses, seed)
+        .last()
+        .map(|c| c.1.clone())
+        .unwrap_or_default()
+    {
+        w.es1_response(cue, &mut |_| true);
+    }
+    save(state, &w, "crr-es1")?;
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({ "experiment": "crr-es1", "embodied": embodied, "responses": responses, "cases": cases })
+        );
+    } else {
+        println!(
+            "ES1 (Table 2.1), {responses} responses per case, no prior knowledge{}:",
+            if embodied { ", TX-40 in the loop" } else { "" }
+        );
+        println!(
+            "{:<5} {:>5} {:>6} {:>5} {:>6}",
+            "Test", "RL-S", "RL-C", "R-S", "R-C"
+        );
+        for c in &cases {
+            println!(
+                "{:<5} {:>5} {:>6.2} {:>5} {:>6.2}",
+                c.case, c.rl_successes, c.rl_rate, c.random_successes, c.random_rate
+            );
+        }
+    }
+    Ok(0)
+}
+
+/// `robotd experiment crr-es2`.
+pub fn crr_es2(
+    data: &DataRoot,
+    config: &Config,
+    state: &Path,
+    seed: u64,
+    responses: usize,
+    embodied: bool,
+    json: bool,
+) -> Result<u8, Failure> {
+    if responses == 0 {
+        return Err(bad_input("--responses: at least 1"));
+    }
+    let (mdp, sem) = load(data)?;
+    let mut always = |_: u64| true;
+    let mut servo;
+    let reach: &mut robotd::decision::experiment::Reacher = if embodied {
+        servo = embodied_reacher(data, config, seed)?;
+        &mut servo
+    } else {
+        &mut always
+    };
+    let r = es2(&mdp, &sem, &config.decision, responses, seed, reach).map_err(bad_input)?;
+    let mut w = World::new(&mdp, &sem, config.decision.clone(), seed).map_err(bad_input)?;
+    for _ in 0..responses {
+        w.es2_response(&mut |_| true);
+    }
+    save(state, &w, "crr-es2")?;
+    if json {
+        let rows: Vec<_> = r
+            .rows
+            .iter()
+            .map(|(a, f, q)| serde_json::json!({ "action": a, "frequency": f, "q": q }))
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({ "experiment": "crr-es2", "embodied": embodied, "responses": responses, "actions": rows })
+        );
+    } else {
+        println!(
+            "ES2 (Table 2.2), {responses} responses, no prior knowledge{}:",
+            if embodied {
+                ", TX-40 reaching in the loop"
+            } else {
+                ""
+            }
+        );
+        println!("{:<24} {:>9} {:>9}", "Action", "Frequency", "Q-value");
+        for (a, f, q) in &r.rows {
+            println!("{a:<24} {f:>9} {q:>9.4}");
+        }
+    }
+    Ok(0)
+}
+
+/// `robotd decision show`.
+pub fn show(state: &Path, json: bool) -> Result<u8, Failure> {
+    let p = q_path(state);
+    let bytes = std::fs::read(&p).map_err(|e| {
+        bad_input(format!(
+            "{}: {e} (run robotd experiment crr-es1 or crr-es2 first)",
+            p.display()
+        ))
+    })?;
+    let v: serde_json::Value =
+        serde_json::from_slice(&bytes).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+    if v["format"] != FORMAT {
+        return Err(bad_input(format!("{}: not a Q-table file", p.display())));
+    }
+    if json {
+        println!("{v}");
+        return Ok(0);
+    }
+    println!(
+        "Q-table learned in {} ({}):",
+        v["experiment"].as_str().unwrap_or("?"),
+        p.display()
+    );
+    for e in v["entries"].as_array().into_iter().flatten() {
+        println!(
+            "  {:<4} {:<5} {:<15} {:>9.4}",
+            e["state"].as_str().unwrap_or(""),
+            e["heard"].as_str().unwrap_or(""),
+            e["action"].as_str().unwrap_or(""),
+            e["q"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    Ok(0)
+}

@@ -1,0 +1,189 @@
+//! Tabular reinforcement learning (CRR section 2.5.4): Q-learning, or SARSA, over the MDP's
+//! states (refined by context: the cue heard), with epsilon-greedy or Boltzmann exploration.
+//!
+//! Defaults follow Soar-RL, which CRR used: learning rate 0.3, discount 0.9, epsilon-greedy with
+//! epsilon 0.1, Q-values starting at 0.
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+/// The update rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// Off-policy: the target uses the best next action.
+    QLearning,
+    /// On-policy: the target uses the next action actually chosen.
+    Sarsa,
+}
+
+/// How actions are chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Policy {
+    /// The best action, or a uniformly random one with probability epsilon.
+    EpsilonGreedy { epsilon: f64 },
+    /// Softmax over Q / temperature.
+    Boltzmann { temperature: f64 },
+    /// Uniformly random (the baseline of Table 2.1).
+    Random,
+}
+
+/// `[decision]` settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DecisionConfig {
+    pub algorithm: Algorithm,
+    /// Learning rate.
+    pub learning_rate: f64,
+    /// Discount.
+    pub discount: f64,
+    /// Exploration.
+    pub policy: Policy,
+}
+
+impl DecisionConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let unit = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
+        if !unit(self.learning_rate) || !unit(self.discount) {
+            return Err("learning_rate and discount must be in [0, 1]".into());
+        }
+        match self.policy {
+            Policy::EpsilonGreedy { epsilon } if !unit(epsilon) => {
+                Err("epsilon must be in [0, 1]".into())
+            }
+            Policy::Boltzmann { temperature }
+                if !(temperature.is_finite() && temperature > 0.0) =>
+            {
+                Err("temperature must be positive".into())
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A Q-table agent over `states` x `actions`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Agent {
+    q: Vec<Vec<f64>>,
+    config: DecisionConfig,
+}
+
+impl Agent {
+    /// An agent knowing nothing (all Q = 0).
+    pub fn new(states: usize, actions: usize, config: DecisionConfig) -> Self {
+        Self {
+            q: vec![vec![0.0; actions]; states],
+            config,
+        }
+    }
+
+    /// Q(s, a).
+    pub fn q(&self, s: usize, a: usize) -> f64 {
+        self.q[s][a]
+    }
+
+    /// The table.
+    pub fn table(&self) -> &[Vec<f64>] {
+        &self.q
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &DecisionConfig {
+        &self.config
+    }
+
+    /// Chooses among `available` in state `s` (ties broken at random).
+    pub fn choose(&self, s: usize, available: &[usize], rng: &mut impl rand::Rng) -> usize {
+        let random = |rng: &mut dyn rand::Rng| available[rng.random_range(0..available.len())];
+        match self.config.policy {
+            Policy::Random => random(rng),
+            Policy::EpsilonGreedy { epsilon } => {
+                if rng.random::<f64>() < epsilon {
+                    return random(rng);
+                }
+                let best = available
+                    .iter()
+                    .map(|&a| self.q[s][a])
+                    .fold(f64::MIN, f64::max);
+                let ties: Vec<usize> = available
+                    .iter()
+                    .copied()
+                    .filter(|&a| self.q[s][a] == best)
+                    .collect();
+                ties[rng.random_range(0..ties.len())]
+            }
+            Policy::Boltzmann { temperature } => {
+                let max = available
+                    .iter()
+                    .map(|&a| self.q[s][a])
+                    .fold(f64::MIN, f64::max);
+                let w: Vec<f64> = available
+                    .iter()
+                    .map(|&a| ((self.q[s][a] - max) / temperature).exp())
+                    .collect();
+                let total: f64 = w.iter().sum();
+                let mut u = rng.random::<f64>() * total;
+                for (i, wi) in w.iter().enumerate() {
+                    if u < *wi {
+                        return available[i];
+                    }
+                    u -= wi;
+                }
+                *available.last().expect("at least one action")
+            }
+        }
+    }
+
+    /// Learns from (s, a, r, next): `next` is None at the end of an episode, else the next
+    /// state, its available actions and (for SARSA) the action that will be taken there.
+    pub fn update(&mut self, s: usize, a: usize, r: f64, next: Option<(usize, &[usize], usize)>) {
+        let future = match next {
+            None => 0.0,
+            Some((s2, avail, a2)) => match self.config.algorithm {
+                Algorithm::QLearning => avail
+                    .iter()
+                    .map(|&b| self.q[s2][b])
+                    .fold(f64::MIN, f64::max)
+                    .max(f64::MIN),
+                Algorithm::Sarsa => self.q[s2][a2],
+            },
+        };
+        let future = if future == f64::MIN { 0.0 } else { future };
+        let target = r + self.config.discount * future;
+        let q = &mut self.q[s][a];
+        *q += self.config.learning_rate * (target - *q);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(algorithm: Algorithm) -> DecisionConfig {
+        DecisionConfig {
+            algorithm,
+            learning_rate: 0.3,
+            discount: 0.9,
+            policy: Policy::EpsilonGreedy { epsilon: 0.1 },
+        }
+    }
+
+    #[test]
+    fn q_learning_and_sarsa_updates_by_hand() {
+        let mut a = Agent::new(3, 2, cfg(Algorithm::QLearning));
+        a.q[1] = vec![1.0, 3.0];
+        // Q(0,0) = 0 + 0.3 (2 + 0.9 * max(1, 3) - 0) = 0.3 * 4.7 = 1.41
+        a.update(0, 0, 2.0, Some((1, &[0, 1], 0)));
+        assert!((a.q(0, 0) - 1.41).abs() < 1e-12);
+        let mut b = Agent::new(3, 2, cfg(Algorithm::Sarsa));
+        b.q[1] = vec![1.0, 3.0];
+        // SARSA takes the chosen next action 0: 0.3 (2 + 0.9 * 1) = 0.87
+        b.update(0, 0, 2.0, Some((1, &[0, 1], 0)));
+        assert!((b.q(0, 0) - 0.87).abs() < 1e-12);
+        // Terminal: Q += 0.3 (-4 - Q).
+        b.update(2, 1, -4.0, None);
+        assert!((b.q(2, 1) + 1.2).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,9 @@
+//! CRR's decision layer (section 2.5.4): the task MDP as data, tabular Q-learning / SARSA, and
+//! the experiments with the simulated experimenter.
+
+pub mod agent;
+pub mod experiment;
+pub mod mdp;
+
+pub use agent::{Agent, Algorithm, DecisionConfig, Policy};
+pub use mdp::Mdp;
