@@ -36,12 +36,26 @@ fn save(state: &Path, world: &World, experiment: &str) -> Result<PathBuf, Failur
     Ok(p)
 }
 
+/// How a reach is decided: the decision layer alone (always reached), or the TX-40's visual
+/// servo reaching an object placed by the seed.
+fn reacher(
+    data: &DataRoot,
+    config: &Config,
+    seed: u64,
+    embodied: bool,
+) -> Result<Box<dyn FnMut(u64) -> bool>, Failure> {
+    if !embodied {
+        return Ok(Box::new(|_| true));
+    }
+    Ok(Box::new(embodied_reacher(data, config, seed)?))
+}
+
 /// A reacher that asks the TX-40's visual servo to reach an object placed by the seed.
 fn embodied_reacher(
     data: &DataRoot,
     config: &Config,
     seed: u64,
-) -> Result<impl FnMut(u64) -> bool, Failure> {
+) -> Result<impl FnMut(u64) -> bool + 'static, Failure> {
     use robotd::crr::servo::{ServoSettings, reach_setup, run};
     let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
     let config = config.clone();
@@ -76,15 +90,9 @@ pub fn crr_es1(
         return Err(bad_input("--responses: at least 1"));
     }
     let (mdp, sem) = load(data)?;
-    let mut always = |_: u64| true;
-    let mut servo;
-    let reach: &mut robotd::decision::experiment::Reacher = if embodied {
-        servo = embodied_reacher(data, config, seed)?;
-        &mut servo
-    } else {
-        &mut always
-    };
-    let cases = es1(&mdp, &sem, &config.decision, responses, seed, reach).map_err(bad_input)?;
+    let mut reach = reacher(data, config, seed, embodied)?;
+    let cases =
+        es1(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
     // Keep what an agent learns from the last case's cues, for `robotd decision show`.
     let mut w = World::new(&mdp, &sem, config.decision.clone(), seed).map_err(bad_input)?;
     for cue in robotd::decision::experiment::es1_cases(responses, seed)
@@ -133,15 +141,8 @@ pub fn crr_es2(
         return Err(bad_input("--responses: at least 1"));
     }
     let (mdp, sem) = load(data)?;
-    let mut always = |_: u64| true;
-    let mut servo;
-    let reach: &mut robotd::decision::experiment::Reacher = if embodied {
-        servo = embodied_reacher(data, config, seed)?;
-        &mut servo
-    } else {
-        &mut always
-    };
-    let r = es2(&mdp, &sem, &config.decision, responses, seed, reach).map_err(bad_input)?;
+    let mut reach = reacher(data, config, seed, embodied)?;
+    let r = es2(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
     let mut w = World::new(&mdp, &sem, config.decision.clone(), seed).map_err(bad_input)?;
     for _ in 0..responses {
         w.es2_response(&mut |_| true);
