@@ -21,7 +21,10 @@ fn es1_rl_learns_when_to_reach_and_random_does_not() {
     let (mdp, sem, c) = world();
     let (mut rl, mut random, mut n) = (0.0, 0.0, 0.0);
     for seed in 0..20 {
-        for case in es1(&mdp, &sem, &c.decision, 20, seed, &mut |_| true).unwrap() {
+        for case in es1(&mdp, &sem, &c.decision, 20, seed, &mut |_| true)
+            .unwrap()
+            .0
+        {
             rl += case.rl_rate;
             random += case.random_rate;
             n += 1.0;
@@ -64,7 +67,7 @@ fn es1_in_the_loop_fails_when_the_reach_fails() {
     let (mdp, sem, c) = world();
     // A body that never reaches: every reach is punished, so the agent learns to sleep on 'go'
     // too, and success stays at the 'wait' half.
-    let cases = es1(&mdp, &sem, &c.decision, 20, 3, &mut |_| false).unwrap();
+    let (cases, _) = es1(&mdp, &sem, &c.decision, 20, 3, &mut |_| false).unwrap();
     let rl: f64 = cases.iter().map(|c| c.rl_rate).sum::<f64>() / cases.len() as f64;
     assert!(rl < 0.6, "{rl}");
 }
@@ -102,6 +105,7 @@ fn sarsa_and_boltzmann_learn_es1_too() {
     for seed in 0..10 {
         rl += es1(&mdp, &sem, &cfg, 20, seed, &mut |_| true)
             .unwrap()
+            .0
             .iter()
             .map(|c| c.rl_rate)
             .sum::<f64>()

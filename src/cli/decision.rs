@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use robotd::config::Config;
 use robotd::decision::Mdp;
-use robotd::decision::experiment::{World, es1, es2};
+use robotd::decision::experiment::{QEntry, es1, es2};
 use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
 
@@ -23,10 +23,9 @@ fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
     Ok((mdp, sem))
 }
 
-fn save(state: &Path, world: &World, experiment: &str) -> Result<PathBuf, Failure> {
-    let entries: Vec<_> = world
-        .q_entries()
-        .into_iter()
+fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, Failure> {
+    let entries: Vec<_> = learned
+        .iter()
         .map(|(s, c, a, q)| serde_json::json!({ "state": s, "heard": c, "action": a, "q": q }))
         .collect();
     let v = serde_json::json!({ "format": FORMAT, "version": 1, "experiment": experiment, "entries": entries });
@@ -91,18 +90,9 @@ pub fn crr_es1(
     }
     let (mdp, sem) = load(data)?;
     let mut reach = reacher(data, config, seed, embodied)?;
-    let cases =
+    let (cases, learned) =
         es1(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
-    // Keep what an agent learns from the last case's cues, for `robotd decision show`.
-    let mut w = World::new(&mdp, &sem, config.decision.clone(), seed).map_err(bad_input)?;
-    for cue in robotd::decision::experiment::es1_cases(responses, seed)
-        .last()
-        .map(|c| c.1.clone())
-        .unwrap_or_default()
-    {
-        w.es1_response(cue, &mut |_| true);
-    }
-    save(state, &w, "crr-es1")?;
+    save(state, &learned, "crr-es1")?;
     if json {
         println!(
             "{}",
@@ -143,11 +133,7 @@ pub fn crr_es2(
     let (mdp, sem) = load(data)?;
     let mut reach = reacher(data, config, seed, embodied)?;
     let r = es2(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
-    let mut w = World::new(&mdp, &sem, config.decision.clone(), seed).map_err(bad_input)?;
-    for _ in 0..responses {
-        w.es2_response(&mut |_| true);
-    }
-    save(state, &w, "crr-es2")?;
+    save(state, &r.learned, "crr-es2")?;
     if json {
         let rows: Vec<_> = r
             .rows

@@ -325,7 +325,7 @@ impl<'a> World<'a> {
 
     /// The agent's table with readable keys: (state id, context, action name, Q) for every
     /// non-zero entry.
-    pub fn q_entries(&self) -> Vec<(String, &'static str, String, f64)> {
+    pub fn q_entries(&self) -> Vec<QEntry> {
         let mut v = Vec::new();
         for (s, (sid, _)) in self.mdp.states.iter().enumerate() {
             for (c, ctx) in ["", "wait", "go"].iter().enumerate() {
@@ -372,6 +372,9 @@ impl<'a> World<'a> {
     }
 }
 
+/// One learned value with readable keys: state id, cue heard ("" for none), action name, Q.
+pub type QEntry = (String, &'static str, String, f64);
+
 /// One row of Table 2.1.
 #[derive(Debug, Clone, Serialize)]
 pub struct Es1Case {
@@ -383,6 +386,7 @@ pub struct Es1Case {
 }
 
 /// ES1: each case under the RL policy and under a random one, each from no prior knowledge.
+/// Returns Table 2.1's rows and what the RL agent of the last case learned.
 pub fn es1(
     mdp: &Mdp,
     semantic: &SemanticMemory,
@@ -390,28 +394,33 @@ pub fn es1(
     responses: usize,
     seed: u64,
     reach: &mut Reacher,
-) -> Result<Vec<Es1Case>, String> {
+) -> Result<(Vec<Es1Case>, Vec<QEntry>), String> {
     let mut out = Vec::new();
+    let mut learned = Vec::new();
     for (ci, (case, cues)) in es1_cases(responses, seed).into_iter().enumerate() {
-        let count =
-            |policy: Option<Policy>, salt: u64, reach: &mut Reacher| -> Result<usize, String> {
-                let mut c = config.clone();
-                if let Some(p) = policy {
-                    c.policy = p;
-                }
-                let mut w = World::new(
-                    mdp,
-                    semantic,
-                    c,
-                    seed.wrapping_mul(31).wrapping_add(ci as u64 * 2 + salt),
-                )?;
-                Ok(cues
-                    .iter()
-                    .filter(|&&cue| w.es1_response(cue, reach).success)
-                    .count())
-            };
-        let rl = count(None, 0, reach)?;
-        let random = count(Some(Policy::Random), 1, reach)?;
+        let count = |policy: Option<Policy>,
+                     salt: u64,
+                     reach: &mut Reacher|
+         -> Result<(usize, Vec<QEntry>), String> {
+            let mut c = config.clone();
+            if let Some(p) = policy {
+                c.policy = p;
+            }
+            let mut w = World::new(
+                mdp,
+                semantic,
+                c,
+                seed.wrapping_mul(31).wrapping_add(ci as u64 * 2 + salt),
+            )?;
+            let n = cues
+                .iter()
+                .filter(|&&cue| w.es1_response(cue, reach).success)
+                .count();
+            Ok((n, w.q_entries()))
+        };
+        let (rl, q) = count(None, 0, reach)?;
+        learned = q;
+        let (random, _) = count(Some(Policy::Random), 1, reach)?;
         out.push(Es1Case {
             case,
             rl_successes: rl,
@@ -420,7 +429,7 @@ pub fn es1(
             random_rate: random as f64 / responses as f64,
         });
     }
-    Ok(out)
+    Ok((out, learned))
 }
 
 /// ES2's result: each action's frequency and Q-value (Table 2.2), and the responses.
@@ -428,6 +437,8 @@ pub fn es1(
 pub struct Es2Result {
     pub rows: Vec<(String, usize, f64)>,
     pub responses: Vec<Es2Response>,
+    /// The learned table.
+    pub learned: Vec<QEntry>,
 }
 
 /// ES2 from no prior knowledge: `responses` releases (each after a reach by `reach`).
@@ -456,5 +467,6 @@ pub fn es2(
     Ok(Es2Result {
         rows,
         responses: rs,
+        learned: w.q_entries(),
     })
 }
