@@ -14,6 +14,7 @@ use crate::config::Config;
 use crate::hardware::sim::{SimBuilder, SimTruth};
 use crate::hardware::{Hardware, JointTarget, SafetyLimits};
 use crate::robot::RobotSpec;
+use crate::visuomotor::features::project_points;
 use crate::visuomotor::joint_limits::secondary_task;
 use crate::visuomotor::{
     InteractionScheme, PointFeature, ServoError, interaction_matrix, joint_velocity,
@@ -90,20 +91,6 @@ pub fn feature_points(
     [centroid + dir * half, centroid - dir * half]
 }
 
-fn project(
-    camera: &Isometry3<f64>,
-    points: &[Point3<f64>],
-) -> Result<Vec<PointFeature>, ServoError> {
-    points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let c = camera.inverse() * p;
-            PointFeature::project(&c).ok_or(ServoError::BadFeature { index: i, z: c.z })
-        })
-        .collect()
-}
-
 /// Runs the servo on the simulated `spec` from `q0` towards `desired` features of `points`
 /// (world frame).
 pub fn run(
@@ -141,7 +128,7 @@ pub fn run(
             let q: Vec<f64> = hw.sensors().joints.iter().map(|j| j.position).collect();
             let camera =
                 spec.base_pose * spec.model.link_pose(hw.true_positions(), spec.camera_link);
-            let current = match project(&camera, points) {
+            let current = match project_points(&camera.inverse(), points) {
                 Ok(c) => c,
                 Err(e) => {
                     // Features lost: stop the arm and report.
@@ -214,7 +201,8 @@ pub fn joint_limit_setup(
     // The object 0.30 m in front of the camera, its feature points 3 cm either side.
     let centroid = camera * Point3::new(0.0, 0.0, 0.30);
     let desired_points = feature_points(&camera, &centroid, 0.03);
-    let desired = project(&camera, &desired_points).expect("in front of the camera");
+    let desired =
+        project_points(&camera.inverse(), &desired_points).expect("in front of the camera");
     // Presented rotated about the camera's optical axis.
     let axis = camera.rotation * Vector3::z_axis();
     let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, rotation_deg.to_radians());

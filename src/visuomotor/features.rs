@@ -1,6 +1,8 @@
 //! Point features in normalised image coordinates and their interaction matrix, eq. (2.11).
 
-use nalgebra::{DMatrix, Point3};
+use nalgebra::{DMatrix, Isometry3, Point3};
+
+use super::control::ServoError;
 
 /// A point's image feature: normalised coordinates x = X/Z, y = Y/Z and its depth Z (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,6 +33,22 @@ impl PointFeature {
             [0.0, -1.0 / z, y / z, 1.0 + y * y, -x * y, -x],
         ]
     }
+}
+
+/// Projects points given in a frame o into the camera whose pose of o is `c_m_o` (for a world
+/// frame, the inverse of the camera's pose); a point at or behind the camera is an error.
+pub fn project_points(
+    c_m_o: &Isometry3<f64>,
+    points: &[Point3<f64>],
+) -> Result<Vec<PointFeature>, ServoError> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let c = c_m_o * p;
+            PointFeature::project(&c).ok_or(ServoError::BadFeature { index: i, z: c.z })
+        })
+        .collect()
 }
 
 /// The stacked interaction matrix L_e (2k x 6) of k point features.

@@ -6,7 +6,7 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
 
 use super::control::{InteractionScheme, ServoError, camera_velocity};
-use super::features::PointFeature;
+use super::features::project_points;
 
 /// The displacement of a constant twist (v, w) held for `dt`: the pose of the new camera frame
 /// in the old one.
@@ -39,21 +39,6 @@ pub fn square(side: f64) -> Vec<Point3<f64>> {
     ]
 }
 
-/// Projects the target's points seen from `c_m_o` (the target's pose in the camera frame).
-pub fn features(
-    c_m_o: &Isometry3<f64>,
-    points: &[Point3<f64>],
-) -> Result<Vec<PointFeature>, ServoError> {
-    points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let c = c_m_o * p;
-            PointFeature::project(&c).ok_or(ServoError::BadFeature { index: i, z: c.z })
-        })
-        .collect()
-}
-
 /// One logged iteration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Iteration {
@@ -76,12 +61,12 @@ pub fn simulate_logged(
     dt: f64,
     iterations: usize,
 ) -> Result<(Vec<Iteration>, Option<ServoError>), ServoError> {
-    let desired = features(&goal, points)?;
-    features(&start, points)?;
+    let desired = project_points(&goal, points)?;
+    project_points(&start, points)?;
     let mut c_m_o = start;
     let mut out = Vec::with_capacity(iterations);
     for iter in 0..iterations {
-        let step = features(&c_m_o, points)
+        let step = project_points(&c_m_o, points)
             .and_then(|current| camera_velocity(&current, &desired, scheme, lambda));
         let step = match step {
             Ok(s) => s,
@@ -107,11 +92,11 @@ pub fn simulate(
     dt: f64,
     iterations: usize,
 ) -> Result<Vec<Iteration>, ServoError> {
-    let desired = features(&goal, points)?;
+    let desired = project_points(&goal, points)?;
     let mut c_m_o = start;
     let mut out = Vec::with_capacity(iterations);
     for iter in 0..iterations {
-        let current = features(&c_m_o, points)?;
+        let current = project_points(&c_m_o, points)?;
         let step = camera_velocity(&current, &desired, scheme, lambda)?;
         out.push(Iteration {
             iter,

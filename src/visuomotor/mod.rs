@@ -8,4 +8,4 @@ pub mod free_flying;
 pub mod joint_limits;
 
 pub use control::{InteractionScheme, ServoError, ServoStep, camera_velocity, joint_velocity};
-pub use features::{PointFeature, interaction_matrix};
+pub use features::{PointFeature, interaction_matrix, project_points};
