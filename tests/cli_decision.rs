@@ -1,29 +1,8 @@
 //! `robotd experiment crr-es1|crr-es2` and `robotd decision show`.
 
-use std::process::Command;
+mod common;
 
-fn run(data: &std::path::Path, state: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_robotd"))
-        .env("ROBOTD_DATA", data)
-        .env("ROBOTD_STATE", state)
-        .env_remove("RUST_LOG")
-        .args(["--log-level", "error"])
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("robotd-clid-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{run_robotd as run, scratch};
 
 #[test]
 fn es1_json_has_the_table_and_the_q_table_persists() {

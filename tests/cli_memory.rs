@@ -1,28 +1,11 @@
 //! `robotd learn`, `robotd memory` and `robotd art cluster`.
 
-use std::process::Command;
+mod common;
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("robotd-clim-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::scratch;
 
 fn run(state: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_robotd"))
-        .env("ROBOTD_DATA", env!("CARGO_MANIFEST_DIR"))
-        .env("ROBOTD_STATE", state)
-        .env_remove("RUST_LOG")
-        .args(["--log-level", "error"])
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    common::run_robotd(common::repo(), state, args)
 }
 
 #[test]

@@ -1,31 +1,18 @@
 //! `robotd doc-mot`, `robotd behaviors explain` and `robotd teach`.
 
+mod common;
+
 use std::io::Write;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
-fn robotd(state: &std::path::Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_robotd"));
-    c.env("ROBOTD_DATA", env!("CARGO_MANIFEST_DIR"))
-        .env("ROBOTD_STATE", state)
-        .env_remove("RUST_LOG")
-        .args(["--log-level", "error"]);
-    c
-}
+use common::scratch;
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("robotd-clir-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn robotd(state: &std::path::Path) -> std::process::Command {
+    common::robotd(common::repo(), state)
 }
 
 fn run(state: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let o = robotd(state).args(args).output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    common::run_robotd(common::repo(), state, args)
 }
 
 #[test]

@@ -1,27 +1,11 @@
 //! `robotd servo simulate` and `robotd servo experiment joint-limits`.
 
-use std::process::Command;
+mod common;
+
+use common::scratch;
 
 fn run(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_robotd"))
-        .env("ROBOTD_DATA", env!("CARGO_MANIFEST_DIR"))
-        .env_remove("RUST_LOG")
-        .args(["--log-level", "error"])
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("robotd-clis-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::run_robotd(common::repo(), &std::env::temp_dir(), args)
 }
 
 const START: &str = "0.15 -0.1 1 0.174533 -0.174533 0.872665";

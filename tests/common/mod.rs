@@ -47,3 +47,44 @@ pub fn simulate(
     }
     hw
 }
+
+/// The robotd binary with `data` as its data root and `state` as its state directory, logging
+/// errors only.
+pub fn robotd(data: &std::path::Path, state: &std::path::Path) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_robotd"));
+    c.env("ROBOTD_DATA", data)
+        .env("ROBOTD_STATE", state)
+        .env_remove("RUST_LOG")
+        .args(["--log-level", "error"]);
+    c
+}
+
+/// Runs robotd with `args`: (exit code, stdout, stderr).
+pub fn run_robotd(
+    data: &std::path::Path,
+    state: &std::path::Path,
+    args: &[&str],
+) -> (i32, String, String) {
+    let o = robotd(data, state)
+        .args(args)
+        .output()
+        .expect("robotd runs");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// An empty scratch directory for one test.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("robotd-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The repository (the data root of the shipped robots and tasks).
+pub fn repo() -> &'static std::path::Path {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+}
