@@ -16,6 +16,21 @@ fn q_path(state: &Path) -> PathBuf {
     state.join("decision").join("q-table.json")
 }
 
+/// What both experiments need: the MDP, the stimuli and how a reach is decided.
+fn prepare(
+    data: &DataRoot,
+    config: &Config,
+    seed: u64,
+    responses: usize,
+    embodied: bool,
+) -> Result<(Mdp, SemanticMemory, Box<dyn FnMut(u64) -> bool>), Failure> {
+    if responses == 0 {
+        return Err(bad_input("--responses: at least 1"));
+    }
+    let (mdp, sem) = load(data)?;
+    Ok((mdp, sem, reacher(data, config, seed, embodied)?))
+}
+
 fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
     let mdp = Mdp::load(&data.tasks().join("mdp/crr-reach.toml")).map_err(bad_input)?;
     let sem =
@@ -85,11 +100,7 @@ pub fn crr_es1(
     embodied: bool,
     json: bool,
 ) -> Result<u8, Failure> {
-    if responses == 0 {
-        return Err(bad_input("--responses: at least 1"));
-    }
-    let (mdp, sem) = load(data)?;
-    let mut reach = reacher(data, config, seed, embodied)?;
+    let (mdp, sem, mut reach) = prepare(data, config, seed, responses, embodied)?;
     let (cases, learned) =
         es1(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
     save(state, &learned, "crr-es1")?;
@@ -127,11 +138,7 @@ pub fn crr_es2(
     embodied: bool,
     json: bool,
 ) -> Result<u8, Failure> {
-    if responses == 0 {
-        return Err(bad_input("--responses: at least 1"));
-    }
-    let (mdp, sem) = load(data)?;
-    let mut reach = reacher(data, config, seed, embodied)?;
+    let (mdp, sem, mut reach) = prepare(data, config, seed, responses, embodied)?;
     let r = es2(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
     save(state, &r.learned, "crr-es2")?;
     if json {
