@@ -10,6 +10,9 @@ use robotd::paths::DataRoot;
 
 use super::{Failure, bad_input};
 
+/// Decides whether the reach numbered by its argument reached the object.
+type BoxedReacher = Box<dyn FnMut(u64) -> bool>;
+
 const FORMAT: &str = "robotd-q-table";
 
 fn q_path(state: &Path) -> PathBuf {
@@ -23,7 +26,7 @@ fn prepare(
     seed: u64,
     responses: usize,
     embodied: bool,
-) -> Result<(Mdp, SemanticMemory, Box<dyn FnMut(u64) -> bool>), Failure> {
+) -> Result<(Mdp, SemanticMemory, BoxedReacher), Failure> {
     if responses == 0 {
         return Err(bad_input("--responses: at least 1"));
     }
@@ -57,7 +60,7 @@ fn reacher(
     config: &Config,
     seed: u64,
     embodied: bool,
-) -> Result<Box<dyn FnMut(u64) -> bool>, Failure> {
+) -> Result<BoxedReacher, Failure> {
     if !embodied {
         return Ok(Box::new(|_| true));
     }
