@@ -133,6 +133,16 @@ pub struct Config {
     pub memory: MemoryConfig,
     /// CRR's decision layer.
     pub decision: crate::decision::DecisionConfig,
+    /// Arm motion planning.
+    pub motion: MotionConfig,
+}
+
+/// `[motion]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionConfig {
+    /// The RRT* planner.
+    pub rrt_star: crate::motion::rrt_star::RrtStarSettings,
 }
 
 /// `[memory]`.
@@ -426,6 +436,25 @@ impl Config {
                 Err((key, value.to_string(), allowed.to_owned()))
             }
         }
+        let m = &self.motion.rrt_star;
+        check(
+            m.range.is_finite() && m.range > 0.0,
+            "motion.rrt_star.range",
+            m.range,
+            "allowed: > 0 rad",
+        )?;
+        check(
+            (0.0..=1.0).contains(&m.goal_bias),
+            "motion.rrt_star.goal_bias",
+            m.goal_bias,
+            "allowed: 0 to 1",
+        )?;
+        check(
+            m.rewire_factor.is_finite() && m.rewire_factor >= 1.0,
+            "motion.rrt_star.rewire_factor",
+            m.rewire_factor,
+            "allowed: >= 1 (below 1 RRT* loses asymptotic optimality)",
+        )?;
         let s = &self.schedule;
         check(
             s.dsp_period_us > 0 && s.dsp_period_us <= 1000,

@@ -2,9 +2,10 @@
 //! (the humanoid Mybot-KSR) and CRR (the Cognitive Reaching Robot on a Staubli TX-40), on
 //! simulated robots behind one [`hardware::Hardware`] trait.
 //!
-//! The modules follow the papers' architecture figures. Built so far: the body
-//! ([`model`], [`robot`], [`hardware`]), time ([`clock`]), configuration ([`config`]), tasks as
-//! data ([`task`]) and the run loop ([`run`]).
+//! The modules follow the papers' architecture figures: the body ([`model`], [`robot`],
+//! [`hardware`]), time ([`clock`]), configuration ([`config`]), tasks as data ([`task`]), the
+//! run loop ([`run`]), and the cognitive parts ([`memory`], [`reasoning`], [`motion`],
+//! [`visuomotor`], [`decision`]) with CRR's pipelines ([`crr`]).
 
 pub mod clock;
 pub mod config;
@@ -13,6 +14,7 @@ pub mod decision;
 pub mod hardware;
 pub mod memory;
 pub mod model;
+pub mod motion;
 pub mod paths;
 pub mod persist;
 pub mod plot;

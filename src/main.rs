@@ -47,7 +47,7 @@ struct Cli {
 }
 
 /// The configuration layers on top of config/default.toml.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug)]
 struct ConfigArgs {
     /// A TOML file with any subset of config/default.toml's keys.
     #[arg(long, value_name = "FILE")]
@@ -184,6 +184,9 @@ enum Command {
         #[command(subcommand)]
         command: ServoCommand,
     },
+    /// Plan an arm motion (RRT*, RRT-Connect) for a robot in a scene, or run a benchmark
+    /// problem file.
+    Plan(Box<cli::plan::PlanArgs>),
     /// iOA's behaviour selection.
     Behaviors {
         #[command(subcommand)]
@@ -585,6 +588,7 @@ fn main() -> ExitCode {
             complement: matches!(complement, OnOff::On),
             normalize,
         }),
+        Command::Plan(args) => cli::plan::run(&data, &args).map(|()| 0),
         Command::Servo {
             command:
                 ServoCommand::Simulate {

@@ -2,6 +2,7 @@
 
 pub mod decision;
 pub mod memory;
+pub mod plan;
 pub mod reasoning;
 pub mod servo;
 

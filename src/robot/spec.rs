@@ -189,6 +189,31 @@ struct RobotFile {
     link: LinkSpec,
     camera: CameraSpec,
     actuators: Vec<ActuatorGroup>,
+    #[serde(default)]
+    arms: Vec<ArmFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmFile {
+    name: String,
+    joints: Vec<String>,
+    tip: String,
+    #[serde(default)]
+    tip_offset: [f64; 3],
+}
+
+/// An arm the motion planner moves: its joints, base to tip, and the point it reaches with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmSpec {
+    /// Name ("left", "right", "arm").
+    pub name: String,
+    /// The arm's DOFs, base to tip.
+    pub dofs: Vec<DofId>,
+    /// The link it reaches with.
+    pub tip: LinkId,
+    /// The reaching point in the tip link's frame (m).
+    pub tip_offset: [f64; 3],
 }
 
 /// A loaded, validated robot.
@@ -218,6 +243,8 @@ pub struct RobotSpec {
     pub actuators: Vec<ActuatorParams>,
     /// Actuator group name per DOF.
     pub actuator_group: Vec<String>,
+    /// The arms, for motion planning.
+    pub arms: Vec<ArmSpec>,
 }
 
 impl RobotSpec {
@@ -391,6 +418,32 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
             "[camera] needs a positive width, height, fx and fy".into(),
         ));
     }
+    let mut arms = Vec::new();
+    for a in &file.arms {
+        let dofs = a
+            .joints
+            .iter()
+            .map(|j| lookup(j, &format!("arm '{}'", a.name)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let tip = model.link_by_name(&a.tip).ok_or_else(|| {
+            invalid(format!(
+                "arm '{}': tip '{}' is not a link of the URDF",
+                a.name, a.tip
+            ))
+        })?;
+        if dofs.is_empty() || a.tip_offset.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(format!(
+                "arm '{}' needs joints and a finite tip_offset",
+                a.name
+            )));
+        }
+        arms.push(ArmSpec {
+            name: a.name.clone(),
+            dofs,
+            tip,
+            tip_offset: a.tip_offset,
+        });
+    }
     let b = file.base_pose;
     if b.iter().any(|v| !v.is_finite()) {
         return Err(invalid("base_pose must be finite".into()));
@@ -408,5 +461,6 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
         camera_link,
         actuators: params,
         actuator_group: groups,
+        arms,
     })
 }

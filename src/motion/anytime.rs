@@ -1,0 +1,90 @@
+//! Anytime planning for execution (iOA Fig. 4: the arm starts on the first trajectory and
+//! switches to better ones while it moves), after Karaman, Walter, Perez, Frazzoli and Teller,
+//! "Anytime motion planning using the RRT*" (2011): the arm commits to the next edge of the best
+//! path, the tree is re-rooted at that edge's end (keeping only its subtree), and the planner
+//! improves the rest of the path while the arm moves along the committed edge.
+
+use super::Space;
+use super::rrt_star::{RrtStar, RrtStarSettings};
+use super::space::{Validity, distance};
+
+/// An anytime planner between a start and a goal, consumed edge by edge.
+pub struct Anytime<'a, V: Validity + ?Sized> {
+    tree: RrtStar<'a, V>,
+    committed_cost: f64,
+    switches: usize,
+    last_next: Option<Vec<f64>>,
+}
+
+impl<'a, V: Validity + ?Sized> Anytime<'a, V> {
+    /// Plans until a first solution exists, trying at most `max_iterations`; `None` if none was
+    /// found.
+    pub fn new(
+        space: &'a Space,
+        validity: &'a V,
+        start: &[f64],
+        goal: &[f64],
+        settings: RrtStarSettings,
+        seed: u64,
+        max_iterations: u64,
+    ) -> Option<Self> {
+        let mut tree = RrtStar::new(space, validity, start, goal, settings, seed);
+        if !tree.solve_first(seed ^ 0x5eed, |it| it >= max_iterations) {
+            return None;
+        }
+        Some(Self {
+            tree,
+            committed_cost: 0.0,
+            switches: 0,
+            last_next: None,
+        })
+    }
+
+    /// Runs `iterations` more RRT* iterations on the uncommitted part.
+    pub fn improve(&mut self, iterations: u64) {
+        for _ in 0..iterations {
+            self.tree.step();
+        }
+    }
+
+    /// Cost of the whole motion: the edges committed so far plus the best remaining path.
+    pub fn total_cost(&self) -> f64 {
+        self.committed_cost + self.tree.best_cost().unwrap_or(f64::INFINITY)
+    }
+
+    /// The best remaining path, from the last committed state to the goal.
+    pub fn remaining_path(&self) -> Vec<Vec<f64>> {
+        self.tree.best_path().unwrap_or_default()
+    }
+
+    /// Whether the last committed state is the goal.
+    pub fn at_goal(&self) -> bool {
+        self.tree.best_cost() == Some(0.0)
+    }
+
+    /// How many times the path ahead changed between commits (the arm switched to a better one).
+    pub fn switches(&self) -> usize {
+        self.switches
+    }
+
+    /// Commits to the next edge of the best path and returns its end state (`None` at the goal).
+    pub fn commit_next(&mut self) -> Option<Vec<f64>> {
+        if self.at_goal() {
+            return None;
+        }
+        let next = self.tree.next_on_best_path()?;
+        let path = self.remaining_path();
+        // A switch: the state we head for now is not the one the best path had after the
+        // previous commit.
+        if let Some(prev) = &self.last_next {
+            if distance(prev, &next) > 1e-12 {
+                self.switches += 1;
+            }
+        }
+        self.last_next = path.get(2).cloned();
+        self.committed_cost += distance(self.tree.root(), &next);
+        let ok = self.tree.reroot(&next);
+        debug_assert!(ok, "the next state is a node");
+        Some(next)
+    }
+}

@@ -1,0 +1,372 @@
+//! Motion: kinematics agree, planned paths are collision-free, the anytime cost never grows,
+//! targets are reached in order through the Hardware trait, the closer arm is chosen.
+
+mod common;
+
+use nalgebra::{Isometry3, Point3};
+use rand::{RngExt, SeedableRng};
+use robotd::clock::Schedule;
+use robotd::config::Config;
+use robotd::hardware::SafetyLimits;
+use robotd::hardware::sim::SimBuilder;
+use robotd::motion::anytime::Anytime;
+use robotd::motion::arm::{ArmProblem, closer_arm};
+use robotd::motion::chain::{IkSettings, pose_error};
+use robotd::motion::execute::{ExecSettings, execute_goals};
+use robotd::motion::planner::{Budget, PlannerKind, plan};
+use robotd::motion::post::shortcut;
+use robotd::motion::rrt_star::{RrtStar, RrtStarSettings};
+use robotd::motion::scene::PlanningScene;
+use robotd::motion::space::{Space, Validity};
+use robotd::motion::{OpwParams, Problem};
+
+fn bench() -> Problem {
+    Problem::load(&common::repo().join("tests/data/tx40-tabletop.toml")).unwrap()
+}
+
+/// Re-checks every segment by sampling it ten times finer than the benchmark's resolution
+/// (the planners check motions exactly, by conservative advancement).
+fn densely_valid<V: Validity + ?Sized>(space: &Space, v: &V, path: &[Vec<f64>]) -> bool {
+    let fine = Space {
+        resolution: space.resolution / 10.0,
+        ..space.clone()
+    };
+    fine.path_valid_sampled(v, path)
+}
+
+fn tabletop_scene() -> PlanningScene {
+    PlanningScene::parse(
+        r#"
+        [[obstacles]]
+        name = "table"
+        type = "box"
+        position = [0.0, 0.0, -0.05]
+        half_extents = [1.0, 1.0, 0.05]
+        [[obstacles]]
+        name = "post"
+        type = "cylinder"
+        position = [0.35, 0.0, 0.2]
+        radius = 0.04
+        height = 0.4
+        [[obstacles]]
+        name = "ball"
+        type = "sphere"
+        position = [0.2, 0.35, 0.25]
+        radius = 0.06
+        "#,
+    )
+    .unwrap()
+}
+
+#[test]
+fn rrt_star_solves_the_benchmark_and_its_paths_are_collision_free_when_rechecked_densely() {
+    let p = bench();
+    let settings = RrtStarSettings::default();
+    for seed in 0..5 {
+        // An iteration budget: reproducible whatever the machine's speed.
+        let budget = Budget {
+            time_s: f64::INFINITY,
+            iterations: Some(3000),
+        };
+        let r = plan(
+            &p.space,
+            &p.model,
+            &p.start,
+            &p.goal,
+            PlannerKind::RrtStar,
+            &settings,
+            budget,
+            seed,
+        )
+        .unwrap();
+        assert!(r.success, "seed {seed}");
+        let path = r.path.unwrap();
+        assert!(densely_valid(&p.space, &p.model, &path), "seed {seed}");
+        let cost = r.final_cost.unwrap();
+        // The straight line (1.3148 rad) collides; OMPL's BIT* reaches 2.22 rad in 1 s.
+        assert!(cost > 1.3148 && cost < 2.6, "seed {seed}: {cost}");
+        let short = shortcut(&p.space, &p.model, &path, 200, seed);
+        assert!(densely_valid(&p.space, &p.model, &short));
+        assert!(robotd::motion::space::path_length(&short) <= cost + 1e-9);
+    }
+}
+
+#[test]
+fn rrt_connect_paths_are_collision_free_and_a_run_is_reproducible_from_its_seed() {
+    let p = bench();
+    let budget = Budget {
+        time_s: f64::INFINITY,
+        iterations: Some(5000),
+    };
+    let s = RrtStarSettings::default();
+    let a = plan(
+        &p.space,
+        &p.model,
+        &p.start,
+        &p.goal,
+        PlannerKind::RrtConnect,
+        &s,
+        budget,
+        7,
+    )
+    .unwrap();
+    let b = plan(
+        &p.space,
+        &p.model,
+        &p.start,
+        &p.goal,
+        PlannerKind::RrtConnect,
+        &s,
+        budget,
+        7,
+    )
+    .unwrap();
+    assert!(a.success);
+    assert_eq!(a.path, b.path);
+    assert!(densely_valid(&p.space, &p.model, a.path.as_ref().unwrap()));
+    let c = plan(
+        &p.space,
+        &p.model,
+        &p.start,
+        &p.goal,
+        PlannerKind::RrtStar,
+        &s,
+        Budget {
+            iterations: Some(500),
+            ..budget
+        },
+        7,
+    )
+    .unwrap();
+    let d = plan(
+        &p.space,
+        &p.model,
+        &p.start,
+        &p.goal,
+        PlannerKind::RrtStar,
+        &s,
+        Budget {
+            iterations: Some(500),
+            ..budget
+        },
+        7,
+    )
+    .unwrap();
+    assert_eq!(c.path, d.path);
+}
+
+#[test]
+fn the_tree_stays_consistent_and_the_anytime_cost_never_increases() {
+    let p = bench();
+    let settings = RrtStarSettings::default();
+    let mut t = RrtStar::new(&p.space, &p.model, &p.start, &p.goal, settings, 3);
+    assert!(t.solve_first(3, |it| it > 10_000));
+    let mut last = t.best_cost().unwrap();
+    for _ in 0..2000 {
+        t.step();
+        let c = t.best_cost().unwrap();
+        assert!(c <= last + 1e-12);
+        last = c;
+    }
+    t.check_invariants().unwrap();
+    // Consumed edge by edge while improving: the total never grows and ends at the goal.
+    let mut any = Anytime::new(&p.space, &p.model, &p.start, &p.goal, settings, 5, 10_000).unwrap();
+    let mut last = any.total_cost();
+    let mut here = p.start.clone();
+    let mut walked = vec![here.clone()];
+    while let Some(next) = any.commit_next() {
+        assert!(p.space.motion_valid(&p.model, &here, &next));
+        here = next;
+        walked.push(here.clone());
+        any.improve(300);
+        let c = any.total_cost();
+        assert!(c <= last + 1e-9, "{c} > {last}");
+        last = c;
+    }
+    assert!(any.at_goal());
+    assert_eq!(walked.last().unwrap(), &p.goal);
+    assert!((robotd::motion::space::path_length(&walked) - last).abs() < 1e-9);
+    assert!(densely_valid(&p.space, &p.model, &walked));
+}
+
+#[test]
+fn opw_and_numeric_ik_agree() {
+    let p = bench();
+    let chain = &p.model.chain;
+    let opw: OpwParams = p.opw;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..50 {
+        let mut q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+        // Away from the wrist (q5 = 0) and elbow (q3 = 0) singularities, where the numeric
+        // solution converges slowly along the singular direction.
+        q[4] = q[4].signum() * q[4].abs().max(0.3);
+        q[2] = q[2].signum() * q[2].abs().max(0.3);
+        let target = chain.fk(&q);
+        // Numeric IK from a perturbed start converges to one of the closed-form solutions.
+        let q0: Vec<f64> = q.iter().map(|v| v + rng.random_range(-0.2..0.2)).collect();
+        let tight = IkSettings {
+            tol_position: 1e-9,
+            tol_rotation: 1e-8,
+            iterations: 2000,
+            ..IkSettings::default()
+        };
+        let num = chain.ik_dls(&target, &q0, &tight).unwrap();
+        let (ep, er) = pose_error(&chain.fk(&num), &target);
+        assert!(ep.norm() < 1e-8 && er.norm() < 1e-7);
+        let sols = opw.inverse(&target);
+        let nearest = sols
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .zip(&num)
+                    .map(|(a, b)| robotd::motion::opw::wrap(a - b).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-6, "numeric {num:?} is none of {sols:?}");
+    }
+}
+
+#[test]
+fn the_closer_arm_is_chosen() {
+    let spec = common::robot("mybot-ksr");
+    let q = spec.home.clone();
+    // The robot faces +x; its left is +y.
+    let left = closer_arm(&spec, &q, &Point3::new(0.35, 0.25, 0.9)).unwrap();
+    let right = closer_arm(&spec, &q, &Point3::new(0.35, -0.25, 0.9)).unwrap();
+    assert_eq!(left.name, "left");
+    assert_eq!(right.name, "right");
+    assert_eq!(
+        closer_arm(&common::robot("tx40"), &[0.0; 6], &Point3::origin())
+            .unwrap()
+            .name,
+        "arm"
+    );
+}
+
+#[test]
+fn a_mybot_arm_plans_around_the_table_objects_and_reaches_a_pose_goal() {
+    let spec = common::robot("mybot-ksr");
+    let q = spec.home.clone();
+    let scene = PlanningScene::parse(
+        r#"
+        [[obstacles]]
+        name = "table"
+        type = "box"
+        position = [0.55, 0.0, 0.68]
+        half_extents = [0.25, 0.45, 0.02]
+        [[obstacles]]
+        name = "bottle"
+        type = "cylinder"
+        position = [0.40, -0.12, 0.79]
+        radius = 0.035
+        height = 0.18
+        "#,
+    )
+    .unwrap();
+    let target = Point3::new(0.35, -0.25, 0.85);
+    let arm = closer_arm(&spec, &q, &target).unwrap();
+    assert_eq!(arm.name, "right");
+    let prob = ArmProblem::new(&spec, arm, &q, &scene).unwrap();
+    let start = prob.arm_q(&q);
+    assert!(
+        prob.checker.is_valid(&start),
+        "{:?}",
+        prob.checker.explain(&start)
+    );
+    let goal = prob
+        .goal_for(
+            &Isometry3::translation(target.x, target.y, target.z),
+            &start,
+            None,
+            0,
+        )
+        .unwrap();
+    let reached = prob.chain.fk(&goal).translation.vector;
+    assert!((reached - target.coords).norm() < 1e-4);
+    let budget = Budget {
+        time_s: f64::INFINITY,
+        iterations: Some(400),
+    };
+    let r = plan(
+        &prob.space,
+        &prob.checker,
+        &start,
+        &goal,
+        PlannerKind::RrtStar,
+        &RrtStarSettings::default(),
+        budget,
+        1,
+    )
+    .unwrap();
+    assert!(r.success);
+    assert!(densely_valid(
+        &prob.space,
+        &prob.checker,
+        r.path.as_ref().unwrap()
+    ));
+}
+
+#[test]
+fn a_sequence_of_targets_is_reached_in_order_through_the_hardware_trait() {
+    let spec = common::robot("tx40");
+    let config = Config::builtin();
+    let arm = &spec.arms[0];
+    let prob = ArmProblem::new(&spec, arm, &spec.home, &tabletop_scene()).unwrap();
+    let start = prob.arm_q(&spec.home);
+    let goals = vec![
+        vec![0.6, 1.0, 1.0, 0.0, 1.0, 0.0],
+        vec![-0.6, 1.0, 1.0, 0.0, 1.0, 0.0],
+        vec![0.0, 0.3, 1.2, 0.0, 0.5, 0.0],
+    ];
+    for g in &goals {
+        assert!(prob.checker.is_valid(g), "{:?}", prob.checker.explain(g));
+    }
+    // The actuator model keeps the test quick; full dynamics tracks within 0.2 mrad of it.
+    let sim = SimBuilder::new(spec.clone(), &config)
+        .fidelity(robotd::robot::Fidelity::Actuator)
+        .start(spec.home.clone())
+        .build();
+    let loops = sim.schedule_loops(&config);
+    let link = sim.link_loop();
+    let mut hw = SafetyLimits::new(sim);
+    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    let vmax: Vec<f64> = prob.chain.joints.iter().map(|j| j.velocity).collect();
+    let settings = ExecSettings {
+        iterations_per_cycle: 1,
+        ..ExecSettings::default()
+    };
+    let reports = execute_goals(
+        &mut hw,
+        &mut schedule,
+        link,
+        &arm.dofs,
+        &vmax,
+        &prob.space,
+        &prob.checker,
+        &start,
+        &goals,
+        &settings,
+        0,
+    );
+    println!(
+        "{:?}",
+        reports
+            .iter()
+            .map(|r| (r.arrived_at_s, r.executed.len(), r.switches))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(reports.len(), 3);
+    let mut last_arrival = 0.0;
+    for (g, r) in goals.iter().zip(&reports) {
+        assert!(r.reached);
+        assert!(r.final_error < 0.01, "goal {g:?}: error {}", r.final_error);
+        assert!(r.arrived_at_s > last_arrival, "reached in order");
+        last_arrival = r.arrived_at_s;
+        assert!(densely_valid(&prob.space, &prob.checker, &r.executed));
+        assert_eq!(r.executed.last().unwrap(), g);
+        for w in r.cost_history.windows(2) {
+            assert!(w[1].1 <= w[0].1 + 1e-9, "cost grew: {:?}", r.cost_history);
+        }
+    }
+}
