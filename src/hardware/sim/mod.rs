@@ -26,6 +26,7 @@ use crate::hardware::dsp::JointServo;
 use crate::hardware::{
     FaultEvent, Hardware, HardwareError, JointState, JointTargets, LinkStats, SensorFrame,
 };
+use crate::model::LinkId;
 use crate::robot::{Fidelity, RobotSpec};
 use crate::task::Scene;
 
@@ -50,6 +51,8 @@ enum Plant {
 /// A simulated robot in its scene.
 #[derive(Debug)]
 pub struct SimHardware {
+    /// Objects held in a hand: (object, link, pose of the object in the link frame).
+    held: Vec<(String, LinkId, Isometry3<f64>)>,
     spec: RobotSpec,
     fidelity: Fidelity,
     world: SimWorld,
@@ -178,6 +181,7 @@ impl<'a> SimBuilder<'a> {
         };
         let n = spec.dof_count();
         SimHardware {
+            held: Vec::new(),
             spec,
             fidelity,
             world,
@@ -193,6 +197,59 @@ impl<'a> SimBuilder<'a> {
 }
 
 impl SimHardware {
+    /// Grasps `object` with `link`: from now on the object follows the link rigidly, at the
+    /// relative pose it has now (a simplification of grasping: no contact forces hold it, it
+    /// cannot slip). Errors if there is no such object or link.
+    pub fn grasp(&mut self, object: &str, link: &str) -> Result<(), String> {
+        let l = self
+            .spec
+            .model
+            .link_by_name(link)
+            .ok_or_else(|| format!("no link '{link}'"))?;
+        let obj = self
+            .world
+            .object_pose(object)
+            .ok_or_else(|| format!("no object '{object}' in the scene"))?;
+        let lp = self.link_world_pose(l);
+        self.world.set_object_held(object, true);
+        self.held.retain(|(o, _, _)| o != object);
+        self.held.push((object.to_owned(), l, lp.inverse() * obj));
+        Ok(())
+    }
+
+    /// Moves the robot's root link (Mybot-KSR's pelvis) to `pose` in the world: a kinematic
+    /// floating base, for walking. The actuator model's load torques stay those of a fixed
+    /// base. Only the actuator fidelity can move its base (its links are kinematic).
+    pub fn set_base_pose(&mut self, pose: Isometry3<f64>) -> Result<(), String> {
+        if self.fidelity != Fidelity::Actuator {
+            return Err("a moving base needs the actuator fidelity (--fidelity actuator)".into());
+        }
+        self.spec.base_pose = pose;
+        self.world.set_base_pose(pose);
+        Ok(())
+    }
+
+    /// Releases a grasped object: it is dynamic again, at rest where it is.
+    pub fn release(&mut self, object: &str) {
+        if self.held.iter().any(|(o, _, _)| o == object) {
+            self.held.retain(|(o, _, _)| o != object);
+            self.world.set_object_held(object, false);
+        }
+    }
+
+    fn link_world_pose(&self, link: LinkId) -> Isometry3<f64> {
+        self.spec.base_pose * self.spec.model.link_pose(self.true_positions(), link)
+    }
+
+    /// Where the held objects go next (from the joint positions before this tick's step: at
+    /// most one DSP tick, 0.5 ms, behind).
+    fn held_poses(&self) -> Vec<(String, Isometry3<f64>)> {
+        self.held
+            .iter()
+            .map(|(name, l, rel)| (name.clone(), self.link_world_pose(*l) * rel))
+            .collect()
+    }
+
     /// The fidelity in use.
     pub fn fidelity(&self) -> Fidelity {
         self.fidelity
@@ -272,6 +329,7 @@ impl Hardware for SimHardware {
             &mut self.faults,
         );
         if tick.fires(LoopKind::Dsp) {
+            let held = self.held_poses();
             for (d, s) in self.servos.iter_mut().enumerate() {
                 self.tau[d] = s.update(q[d], qd[d], self.dt);
             }
@@ -280,10 +338,18 @@ impl Hardware for SimHardware {
                     p.step(&self.tau, self.dt);
                     if tick.fires(LoopKind::Physics) {
                         self.world.pose_kinematic_links(p.link_poses());
+                        for (name, pose) in &held {
+                            self.world.pose_held_object(name, pose);
+                        }
                         self.world.step();
                     }
                 }
-                Plant::Multibody(p) => p.step(&self.tau, &mut self.world),
+                Plant::Multibody(p) => {
+                    for (name, pose) in &held {
+                        self.world.pose_held_object(name, pose);
+                    }
+                    p.step(&self.tau, &mut self.world);
+                }
             }
         }
         if tick.fires(LoopKind::Camera) {

@@ -188,7 +188,11 @@ impl SimWorld {
             if starts_group {
                 let world = base_pose * poses[l];
                 let builder = if parent_joint.is_none() {
-                    RigidBodyBuilder::fixed()
+                    match bodies {
+                        // Kinematic, so that a walking pelvis can be moved (`set_base_pose`).
+                        LinkBodies::Kinematic => RigidBodyBuilder::kinematic_position_based(),
+                        LinkBodies::Dynamic => RigidBodyBuilder::fixed(),
+                    }
                 } else {
                     match bodies {
                         LinkBodies::Kinematic => RigidBodyBuilder::kinematic_position_based(),
@@ -263,6 +267,14 @@ impl SimWorld {
         }
     }
 
+    /// Moves the robot's base (its root link) for the next step: a kinematic pelvis.
+    pub fn set_base_pose(&mut self, pose: Isometry3<f64>) {
+        self.base_pose = pose;
+        if let Some(b) = self.physics.bodies.get_mut(self.groups[0].body) {
+            b.set_next_kinematic_position(to_pose(&pose));
+        }
+    }
+
     /// Poses the kinematic link bodies for the next step from link poses in the base frame.
     pub fn pose_kinematic_links(&mut self, link_poses: &[Isometry3<f64>]) {
         for g in &self.groups[1..] {
@@ -282,6 +294,30 @@ impl SimWorld {
     pub fn object_pose(&self, name: &str) -> Option<Isometry3<f64>> {
         let (_, h) = self.objects.iter().find(|(n, _)| n == name)?;
         self.physics.bodies.get(*h).map(|b| from_pose(b.position()))
+    }
+
+    /// Makes a scene object kinematic (held: posed from outside) or dynamic again (released,
+    /// at rest). `None` if there is no such object.
+    pub fn set_object_held(&mut self, name: &str, held: bool) -> Option<()> {
+        let (_, h) = self.objects.iter().find(|(n, _)| n == name)?;
+        let b = self.physics.bodies.get_mut(*h)?;
+        if held {
+            b.set_body_type(RigidBodyType::KinematicPositionBased, true);
+        } else {
+            b.set_body_type(RigidBodyType::Dynamic, true);
+            b.set_linvel(Vector::ZERO, true);
+            b.set_angvel(Vector::ZERO, true);
+        }
+        Some(())
+    }
+
+    /// Poses a held (kinematic) object for the next step.
+    pub fn pose_held_object(&mut self, name: &str, pose: &Isometry3<f64>) {
+        if let Some((_, h)) = self.objects.iter().find(|(n, _)| n == name) {
+            if let Some(b) = self.physics.bodies.get_mut(*h) {
+                b.set_next_kinematic_position(to_pose(pose));
+            }
+        }
     }
 
     /// The scene objects' names.
