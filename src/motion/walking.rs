@@ -1,0 +1,584 @@
+//! Walking pattern generation for the approach behaviour (iOA section 3.2, "a modifiable
+//! walking pattern generator"): footsteps towards a target, the centre of mass by ZMP preview
+//! control of the linear inverted pendulum (Kajita, Kanehiro, Kaneko, Fujiwara, Harada, Yokoi
+//! and Hirukawa, "Biped walking pattern generation by using preview control of zero-moment
+//! point", ICRA 2003; gains after Katayama et al. 1985), and swing-foot trajectories. Step length
+//! and period can be changed while walking: steps not yet begun are planned again.
+//!
+//! The cart-table model, per horizontal axis, sampled every dt:
+//!   x(k+1) = A x(k) + B u(k),  x = (c, c', c''),  u = c''' (jerk),
+//!   p(k)   = C x(k) = c - (z_c / g) c''   (the ZMP).
+
+use nalgebra::{Matrix3, Matrix4, RowVector4, Vector3, Vector4};
+
+/// A gait change applies to the steps whose weight shift begins at least this long after it (s).
+pub const CHANGE_DELAY_S: f64 = 1.0;
+
+/// Gravity (m/s^2).
+pub const G: f64 = 9.81;
+
+/// The preview controller's gains.
+#[derive(Debug, Clone)]
+pub struct PreviewGains {
+    /// dt (s).
+    pub dt: f64,
+    /// CoM height (m).
+    pub zc: f64,
+    a: Matrix3<f64>,
+    b: Vector3<f64>,
+    c: nalgebra::RowVector3<f64>,
+    /// Integral gain G_i.
+    pub gi: f64,
+    /// State gain G_x.
+    pub gx: nalgebra::RowVector3<f64>,
+    /// Preview gains G_p(j), j = 1..N.
+    pub gp: Vec<f64>,
+}
+
+impl PreviewGains {
+    /// Gains for a CoM height `zc`, period `dt`, `preview` seconds of preview, error weight
+    /// `qe` and input weight `r` (Kajita 2003 uses Qe = 1, R = 1e-6).
+    pub fn new(zc: f64, dt: f64, preview: f64, qe: f64, r: f64) -> Self {
+        let a = Matrix3::new(1.0, dt, dt * dt / 2.0, 0.0, 1.0, dt, 0.0, 0.0, 1.0);
+        let b = Vector3::new(dt.powi(3) / 6.0, dt * dt / 2.0, dt);
+        let c = nalgebra::RowVector3::new(1.0, 0.0, -zc / G);
+        // Augmented with the integrated ZMP error: state (e_sum, dx).
+        let ca = c * a;
+        let cb = (c * b)[0];
+        let mut at = Matrix4::zeros();
+        at[(0, 0)] = 1.0;
+        for j in 0..3 {
+            at[(0, j + 1)] = ca[j];
+            for i in 0..3 {
+                at[(i + 1, j + 1)] = a[(i, j)];
+            }
+        }
+        let bt = Vector4::new(cb, b[0], b[1], b[2]);
+        let mut q = Matrix4::zeros();
+        q[(0, 0)] = qe;
+        // The discrete algebraic Riccati equation, by iteration to a fixed point.
+        let mut p = q;
+        for _ in 0..10_000 {
+            let s = r + (bt.transpose() * p * bt)[0];
+            let next = at.transpose() * p * at
+                - at.transpose() * p * bt * (bt.transpose() * p * at) / s
+                + q;
+            let done = (next - p).norm() < 1e-12 * p.norm().max(1.0);
+            p = next;
+            if done {
+                break;
+            }
+        }
+        let s = r + (bt.transpose() * p * bt)[0];
+        let k: RowVector4<f64> = (bt.transpose() * p * at) / s;
+        let gi = k[0];
+        let gx = nalgebra::RowVector3::new(k[1], k[2], k[3]);
+        let ac = at - bt * k;
+        let n = (preview / dt).round() as usize;
+        let i1 = Vector4::new(1.0, 0.0, 0.0, 0.0);
+        let mut x = -ac.transpose() * p * i1;
+        let mut gp = vec![-gi];
+        for _ in 1..n {
+            gp.push((bt.transpose() * x)[0] / s);
+            x = ac.transpose() * x;
+        }
+        Self {
+            dt,
+            zc,
+            a,
+            b,
+            c,
+            gi,
+            gx,
+            gp,
+        }
+    }
+
+    /// Preview samples.
+    pub fn horizon(&self) -> usize {
+        self.gp.len()
+    }
+}
+
+/// One axis of the preview controller.
+#[derive(Debug, Clone, Copy, Default)]
+struct Axis {
+    x: Vector3<f64>,
+    e_sum: f64,
+}
+
+impl Axis {
+    fn step(&mut self, g: &PreviewGains, zmp_ref: &[f64]) -> f64 {
+        let p = (g.c * self.x)[0];
+        self.e_sum += p - zmp_ref[0];
+        let mut u = -g.gi * self.e_sum - (g.gx * self.x)[0];
+        for (j, gp) in g.gp.iter().enumerate() {
+            let r = zmp_ref
+                .get(j + 1)
+                .or(zmp_ref.last())
+                .copied()
+                .unwrap_or(0.0);
+            u -= gp * r;
+        }
+        self.x = g.a * self.x + g.b * u;
+        p
+    }
+}
+
+/// Walking parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gait {
+    /// Longest step (m): the distance between successive footprints of opposite feet along
+    /// the walking direction.
+    pub step_length: f64,
+    /// Duration of one step (s): single support plus double support.
+    pub period: f64,
+    /// Fraction of the period in double support.
+    pub double_support: f64,
+    /// Lateral distance of each foot from the walking line (m).
+    pub half_width: f64,
+    /// Swing-foot lift (m).
+    pub step_height: f64,
+}
+
+impl Default for Gait {
+    fn default() -> Self {
+        Self {
+            step_length: 0.2,
+            period: 0.8,
+            double_support: 0.2,
+            half_width: 0.09,
+            step_height: 0.04,
+        }
+    }
+}
+
+/// A foot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Foot {
+    /// The left foot (+y).
+    Left,
+    /// The right foot (-y).
+    Right,
+}
+
+/// A footprint: where a foot stands (x, y of the ankle), from when.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Footprint {
+    /// Which foot.
+    pub foot: Foot,
+    /// Ankle position on the floor (m).
+    pub x: f64,
+    /// Lateral position (m).
+    pub y: f64,
+    /// When the foot lands (s).
+    pub t_land: f64,
+    /// The step's period (s): it lifts off `period` before landing, less its double support.
+    pub period: f64,
+    /// Its double support (s), before lift-off.
+    pub double_support: f64,
+}
+
+/// One sample of a walk.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct WalkSample {
+    /// Time (s).
+    pub t: f64,
+    /// CoM position (x, y) and height.
+    pub com: [f64; 3],
+    /// CoM acceleration (x, y).
+    pub com_acc: [f64; 2],
+    /// ZMP of the cart-table model (x, y).
+    pub zmp: [f64; 2],
+    /// ZMP reference (x, y).
+    pub zmp_ref: [f64; 2],
+    /// Left and right ankle positions (x, y, z).
+    pub feet: [[f64; 3]; 2],
+    /// Which feet are on the floor.
+    pub support: [bool; 2],
+}
+
+/// Why a walk cannot be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WalkError {
+    /// A parameter out of its range.
+    #[error("{0}")]
+    Parameter(String),
+}
+
+/// Half the foot's length and width, and the ankle's offset in it (m): Mybot-KSR's soles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sole {
+    /// Half length along x.
+    pub half_length: f64,
+    /// Half width along y.
+    pub half_width: f64,
+    /// The sole centre's x offset from the ankle.
+    pub x_offset: f64,
+}
+
+impl Default for Sole {
+    fn default() -> Self {
+        Self {
+            half_length: 0.11,
+            half_width: 0.055,
+            x_offset: 0.03,
+        }
+    }
+}
+
+/// The walking pattern generator: footsteps planned towards a target along x, the ZMP
+/// reference through them, the CoM by preview control.
+pub struct WalkingPattern {
+    gains: PreviewGains,
+    gait: Gait,
+    sole: Sole,
+    target_x: f64,
+    /// Footprints so far and planned; the first two are the initial stance.
+    pub steps: Vec<Footprint>,
+    ax: [Axis; 2],
+    t: f64,
+    /// Every sample so far.
+    pub samples: Vec<WalkSample>,
+}
+
+impl WalkingPattern {
+    /// A walk from standing (feet side by side at x = 0) to stand at `target_x`, with the CoM
+    /// at height `zc`, sampled every `dt`.
+    pub fn new(target_x: f64, gait: Gait, zc: f64, dt: f64) -> Result<Self, WalkError> {
+        check_gait(&gait)?;
+        if !(target_x.is_finite() && target_x.abs() <= 20.0) {
+            return Err(WalkError::Parameter(format!(
+                "target {target_x} m: allowed within 20 m"
+            )));
+        }
+        let gains = PreviewGains::new(zc, dt, 1.6, 1.0, 1e-6);
+        let mut w = Self {
+            gains,
+            gait,
+            sole: Sole::default(),
+            target_x,
+            steps: Vec::new(),
+            ax: [Axis::default(); 2],
+            t: 0.0,
+            samples: Vec::new(),
+        };
+        let sx = w.sole.x_offset;
+        // The CoM starts over the middle of the soles.
+        w.ax[0].x[0] = sx;
+        let ds = gait.double_support * gait.period;
+        for (foot, y) in [
+            (Foot::Left, gait.half_width),
+            (Foot::Right, -gait.half_width),
+        ] {
+            w.steps.push(Footprint {
+                foot,
+                x: 0.0,
+                y,
+                t_land: -1.0,
+                period: gait.period,
+                double_support: ds,
+            });
+        }
+        // Stand one preview horizon before the first weight shift, so that the controller
+        // starts from rest rather than lurching towards a reference change it sees at once.
+        w.plan_from(1.6);
+        Ok(w)
+    }
+
+    /// Changes step length and period from the next step that has not begun.
+    pub fn set_gait(&mut self, gait: Gait) -> Result<(), WalkError> {
+        check_gait(&gait)?;
+        self.gait = gait;
+        // Keep the steps already begun (landed, or lifted off: landing within a period).
+        let now = self.t;
+        // Steps whose weight shift begins within CHANGE_DELAY_S keep their plan: a sudden
+        // change of the ZMP reference that close ahead would make the preview controller lurch
+        // (the ZMP then leaves the support polygon).
+        let keep = self
+            .steps
+            .iter()
+            .position(|s| s.t_land - s.period > now + CHANGE_DELAY_S)
+            .unwrap_or(self.steps.len());
+        self.steps.truncate(keep.max(2));
+        let from = self.steps.last().map_or(now, |s| s.t_land.max(now));
+        self.plan_from(from);
+        Ok(())
+    }
+
+    /// Plans footsteps from the last one to the target, the first landing one period after
+    /// `t0`, ending with both feet side by side at the target.
+    fn plan_from(&mut self, t0: f64) {
+        let g = self.gait;
+        let mut t = t0;
+        loop {
+            let n = self.steps.len();
+            let (last, prev) = (self.steps[n - 1], self.steps[n - 2]);
+            let foot = if last.foot == Foot::Left {
+                Foot::Right
+            } else {
+                Foot::Left
+            };
+            let y = if foot == Foot::Left {
+                g.half_width
+            } else {
+                -g.half_width
+            };
+            let remaining = self.target_x - prev.x.max(last.x);
+            let x = if remaining.abs() < 1e-9 {
+                // Bring the trailing foot beside the leading one.
+                if (prev.x - last.x).abs() < 1e-9 {
+                    break;
+                }
+                last.x.max(prev.x)
+            } else {
+                // Each foot lands at most step_length ahead of the other foot.
+                last.x + (self.target_x - last.x).clamp(-g.step_length, g.step_length)
+            };
+            t += g.period;
+            self.steps.push(Footprint {
+                foot,
+                x,
+                y,
+                t_land: t,
+                period: g.period,
+                double_support: g.double_support * g.period,
+            });
+            let n = self.steps.len();
+            if (self.steps[n - 1].x - self.target_x).abs() < 1e-9
+                && (self.steps[n - 2].x - self.target_x).abs() < 1e-9
+            {
+                break;
+            }
+        }
+    }
+
+    /// When the walk ends: the last landing plus time for the CoM to settle (s).
+    pub fn end_time(&self) -> f64 {
+        self.steps.last().map_or(0.0, |s| s.t_land.max(0.0)) + 1.5
+    }
+
+    /// The ZMP reference at time t: the stance foot's sole centre in single support, moving
+    /// linearly from the old to the new stance foot during double support.
+    pub fn zmp_ref(&self, t: f64) -> [f64; 2] {
+        let sx = self.sole.x_offset;
+        let centre = |f: &Footprint| [f.x + sx, f.y];
+        let mid = |a: &Footprint, b: &Footprint| [(a.x + b.x) / 2.0 + sx, (a.y + b.y) / 2.0];
+        // Steps from index 2 are the moving ones: step k shifts its weight during
+        // (t_land - period, t_land - period + ds), swings until t_land, and shares the weight
+        // with the next during that one's shift.
+        let moving = &self.steps[2..];
+        if moving.is_empty() || t < moving[0].t_land - moving[0].period {
+            return mid(&self.steps[0], &self.steps[1]);
+        }
+        for (k, s) in moving.iter().enumerate() {
+            let i = k + 2;
+            let stance = &self.steps[i - 1];
+            let lift = s.t_land - s.period;
+            let ds = s.double_support;
+            if t < lift {
+                continue;
+            }
+            // Before the first lift-off the weight shifts from between the feet.
+            if t < lift + ds && k == 0 {
+                let u = (t - lift) / ds;
+                let a = mid(&self.steps[0], &self.steps[1]);
+                let b = centre(stance);
+                return [a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u];
+            }
+            if t < s.t_land {
+                return centre(stance);
+            }
+            let next = moving
+                .get(k + 1)
+                .map(|n| (n.t_land - n.period, n.double_support));
+            match next {
+                Some((nl, nds)) if t < nl + nds => {
+                    // Double support: from the old stance to the foot just landed.
+                    let u = ((t - s.t_land) / (nl + nds - s.t_land)).clamp(0.0, 1.0);
+                    let a = centre(stance);
+                    let b = centre(s);
+                    return [a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u];
+                }
+                Some(_) => continue,
+                None => {
+                    // The last step: to between the feet over one double support.
+                    let u = ((t - s.t_land) / ds.max(1e-9)).clamp(0.0, 1.0);
+                    let a = centre(stance);
+                    let b = mid(stance, s);
+                    return [a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u];
+                }
+            }
+        }
+        let n = self.steps.len();
+        mid(&self.steps[n - 2], &self.steps[n - 1])
+    }
+
+    /// Where each ankle is at time t (swing: a cycloid forward, a sine lift) and whether the
+    /// foot is on the floor.
+    pub fn feet_at(&self, t: f64) -> ([[f64; 3]; 2], [bool; 2]) {
+        let mut out = [[0.0; 3]; 2];
+        let mut support = [true; 2];
+        for (fi, foot) in [Foot::Left, Foot::Right].into_iter().enumerate() {
+            let prints: Vec<&Footprint> = self.steps.iter().filter(|s| s.foot == foot).collect();
+            // The last footprint landed by t, and the next one.
+            let k = prints.iter().rposition(|s| s.t_land <= t).unwrap_or(0);
+            let here = prints[k];
+            out[fi] = [here.x, here.y, 0.0];
+            if let Some(next) = prints.get(k + 1) {
+                let lift = next.t_land - next.period + next.double_support;
+                if t > lift {
+                    let u = ((t - lift) / (next.t_land - lift)).clamp(0.0, 1.0);
+                    let s = u - (std::f64::consts::TAU * u).sin() / std::f64::consts::TAU;
+                    out[fi] = [
+                        here.x + (next.x - here.x) * s,
+                        here.y + (next.y - here.y) * s,
+                        self.gait.step_height * (std::f64::consts::PI * u).sin(),
+                    ];
+                    support[fi] = false;
+                }
+            }
+        }
+        (out, support)
+    }
+
+    /// Advances one sample; `None` once the walk has ended.
+    pub fn step(&mut self) -> Option<WalkSample> {
+        if self.t > self.end_time() {
+            return None;
+        }
+        let dt = self.gains.dt;
+        let n = self.gains.horizon();
+        let mut refs = [Vec::with_capacity(n + 1), Vec::with_capacity(n + 1)];
+        for j in 0..=n {
+            let r = self.zmp_ref(self.t + j as f64 * dt);
+            refs[0].push(r[0]);
+            refs[1].push(r[1]);
+        }
+        let before = [self.ax[0].x, self.ax[1].x];
+        let zmp = [
+            self.ax[0].step(&self.gains, &refs[0]),
+            self.ax[1].step(&self.gains, &refs[1]),
+        ];
+        let (feet, support) = self.feet_at(self.t);
+        let s = WalkSample {
+            t: self.t,
+            com: [before[0][0], before[1][0], self.gains.zc],
+            com_acc: [before[0][2], before[1][2]],
+            zmp,
+            zmp_ref: [refs[0][0], refs[1][0]],
+            feet,
+            support,
+        };
+        self.samples.push(s);
+        self.t += dt;
+        Some(s)
+    }
+
+    /// Runs to the end.
+    pub fn run(&mut self) -> &[WalkSample] {
+        while self.step().is_some() {}
+        &self.samples
+    }
+
+    /// Signed distance (m) of `p` inside the support polygon at sample `s` (negative outside):
+    /// the convex hull of the soles on the floor.
+    pub fn support_margin(&self, s: &WalkSample, p: [f64; 2]) -> f64 {
+        let mut corners = Vec::new();
+        for fi in 0..2 {
+            if s.support[fi] {
+                let c = [s.feet[fi][0] + self.sole.x_offset, s.feet[fi][1]];
+                for (dx, dy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)] {
+                    corners.push([
+                        c[0] + dx * self.sole.half_length,
+                        c[1] + dy * self.sole.half_width,
+                    ]);
+                }
+            }
+        }
+        convex_margin(&corners, p)
+    }
+}
+
+fn check_gait(g: &Gait) -> Result<(), WalkError> {
+    let bad = |m: String| Err(WalkError::Parameter(m));
+    if !(g.step_length > 0.0 && g.step_length <= 0.4) {
+        return bad(format!("step length {} m: allowed (0, 0.4]", g.step_length));
+    }
+    if !(g.period >= 0.4 && g.period <= 2.0) {
+        return bad(format!("step period {} s: allowed [0.4, 2]", g.period));
+    }
+    if !(g.double_support > 0.05 && g.double_support < 0.6) {
+        return bad(format!(
+            "double support fraction {}: allowed (0.05, 0.6)",
+            g.double_support
+        ));
+    }
+    Ok(())
+}
+
+/// Signed distance of `p` inside the convex hull of `pts` (negative outside).
+pub fn convex_margin(pts: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    // Andrew's monotone chain.
+    let mut v = pts.to_vec();
+    v.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut hull: Vec<[f64; 2]> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(v.iter())
+        } else {
+            Box::new(v.iter().rev())
+        };
+        for &q in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    let n = hull.len();
+    let mut margin = f64::INFINITY;
+    for i in 0..n {
+        let (a, b) = (hull[i], hull[(i + 1) % n]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        margin = margin.min(cross(a, b, p) / len);
+    }
+    margin
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn convex_margin_of_a_square() {
+        let sq = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]];
+        assert!((convex_margin(&sq, [0.5, 0.5]) - 0.5).abs() < 1e-12);
+        assert!((convex_margin(&sq, [0.5, 1.2]) + 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_zmp_tracks_a_step_in_its_reference() {
+        let g = PreviewGains::new(0.8, 0.01, 1.6, 1.0, 1e-6);
+        let mut a = Axis::default();
+        let refs: Vec<f64> = (0..600).map(|k| if k < 200 { 0.0 } else { 0.1 }).collect();
+        let mut last = 0.0;
+        for k in 0..400 {
+            last = a.step(&g, &refs[k..]);
+        }
+        assert!((last - 0.1).abs() < 1e-3, "{last}");
+        assert!(
+            (a.x[0] - 0.1).abs() < 1e-3,
+            "the CoM settles over the ZMP: {}",
+            a.x[0]
+        );
+    }
+}
