@@ -12,6 +12,7 @@ pub mod config;
 pub mod crr;
 pub mod decision;
 pub mod hardware;
+pub mod ioa;
 pub mod memory;
 pub mod model;
 pub mod motion;

@@ -184,6 +184,22 @@ enum Command {
         #[command(subcommand)]
         command: ServoCommand,
     },
+    /// Demonstrated skills: record demonstrations in simulation, learn them (GMM/GMR), run them
+    /// morphed to a new bowl.
+    Demo {
+        #[command(subcommand)]
+        command: cli::demo::DemoCommand,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Walk Mybot-KSR straight ahead in the simulation (the approach behaviour's walking
+    /// pattern generator).
+    Walk {
+        #[command(flatten)]
+        args: cli::walk::WalkArgs,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
     /// Plan an arm motion (RRT*, RRT-Connect) for a robot in a scene, or run a benchmark
     /// problem file.
     Plan(Box<cli::plan::PlanArgs>),
@@ -588,6 +604,14 @@ fn main() -> ExitCode {
             complement: matches!(complement, OnOff::On),
             normalize,
         }),
+        Command::Demo { command, cfg } => cfg
+            .load()
+            .and_then(|c| cli::demo::run(&data, &c, &command))
+            .map(|()| 0),
+        Command::Walk { args, cfg } => cfg
+            .load()
+            .and_then(|c| cli::walk::run(&data, &c, &args))
+            .map(|()| 0),
         Command::Plan(args) => cli::plan::run(&data, &args).map(|()| 0),
         Command::Servo {
             command:

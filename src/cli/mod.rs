@@ -1,10 +1,12 @@
 //! The command line's subcommands beyond `run` (which lives in main.rs).
 
 pub mod decision;
+pub mod demo;
 pub mod memory;
 pub mod plan;
 pub mod reasoning;
 pub mod servo;
+pub mod walk;
 
 /// A failure with its exit code; printed as `error: <what>: <why>`.
 pub struct Failure {

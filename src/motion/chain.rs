@@ -374,6 +374,78 @@ impl Chain {
     }
 }
 
+impl Chain {
+    /// Damped-least-squares IK for a 5-DOF task: the tip at `position` with the tip-frame
+    /// direction `axis` pointing along the base-frame direction `direction` (rotation about that
+    /// direction is free: the error and Jacobian rows are projected on the plane normal to the
+    /// current direction). Starts from `q0` only (for tracking a moving target); returns the
+    /// configuration and the remaining position and direction errors (m, rad).
+    pub fn ik_point_axis(
+        &self,
+        position: &Vector3<f64>,
+        axis: &Vector3<f64>,
+        direction: &Vector3<f64>,
+        q0: &[f64],
+        iterations: usize,
+        damping: f64,
+    ) -> (Vec<f64>, f64, f64) {
+        let n = self.dof();
+        let dir = direction.normalize();
+        let mut q: Vec<f64> = q0
+            .iter()
+            .zip(&self.joints)
+            .map(|(&v, j)| v.clamp(j.lower, j.upper))
+            .collect();
+        let errors = |q: &[f64]| {
+            let tip = self.fk(q);
+            let a = tip.rotation * axis.normalize();
+            (tip.translation.vector, a)
+        };
+        for _ in 0..iterations {
+            let (p, a) = errors(&q);
+            let ep = position - p;
+            let er = a.cross(&dir);
+            if ep.norm() < 1e-6 && er.norm() < 1e-6 {
+                break;
+            }
+            // Two directions normal to the current axis.
+            let helper = if a.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let u = a.cross(&helper).normalize();
+            let v = a.cross(&u);
+            let jac = self.jacobian(&q);
+            let mut jm = DMatrix::zeros(5, n);
+            for c in 0..n {
+                for r in 0..3 {
+                    jm[(r, c)] = jac[(r, c)];
+                }
+                let w = Vector3::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
+                jm[(3, c)] = 0.3 * u.dot(&w);
+                jm[(4, c)] = 0.3 * v.dot(&w);
+            }
+            let e = DVector::from_vec(vec![ep.x, ep.y, ep.z, 0.3 * u.dot(&er), 0.3 * v.dot(&er)]);
+            let jjt = &jm * jm.transpose() + DMatrix::identity(5, 5) * (damping * damping);
+            let Some(y) = jjt.cholesky().map(|c| c.solve(&e)) else {
+                break;
+            };
+            let mut dq = jm.transpose() * y;
+            let norm = dq.norm();
+            if norm > 0.3 {
+                dq *= 0.3 / norm;
+            }
+            for (i, j) in self.joints.iter().enumerate() {
+                q[i] = (q[i] + dq[i]).clamp(j.lower, j.upper);
+            }
+        }
+        let (p, a) = errors(&q);
+        let ang = a.dot(&dir).clamp(-1.0, 1.0).acos();
+        (q, (position - p).norm(), ang)
+    }
+}
+
 /// Position and rotation error (rotation vector) taking `current` to `target`, in the base
 /// frame.
 pub fn pose_error(

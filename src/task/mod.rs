@@ -38,6 +38,7 @@ impl Part {
         Part::Hardware,
         Part::Memory,
         Part::Reasoning,
+        Part::Motion,
         Part::Visuomotor,
         Part::Decision,
     ];
@@ -295,6 +296,6 @@ kind = "no-faults"
             Path::new("t.toml"),
         )
         .unwrap();
-        assert_eq!(t.missing_parts(), vec![Part::Perception, Part::Motion]);
+        assert_eq!(t.missing_parts(), vec![Part::Perception]);
     }
 }

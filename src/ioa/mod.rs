@@ -1,0 +1,5 @@
+//! iOA's pipelines: wiring of the parts into behaviours on the simulated Mybot-KSR. No
+//! algorithm lives here.
+
+pub mod approach;
+pub mod skill;

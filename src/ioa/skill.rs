@@ -1,0 +1,423 @@
+//! Demonstrated skills on the simulated Mybot-KSR (iOA section 2.3.3): a scripted demonstrator
+//! that records demonstrations of pouring and shaking from the simulation, and the execution of
+//! a learned, morphed skill through the Hardware trait with a bottle in the right hand.
+//!
+//! A skill's coordinates are the hand's palm position relative to a reference point (the bowl
+//! for pouring) and the tilt of the held bottle from upright (rad, tipping towards +y). The
+//! right arm's five joints realise both: palm position (3) and the bottle's axis (2), by
+//! damped least squares ([`Chain::ik_point_axis`]).
+
+use nalgebra::{Point3, Vector3};
+use rand::{RngExt, SeedableRng};
+
+use crate::clock::Schedule;
+use crate::config::Config;
+use crate::hardware::sim::{SimBuilder, SimHardware, SimTruth};
+use crate::hardware::{Hardware, JointTarget, SafetyLimits};
+use crate::motion::Chain;
+use crate::motion::learned::{Demonstration, LearnError, LearnedMotion};
+use crate::robot::{ArmSpec, RobotSpec};
+use crate::task::{Scene, SceneObject, ShapeSpec};
+
+/// The skills the scripted demonstrator performs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Skill {
+    /// Carry the bottle over the bowl, tip it, hold, set it upright.
+    Pour,
+    /// Shake the bottle up and down in place.
+    Shake,
+}
+
+impl Skill {
+    /// Parses a skill name.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "pour" => Some(Skill::Pour),
+            "shake" => Some(Skill::Shake),
+            _ => None,
+        }
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Skill::Pour => "pour",
+            Skill::Shake => "shake",
+        }
+    }
+}
+
+/// Where the bowl stands for the demonstrations (world frame): within the right arm's reach
+/// (the pour task's bowl, at x = 0.45 m, is 0.55 m from the shoulder, beyond the arm's
+/// 0.50 m: the approach behaviour walks the robot closer).
+pub const BOWL: [f64; 3] = [0.32, -0.05, 0.73];
+
+fn min_jerk(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
+    10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5)
+}
+
+/// The demonstrator's script: (x, y, z, tilt) relative to the bowl at time t, with the seed's
+/// natural variation (start, goal, timing and tilt amplitude), and its duration.
+pub fn script(skill: Skill, start: [f64; 3], seed: u64) -> (impl Fn(f64) -> [f64; 4], f64) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut jit = |a: f64| rng.random_range(-a..a);
+    let start = [
+        start[0] + jit(0.01),
+        start[1] + jit(0.01),
+        start[2] + jit(0.01),
+    ];
+    let (goal, t_move, t_tilt, t_hold, tilt, freq) = match skill {
+        // Over the bowl, the palm 20 cm above its centre.
+        Skill::Pour => (
+            [jit(0.01), jit(0.01), 0.20 + jit(0.01)],
+            1.6 + jit(0.15),
+            0.8 + jit(0.1),
+            0.6 + jit(0.1),
+            1.75 + jit(0.1),
+            0.0,
+        ),
+        Skill::Shake => (start, 0.0, 0.0, 1.5 + jit(0.1), 0.0, 3.0 + jit(0.3)),
+    };
+    let amp = 0.03 + jit(0.005);
+    let total = t_move + 2.0 * t_tilt + t_hold;
+    let f = move |t: f64| {
+        match skill {
+            Skill::Pour => {
+                let s = min_jerk(t / t_move);
+                let p: [f64; 3] = std::array::from_fn(|k| start[k] + (goal[k] - start[k]) * s);
+                let up = min_jerk((t - t_move) / t_tilt);
+                let down = min_jerk((t - t_move - t_tilt - t_hold) / t_tilt);
+                [p[0], p[1], p[2], tilt * (up - down)]
+            }
+            Skill::Shake => {
+                // A smooth envelope so the shake starts and ends at rest.
+                let env = (std::f64::consts::PI * t / t_hold).sin().powi(2);
+                let dz = amp * env * (std::f64::consts::TAU * freq * t).sin();
+                [start[0], start[1], start[2] + dz, 0.0]
+            }
+        }
+    };
+    (f, total)
+}
+
+/// The right arm's chain to the palm (wrist included), with the other joints at `q`.
+fn arm_chain(spec: &RobotSpec, q: &[f64]) -> Result<(ArmSpec, Chain), String> {
+    let arm = spec
+        .arms
+        .iter()
+        .find(|a| a.name == "right")
+        .ok_or("the robot has no right arm")?
+        .clone();
+    let m = &spec.model;
+    let mut chain = Chain::from_model(m, m.root, arm.tip, Some(&arm.dofs), q)
+        .ok_or("the right arm's tip is not below the root")?;
+    chain.base = spec.base_pose * chain.base;
+    let o = arm.tip_offset;
+    chain.tip *= nalgebra::Translation3::new(o[0], o[1], o[2]);
+    Ok((arm, chain))
+}
+
+/// The held bottle's axis in the hand frame: along the fingers' flexion axis, as the hands are
+/// built to close around a bottle (`tests/robots.rs`).
+const GRASP_AXIS: Vector3<f64> = Vector3::new(1.0, 0.0, 0.0);
+/// The bottle's centre in the palm-point frame: against the palm, on the fingers' side.
+const GRASP_OFFSET: [f64; 3] = [0.0, 0.0455, 0.0];
+
+/// A bottle held upright in the right hand at `q_arm`.
+fn bottle_in_hand(chain: &Chain, q_arm: &[f64]) -> SceneObject {
+    let o = GRASP_OFFSET;
+    let p = (chain.fk(q_arm) * Point3::new(o[0], o[1], o[2])).coords;
+    SceneObject {
+        name: "bottle".into(),
+        class: "red bottle".into(),
+        shape: ShapeSpec::Cylinder {
+            radius: 0.033,
+            height: 0.22,
+        },
+        mass: 0.5,
+        position: [p.x, p.y, p.z],
+        rpy: [0.0; 3],
+        color: [0.8, 0.1, 0.1],
+        jitter: 0.0,
+    }
+}
+
+/// The bottle's tilt from upright (rad).
+pub fn tilt_of(axis: &Vector3<f64>) -> f64 {
+    axis.z.clamp(-1.0, 1.0).acos()
+}
+
+/// The bottle axis direction for a tilt (rad) about the axis `h`: the forearm's direction, so
+/// that the wrist alone does the tilting (the tilt from vertical equals it when the forearm is
+/// horizontal, as at the pouring pose).
+fn direction(tilt: f64, h: &nalgebra::Unit<Vector3<f64>>) -> Vector3<f64> {
+    nalgebra::UnitQuaternion::from_axis_angle(h, tilt) * Vector3::z()
+}
+
+/// The forearm's direction (the hand frame's z axis, the wrist's axis) at `q_arm`.
+fn tilt_axis(chain: &Chain, q_arm: &[f64]) -> nalgebra::Unit<Vector3<f64>> {
+    nalgebra::Unit::new_normalize(chain.fk(q_arm).rotation * Vector3::z())
+}
+
+/// What one run of a skill did, sampled every link cycle.
+#[derive(Debug, Clone, Default)]
+pub struct SkillLog {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Commanded skill coordinates (x, y, z, tilt), bowl frame.
+    pub commanded: Vec<[f64; 4]>,
+    /// Measured skill coordinates from the joint states.
+    pub measured: Vec<[f64; 4]>,
+    /// The bottle's centre (world) and its tilt from upright (rad, unsigned).
+    pub bottle: Vec<([f64; 3], f64)>,
+    /// Commanded arm joints (rad).
+    pub q: Vec<Vec<f64>>,
+    /// Largest IK error of the commands (m).
+    pub worst_ik_m: f64,
+}
+
+/// The arm configuration that puts the palm at `position` (world) with the bottle upright,
+/// from the home posture; an error says how far it stays if it cannot.
+pub fn arm_pose_for(spec: &RobotSpec, position: &Vector3<f64>) -> Result<Vec<f64>, String> {
+    let (arm, chain) = arm_chain(spec, &spec.home)?;
+    let q_home: Vec<f64> = arm.dofs.iter().map(|&d| spec.home[d]).collect();
+    let (q, ep, ea) = chain.ik_point_axis(position, &GRASP_AXIS, &Vector3::z(), &q_home, 500, 0.02);
+    if ep > 0.005 || ea > 0.02 {
+        return Err(format!(
+            "the right hand cannot hold the bottle upright at ({:.3}, {:.3}, {:.3}): the closest \
+             pose stops {ep:.3} m and {ea:.3} rad from it",
+            position.x, position.y, position.z
+        ));
+    }
+    Ok(q)
+}
+
+/// Runs `trajectory(t)` (skill coordinates relative to `reference`) for `duration` seconds on
+/// the simulated Mybot-KSR holding a bottle in its right hand, in `scene` plus the bottle. The
+/// arm starts at `trajectory(0)` with the bottle upright.
+pub fn run_skill(
+    spec: &RobotSpec,
+    config: &Config,
+    scene: &Scene,
+    reference: [f64; 3],
+    trajectory: &dyn Fn(f64) -> [f64; 4],
+    duration: f64,
+) -> Result<SkillLog, String> {
+    let r = Vector3::from(reference);
+    let c0 = trajectory(0.0);
+    let q_arm0 = arm_pose_for(spec, &(r + Vector3::new(c0[0], c0[1], c0[2])))?;
+    let (arm, chain) = arm_chain(spec, &spec.home)?;
+    let mut q0 = spec.home.clone();
+    for (&d, &v) in arm.dofs.iter().zip(&q_arm0) {
+        q0[d] = v;
+    }
+    let axis_in_hand = GRASP_AXIS;
+    let mut scene = scene.clone();
+    scene.objects.push(bottle_in_hand(&chain, &q_arm0));
+    let sim: SimHardware = SimBuilder::new(spec.clone(), config)
+        .scene(&scene)
+        .start(q0.clone())
+        .build();
+    let loops = sim.schedule_loops(config);
+    let link = sim.link_loop();
+    let mut hw = SafetyLimits::new(sim);
+    hw.inner_mut()
+        .grasp("bottle", &spec.model.links[arm.tip].name)?;
+    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    let mut q_cmd = q_arm0.clone();
+    let mut h = tilt_axis(&chain, &q_cmd);
+    let mut log = SkillLog::default();
+    let ticks = (duration * 1e6 / schedule.tick_us() as f64).round() as u64;
+    for _ in 0..=ticks {
+        let tick = schedule.next_tick();
+        let t = tick.now.secs();
+        if tick.fires(link) {
+            let c = trajectory(t);
+            let target = r + Vector3::new(c[0], c[1], c[2]);
+            // The tilt axis follows the forearm while the bottle is upright, then stays.
+            if c[3].abs() < 1e-3 {
+                h = tilt_axis(&chain, &q_cmd);
+            }
+            let (q, ep, _) = chain.ik_point_axis(
+                &target,
+                &axis_in_hand,
+                &direction(c[3], &h),
+                &q_cmd,
+                30,
+                0.02,
+            );
+            log.worst_ik_m = log.worst_ik_m.max(ep);
+            q_cmd = q;
+            log.q.push(q_cmd.clone());
+            let mut targets: Vec<Option<JointTarget>> = vec![None; spec.dof_count()];
+            for (&d, &v) in arm.dofs.iter().zip(&q_cmd) {
+                targets[d] = Some(JointTarget::Position(v));
+            }
+            hw.command(&targets).map_err(|e| e.to_string())?;
+            // Measured: from the joint states the link delivers.
+            let qm: Vec<f64> = arm
+                .dofs
+                .iter()
+                .map(|&d| hw.sensors().joints[d].position)
+                .collect();
+            let tip = chain.fk(&qm);
+            let p = tip.translation.vector - r;
+            let a = tip.rotation * axis_in_hand;
+            log.t.push(t);
+            log.commanded.push(c);
+            log.measured.push([p.x, p.y, p.z, tilt_of(&a)]);
+            if let Some(b) = hw.inner().object_pose("bottle") {
+                let ax = b.rotation * Vector3::z();
+                let bp = b.translation.vector;
+                log.bottle
+                    .push(([bp.x, bp.y, bp.z], ax.z.clamp(-1.0, 1.0).acos()));
+            }
+        }
+        hw.step(&tick);
+    }
+    Ok(log)
+}
+
+/// Where the demonstrations start, relative to the bowl: the bottle held upright beside the
+/// robot's right hip, just above the table top.
+pub const START: [f64; 3] = [-0.10, -0.18, 0.22];
+
+/// Records one demonstration of `skill` by running the scripted demonstrator (seeded
+/// variation) on the simulation; the rows are measured, not commanded.
+pub fn record(
+    spec: &RobotSpec,
+    config: &Config,
+    skill: Skill,
+    seed: u64,
+) -> Result<Demonstration, String> {
+    let (f, duration) = script(skill, START, seed);
+    let scene = Scene::default();
+    let log = run_skill(spec, config, &scene, BOWL, &f, duration)?;
+    Ok(Demonstration {
+        columns: ["x", "y", "z", "tilt"].map(String::from).to_vec(),
+        t: log.t.clone(),
+        rows: log.measured.iter().map(|m| m.to_vec()).collect(),
+    })
+}
+
+/// The bowl as a scene object at `position`.
+pub fn bowl_at(position: Point3<f64>) -> SceneObject {
+    SceneObject {
+        name: "bowl".into(),
+        class: "bowl".into(),
+        shape: ShapeSpec::Cylinder {
+            radius: 0.075,
+            height: 0.06,
+        },
+        mass: 0.3,
+        position: [position.x, position.y, position.z],
+        rpy: [0.0; 3],
+        color: [0.85, 0.85, 0.9],
+        jitter: 0.0,
+    }
+}
+
+/// Checks kinematically that the right arm can follow `traj` (rows of skill coordinates every
+/// `dt`, relative to `reference`) from its first row; the error names the worst miss.
+pub fn check_reach(spec: &RobotSpec, traj: &[Vec<f64>], reference: [f64; 3]) -> Result<(), String> {
+    let r = Vector3::from(reference);
+    let first = traj.first().ok_or("the motion is empty")?;
+    let mut q = arm_pose_for(spec, &(r + Vector3::new(first[0], first[1], first[2])))?;
+    let (_, chain) = arm_chain(spec, &spec.home)?;
+    let mut h = tilt_axis(&chain, &q);
+    let mut worst = (0.0, 0usize);
+    for (i, c) in traj.iter().enumerate() {
+        if c[3].abs() < 1e-3 {
+            h = tilt_axis(&chain, &q);
+        }
+        let target = r + Vector3::new(c[0], c[1], c[2]);
+        let (qn, ep, _) =
+            chain.ik_point_axis(&target, &GRASP_AXIS, &direction(c[3], &h), &q, 60, 0.02);
+        q = qn;
+        if ep > worst.0 {
+            worst = (ep, i);
+        }
+    }
+    if worst.0 > 0.01 {
+        let c = &traj[worst.1];
+        return Err(format!(
+            "the morphed motion is out of the right arm's reach: at step {} the palm should be at \
+             ({:.3}, {:.3}, {:.3}) and stops {:.3} m from it",
+            worst.1,
+            r.x + c[0],
+            r.y + c[1],
+            r.z + c[2],
+            worst.0
+        ));
+    }
+    Ok(())
+}
+
+/// Loads the shipped demonstrations of `skill` (`tasks/motions/<skill>/*.csv`, sorted).
+pub fn load_demos(
+    tasks_dir: &std::path::Path,
+    skill: Skill,
+) -> Result<Vec<Demonstration>, LearnError> {
+    let dir = tasks_dir.join("motions").join(skill.name());
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .map_err(|e| LearnError::File {
+            path: dir.display().to_string(),
+            message: format!("cannot list: {e}"),
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    files.iter().map(|f| Demonstration::load(f)).collect()
+}
+
+/// A learned skill morphed to a new bowl (and a new height of the palm over it) and run on the
+/// simulated robot from the demonstrations' start.
+#[derive(Debug, Clone)]
+pub struct SkillRun {
+    /// The morphed motion, one row every `dt`, relative to the new bowl.
+    pub morphed: Vec<Vec<f64>>,
+    /// Its step (s).
+    pub dt: f64,
+    /// What the robot did.
+    pub log: SkillLog,
+}
+
+/// Morphs `motion` so that it starts where the demonstrations start (in the world) and ends
+/// over a bowl at `bowl`, `raise` metres higher than learned (a taller bottle), then runs it.
+pub fn run_learned(
+    spec: &RobotSpec,
+    config: &Config,
+    motion: &LearnedMotion,
+    bowl: [f64; 3],
+    raise: f64,
+) -> Result<SkillRun, String> {
+    let start_world = Vector3::from(BOWL) + Vector3::from(START);
+    let rel = start_world - Vector3::from(bowl);
+    let end = motion.mean.last().ok_or("the motion is empty")?;
+    let start = [rel.x, rel.y, rel.z, motion.mean[0][3]];
+    let goal = [end[0], end[1], end[2] + raise, end[3]];
+    let morphed = motion
+        .morph(&start, &goal, 1.5)
+        .map_err(|e| e.to_string())?;
+    check_reach(spec, &morphed, bowl)?;
+    let dt = motion.dt;
+    let rows = morphed.clone();
+    let f = move |t: f64| {
+        let i = ((t / dt).floor() as usize).min(rows.len() - 1);
+        let j = (i + 1).min(rows.len() - 1);
+        let u = (t / dt - i as f64).clamp(0.0, 1.0);
+        std::array::from_fn(|k| rows[i][k] + (rows[j][k] - rows[i][k]) * u)
+    };
+    let duration = dt * (morphed.len() - 1) as f64;
+    let scene = Scene {
+        table: Some(crate::task::Table {
+            center: [0.45, 0.0, bowl[2] - 0.05],
+            half_extents: [0.30, 0.45, 0.02],
+        }),
+        objects: vec![bowl_at(Point3::from(bowl))],
+    };
+    let log = run_skill(spec, config, &scene, bowl, &f, duration)?;
+    Ok(SkillRun { morphed, dt, log })
+}
