@@ -4,8 +4,9 @@
 //!
 //! The modules follow the papers' architecture figures: the body ([`model`], [`robot`],
 //! [`hardware`]), time ([`clock`]), configuration ([`config`]), tasks as data ([`task`]), the
-//! run loop ([`run`]), and the cognitive parts ([`memory`], [`reasoning`], [`motion`],
-//! [`visuomotor`], [`decision`]) with CRR's pipelines ([`crr`]).
+//! run loop ([`run`]), and the cognitive parts ([`perception`], [`memory`], [`reasoning`],
+//! [`motion`], [`visuomotor`], [`decision`]) with the pipelines of iOA ([`ioa`]) and CRR
+//! ([`crr`]).
 
 pub mod clock;
 pub mod config;
@@ -17,6 +18,7 @@ pub mod memory;
 pub mod model;
 pub mod motion;
 pub mod paths;
+pub mod perception;
 pub mod persist;
 pub mod plot;
 pub mod reasoning;

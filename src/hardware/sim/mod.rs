@@ -6,6 +6,7 @@
 //! `sim.physics_step_us` for the actuator model, whose link poses drive kinematic bodies.
 
 mod actuator;
+pub mod camera;
 mod convert;
 mod link;
 mod multibody;
@@ -51,6 +52,8 @@ enum Plant {
 /// A simulated robot in its scene.
 #[derive(Debug)]
 pub struct SimHardware {
+    /// The scene the world was built from (for the camera's renderer).
+    scene: Scene,
     /// Objects held in a hand: (object, link, pose of the object in the link frame).
     held: Vec<(String, LinkId, Isometry3<f64>)>,
     spec: RobotSpec,
@@ -181,6 +184,7 @@ impl<'a> SimBuilder<'a> {
         };
         let n = spec.dof_count();
         SimHardware {
+            scene: self.scene,
             held: Vec::new(),
             spec,
             fidelity,
@@ -215,6 +219,17 @@ impl SimHardware {
         self.held.retain(|(o, _, _)| o != object);
         self.held.push((object.to_owned(), l, lp.inverse() * obj));
         Ok(())
+    }
+
+    /// The camera's RGB-D view of the world now (the floor, the table, the objects where the
+    /// simulation has them), with `noise`, seeded by `seed`. Rendering costs about 20 ms for
+    /// 640 x 480 (release build), so it is done on demand, not on every camera tick.
+    pub fn render_camera(&self, noise: &camera::CameraNoise, seed: u64) -> camera::RgbdFrame {
+        let k = camera::Intrinsics::of(&self.spec.camera);
+        let scene =
+            camera::RenderScene::from_scene(&self.scene, &|name| self.world.object_pose(name));
+        let pose = self.link_world_pose(self.spec.camera_link);
+        scene.render(&pose, &k, noise, seed)
     }
 
     /// Moves the robot's root link (Mybot-KSR's pelvis) to `pose` in the world: a kinematic

@@ -1,0 +1,458 @@
+//! The simulated RGB-D camera: colour and depth by ray casting the scene's shapes (analytic
+//! ray-box, ray-cylinder and ray-sphere intersections in each shape's frame) through a pinhole, with the depth noise of a structured-light sensor and variation in
+//! lighting and colour.
+//!
+//! Depth noise (Khoshelham and Elberink, "Accuracy and resolution of Kinect depth data", 2012):
+//! a standard deviation growing with the square of the depth, sigma(z) = k z^2 (k = 1.425e-3
+//! per metre by default), quantised to millimetres; no return where the surface is seen at a
+//! grazing angle (incidence beyond `max_incidence_deg`) or at a depth edge (a jump of more than
+//! `edge_jump_m` to a neighbour: the projector's shadow). Colour: each shape's colour, shaded
+//! Lambertian under one directional light plus ambient, with a seeded gain and per-pixel noise.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use parry3d::math::Vector;
+use rand::{RngExt, SeedableRng};
+
+use crate::task::{Scene, ShapeSpec};
+
+/// Pinhole intrinsics (px).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Intrinsics {
+    /// Focal length along x.
+    pub fx: f64,
+    /// Focal length along y.
+    pub fy: f64,
+    /// Principal point x.
+    pub cx: f64,
+    /// Principal point y.
+    pub cy: f64,
+    /// Width (px).
+    pub width: u32,
+    /// Height (px).
+    pub height: u32,
+}
+
+impl Intrinsics {
+    /// A robot camera's intrinsics.
+    pub fn of(c: &crate::robot::CameraSpec) -> Self {
+        Self {
+            fx: c.fx,
+            fy: c.fy,
+            cx: c.cx,
+            cy: c.cy,
+            width: c.width,
+            height: c.height,
+        }
+    }
+}
+
+/// One RGB-D frame: colour (RGB, row-major), depth in millimetres (0: no return), and the
+/// ground-truth label of every pixel (index into the scene's items, `u16::MAX` for none).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RgbdFrame {
+    /// Intrinsics.
+    pub intrinsics: Intrinsics,
+    /// RGB bytes, 3 per pixel.
+    pub rgb: Vec<u8>,
+    /// Depth (mm), 0 where there is no return.
+    pub depth_mm: Vec<u16>,
+    /// Which scene item each pixel sees (truth, for tests and datasets).
+    pub labels: Vec<u16>,
+}
+
+/// Noise and lighting settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraNoise {
+    /// k in sigma(z) = k z^2 (1/m).
+    pub depth_k: f64,
+    /// Incidence beyond which there is no return (deg).
+    pub max_incidence_deg: f64,
+    /// Neighbour depth jump that shadows a pixel (m).
+    pub edge_jump_m: f64,
+    /// Colour noise, standard deviation per channel (0-255 scale).
+    pub color_sigma: f64,
+    /// Light gain drawn in [1 - v, 1 + v].
+    pub light_variation: f64,
+}
+
+impl Default for CameraNoise {
+    fn default() -> Self {
+        Self {
+            depth_k: 1.425e-3,
+            max_incidence_deg: 80.0,
+            edge_jump_m: 0.05,
+            color_sigma: 3.0,
+            light_variation: 0.15,
+        }
+    }
+}
+
+impl CameraNoise {
+    /// No noise at all (for exact geometry checks).
+    pub fn none() -> Self {
+        Self {
+            depth_k: 0.0,
+            max_incidence_deg: 90.0,
+            edge_jump_m: f64::INFINITY,
+            color_sigma: 0.0,
+            light_variation: 0.0,
+        }
+    }
+}
+
+/// How a ray meets an item, analytically: the floor plane, or a primitive in its local frame
+/// (the ray is moved into it by `to_local`).
+#[derive(Clone, Copy)]
+enum Hit {
+    /// The plane z = 0, seen from above.
+    Floor,
+    /// A box with these half extents.
+    Box([f32; 3]),
+    /// A cylinder along the local z axis: radius, half height.
+    Cylinder(f32, f32),
+    /// A sphere of this radius.
+    Sphere(f32),
+}
+
+/// A rigid transform in f32: rotation rows and translation (world to local).
+#[derive(Clone, Copy)]
+struct Frame32 {
+    r: [[f32; 3]; 3],
+    t: [f32; 3],
+}
+
+impl Frame32 {
+    fn world_to_local(iso: &Isometry3<f64>) -> Self {
+        let inv = iso.inverse();
+        let m = inv.rotation.to_rotation_matrix().into_inner();
+        Self {
+            r: std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)] as f32)),
+            t: std::array::from_fn(|i| inv.translation.vector[i] as f32),
+        }
+    }
+    #[inline]
+    fn point(&self, p: [f32; 3]) -> [f32; 3] {
+        std::array::from_fn(|i| {
+            self.r[i][0] * p[0] + self.r[i][1] * p[1] + self.r[i][2] * p[2] + self.t[i]
+        })
+    }
+    #[inline]
+    fn vector(&self, v: [f32; 3]) -> [f32; 3] {
+        std::array::from_fn(|i| self.r[i][0] * v[0] + self.r[i][1] * v[1] + self.r[i][2] * v[2])
+    }
+    /// A local vector back in the world (the transpose of the rotation).
+    #[inline]
+    fn vector_to_world(&self, v: [f32; 3]) -> [f32; 3] {
+        std::array::from_fn(|i| self.r[0][i] * v[0] + self.r[1][i] * v[1] + self.r[2][i] * v[2])
+    }
+}
+
+/// First hit (time along `d`, local normal) of a ray with a primitive, from outside.
+#[inline]
+fn hit_local(h: &Hit, o: [f32; 3], d: [f32; 3]) -> Option<(f32, [f32; 3])> {
+    match *h {
+        Hit::Floor => None,
+        Hit::Box(he) => ray_box(o, d, he),
+        Hit::Sphere(r) => {
+            let b = o[0] * d[0] + o[1] * d[1] + o[2] * d[2];
+            let a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let c = o[0] * o[0] + o[1] * o[1] + o[2] * o[2] - r * r;
+            let disc = b * b - a * c;
+            if disc < 0.0 {
+                return None;
+            }
+            let t = (-b - disc.sqrt()) / a;
+            (t > 0.0).then(|| {
+                let p: [f32; 3] = std::array::from_fn(|k| (o[k] + d[k] * t) / r);
+                (t, p)
+            })
+        }
+        Hit::Cylinder(r, hh) => {
+            let mut best: Option<(f32, [f32; 3])> = None;
+            // The side.
+            let a = d[0] * d[0] + d[1] * d[1];
+            if a > 1e-12 {
+                let b = o[0] * d[0] + o[1] * d[1];
+                let c = o[0] * o[0] + o[1] * o[1] - r * r;
+                let disc = b * b - a * c;
+                if disc >= 0.0 {
+                    let t = (-b - disc.sqrt()) / a;
+                    let z = o[2] + d[2] * t;
+                    if t > 0.0 && z.abs() <= hh {
+                        best = Some((t, [(o[0] + d[0] * t) / r, (o[1] + d[1] * t) / r, 0.0]));
+                    }
+                }
+            }
+            // The caps.
+            if d[2].abs() > 1e-12 {
+                for (zc, nz) in [(hh, 1.0f32), (-hh, -1.0)] {
+                    let t = (zc - o[2]) / d[2];
+                    if t > 0.0 && best.is_none_or(|b| t < b.0) {
+                        let (x, y) = (o[0] + d[0] * t, o[1] + d[1] * t);
+                        if x * x + y * y <= r * r && (o[2] - zc) * nz > 0.0 {
+                            best = Some((t, [0.0, 0.0, nz]));
+                        }
+                    }
+                }
+            }
+            best
+        }
+    }
+}
+
+/// A shape the camera can see.
+pub struct RenderItem {
+    hit: Hit,
+    to_local: Frame32,
+    /// Name (the scene object's, "table" or "floor").
+    pub name: String,
+    /// Class ("bowl", ...; "table", "floor").
+    pub class: String,
+    /// Bounding sphere (world): centre and radius, for quick rejection.
+    centre: [f32; 3],
+    radius: f32,
+    /// RGB in [0, 1].
+    pub color: [f64; 3],
+}
+
+/// The visible world: the floor, the table and the objects at their current poses.
+pub struct RenderScene {
+    /// The items; frame labels index into it.
+    pub items: Vec<RenderItem>,
+}
+
+impl RenderScene {
+    /// The floor (a large thin box under z = 0), `scene`'s table, and its objects, each at the
+    /// pose `pose_of(name)` gives (their scene placement if `None`).
+    pub fn from_scene(scene: &Scene, pose_of: &dyn Fn(&str) -> Option<Isometry3<f64>>) -> Self {
+        let mut items = Vec::new();
+        let mut push = |name: &str, class: &str, hit: Hit, iso: Isometry3<f64>, color| {
+            let radius = match hit {
+                Hit::Floor => f32::INFINITY,
+                Hit::Box(h) => (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt(),
+                Hit::Cylinder(r, hh) => (r * r + hh * hh).sqrt(),
+                Hit::Sphere(r) => r,
+            };
+            let c = iso.translation.vector;
+            items.push(RenderItem {
+                hit,
+                to_local: Frame32::world_to_local(&iso),
+                name: name.into(),
+                class: class.into(),
+                centre: [c.x as f32, c.y as f32, c.z as f32],
+                radius,
+                color,
+            });
+        };
+        push(
+            "floor",
+            "floor",
+            Hit::Floor,
+            Isometry3::identity(),
+            [0.45, 0.42, 0.40],
+        );
+        if let Some(t) = &scene.table {
+            let h = t.half_extents.map(|v| v as f32);
+            let c = t.center;
+            push(
+                "table",
+                "table",
+                Hit::Box(h),
+                Isometry3::translation(c[0], c[1], c[2]),
+                [0.55, 0.38, 0.22],
+            );
+        }
+        for o in &scene.objects {
+            let hit = match &o.shape {
+                ShapeSpec::Box { half_extents: h } => Hit::Box(h.map(|v| v as f32)),
+                ShapeSpec::Cylinder { radius, height } => {
+                    Hit::Cylinder(*radius as f32, (*height / 2.0) as f32)
+                }
+                ShapeSpec::Sphere { radius } => Hit::Sphere(*radius as f32),
+            };
+            let pose = pose_of(&o.name)
+                .unwrap_or_else(|| crate::model::isometry_from_xyz_rpy(o.position, o.rpy));
+            push(&o.name, &o.class, hit, pose, o.color);
+        }
+        Self { items }
+    }
+
+    /// Renders the view of a camera at `camera` (optical frame in the world: z forward, x right,
+    /// y down) with `noise`, seeded by `seed`.
+    pub fn render(
+        &self,
+        camera: &Isometry3<f64>,
+        k: &Intrinsics,
+        noise: &CameraNoise,
+        seed: u64,
+    ) -> RgbdFrame {
+        let (w, h) = (k.width as usize, k.height as usize);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let gain = 1.0 + noise.light_variation * rng.random_range(-1.0..=1.0);
+        let light = Vector3::new(0.3, -0.2, 1.0).normalize();
+        let cam_r = camera.rotation.to_rotation_matrix().into_inner();
+        let o = camera.translation.vector;
+        let origin = Vector::new(o.x as f32, o.y as f32, o.z as f32);
+        let mut rgb = vec![0u8; w * h * 3];
+        let mut depth = vec![0f64; w * h];
+        let mut labels = vec![u16::MAX; w * h];
+        let cos_max = noise.max_incidence_deg.to_radians().cos();
+        // Standard normal draws from a seeded table (a per-pixel Box-Muller would cost more
+        // than the ray casting).
+        let table: Vec<f64> = (0..4096).map(|_| gaussian(&mut rng)).collect();
+        let draw =
+            move |rng: &mut rand_chacha::ChaCha8Rng| table[(rng.random::<u32>() & 4095) as usize];
+        for v in 0..h {
+            for u in 0..w {
+                // The pixel's ray in the optical frame, then the world.
+                let dc = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+                let dw = cam_r * dc;
+                let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
+                let mut best: Option<(f32, usize, Vector)> = None;
+                for (i, it) in self.items.iter().enumerate() {
+                    let max_t = best.map_or(f32::MAX, |b| b.0);
+                    if let Hit::Floor = it.hit {
+                        if dir.z < 0.0 && origin.z > 0.0 {
+                            let t = -origin.z / dir.z;
+                            if t < max_t {
+                                best = Some((t, i, Vector::new(0.0, 0.0, 1.0)));
+                            }
+                        }
+                        continue;
+                    }
+                    // Bounding sphere test along the (unnormalised) ray.
+                    let oc = Vector::new(it.centre[0], it.centre[1], it.centre[2]) - origin;
+                    let dd = dir.dot(dir);
+                    let t_c = oc.dot(dir) / dd;
+                    let d2 = oc.dot(oc) - t_c * t_c * dd;
+                    if d2 > it.radius * it.radius {
+                        continue;
+                    }
+                    let lo = it.to_local.point([origin.x, origin.y, origin.z]);
+                    let ld = it.to_local.vector([dir.x, dir.y, dir.z]);
+                    if let Some((t, n)) = hit_local(&it.hit, lo, ld) {
+                        if t < max_t {
+                            let nw = it.to_local.vector_to_world(n);
+                            best = Some((t, i, Vector::new(nw[0], nw[1], nw[2])));
+                        }
+                    }
+                }
+                let px = v * w + u;
+                let Some((t, i, n)) = best else { continue };
+                // Depth along the optical axis: t scales the ray whose z component is 1.
+                let z = f64::from(t);
+                let nw = Vector3::new(f64::from(n.x), f64::from(n.y), f64::from(n.z));
+                let cos_inc = (-nw.dot(&dw.normalize())).abs();
+                labels[px] = i as u16;
+                if cos_inc >= cos_max {
+                    depth[px] = z;
+                }
+                let shade = 0.35 + 0.65 * nw.dot(&light).max(0.0);
+                let col = self.items[i].color;
+                for c in 0..3 {
+                    let n_c = noise.color_sigma * draw(&mut rng);
+                    let val = (col[c] * shade * gain * 255.0 + n_c).clamp(0.0, 255.0);
+                    rgb[px * 3 + c] = val as u8;
+                }
+            }
+        }
+        // Edges shadow their far side; then depth noise and millimetre quantisation.
+        let mut depth_mm = vec![0u16; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let px = v * w + u;
+                let z = depth[px];
+                if z <= 0.0 {
+                    continue;
+                }
+                let shadowed = [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(du, dv)| {
+                        let (nu, nv) = (u as i64 + du, v as i64 + dv);
+                        if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
+                            return false;
+                        }
+                        let zn = depth[nv as usize * w + nu as usize];
+                        zn > 0.0 && z - zn > noise.edge_jump_m
+                    });
+                if shadowed {
+                    continue;
+                }
+                let zn = z + noise.depth_k * z * z * draw(&mut rng);
+                depth_mm[px] = (zn * 1000.0).round().clamp(1.0, 65535.0) as u16;
+            }
+        }
+        RgbdFrame {
+            intrinsics: *k,
+            rgb,
+            depth_mm,
+            labels,
+        }
+    }
+}
+
+/// The first hit of a ray with a box centred at the origin from outside (slab method), with the
+/// normal of the face hit.
+fn ray_box(o: [f32; 3], d: [f32; 3], he: [f32; 3]) -> Option<(f32, [f32; 3])> {
+    let lo = [-he[0], -he[1], -he[2]];
+    let hi = he;
+    let mut t0 = 0.0f32;
+    let mut t1 = f32::MAX;
+    let mut axis = 0;
+    let mut sign = 0.0;
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if o[k] < lo[k] || o[k] > hi[k] {
+                return None;
+            }
+            continue;
+        }
+        let (mut a, mut b) = ((lo[k] - o[k]) / d[k], (hi[k] - o[k]) / d[k]);
+        let mut s = -d[k].signum();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        if d[k] < 0.0 {
+            s = 1.0;
+        }
+        if a > t0 {
+            t0 = a;
+            axis = k;
+            sign = s;
+        }
+        t1 = t1.min(b);
+        if t0 > t1 {
+            return None;
+        }
+    }
+    if t0 <= 0.0 {
+        return None;
+    }
+    let mut n = [0.0f32; 3];
+    n[axis] = sign;
+    Some((t0, n))
+}
+
+/// A standard normal draw (Box-Muller).
+pub fn gaussian(rng: &mut impl rand::Rng) -> f64 {
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl RgbdFrame {
+    /// The 3D point (optical frame, m) of pixel (u, v), if it has a return.
+    pub fn point(&self, u: usize, v: usize) -> Option<Point3<f64>> {
+        let k = &self.intrinsics;
+        let d = self.depth_mm[v * k.width as usize + u];
+        if d == 0 {
+            return None;
+        }
+        let z = f64::from(d) / 1000.0;
+        Some(Point3::new(
+            (u as f64 - k.cx) / k.fx * z,
+            (v as f64 - k.cy) / k.fy * z,
+            z,
+        ))
+    }
+}

@@ -1,0 +1,332 @@
+//! Objects on the table: the points in and under the table plane removed, the rest above the
+//! table's extent clustered by Euclidean distance between neighbouring pixels (the organised
+//! cloud's grid gives the neighbours), each cluster described by its 3D centroid, an oriented
+//! bounding box (one axis the plane's normal, the others the principal axes of its footprint)
+//! and its image region.
+
+use nalgebra::{Matrix2, Point3, Vector2, Vector3};
+
+use super::plane::{Plane, PlaneSettings, fit_plane};
+use crate::hardware::sim::camera::RgbdFrame;
+
+/// Segmentation settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentSettings {
+    /// The plane fit.
+    pub plane: PlaneSettings,
+    /// Points closer than this to the plane count as the table (m).
+    pub above_m: f64,
+    /// Points farther above the table than this are ignored (m).
+    pub max_height_m: f64,
+    /// Neighbouring pixels closer than this in 3D join a cluster (m).
+    pub cluster_tolerance_m: f64,
+    /// Smallest cluster kept (points).
+    pub min_points: usize,
+}
+
+impl Default for SegmentSettings {
+    fn default() -> Self {
+        Self {
+            plane: PlaneSettings::default(),
+            above_m: 0.012,
+            max_height_m: 0.5,
+            cluster_tolerance_m: 0.02,
+            min_points: 60,
+        }
+    }
+}
+
+/// An object found on the table.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DetectedObject {
+    /// Centroid of its points (m, optical frame).
+    pub centroid: [f64; 3],
+    /// Oriented bounding box: centre, axes (unit, rows) and half extents along them.
+    pub box_center: [f64; 3],
+    /// Box axes: the plane's normal first, then the footprint's principal axes.
+    pub box_axes: [[f64; 3]; 3],
+    /// Half extents along the axes (m).
+    pub box_half_extents: [f64; 3],
+    /// Image region: u_min, v_min, u_max, v_max (px, inclusive).
+    pub region: [u32; 4],
+    /// Number of points.
+    pub points: usize,
+    /// The pixels (row-major indices).
+    #[serde(skip)]
+    pub pixels: Vec<usize>,
+}
+
+/// What the table-top perception found.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TableScene {
+    /// The table plane.
+    pub plane: Plane,
+    /// Inlier points of the plane (on the quarter of the pixels the plane is fitted to).
+    pub plane_inliers: usize,
+    /// The objects, largest first.
+    pub objects: Vec<DetectedObject>,
+}
+
+/// Why perception found nothing to report.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PerceptionError {
+    /// Too few valid depth pixels.
+    #[error("the depth image has {valid} valid pixels of {total}: nothing to fit a plane to")]
+    NoDepth { valid: usize, total: usize },
+    /// No plane was found.
+    #[error("no plane found in the depth cloud (an empty scene?)")]
+    NoPlane,
+}
+
+/// Smallest surface taken for a table (m^2): smaller planes are the tops of objects.
+pub const MIN_TABLE_AREA_M2: f64 = 0.06;
+
+/// The extent (m^2) of points in a plane: the area of their bounding rectangle in plane
+/// coordinates.
+fn plane_area(plane: &Plane, pts: &[Point3<f64>]) -> f64 {
+    let n = plane.n();
+    let e1 = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = (e1 - n * n.dot(&e1)).normalize();
+    let e2 = n.cross(&e1);
+    let (mut lo, mut hi) = (
+        Vector2::repeat(f64::INFINITY),
+        Vector2::repeat(f64::NEG_INFINITY),
+    );
+    for p in pts {
+        let q = Vector2::new(p.coords.dot(&e1), p.coords.dot(&e2));
+        lo = lo.inf(&q);
+        hi = hi.sup(&q);
+    }
+    (hi.x - lo.x) * (hi.y - lo.y)
+}
+
+/// The table: of up to three planes found in turn (each fit on what the previous left), the
+/// one nearest the camera among those parallel to the largest (within 10 degrees), holding at
+/// least three quarters as many points and at least [`MIN_TABLE_AREA_M2`] in extent: a table
+/// seen from above stands nearer than the floor behind it, and the tops of objects on it are
+/// smaller.
+fn table_plane(
+    cloud: &[Point3<f64>],
+    s: &PlaneSettings,
+) -> Result<(Plane, Vec<usize>), PerceptionError> {
+    let mut left: Vec<usize> = (0..cloud.len()).collect();
+    let mut planes: Vec<(Plane, Vec<usize>)> = Vec::new();
+    for k in 0..3 {
+        if left.len() < cloud.len() / 20 {
+            break;
+        }
+        let sub: Vec<Point3<f64>> = left.iter().map(|&i| cloud[i]).collect();
+        let settings = PlaneSettings {
+            seed: s.seed.wrapping_add(k),
+            ..*s
+        };
+        let Some((p, inl)) = fit_plane(&sub, &settings) else {
+            break;
+        };
+        let inl: Vec<usize> = inl.iter().map(|&j| left[j]).collect();
+        let mut is_in = vec![false; cloud.len()];
+        for &i in &inl {
+            is_in[i] = true;
+        }
+        left.retain(|&i| !is_in[i]);
+        planes.push((p, inl));
+    }
+    let (largest, most) = planes
+        .iter()
+        .max_by_key(|p| p.1.len())
+        .map(|p| (p.0, p.1.len()))
+        .ok_or(PerceptionError::NoPlane)?;
+    planes
+        .into_iter()
+        .filter(|(p, inl)| {
+            let pts: Vec<Point3<f64>> = inl.iter().map(|&i| cloud[i]).collect();
+            inl.len() * 4 >= most * 3
+                && inl.len() >= 100
+                && p.n().angle(&largest.n()) < 10f64.to_radians()
+                && plane_area(p, &pts) >= MIN_TABLE_AREA_M2
+        })
+        .min_by(|a, b| a.0.d.total_cmp(&b.0.d))
+        .ok_or(PerceptionError::NoPlane)
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        parent[i as usize] = parent[parent[i as usize] as usize];
+        i = parent[i as usize];
+    }
+    i
+}
+
+/// Finds the table plane and the objects on it in `frame`.
+pub fn perceive_table(
+    frame: &RgbdFrame,
+    s: &SegmentSettings,
+) -> Result<TableScene, PerceptionError> {
+    let k = &frame.intrinsics;
+    let (w, h) = (k.width as usize, k.height as usize);
+    let mut pts = vec![Point3::origin(); w * h];
+    let mut valid = vec![false; w * h];
+    // The plane is found on every other pixel in each direction (a quarter of the cloud).
+    let mut cloud = Vec::new();
+    let mut n_valid = 0;
+    for v in 0..h {
+        for u in 0..w {
+            if let Some(p) = frame.point(u, v) {
+                let i = v * w + u;
+                pts[i] = p;
+                valid[i] = true;
+                n_valid += 1;
+                if u % 2 == 0 && v % 2 == 0 {
+                    cloud.push(p);
+                }
+            }
+        }
+    }
+    if n_valid < 400 {
+        return Err(PerceptionError::NoDepth {
+            valid: n_valid,
+            total: w * h,
+        });
+    }
+    let (plane, inliers) = table_plane(&cloud, &s.plane)?;
+    // The table's extent in plane coordinates: a basis (e1, e2) in the plane.
+    let n = plane.n();
+    let e1 = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = (e1 - n * n.dot(&e1)).normalize();
+    let e2 = n.cross(&e1);
+    let (mut lo, mut hi) = (
+        Vector2::repeat(f64::INFINITY),
+        Vector2::repeat(f64::NEG_INFINITY),
+    );
+    for &i in &inliers {
+        let q = Vector2::new(cloud[i].coords.dot(&e1), cloud[i].coords.dot(&e2));
+        lo = lo.inf(&q);
+        hi = hi.sup(&q);
+    }
+    // Points above the table, over its extent.
+    let mut above = vec![false; w * h];
+    for i in 0..w * h {
+        if !valid[i] {
+            continue;
+        }
+        let dist = plane.distance(&pts[i]);
+        if dist > s.above_m && dist < s.max_height_m {
+            let q = Vector2::new(pts[i].coords.dot(&e1), pts[i].coords.dot(&e2));
+            if q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y {
+                above[i] = true;
+            }
+        }
+    }
+    // Union-find over 4-neighbours.
+    let mut parent: Vec<u32> = (0..(w * h) as u32).collect();
+    let tol2 = s.cluster_tolerance_m * s.cluster_tolerance_m;
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            if !above[i] {
+                continue;
+            }
+            for j in [
+                if u + 1 < w { Some(i + 1) } else { None },
+                if v + 1 < h { Some(i + w) } else { None },
+            ]
+            .into_iter()
+            .flatten()
+            {
+                if above[j] && (pts[i] - pts[j]).norm_squared() < tol2 {
+                    let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
+                    if a != b {
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
+            }
+        }
+    }
+    let mut group_of = vec![u32::MAX; w * h];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, _) in above.iter().enumerate().filter(|(_, a)| **a) {
+        let r = find(&mut parent, i as u32) as usize;
+        if group_of[r] == u32::MAX {
+            group_of[r] = groups.len() as u32;
+            groups.push(Vec::new());
+        }
+        groups[group_of[r] as usize].push(i);
+    }
+    let mut objects: Vec<DetectedObject> = groups
+        .into_iter()
+        .filter(|g| g.len() >= s.min_points)
+        .map(|g| describe(&g, &pts, w, &n, &e1, &e2))
+        .collect();
+    objects.sort_by_key(|o| std::cmp::Reverse(o.points));
+    Ok(TableScene {
+        plane,
+        plane_inliers: inliers.len(),
+        objects,
+    })
+}
+
+fn describe(
+    pixels: &[usize],
+    pts: &[Point3<f64>],
+    w: usize,
+    n: &Vector3<f64>,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
+) -> DetectedObject {
+    let m = pixels.len() as f64;
+    let c = pixels
+        .iter()
+        .fold(Vector3::zeros(), |a, &i| a + pts[i].coords)
+        / m;
+    // Footprint's principal axes in the plane.
+    let mut cov = Matrix2::zeros();
+    for &i in pixels {
+        let d = pts[i].coords - c;
+        let q = Vector2::new(d.dot(e1), d.dot(e2));
+        cov += q * q.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let a = eig.eigenvectors.column(eig.eigenvalues.imax()).into_owned();
+    let ax1 = (e1 * a.x + e2 * a.y).normalize();
+    let ax2 = n.cross(&ax1);
+    let axes = [*n, ax1, ax2];
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let (mut umin, mut vmin, mut umax, mut vmax) = (u32::MAX, u32::MAX, 0, 0);
+    for &i in pixels {
+        let d = pts[i].coords - c;
+        for k in 0..3 {
+            let x = d.dot(&axes[k]);
+            lo[k] = lo[k].min(x);
+            hi[k] = hi[k].max(x);
+        }
+        let (u, v) = ((i % w) as u32, (i / w) as u32);
+        umin = umin.min(u);
+        vmin = vmin.min(v);
+        umax = umax.max(u);
+        vmax = vmax.max(v);
+    }
+    let centre = c + axes
+        .iter()
+        .enumerate()
+        .fold(Vector3::zeros(), |acc, (k, ax)| {
+            acc + ax * ((lo[k] + hi[k]) / 2.0)
+        });
+    DetectedObject {
+        centroid: [c.x, c.y, c.z],
+        box_center: [centre.x, centre.y, centre.z],
+        box_axes: axes.map(|a| [a.x, a.y, a.z]),
+        box_half_extents: std::array::from_fn(|k| (hi[k] - lo[k]) / 2.0),
+        region: [umin, vmin, umax, vmax],
+        points: pixels.len(),
+        pixels: pixels.to_vec(),
+    }
+}

@@ -1,0 +1,173 @@
+//! Seeded table-top scenes for tests, benchmarks and datasets: the pour task's table with 1 to
+//! 6 objects of the tasks' classes, placed without overlap where Mybot-KSR's head camera sees
+//! them, with seeded size, yaw and colour variation.
+
+use rand::{RngExt, SeedableRng};
+
+use crate::task::{Scene, SceneObject, ShapeSpec, Table};
+
+/// The object classes and their nominal shape and colour.
+pub const CLASSES: &[(&str, ShapeKind, [f64; 3], [f64; 3])] = &[
+    // (class, kind, size (see ShapeKind), colour)
+    (
+        "red bottle",
+        ShapeKind::Cylinder,
+        [0.033, 0.22, 0.0],
+        [0.80, 0.10, 0.10],
+    ),
+    (
+        "yellow bottle",
+        ShapeKind::Cylinder,
+        [0.033, 0.22, 0.0],
+        [0.90, 0.80, 0.10],
+    ),
+    (
+        "mustard",
+        ShapeKind::Box,
+        [0.03, 0.045, 0.09],
+        [0.95, 0.75, 0.05],
+    ),
+    (
+        "bowl",
+        ShapeKind::Cylinder,
+        [0.075, 0.06, 0.0],
+        [0.85, 0.85, 0.90],
+    ),
+    (
+        "bread",
+        ShapeKind::Box,
+        [0.06, 0.04, 0.03],
+        [0.80, 0.60, 0.30],
+    ),
+    (
+        "toy",
+        ShapeKind::Sphere,
+        [0.04, 0.0, 0.0],
+        [0.20, 0.40, 0.90],
+    ),
+    (
+        "dish",
+        ShapeKind::Cylinder,
+        [0.10, 0.02, 0.0],
+        [0.95, 0.95, 0.95],
+    ),
+    (
+        "box",
+        ShapeKind::Box,
+        [0.07, 0.07, 0.05],
+        [0.60, 0.45, 0.30],
+    ),
+    (
+        "toaster",
+        ShapeKind::Box,
+        [0.09, 0.06, 0.08],
+        [0.70, 0.70, 0.72],
+    ),
+    (
+        "watering pot",
+        ShapeKind::Cylinder,
+        [0.06, 0.15, 0.0],
+        [0.20, 0.60, 0.30],
+    ),
+    (
+        "flowerpot",
+        ShapeKind::Cylinder,
+        [0.055, 0.10, 0.0],
+        [0.70, 0.35, 0.20],
+    ),
+];
+
+/// A class's shape family; sizes are (radius, height) for cylinders, half extents for boxes,
+/// (radius) for spheres.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShapeKind {
+    /// An upright cylinder.
+    Cylinder,
+    /// A box.
+    Box,
+    /// A sphere.
+    Sphere,
+}
+
+/// The table all synthetic scenes share (the pour task's).
+pub fn table() -> Table {
+    Table {
+        center: [0.55, 0.0, 0.68],
+        half_extents: [0.25, 0.45, 0.02],
+    }
+}
+
+/// A scene of `n` objects drawn with `seed`.
+pub fn random_scene(n: usize, seed: u64) -> Scene {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let t = table();
+    let top = t.center[2] + t.half_extents[2];
+    let mut objects: Vec<SceneObject> = Vec::new();
+    let mut placed: Vec<(f64, f64, f64)> = Vec::new();
+    let mut attempts = 0;
+    while objects.len() < n && attempts < 1000 {
+        attempts += 1;
+        let (class, kind, size, color) = CLASSES[rng.random_range(0..CLASSES.len())];
+        let scale = rng.random_range(0.85..1.15);
+        let (shape, half_h, r_foot) = match kind {
+            ShapeKind::Cylinder => (
+                ShapeSpec::Cylinder {
+                    radius: size[0] * scale,
+                    height: size[1] * scale,
+                },
+                size[1] * scale / 2.0,
+                size[0] * scale,
+            ),
+            ShapeKind::Box => {
+                let h = [size[0] * scale, size[1] * scale, size[2] * scale];
+                (
+                    ShapeSpec::Box { half_extents: h },
+                    h[2],
+                    (h[0] * h[0] + h[1] * h[1]).sqrt(),
+                )
+            }
+            ShapeKind::Sphere => (
+                ShapeSpec::Sphere {
+                    radius: size[0] * scale,
+                },
+                size[0] * scale,
+                size[0] * scale,
+            ),
+        };
+        let x = rng.random_range(0.36..0.66);
+        let y = rng.random_range(-0.28..0.28);
+        if placed
+            .iter()
+            .any(|&(px, py, pr)| ((px - x).powi(2) + (py - y).powi(2)).sqrt() < pr + r_foot + 0.03)
+        {
+            continue;
+        }
+        placed.push((x, y, r_foot));
+        let tint = |c: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+            (c + rng.random_range(-0.05..0.05)).clamp(0.0, 1.0)
+        };
+        let color = [
+            tint(color[0], &mut rng),
+            tint(color[1], &mut rng),
+            tint(color[2], &mut rng),
+        ];
+        objects.push(SceneObject {
+            name: format!("object{}", objects.len()),
+            class: class.into(),
+            shape,
+            mass: 0.3,
+            position: [x, y, top + half_h],
+            rpy: [
+                0.0,
+                0.0,
+                rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+            ],
+            color,
+            jitter: 0.0,
+        });
+    }
+    Scene {
+        table: Some(t),
+        objects,
+    }
+}

@@ -1,0 +1,130 @@
+//! Table-top perception on rendered frames: the RANSAC plane and the objects' recall.
+
+mod common;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use robotd::hardware::sim::camera::{CameraNoise, Intrinsics, RenderScene};
+use robotd::perception::synthetic::random_scene;
+use robotd::perception::{SegmentSettings, perceive_table};
+
+/// Mybot-KSR's head camera looking down at the table (neck pitched 0.9 rad, as the gaze does
+/// when it attends to the table).
+fn head_camera() -> (Isometry3<f64>, Intrinsics) {
+    let spec = common::robot("mybot-ksr");
+    let mut q = spec.home.clone();
+    q[spec.dof("neck_pitch").unwrap()] = 0.9;
+    let pose = spec.base_pose * spec.model.link_pose(&q, spec.camera_link);
+    (pose, Intrinsics::of(&spec.camera))
+}
+
+#[test]
+fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
+    let (cam, k) = head_camera();
+    let mut visible = 0;
+    let mut found = 0;
+    let mut worst_angle: f64 = 0.0;
+    let mut worst_d: f64 = 0.0;
+    for seed in 0..100u64 {
+        let n = 1 + (seed % 6) as usize;
+        let scene = random_scene(n, seed);
+        let rs = RenderScene::from_scene(&scene, &|_| None);
+        let frame = rs.render(&cam, &k, &CameraNoise::default(), seed);
+        let r = perceive_table(&frame, &SegmentSettings::default()).unwrap();
+        // The true table top in the optical frame.
+        let top = scene.table.as_ref().unwrap();
+        let z = top.center[2] + top.half_extents[2];
+        let inv = cam.inverse();
+        let n_c = inv.rotation * Vector3::z();
+        let d_true = -n_c.dot(&(inv * Point3::new(0.55, 0.0, z)).coords);
+        let (n_c, d_true) = if d_true < 0.0 {
+            (-n_c, -d_true)
+        } else {
+            (n_c, d_true)
+        };
+        let angle = r.plane.n().angle(&n_c).to_degrees();
+        worst_angle = worst_angle.max(angle);
+        worst_d = worst_d.max((r.plane.d - d_true).abs());
+        // Recall: each object seen by at least 100 pixels is the majority of one cluster.
+        for (i, it) in rs.items.iter().enumerate() {
+            if it.class == "floor" || it.class == "table" {
+                continue;
+            }
+            let seen = frame.labels.iter().filter(|&&l| l as usize == i).count();
+            if seen < 100 {
+                continue;
+            }
+            visible += 1;
+            let matched = r.objects.iter().any(|o| {
+                let hits = o
+                    .pixels
+                    .iter()
+                    .filter(|&&p| frame.labels[p] as usize == i)
+                    .count();
+                hits * 2 > o.pixels.len()
+            });
+            if matched {
+                found += 1;
+            } else {
+                let sizes: Vec<(usize, usize)> = r
+                    .objects
+                    .iter()
+                    .map(|o| {
+                        (
+                            o.points,
+                            o.pixels
+                                .iter()
+                                .filter(|&&p| frame.labels[p] as usize == i)
+                                .count(),
+                        )
+                    })
+                    .collect();
+                println!(
+                    "seed {seed}: missed {} ({seen} px); clusters {sizes:?} plane d {:.3}",
+                    it.class, r.plane.d
+                );
+            }
+        }
+    }
+    let recall = f64::from(found) / f64::from(visible);
+    println!(
+        "plane: worst normal {worst_angle:.3} deg, worst offset {:.2} mm; recall {found}/{visible} = {recall:.3}",
+        worst_d * 1e3
+    );
+    assert!(worst_angle < 1.0);
+    assert!(worst_d < 0.005);
+    assert!(recall >= 0.98);
+}
+
+#[test]
+fn an_empty_view_and_a_blank_depth_image_are_reported() {
+    let (_, k) = head_camera();
+    // Looking at the sky: nothing returns.
+    let up = Isometry3::translation(0.0, 0.0, 1.0);
+    let rs = RenderScene::from_scene(&Default::default(), &|_| None);
+    let frame = rs.render(&up, &k, &CameraNoise::default(), 0);
+    let e = perceive_table(&frame, &SegmentSettings::default()).unwrap_err();
+    assert!(e.to_string().contains("valid pixels"), "{e}");
+}
+
+#[test]
+fn the_simulated_robot_sees_the_pour_tasks_table() {
+    let spec = common::robot("mybot-ksr");
+    let task = robotd::task::load_task(&common::data().tasks(), "pour").unwrap();
+    let mut q = spec.home.clone();
+    q[spec.dof("neck_pitch").unwrap()] = 0.9;
+    let config = robotd::config::Config::builtin();
+    let sim = robotd::hardware::sim::SimBuilder::new(spec.clone(), &config)
+        .scene(&task.scene)
+        .start(q)
+        .build();
+    let frame = sim.render_camera(&CameraNoise::default(), 0);
+    let r = perceive_table(&frame, &SegmentSettings::default()).unwrap();
+    // The table top is 0.70 m high; the camera about 1.3 m: the plane is 0.5-0.7 m away.
+    assert!(r.plane.d > 0.4 && r.plane.d < 0.8, "{}", r.plane.d);
+    assert_eq!(
+        r.objects.len(),
+        task.scene.objects.len(),
+        "{:?}",
+        r.objects.iter().map(|o| o.points).collect::<Vec<_>>()
+    );
+}
