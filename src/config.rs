@@ -135,6 +135,16 @@ pub struct Config {
     pub decision: crate::decision::DecisionConfig,
     /// Arm motion planning.
     pub motion: MotionConfig,
+    /// Perception.
+    pub perception: PerceptionConfig,
+}
+
+/// `[perception]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// CRR's colour features.
+    pub color: crate::perception::color::ColorConfig,
 }
 
 /// `[motion]`.
@@ -436,6 +446,19 @@ impl Config {
                 Err((key, value.to_string(), allowed.to_owned()))
             }
         }
+        let pc = &self.perception.color;
+        check(
+            pc.spread.is_finite() && pc.spread > 0.0 && pc.spread < 2.0,
+            "perception.color.spread",
+            pc.spread,
+            "allowed: (0, 2)",
+        )?;
+        check(
+            pc.lower[0] <= 180 && pc.upper[0] <= 180,
+            "perception.color.lower/upper",
+            format!("{:?}/{:?}", pc.lower, pc.upper),
+            "allowed: hue 0 to 180 (OpenCV's scale)",
+        )?;
         let m = &self.motion.rrt_star;
         check(
             m.range.is_finite() && m.range > 0.0,

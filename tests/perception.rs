@@ -128,3 +128,78 @@ fn the_simulated_robot_sees_the_pour_tasks_table() {
         r.objects.iter().map(|o| o.points).collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn the_hsv_centroid_is_within_a_pixel_of_the_objects_projected_centre() {
+    use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+    use robotd::perception::color::features;
+    use robotd::task::{Scene, SceneObject, ShapeSpec, Table};
+    let config = robotd::config::Config::builtin();
+    let spec = common::robot("tx40");
+    let k = Intrinsics::of(&spec.camera);
+    // The eye-in-hand camera 0.4 m above a table, looking straight down at a red card (flat, so
+    // that its visible region is its top face, whose centroid projects to the image centroid).
+    let r = Matrix3::from_columns(&[-Vector3::y(), -Vector3::x(), -Vector3::z()]);
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    let mut worst: f64 = 0.0;
+    for seed in 0..20u64 {
+        let (x, y) = (
+            0.45 + 0.004 * seed as f64 - 0.04,
+            -0.03 + 0.003 * seed as f64,
+        );
+        let scene = Scene {
+            table: Some(Table {
+                center: [0.5, 0.0, -0.02],
+                half_extents: [0.4, 0.4, 0.02],
+            }),
+            objects: vec![SceneObject {
+                name: "target".into(),
+                class: "red object".into(),
+                shape: ShapeSpec::Box {
+                    half_extents: [0.03, 0.02, 0.0005],
+                },
+                mass: 0.1,
+                position: [x, y, 0.0005],
+                rpy: [0.0, 0.0, 0.3 * seed as f64],
+                color: [0.8, 0.1, 0.1],
+                jitter: 0.0,
+            }],
+        };
+        let cam = Isometry3::from_parts(nalgebra::Translation3::new(0.5, 0.0, 0.4), rot);
+        let frame = RenderScene::from_scene(&scene, &|_| None).render(
+            &cam,
+            &k,
+            &CameraNoise::default(),
+            seed,
+        );
+        let f = features(&frame.rgb, &k, &config.perception.color).unwrap();
+        let top = cam.inverse() * Point3::new(x, y, 0.001);
+        let (u, v) = (k.fx * top.x / top.z + k.cx, k.fy * top.y / top.z + k.cy);
+        let err = ((f.centroid_px[0] - u).powi(2) + (f.centroid_px[1] - v).powi(2)).sqrt();
+        worst = worst.max(err);
+        // The two points straddle the centroid on the -45 degree line.
+        let d = [
+            f.points_px[0][0] - f.centroid_px[0],
+            f.points_px[0][1] - f.centroid_px[1],
+        ];
+        assert!((d[0] + d[1]).abs() < 1e-9 && d[0] > 0.0);
+    }
+    println!("HSV centroid within {worst:.3} px of the projected centre");
+    assert!(worst < 1.0);
+}
+
+#[test]
+fn colour_features_report_an_object_out_of_view_and_a_wrong_size() {
+    use robotd::perception::color::{ColorError, features};
+    let config = robotd::config::Config::builtin();
+    let k = Intrinsics::of(&common::robot("tx40").camera);
+    let grey = vec![128u8; (k.width * k.height * 3) as usize];
+    assert!(matches!(
+        features(&grey, &k, &config.perception.color),
+        Err(ColorError::NotFound)
+    ));
+    assert!(matches!(
+        features(&grey[..30], &k, &config.perception.color),
+        Err(ColorError::Size { .. })
+    ));
+}
