@@ -79,6 +79,20 @@ pub fn execute_goals<H: Hardware + ?Sized, V: Validity + ?Sized>(
 ) -> Vec<GoalReport> {
     let vmax: Vec<f64> = vmax.iter().map(|v| v * settings.speed_scale).collect();
     let amax = vec![settings.acceleration; dofs.len()];
+    // Limits that cannot time a motion (zero, negative, NaN): nothing can be executed.
+    if Trajectory::new(&[start.to_vec(), start.to_vec()], &vmax, &amax).is_err() {
+        return goals
+            .iter()
+            .map(|_| GoalReport {
+                reached: false,
+                final_error: f64::NAN,
+                cost_history: Vec::new(),
+                switches: 0,
+                executed: vec![start.to_vec()],
+                arrived_at_s: f64::NAN,
+            })
+            .collect();
+    }
     let mut reports = Vec::new();
     let mut here = start.to_vec();
     for (gi, goal) in goals.iter().enumerate() {
@@ -122,7 +136,7 @@ pub fn execute_goals<H: Hardware + ?Sized, V: Validity + ?Sized>(
                     match plan.commit_next() {
                         Some(next) => {
                             let tr = Trajectory::new(&[here.clone(), next.clone()], &vmax, &amax)
-                                .expect("limits are positive");
+                                .expect("the limits were checked above");
                             executed.push(next);
                             segment = Some((tr, now));
                         }
