@@ -84,24 +84,38 @@ pub const MIN_TABLE_AREA_M2: f64 = 0.06;
 /// The extent (m^2) of points in a plane: the area of their bounding rectangle in plane
 /// coordinates.
 fn plane_area(plane: &Plane, pts: &[Point3<f64>]) -> f64 {
-    let n = plane.n();
+    let (e1, e2) = plane_basis(&plane.n());
+    let (lo, hi) = extent(pts.iter(), &e1, &e2);
+    (hi.x - lo.x) * (hi.y - lo.y)
+}
+
+/// Two unit vectors spanning the plane normal to `n`.
+fn plane_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let e1 = if n.x.abs() < 0.9 {
         Vector3::x()
     } else {
         Vector3::y()
     };
     let e1 = (e1 - n * n.dot(&e1)).normalize();
-    let e2 = n.cross(&e1);
+    (e1, n.cross(&e1))
+}
+
+/// The bounding rectangle of points in the plane coordinates (e1, e2).
+fn extent<'a>(
+    pts: impl Iterator<Item = &'a Point3<f64>>,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
+) -> (Vector2<f64>, Vector2<f64>) {
     let (mut lo, mut hi) = (
         Vector2::repeat(f64::INFINITY),
         Vector2::repeat(f64::NEG_INFINITY),
     );
     for p in pts {
-        let q = Vector2::new(p.coords.dot(&e1), p.coords.dot(&e2));
+        let q = Vector2::new(p.coords.dot(e1), p.coords.dot(e2));
         lo = lo.inf(&q);
         hi = hi.sup(&q);
     }
-    (hi.x - lo.x) * (hi.y - lo.y)
+    (lo, hi)
 }
 
 /// The table: of up to three planes found in turn (each fit on what the previous left), the
@@ -195,22 +209,8 @@ pub fn perceive_table(
     let (plane, inliers) = table_plane(&cloud, &s.plane)?;
     // The table's extent in plane coordinates: a basis (e1, e2) in the plane.
     let n = plane.n();
-    let e1 = if n.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = (e1 - n * n.dot(&e1)).normalize();
-    let e2 = n.cross(&e1);
-    let (mut lo, mut hi) = (
-        Vector2::repeat(f64::INFINITY),
-        Vector2::repeat(f64::NEG_INFINITY),
-    );
-    for &i in &inliers {
-        let q = Vector2::new(cloud[i].coords.dot(&e1), cloud[i].coords.dot(&e2));
-        lo = lo.inf(&q);
-        hi = hi.sup(&q);
-    }
+    let (e1, e2) = plane_basis(&n);
+    let (lo, hi) = extent(inliers.iter().map(|&i| &cloud[i]), &e1, &e2);
     // Points above the table, over its extent.
     let mut above = vec![false; w * h];
     for i in 0..w * h {

@@ -309,6 +309,7 @@ impl RenderScene {
                 let dw = cam_r * dc;
                 let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
                 let mut best: Option<(f32, usize, Vector)> = None;
+                let dd = dir.dot(dir);
                 for (i, it) in self.items.iter().enumerate() {
                     let max_t = best.map_or(f32::MAX, |b| b.0);
                     if let Hit::Floor = it.hit {
@@ -322,7 +323,6 @@ impl RenderScene {
                     }
                     // Bounding sphere test along the (unnormalised) ray.
                     let oc = Vector::new(it.centre[0], it.centre[1], it.centre[2]) - origin;
-                    let dd = dir.dot(dir);
                     let t_c = oc.dot(dir) / dd;
                     let d2 = oc.dot(oc) - t_c * t_c * dd;
                     if d2 > it.radius * it.radius {
