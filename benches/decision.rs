@@ -7,7 +7,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 
 use robotd::config::Config;
 use robotd::decision::Mdp;
-use robotd::decision::experiment::{Cue, World};
+use robotd::decision::experiment::{Cue, World, text_ear};
 use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
 
@@ -22,7 +22,7 @@ fn bench(c: &mut Criterion) {
             let mut ok = 0;
             for k in 0..10_000 {
                 let cue = if k % 3 == 0 { Cue::Wait } else { Cue::Go };
-                ok += usize::from(w.es1_response(cue, &mut |_| true).success);
+                ok += usize::from(w.es1_response(cue, &mut |_| true, &mut text_ear).success);
             }
             ok
         })

@@ -1,11 +1,12 @@
 //! Perception: rendering Mybot-KSR's 640 x 480 RGB-D view of a table with 4 objects (one core),
-//! and the RANSAC table plane plus object clustering on that frame.
+//! the RANSAC table plane plus object clustering on that frame, and the CNN on its objects.
 //!
 //! cargo bench --bench perception
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use robotd::hardware::sim::camera::{CameraNoise, Intrinsics, RenderScene};
+use robotd::perception::cnn::{Classifier, crop_input};
 use robotd::perception::synthetic::random_scene;
 use robotd::perception::{SegmentSettings, perceive_table};
 
@@ -29,6 +30,24 @@ fn bench(c: &mut Criterion) {
     let s = SegmentSettings::default();
     c.bench_function("plane_and_clusters_640x480", |b| {
         b.iter(|| perceive_table(&frame, &s).unwrap().objects.len())
+    });
+    // The CNN on one object: the crop (mask, resize) and one forward pass; and a batch of all
+    // the frame's objects.
+    let found = perceive_table(&frame, &s).unwrap();
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/object-cnn.onnx");
+    let mut cnn = Classifier::load(&model).unwrap();
+    let obj = &found.objects[0];
+    c.bench_function("cnn_crop_and_classify_1_object", |b| {
+        b.iter(|| cnn.classify(&[crop_input(&frame, obj).unwrap()]).unwrap()[0].index)
+    });
+    let crops: Vec<Vec<f32>> = found
+        .objects
+        .iter()
+        .map(|o| crop_input(&frame, o).unwrap())
+        .collect();
+    let n = crops.len();
+    c.bench_function(&format!("cnn_classify_batch_of_{n}"), |b| {
+        b.iter(|| cnn.classify(&crops).unwrap().len())
     });
 }
 

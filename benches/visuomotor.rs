@@ -7,7 +7,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 use robotd::config::Config;
-use robotd::crr::servo::{ServoSettings, reach_setup, run};
+use robotd::crr::eye::FeatureSensor;
+use robotd::crr::servo::{JointLaw, ServoSettings, reach_setup, run};
 use robotd::paths::DataRoot;
 use robotd::robot::load_robot;
 use robotd::visuomotor::{InteractionScheme, PointFeature, camera_velocity};
@@ -45,26 +46,37 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-/// One servo iteration in simulation: 15 ms of the TX-40 at full dynamics (30 DSP ticks, the
-/// controller link), the feature projection and the joint-space law. Rendering and perceiving a
-/// camera frame are not in it: they come with the perception part.
+/// One servo iteration's perception and control: render the TX-40's eye-in-hand view (read
+/// binned as [visuomotor] binning says), CRR's colour features by OpenCV, the depth estimate,
+/// and the joint-space law of eq. (2.5) with J_e = L_e cVn nJ(q). Also 1 s of the whole loop
+/// in simulation (66 iterations with 15 ms of full-dynamics physics each).
 fn servo_iteration(c: &mut Criterion) {
     let data = DataRoot::at(env!("CARGO_MANIFEST_DIR"));
     let spec = load_robot(&data.robots(), "tx40").unwrap();
     let config = Config::builtin();
-    let (q0, points, desired) = reach_setup(&spec, 1);
+    let settings = ServoSettings {
+        lambda: 1.0,
+        scheme: InteractionScheme::Current,
+        joint_limits: None,
+        duration_s: 1.0,
+    };
+    let mut r = reach_setup(&spec, &config, 1, config.visuomotor.binning).unwrap();
+    let camera = spec.base_pose * spec.model.link_pose(&r.q0, spec.camera_link);
+    let law = JointLaw::new(&spec);
+    let mut i = 0u64;
+    c.bench_function("tx40_servo_iteration_render_perceive_control", |b| {
+        b.iter(|| {
+            i += 1;
+            let current = r.eye.measure(&camera, i).unwrap();
+            law.step(&r.q0, &current, &r.desired, &settings).0
+        })
+    });
     let mut g = c.benchmark_group("tx40_servo");
     g.sample_size(10);
-    // 1 s of servoing is 66 iterations; report per iteration by dividing.
     g.bench_function("one_second_66_iterations", |b| {
-        let settings = ServoSettings {
-            lambda: 1.0,
-            scheme: InteractionScheme::Current,
-            joint_limits: None,
-            duration_s: 1.0,
-        };
         b.iter(|| {
-            run(&spec, &config, &q0, &points, &desired, &settings)
+            let mut r = reach_setup(&spec, &config, 1, config.visuomotor.binning).unwrap();
+            run(&spec, &config, &r.q0, &mut r.eye, &r.desired, &settings)
                 .log
                 .len()
         })

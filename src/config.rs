@@ -137,6 +137,24 @@ pub struct Config {
     pub motion: MotionConfig,
     /// Perception.
     pub perception: PerceptionConfig,
+    /// CRR's visual servo on the TX-40.
+    pub visuomotor: VisuomotorConfig,
+}
+
+/// `[visuomotor]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct VisuomotorConfig {
+    /// The reaching servo's gain lambda (eq. 2.4).
+    pub lambda: f64,
+    /// Joint-limit activation margin rho, eqs. (2.13)-(2.14), in (0, 0.5].
+    pub rho: f64,
+    /// Amplitude beta of the joint-limit task, eq. (2.15).
+    pub beta: f64,
+    /// The eye-in-hand camera is read binned: binning x binning pixels per sample.
+    pub binning: u32,
+    /// A reach is done when the features' RMS error is at most this (full-resolution px).
+    pub tolerance_px: f64,
 }
 
 /// `[perception]`.
@@ -145,6 +163,10 @@ pub struct Config {
 pub struct PerceptionConfig {
     /// CRR's colour features.
     pub color: crate::perception::color::ColorConfig,
+    /// iOA's object-recognition CNN.
+    pub cnn: crate::perception::cnn::CnnConfig,
+    /// CRR's spoken cues.
+    pub speech: crate::perception::speech::SpeechConfig,
 }
 
 /// `[motion]`.
@@ -458,6 +480,37 @@ impl Config {
             "perception.color.lower/upper",
             format!("{:?}/{:?}", pc.lower, pc.upper),
             "allowed: hue 0 to 180 (OpenCV's scale)",
+        )?;
+        let v = &self.visuomotor;
+        check(
+            v.lambda.is_finite() && v.lambda > 0.0,
+            "visuomotor.lambda",
+            v.lambda,
+            "allowed: > 0",
+        )?;
+        check(
+            v.rho > 0.0 && v.rho <= 0.5,
+            "visuomotor.rho",
+            v.rho,
+            "allowed: (0, 0.5]",
+        )?;
+        check(
+            v.beta.is_finite() && v.beta > 0.0,
+            "visuomotor.beta",
+            v.beta,
+            "allowed: > 0",
+        )?;
+        check(
+            v.tolerance_px.is_finite() && v.tolerance_px > 0.0,
+            "visuomotor.tolerance_px",
+            v.tolerance_px,
+            "allowed: > 0 px",
+        )?;
+        check(
+            (1..=16).contains(&v.binning),
+            "visuomotor.binning",
+            v.binning,
+            "allowed: 1 to 16",
         )?;
         let m = &self.motion.rrt_star;
         check(

@@ -200,6 +200,23 @@ enum Command {
         #[command(flatten)]
         cfg: ConfigArgs,
     },
+    /// Render the CNN's training crops: labelled objects cut from seeded, rendered table-top
+    /// scenes.
+    Dataset(cli::perception::DatasetArgs),
+    /// Run iOA's perception (table plane, objects, CNN classes) on a recorded RGB-D frame.
+    Perceive {
+        #[command(flatten)]
+        args: cli::perception::PerceiveArgs,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Recognise CRR's spoken cue in a WAV file (pocketsphinx, a JSGF grammar of the cues).
+    Hear {
+        #[command(flatten)]
+        args: cli::perception::HearArgs,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
     /// Plan an arm motion (RRT*, RRT-Connect) for a robot in a scene, or run a benchmark
     /// problem file.
     Plan(Box<cli::plan::PlanArgs>),
@@ -318,6 +335,10 @@ enum CrrExperiment {
         /// Reach with the TX-40's visual servo in the loop (a failed reach is punished).
         #[arg(long)]
         embodied: bool,
+        /// The experimenter speaks (espeak-ng) and the robot listens (pocketsphinx) instead of
+        /// passing words as text.
+        #[arg(long)]
+        speech: bool,
         #[command(flatten)]
         cfg: ConfigArgs,
         /// Print JSON (key `cases`).
@@ -336,6 +357,10 @@ enum CrrExperiment {
         /// Reach the object with the TX-40's visual servo before each release.
         #[arg(long)]
         embodied: bool,
+        /// The experimenter speaks (espeak-ng) and the robot listens (pocketsphinx) instead of
+        /// passing words as text.
+        #[arg(long)]
+        speech: bool,
         #[command(flatten)]
         cfg: ConfigArgs,
         /// Print JSON.
@@ -404,9 +429,9 @@ enum ServoCommand {
         /// Where vsi/vsl/vsil write.
         #[arg(long, value_name = "DIR")]
         report: Option<PathBuf>,
-        /// Gain lambda.
-        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-        lambda: f64,
+        /// Gain lambda (default: [visuomotor] lambda).
+        #[arg(long, allow_negative_numbers = true)]
+        lambda: Option<f64>,
         /// Simulated seconds.
         #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
         duration: f64,
@@ -432,12 +457,12 @@ enum ExperimentCommand {
         /// Write CSV logs and PNG plots of both runs here.
         #[arg(long, value_name = "DIR")]
         report: Option<PathBuf>,
-        /// Activation margin rho (eqs. 2.13-2.14), in (0, 0.5].
-        #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
-        rho: f64,
-        /// Amplitude beta of the secondary task (eq. 2.15).
-        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-        beta: f64,
+        /// Activation margin rho (eqs. 2.13-2.14), in (0, 0.5] (default: [visuomotor] rho).
+        #[arg(long, allow_negative_numbers = true)]
+        rho: Option<f64>,
+        /// Amplitude beta of the secondary task, eq. 2.15 (default: [visuomotor] beta).
+        #[arg(long, allow_negative_numbers = true)]
+        beta: Option<f64>,
         /// Gain lambda.
         #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
         lambda: f64,
@@ -613,6 +638,15 @@ fn main() -> ExitCode {
             .and_then(|c| cli::walk::run(&data, &c, &args))
             .map(|()| 0),
         Command::Plan(args) => cli::plan::run(&data, &args).map(|()| 0),
+        Command::Dataset(args) => cli::perception::dataset(&data, &args).map(|()| 0),
+        Command::Perceive { args, cfg } => cfg
+            .load()
+            .and_then(|c| cli::perception::perceive(&data, &c, &args))
+            .map(|()| 0),
+        Command::Hear { args, cfg } => cfg
+            .load()
+            .and_then(|c| cli::perception::hear(&c, &args))
+            .map(|()| 0),
         Command::Servo {
             command:
                 ServoCommand::Simulate {
@@ -661,8 +695,8 @@ fn main() -> ExitCode {
                 &data,
                 &c,
                 report.as_deref(),
-                rho,
-                beta,
+                rho.unwrap_or(c.visuomotor.rho),
+                beta.unwrap_or(c.visuomotor.beta),
                 lambda,
                 json,
             )
@@ -691,7 +725,7 @@ fn main() -> ExitCode {
                 seed,
                 mode,
                 report.as_deref(),
-                lambda,
+                lambda.unwrap_or(c.visuomotor.lambda),
                 duration,
                 json,
             )
@@ -702,11 +736,23 @@ fn main() -> ExitCode {
                     seed,
                     responses,
                     embodied,
+                    speech,
                     cfg,
                     json,
                 },
         } => cfg.load().and_then(|c| {
-            cli::decision::crr_es1(&data, &c, &state, seed, responses, embodied, json)
+            cli::decision::crr_es1(
+                &data,
+                &c,
+                &state,
+                &cli::decision::EsOptions {
+                    seed,
+                    responses,
+                    embodied,
+                    speech,
+                    json,
+                },
+            )
         }),
         Command::Experiment {
             command:
@@ -714,11 +760,23 @@ fn main() -> ExitCode {
                     seed,
                     responses,
                     embodied,
+                    speech,
                     cfg,
                     json,
                 },
         } => cfg.load().and_then(|c| {
-            cli::decision::crr_es2(&data, &c, &state, seed, responses, embodied, json)
+            cli::decision::crr_es2(
+                &data,
+                &c,
+                &state,
+                &cli::decision::EsOptions {
+                    seed,
+                    responses,
+                    embodied,
+                    speech,
+                    json,
+                },
+            )
         }),
         Command::Decision {
             command: DecisionCommand::Show { json },

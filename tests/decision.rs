@@ -4,7 +4,7 @@ mod common;
 
 use robotd::config::Config;
 use robotd::decision::Mdp;
-use robotd::decision::experiment::{es1, es2};
+use robotd::decision::experiment::{es1, es2, text_ear};
 use robotd::memory::SemanticMemory;
 
 fn world() -> (Mdp, SemanticMemory, Config) {
@@ -21,9 +21,17 @@ fn es1_rl_learns_when_to_reach_and_random_does_not() {
     let (mdp, sem, c) = world();
     let (mut rl, mut random, mut n) = (0.0, 0.0, 0.0);
     for seed in 0..20 {
-        for case in es1(&mdp, &sem, &c.decision, 20, seed, &mut |_| true)
-            .unwrap()
-            .0
+        for case in es1(
+            &mdp,
+            &sem,
+            &c.decision,
+            20,
+            seed,
+            &mut |_| true,
+            &mut text_ear,
+        )
+        .unwrap()
+        .0
         {
             rl += case.rl_rate;
             random += case.random_rate;
@@ -43,7 +51,16 @@ fn es2_learns_to_remember_then_alternate() {
     let mut late_success = 0;
     let seeds = 20;
     for seed in 0..seeds {
-        let r = es2(&mdp, &sem, &c.decision, 20, seed, &mut |_| true).unwrap();
+        let r = es2(
+            &mdp,
+            &sem,
+            &c.decision,
+            20,
+            seed,
+            &mut |_| true,
+            &mut text_ear,
+        )
+        .unwrap();
         late_thinking += r.responses[10..].iter().filter(|x| x.thought).count();
         late_success += r.responses[10..].iter().filter(|x| x.success).count();
         if seed == 0 {
@@ -67,7 +84,16 @@ fn es1_in_the_loop_fails_when_the_reach_fails() {
     let (mdp, sem, c) = world();
     // A body that never reaches: every reach is punished, so the agent learns to sleep on 'go'
     // too, and success stays at the 'wait' half.
-    let (cases, _) = es1(&mdp, &sem, &c.decision, 20, 3, &mut |_| false).unwrap();
+    let (cases, _) = es1(
+        &mdp,
+        &sem,
+        &c.decision,
+        20,
+        3,
+        &mut |_| false,
+        &mut text_ear,
+    )
+    .unwrap();
     let rl: f64 = cases.iter().map(|c| c.rl_rate).sum::<f64>() / cases.len() as f64;
     assert!(rl < 0.6, "{rl}");
 }
@@ -89,7 +115,7 @@ fn an_unknown_cue_word_is_logged_not_fatal() {
     let sem = SemanticMemory::load(&p).unwrap();
     let mut w = World::new(&mdp, &sem, Config::builtin().decision, 1).unwrap();
     for _ in 0..10 {
-        w.es1_response(Cue::Go, &mut |_| true);
+        w.es1_response(Cue::Go, &mut |_| true, &mut text_ear);
     }
     assert!(w.unknown_words.iter().any(|u| u == "great"));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -103,7 +129,7 @@ fn sarsa_and_boltzmann_learn_es1_too() {
     cfg.policy = robotd::decision::Policy::Boltzmann { temperature: 0.3 };
     let mut rl = 0.0;
     for seed in 0..10 {
-        rl += es1(&mdp, &sem, &cfg, 20, seed, &mut |_| true)
+        rl += es1(&mdp, &sem, &cfg, 20, seed, &mut |_| true, &mut text_ear)
             .unwrap()
             .0
             .iter()
@@ -122,18 +148,17 @@ fn es2_runs_with_the_tx40_servo_in_the_loop() {
     let mut reaches = 0;
     let mut reacher = |t: u64| {
         reaches += 1;
-        let (q0, points, desired) = reach_setup(&spec, t);
+        let mut r = reach_setup(&spec, &c, t, c.visuomotor.binning).unwrap();
         let s = ServoSettings {
             lambda: 1.0,
             scheme: robotd::visuomotor::InteractionScheme::Current,
             joint_limits: None,
             duration_s: 6.0,
         };
-        let out = run(&spec, &c, &q0, &points, &desired, &s);
-        let first: f64 = out.log[0].error.iter().map(|e| e * e).sum();
-        out.final_err_sq() < 1e-4 * first
+        let out = run(&spec, &c, &r.q0, &mut r.eye, &r.desired, &s);
+        out.reached(spec.camera.fx, c.visuomotor.tolerance_px)
     };
-    let r = es2(&mdp, &sem, &c.decision, 3, 5, &mut reacher).unwrap();
+    let r = es2(&mdp, &sem, &c.decision, 3, 5, &mut reacher, &mut text_ear).unwrap();
     assert_eq!(r.responses.len(), 3);
     assert!(r.responses.iter().all(|x| x.action != "reach-failed"));
     assert_eq!(reaches, 3);

@@ -3,6 +3,7 @@
 mod common;
 
 use robotd::config::Config;
+use robotd::crr::eye::ProjectedPoints;
 use robotd::crr::servo::{ServoSettings, joint_limit_setup, run};
 use robotd::visuomotor::InteractionScheme;
 
@@ -16,7 +17,14 @@ fn experiment(secondary: bool) -> (f64, f64, f64) {
         joint_limits: secondary.then_some((0.5, 1.0)),
         duration_s: 12.0,
     };
-    let out = run(&spec, &config, &q0, &points, &desired, &settings);
+    let out = run(
+        &spec,
+        &config,
+        &q0,
+        &mut ProjectedPoints(points),
+        &desired,
+        &settings,
+    );
     assert!(out.stopped.is_none(), "{:?}", out.stopped);
     let first: f64 = out.log[0].error.iter().map(|e| e * e).sum();
     let q6_max = out.log.iter().map(|r| r.q[5].abs()).fold(0.0, f64::max);
@@ -51,7 +59,7 @@ fn joint_limit_avoidance_lets_the_task_converge_with_q6_inside() {
 
 #[test]
 fn the_tx40_reaches_the_object_from_50_seeded_placements() {
-    use robotd::crr::servo::reach_setup;
+    use robotd::crr::servo::{GRASP_DEPTH_M, reach_setup};
     let spec = common::robot("tx40");
     let config = Config::builtin();
     let settings = ServoSettings {
@@ -60,15 +68,29 @@ fn the_tx40_reaches_the_object_from_50_seeded_placements() {
         joint_limits: None,
         duration_s: 6.0,
     };
+    let mut worst: f64 = 0.0;
     for seed in 0..50 {
-        let (q0, points, desired) = reach_setup(&spec, seed);
-        let out = run(&spec, &config, &q0, &points, &desired, &settings);
+        let mut r = reach_setup(&spec, &config, seed, config.visuomotor.binning).unwrap();
+        let out = run(&spec, &config, &r.q0, &mut r.eye, &r.desired, &settings);
         assert!(out.stopped.is_none(), "seed {seed}: {:?}", out.stopped);
+        let rms = out.final_rms_px(spec.camera.fx);
         let first: f64 = out.log[0].error.iter().map(|e| e * e).sum();
         assert!(
-            out.final_err_sq() < 1e-4 * first,
-            "seed {seed}: {first} -> {}",
+            out.reached(spec.camera.fx, config.visuomotor.tolerance_px),
+            "seed {seed}: squared error {first} -> {}, RMS {rms} px",
             out.final_err_sq()
         );
+        // The features were perceived on rendered frames; the ball really is at the grasp
+        // pose: centred, GRASP_DEPTH_M ahead.
+        let q = &out.log.last().unwrap().q;
+        let camera = spec.base_pose * spec.model.link_pose(q, spec.camera_link);
+        let ball = camera.inverse() * r.ball;
+        let off = (ball.coords - nalgebra::Vector3::new(0.0, 0.0, GRASP_DEPTH_M)).norm();
+        worst = worst.max(off);
+        assert!(
+            off < 0.005,
+            "seed {seed}: the ball is {off} m from the grasp pose"
+        );
     }
+    eprintln!("worst distance from the grasp pose over 50 reaches: {worst} m");
 }

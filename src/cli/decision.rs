@@ -4,9 +4,11 @@ use std::path::{Path, PathBuf};
 
 use robotd::config::Config;
 use robotd::decision::Mdp;
-use robotd::decision::experiment::{QEntry, es1, es2};
+use robotd::decision::experiment::{Ear, QEntry, es1, es2, text_ear};
+use robotd::hardware::sim::voice::{Voice, speak};
 use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
+use robotd::perception::speech::Recognizer;
 
 use super::{Failure, bad_input};
 
@@ -77,19 +79,22 @@ fn embodied_reacher(
     let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
     let config = config.clone();
     Ok(move |t: u64| {
-        let (q0, points, desired) = reach_setup(&spec, seed.wrapping_mul(1000).wrapping_add(t));
+        let Ok(mut r) = reach_setup(
+            &spec,
+            &config,
+            seed.wrapping_mul(1000).wrapping_add(t),
+            config.visuomotor.binning,
+        ) else {
+            return false;
+        };
         let settings = ServoSettings {
             lambda: 1.0,
             scheme: robotd::visuomotor::InteractionScheme::Current,
             joint_limits: None,
             duration_s: 6.0,
         };
-        let out = run(&spec, &config, &q0, &points, &desired, &settings);
-        let first: f64 = out
-            .log
-            .first()
-            .map_or(0.0, |r| r.error.iter().map(|e| e * e).sum());
-        out.stopped.is_none() && out.final_err_sq() < 1e-4 * first
+        let out = run(&spec, &config, &r.q0, &mut r.eye, &r.desired, &settings);
+        out.reached(spec.camera.fx, config.visuomotor.tolerance_px)
     })
 }
 
@@ -98,14 +103,27 @@ pub fn crr_es1(
     data: &DataRoot,
     config: &Config,
     state: &Path,
-    seed: u64,
-    responses: usize,
-    embodied: bool,
-    json: bool,
+    o: &EsOptions,
 ) -> Result<u8, Failure> {
+    let EsOptions {
+        seed,
+        responses,
+        embodied,
+        speech,
+        json,
+    } = *o;
     let (mdp, sem, mut reach) = prepare(data, config, seed, responses, embodied)?;
-    let (cases, learned) =
-        es1(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
+    let mut ear = ear(config, speech)?;
+    let (cases, learned) = es1(
+        &mdp,
+        &sem,
+        &config.decision,
+        responses,
+        seed,
+        &mut *reach,
+        &mut *ear,
+    )
+    .map_err(bad_input)?;
     save(state, &learned, "crr-es1")?;
     if json {
         println!(
@@ -131,18 +149,83 @@ pub fn crr_es1(
     Ok(0)
 }
 
+/// The options both CRR experiments take.
+#[derive(Debug, Clone, Copy)]
+pub struct EsOptions {
+    /// Seed.
+    pub seed: u64,
+    /// Responses (per case for ES1).
+    pub responses: usize,
+    /// The TX-40's visual servo in the loop.
+    pub embodied: bool,
+    /// Spoken cues through espeak-ng and pocketsphinx.
+    pub speech: bool,
+    /// Print JSON.
+    pub json: bool,
+}
+
+/// How the robot hears the experimenter: the words themselves, or (`speech`) each word spoken
+/// by the simulated experimenter's voice (espeak-ng) and recognised by pocketsphinx (once per
+/// word: the voice is deterministic).
+fn ear(config: &Config, speech: bool) -> Result<Box<Ear<'static>>, Failure> {
+    if !speech {
+        return Ok(Box::new(text_ear));
+    }
+    let rec = Recognizer::new(&config.perception.speech).map_err(bad_input)?;
+    let voice = Voice::default();
+    // The voice must work before the experiment starts; a failure later is a word unheard.
+    speak("go", &voice).map_err(bad_input)?;
+    let mut heard: std::collections::HashMap<String, Option<String>> = Default::default();
+    Ok(Box::new(move |w: &str| {
+        heard
+            .entry(w.to_owned())
+            .or_insert_with(|| {
+                let h = speak(w, &voice)
+                    .map_err(|e| e.to_string())
+                    .and_then(|s| rec.recognize(&s).map_err(|e| e.to_string()));
+                match h {
+                    Ok(Some(h)) if h.cue == w => Some(h.cue),
+                    Ok(h) => {
+                        let h = h.map(|h| h.cue);
+                        tracing::warn!("the experimenter said '{w}'; the robot heard {h:?}");
+                        h
+                    }
+                    Err(e) => {
+                        tracing::warn!("the experimenter said '{w}' but it was not heard: {e}");
+                        None
+                    }
+                }
+            })
+            .clone()
+    }))
+}
+
 /// `robotd experiment crr-es2`.
 pub fn crr_es2(
     data: &DataRoot,
     config: &Config,
     state: &Path,
-    seed: u64,
-    responses: usize,
-    embodied: bool,
-    json: bool,
+    o: &EsOptions,
 ) -> Result<u8, Failure> {
+    let EsOptions {
+        seed,
+        responses,
+        embodied,
+        speech,
+        json,
+    } = *o;
     let (mdp, sem, mut reach) = prepare(data, config, seed, responses, embodied)?;
-    let r = es2(&mdp, &sem, &config.decision, responses, seed, &mut *reach).map_err(bad_input)?;
+    let mut ear = ear(config, speech)?;
+    let r = es2(
+        &mdp,
+        &sem,
+        &config.decision,
+        responses,
+        seed,
+        &mut *reach,
+        &mut *ear,
+    )
+    .map_err(bad_input)?;
     save(state, &r.learned, "crr-es2")?;
     if json {
         let rows: Vec<_> = r

@@ -3,6 +3,7 @@
 pub mod decision;
 pub mod demo;
 pub mod memory;
+pub mod perception;
 pub mod plan;
 pub mod reasoning;
 pub mod servo;

@@ -204,6 +204,7 @@ pub fn joint_limit_experiment(
     lambda: f64,
     json: bool,
 ) -> Result<u8, Failure> {
+    use robotd::crr::eye::ProjectedPoints;
     use robotd::crr::servo::{ServoSettings, joint_limit_setup, run};
     if !(rho > 0.0
         && rho <= 0.5
@@ -229,7 +230,14 @@ pub fn joint_limit_experiment(
             joint_limits: secondary,
             duration_s: 12.0,
         };
-        let out = run(&spec, config, &q0, &points, &desired, &settings);
+        let out = run(
+            &spec,
+            config,
+            &q0,
+            &mut ProjectedPoints(points.clone()),
+            &desired,
+            &settings,
+        );
         if let Some(dir) = report {
             write_servo_csv(&dir.join(format!("{name}.csv")), &out.log)?;
             let joints: Vec<Series> = (0..6)
@@ -363,24 +371,47 @@ pub fn reach(
         ));
     }
     let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
-    let (q0, points, desired) = reach_setup(&spec, seed);
+    let mut r =
+        reach_setup(&spec, config, seed, config.visuomotor.binning).map_err(|e| Failure {
+            code: EXIT_TASK_FAILED,
+            message: format!("the eye does not see the ball at the grasp pose: {e}"),
+        })?;
+    if images {
+        r.eye.keep_every = Some(10);
+    }
+    let desired = r.desired.clone();
+    if let Some(dir) = report {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(format!("cannot create {}: {e}", dir.display())))?;
+    }
     let settings = ServoSettings {
         lambda,
         scheme: InteractionScheme::Current,
         joint_limits: None,
         duration_s,
     };
-    let out = run(&spec, config, &q0, &points, &desired, &settings);
+    let out = run(&spec, config, &r.q0, &mut r.eye, &desired, &settings);
     if let Some(dir) = report {
         if logs {
             write_servo_csv(&dir.join("reach.csv"), &out.log)?;
         }
         if images {
-            let want: Vec<(f64, f64)> = desired.iter().map(|d| (d.x, d.y)).collect();
-            for (i, r) in out.log.iter().enumerate().step_by(10) {
-                let p = dir.join(format!("frame-{i:05}.png"));
-                let caption = format!("t = {:.2} s   red: current   green: desired", r.t);
-                robotd::plot::feature_frame(&p, &spec.camera, &r.features, &want, &caption)
+            // The eye's own frames, with the current (red) and desired (green) features.
+            let k = r.eye.k;
+            let px = |x: f64, y: f64| [k.fx * x + k.cx, k.fy * y + k.cy];
+            let want: Vec<[f64; 2]> = desired.iter().map(|d| px(d.x, d.y)).collect();
+            for f in &r.eye.kept {
+                let p = dir.join(format!("frame-{:05}.png", f.iteration));
+                let now: Vec<[f64; 2]> = f
+                    .found
+                    .as_ref()
+                    .map(|c| c.points_px.to_vec())
+                    .unwrap_or_default();
+                let caption = format!(
+                    "t = {:.2} s  red: current  green: desired",
+                    f.iteration as f64 * config.schedule.servo_period_us as f64 * 1e-6
+                );
+                robotd::perception::frame_io::save_features(&f.rgb, &k, &now, &want, &caption, &p)
                     .map_err(bad_input)?;
             }
         }
@@ -390,7 +421,9 @@ pub fn reach(
         .first()
         .map_or(0.0, |r| r.error.iter().map(|e| e * e).sum());
     let last = out.final_err_sq();
-    let reached = out.stopped.is_none() && last < 1e-4 * first.max(1e-12);
+    let tol = config.visuomotor.tolerance_px;
+    let reached = out.reached(spec.camera.fx, tol);
+    let rms = out.final_rms_px(spec.camera.fx);
     if json {
         println!(
             "{}",
@@ -399,16 +432,21 @@ pub fn reach(
                 "iterations": out.log.len(),
                 "err_sq_first": first,
                 "err_sq_final": last,
+                "rms_error_px": rms,
+                "tolerance_px": tol,
                 "stopped": out.stopped.as_ref().map(|e| e.to_string()),
             })
         );
     } else {
         println!(
-            "{} after {} servo iterations (66 Hz): squared feature error {:.3e} -> {:.3e}",
+            "{} after {} servo iterations (66 Hz): squared feature error {:.3e} -> {:.3e} \
+             (RMS {:.2} px, tolerance {} px)",
             if reached { "reached" } else { "not reached" },
             out.log.len(),
             first,
-            last
+            last,
+            rms,
+            tol
         );
         if let Some(e) = &out.stopped {
             println!("stopped safely: {e}");

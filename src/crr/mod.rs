@@ -1,3 +1,5 @@
-//! CRR's pipelines: wiring of the visuomotor module to the simulated TX-40.
+//! CRR's pipelines: wiring of perception (the eye-in-hand camera's colour features) and the
+//! visuomotor module to the simulated TX-40.
 
+pub mod eye;
 pub mod servo;

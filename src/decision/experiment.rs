@@ -87,6 +87,35 @@ pub fn es1_cases(responses: usize, seed: u64) -> Vec<(String, Vec<Cue>)> {
 /// visual servo).
 pub type Reacher<'a> = dyn FnMut(u64) -> bool + 'a;
 
+/// What the robot hears when the experimenter says a word: the word itself on the text-cue
+/// path ([`text_ear`]), or what speech recognition makes of the experimenter's synthesised
+/// voice; `None` when nothing was heard.
+pub type Ear<'a> = dyn FnMut(&str) -> Option<String> + 'a;
+
+/// The text-cue path: every word is heard as said.
+pub fn text_ear(word: &str) -> Option<String> {
+    Some(word.to_owned())
+}
+
+impl Cue {
+    /// The spoken word.
+    pub fn word(self) -> &'static str {
+        match self {
+            Cue::Wait => "wait",
+            Cue::Go => "go",
+        }
+    }
+
+    /// The cue a heard word names.
+    pub fn from_word(w: &str) -> Option<Self> {
+        match w {
+            "wait" => Some(Cue::Wait),
+            "go" => Some(Cue::Go),
+            _ => None,
+        }
+    }
+}
+
 /// The agent in its world: MDP, memories, experimenter.
 pub struct World<'a> {
     mdp: &'a Mdp,
@@ -99,6 +128,8 @@ pub struct World<'a> {
     time: u64,
     /// Unknown words heard (logged, not fatal).
     pub unknown_words: Vec<String>,
+    /// Words the experimenter said that were not heard at all.
+    pub unheard: usize,
     /// Where the object really was last released (1 or 2).
     last_release: u8,
     ids: Ids,
@@ -185,13 +216,20 @@ impl<'a> World<'a> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             time: 0,
             unknown_words: Vec::new(),
+            unheard: 0,
             last_release: 1,
             ids,
         })
     }
 
     /// The cognitive cycle's reward for a word: its valence in semantic memory.
-    fn feedback(&mut self, word: &str) -> f64 {
+    fn feedback(&mut self, said: &str, ear: &mut Ear) -> f64 {
+        let Some(word) = ear(said) else {
+            tracing::warn!("the experimenter said '{said}' but nothing was heard");
+            self.unheard += 1;
+            return 0.0;
+        };
+        let word = word.as_str();
         match self.semantic.lookup(word).map(|s| s.valence) {
             Some(Valence::Positive) => self.mdp.reward_positive,
             Some(Valence::Negative) => self.mdp.reward_negative,
@@ -210,7 +248,7 @@ impl<'a> World<'a> {
 
     /// ES1: the object is presented with `cue`; the agent reaches or sleeps; the experimenter
     /// rewards ("great") or punishes ("stop").
-    pub fn es1_response(&mut self, cue: Cue, reach: &mut Reacher) -> Es1Response {
+    pub fn es1_response(&mut self, cue: Cue, reach: &mut Reacher, ear: &mut Ear) -> Es1Response {
         let i = self.ids;
         // Initialise and localise until the object is presented (process errors repeat them).
         let mut s = self.mdp.start;
@@ -225,7 +263,9 @@ impl<'a> World<'a> {
             };
             guard += 1;
         }
-        let k = key(i.s6, Some(cue));
+        // The agent's context is the cue it heard, which speech may get wrong.
+        let heard = ear(cue.word()).as_deref().and_then(Cue::from_word);
+        let k = key(i.s6, heard);
         let avail = [i.a2, i.a3];
         let a = self.agent.choose(k, &avail, &mut self.rng);
         let mut next = self.mdp.step(i.s6, a, &mut self.rng);
@@ -241,7 +281,7 @@ impl<'a> World<'a> {
             (_, n, _) if n == i.s0 => "stop",
             _ => "stop",
         };
-        let r = self.feedback(word);
+        let r = self.feedback(word, ear);
         self.agent.update(k, a, r, None);
         Es1Response {
             cue,
@@ -253,11 +293,11 @@ impl<'a> World<'a> {
     /// ES2: the object is grasped; the agent may think (remember the last release) and releases
     /// it in one of two locations; alternating is rewarded. With the body in the loop the object
     /// is first reached (`reach`); a failed reach is punished and ends the response.
-    pub fn es2_response(&mut self, reach: &mut Reacher) -> Es2Response {
+    pub fn es2_response(&mut self, reach: &mut Reacher, ear: &mut Ear) -> Es2Response {
         let i = self.ids;
         self.time += 1;
         if !reach(self.time) {
-            self.feedback("stop");
+            self.feedback("stop", ear);
             return Es2Response {
                 action: "reach-failed".into(),
                 thought: false,
@@ -273,7 +313,7 @@ impl<'a> World<'a> {
             let recalled = self.episodic.query(&cue).map(|e| e.action.clone());
             let next = self.mdp.step(i.s3, a, &mut self.rng);
             if next == i.s0 {
-                let r = self.feedback("stop");
+                let r = self.feedback("stop", ear);
                 self.agent.update(k3, a, r, None);
                 return Es2Response {
                     action: "think-Remember".into(),
@@ -304,7 +344,7 @@ impl<'a> World<'a> {
         let next = self.mdp.step(state, release, &mut self.rng);
         let loc: u8 = if release == i.a6 { 1 } else { 2 };
         let success = next != i.s0 && loc != self.last_release;
-        let r = self.feedback(if success { "great" } else { "stop" });
+        let r = self.feedback(if success { "great" } else { "stop" }, ear);
         self.agent.update(state_key, release, r, None);
         if next != i.s0 {
             self.last_release = loc;
@@ -394,13 +434,15 @@ pub fn es1(
     responses: usize,
     seed: u64,
     reach: &mut Reacher,
+    ear: &mut Ear,
 ) -> Result<(Vec<Es1Case>, Vec<QEntry>), String> {
     let mut out = Vec::new();
     let mut learned = Vec::new();
     for (ci, (case, cues)) in es1_cases(responses, seed).into_iter().enumerate() {
         let count = |policy: Option<Policy>,
                      salt: u64,
-                     reach: &mut Reacher|
+                     reach: &mut Reacher,
+                     ear: &mut Ear|
          -> Result<(usize, Vec<QEntry>), String> {
             let mut c = config.clone();
             if let Some(p) = policy {
@@ -414,13 +456,13 @@ pub fn es1(
             )?;
             let n = cues
                 .iter()
-                .filter(|&&cue| w.es1_response(cue, reach).success)
+                .filter(|&&cue| w.es1_response(cue, reach, ear).success)
                 .count();
             Ok((n, w.q_entries()))
         };
-        let (rl, q) = count(None, 0, reach)?;
+        let (rl, q) = count(None, 0, reach, ear)?;
         learned = q;
-        let (random, _) = count(Some(Policy::Random), 1, reach)?;
+        let (random, _) = count(Some(Policy::Random), 1, reach, ear)?;
         out.push(Es1Case {
             case,
             rl_successes: rl,
@@ -449,9 +491,10 @@ pub fn es2(
     responses: usize,
     seed: u64,
     reach: &mut Reacher,
+    ear: &mut Ear,
 ) -> Result<Es2Result, String> {
     let mut w = World::new(mdp, semantic, config.clone(), seed)?;
-    let rs: Vec<Es2Response> = (0..responses).map(|_| w.es2_response(reach)).collect();
+    let rs: Vec<Es2Response> = (0..responses).map(|_| w.es2_response(reach, ear)).collect();
     let rows = w
         .es2_q_values()
         .into_iter()

@@ -31,6 +31,9 @@ pub enum ServoError {
     /// A feature with a non-finite value or a non-positive depth.
     #[error("feature {index} is not usable (depth {z}, at or behind the camera, or not a number)")]
     BadFeature { index: usize, z: f64 },
+    /// The camera does not see the object (features lost).
+    #[error("the features are lost: {0}")]
+    NotSeen(String),
     /// The interaction matrix has no rank at all.
     #[error("the interaction matrix has rank 0: no motion changes the features")]
     Singular,

@@ -10,6 +10,7 @@ pub mod camera;
 mod convert;
 mod link;
 mod multibody;
+pub mod voice;
 mod world;
 
 use nalgebra::Isometry3;
