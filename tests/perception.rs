@@ -203,3 +203,56 @@ fn colour_features_report_an_object_out_of_view_and_a_wrong_size() {
         Err(ColorError::Size { .. })
     ));
 }
+
+#[test]
+fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
+    use robotd::hardware::JointTarget;
+    let spec = common::robot("mybot-ksr");
+    let task = robotd::task::load_task(&common::data().tasks(), "pour").unwrap();
+    let config = robotd::config::Config::builtin();
+    let yaw = spec.dof("neck_yaw").unwrap();
+    let pitch = spec.dof("neck_pitch").unwrap();
+    let mut q = spec.home.clone();
+    q[pitch] = 0.9;
+    let sim = robotd::hardware::sim::SimBuilder::new(spec.clone(), &config)
+        .scene(&task.scene)
+        .start(q.clone())
+        .build();
+    let loops = sim.schedule_loops(&config);
+    let link = sim.link_loop();
+    let mut hw = robotd::hardware::SafetyLimits::new(sim);
+    let mut schedule = robotd::clock::Schedule::new(config.schedule.dsp_period_us, &loops);
+    let noise = CameraNoise::default();
+    assert!(hw.inner().camera_frame(&noise, 0).is_none());
+    let mut frames = Vec::new();
+    // The head turns while the camera runs; read a frame every 10 ms.
+    for i in 0..=600u64 {
+        let tick = schedule.next_tick();
+        let t = tick.now.secs();
+        if tick.fires(link) {
+            let mut targets: Vec<Option<JointTarget>> = vec![None; spec.dof_count()];
+            targets[pitch] = Some(JointTarget::Position(0.9));
+            targets[yaw] = Some(JointTarget::Position(0.3 * t));
+            robotd::hardware::Hardware::command(&mut hw, &targets).unwrap();
+        }
+        robotd::hardware::Hardware::step(&mut hw, &tick);
+        if i % 20 == 0 {
+            frames.push(hw.inner().camera_frame(&noise, 0).unwrap());
+        }
+    }
+    // 300 ms: camera ticks at 0, 33, ..., 297 ms.
+    let last = frames.last().unwrap();
+    assert_eq!(last.seq, 9);
+    assert!((last.stamp_s - 0.297).abs() < 1e-9, "{}", last.stamp_s);
+    for f in &frames {
+        assert!((f.stamp_s - f.seq as f64 * 0.033).abs() < 1e-9);
+    }
+    // Two reads within one camera period give the same frame; frames of different ticks differ
+    // (the head has turned).
+    let same: Vec<_> = frames.windows(2).filter(|w| w[0].seq == w[1].seq).collect();
+    assert!(!same.is_empty());
+    for w in same {
+        assert_eq!(w[0].frame, w[1].frame);
+    }
+    assert_ne!(frames[2].frame.rgb, frames.last().unwrap().frame.rgb);
+}

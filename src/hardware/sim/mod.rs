@@ -67,6 +67,30 @@ pub struct SimHardware {
     faults: Vec<FaultEvent>,
     tau: Vec<f64>,
     dt: f64,
+    /// The world as the camera saw it at its last tick.
+    shot: Option<CameraShot>,
+}
+
+/// The world at one camera tick: what that frame shows, kept so that the frame can be rendered
+/// when it is read (rendering costs milliseconds; frames nobody reads are never rendered).
+#[derive(Debug, Clone)]
+struct CameraShot {
+    seq: u64,
+    stamp_s: f64,
+    camera: Isometry3<f64>,
+    objects: Vec<(String, Isometry3<f64>)>,
+}
+
+/// A camera frame of the 33 ms schedule: its sequence number (counting camera ticks from 0), the
+/// simulated time it was taken and the RGB-D image of the world at that time.
+#[derive(Debug, Clone)]
+pub struct StampedFrame {
+    /// Camera ticks before this one.
+    pub seq: u64,
+    /// Simulated time of the exposure (s).
+    pub stamp_s: f64,
+    /// The image.
+    pub frame: camera::RgbdFrame,
 }
 
 /// Builds a [`SimHardware`].
@@ -197,6 +221,7 @@ impl<'a> SimBuilder<'a> {
             faults: Vec::new(),
             tau: vec![0.0; n],
             dt,
+            shot: None,
         }
     }
 }
@@ -222,9 +247,33 @@ impl SimHardware {
         Ok(())
     }
 
+    /// The latest frame of the camera's schedule (`[schedule] camera_period_us`, 33 ms): the
+    /// world as it was at the last camera tick, rendered now with `noise` (seeded by the frame's
+    /// sequence number and `seed`); `None` before the first camera tick.
+    pub fn camera_frame(&self, noise: &camera::CameraNoise, seed: u64) -> Option<StampedFrame> {
+        let shot = self.shot.as_ref()?;
+        let k = camera::Intrinsics::of(&self.spec.camera);
+        let scene = camera::RenderScene::from_scene(&self.scene, &|name| {
+            shot.objects
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, p)| *p)
+        });
+        Some(StampedFrame {
+            seq: shot.seq,
+            stamp_s: shot.stamp_s,
+            frame: scene.render(
+                &shot.camera,
+                &k,
+                noise,
+                seed.wrapping_mul(0x9E37_79B9).wrapping_add(shot.seq),
+            ),
+        })
+    }
+
     /// The camera's RGB-D view of the world now (the floor, the table, the objects where the
-    /// simulation has them), with `noise`, seeded by `seed`. Rendering costs about 20 ms for
-    /// 640 x 480 (release build), so it is done on demand, not on every camera tick.
+    /// simulation has them), with `noise`, seeded by `seed`, off the camera's schedule (see
+    /// [`SimHardware::camera_frame`]). Rendering costs about 20 ms for 640 x 480.
     pub fn render_camera(&self, noise: &camera::CameraNoise, seed: u64) -> camera::RgbdFrame {
         let k = camera::Intrinsics::of(&self.spec.camera);
         let scene =
@@ -372,6 +421,18 @@ impl Hardware for SimHardware {
             let q = self.true_positions();
             self.sensors.camera_pose =
                 self.spec.base_pose * self.spec.model.link_pose(q, self.spec.camera_link);
+            let objects = self
+                .scene
+                .objects
+                .iter()
+                .filter_map(|o| Some((o.name.clone(), self.world.object_pose(&o.name)?)))
+                .collect();
+            self.shot = Some(CameraShot {
+                seq: self.shot.as_ref().map_or(0, |s| s.seq + 1),
+                stamp_s: tick.now.secs(),
+                camera: self.sensors.camera_pose,
+                objects,
+            });
         }
     }
 
