@@ -94,3 +94,33 @@ fn the_tx40_reaches_the_object_from_50_seeded_placements() {
     }
     eprintln!("worst distance from the grasp pose over 50 reaches: {worst} m");
 }
+
+#[test]
+fn the_reach_stops_safely_when_the_eye_loses_the_ball() {
+    use robotd::crr::eye::FeatureSensor;
+    use robotd::crr::servo::reach_setup;
+    use robotd::visuomotor::ServoError;
+    let spec = common::robot("tx40");
+    let config = Config::builtin();
+    let mut r = reach_setup(&spec, &config, 0, config.visuomotor.binning).unwrap();
+    // The arm turned a quarter turn away: the ball is out of view from the first frame.
+    let mut q0 = r.q0.clone();
+    q0[0] += std::f64::consts::FRAC_PI_2;
+    let settings = ServoSettings {
+        lambda: 1.0,
+        scheme: InteractionScheme::Current,
+        joint_limits: None,
+        duration_s: 1.0,
+    };
+    let out = run(&spec, &config, &q0, &mut r.eye, &r.desired, &settings);
+    assert!(
+        matches!(out.stopped, Some(ServoError::NotSeen(_))),
+        "{:?}",
+        out.stopped
+    );
+    assert!(out.log.is_empty());
+    assert!(!out.reached(spec.camera.fx, config.visuomotor.tolerance_px));
+    // From the start pose the same eye sees it.
+    let camera = spec.base_pose * spec.model.link_pose(&r.q0, spec.camera_link);
+    assert_eq!(r.eye.measure(&camera, 0).unwrap().len(), 2);
+}
