@@ -21,7 +21,7 @@ use crate::task::{Scene, SceneObject, ShapeSpec};
 use crate::visuomotor::features::project_points;
 use crate::visuomotor::joint_limits::secondary_task;
 use crate::visuomotor::{
-    InteractionScheme, PointFeature, ServoError, interaction_matrix, joint_velocity,
+    InteractionScheme, PointFeature, ServoError, feature_error, joint_velocity, scheme_interaction,
 };
 
 /// The servo's settings.
@@ -154,20 +154,8 @@ impl<'a> JointLaw<'a> {
         desired: &[PointFeature],
         settings: &ServoSettings,
     ) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
-        let l = match settings.scheme {
-            InteractionScheme::Current => interaction_matrix(current),
-            InteractionScheme::Desired => interaction_matrix(desired),
-            InteractionScheme::Mean => {
-                (interaction_matrix(current) + interaction_matrix(desired)) * 0.5
-            }
-        };
-        let e = DVector::from_iterator(
-            2 * current.len(),
-            current
-                .iter()
-                .zip(desired)
-                .flat_map(|(c, d)| [c.x - d.x, c.y - d.y]),
-        );
+        let l = scheme_interaction(settings.scheme, current, desired);
+        let e = feature_error(current, desired);
         let n_j = self.spec.model.link_jacobian(q, self.flange);
         // eq. (2.10)
         let j_e = &l * &self.c_v_n * &n_j;

@@ -104,6 +104,33 @@ fn check(points: &[PointFeature], offset: usize) -> Result<(), ServoError> {
     Ok(())
 }
 
+/// The interaction matrix L_e as `scheme` evaluates it (Fig. 2.1): at the current features, at
+/// the desired ones, or the mean of the two.
+pub fn scheme_interaction(
+    scheme: InteractionScheme,
+    current: &[PointFeature],
+    desired: &[PointFeature],
+) -> DMatrix<f64> {
+    match scheme {
+        InteractionScheme::Current => interaction_matrix(current),
+        InteractionScheme::Desired => interaction_matrix(desired),
+        InteractionScheme::Mean => {
+            (interaction_matrix(current) + interaction_matrix(desired)) * 0.5
+        }
+    }
+}
+
+/// The feature error e = s - s* of eq. (2.12), stacked (x, y) per point.
+pub fn feature_error(current: &[PointFeature], desired: &[PointFeature]) -> DVector<f64> {
+    DVector::from_iterator(
+        2 * current.len(),
+        current
+            .iter()
+            .zip(desired)
+            .flat_map(|(c, d)| [c.x - d.x, c.y - d.y]),
+    )
+}
+
 /// eq. (2.4) for point features.
 pub fn camera_velocity(
     current: &[PointFeature],
@@ -122,20 +149,8 @@ pub fn camera_velocity(
     }
     check(current, 0)?;
     check(desired, 0)?;
-    let l = match scheme {
-        InteractionScheme::Current => interaction_matrix(current),
-        InteractionScheme::Desired => interaction_matrix(desired),
-        InteractionScheme::Mean => {
-            (interaction_matrix(current) + interaction_matrix(desired)) * 0.5
-        }
-    };
-    let error = DVector::from_iterator(
-        2 * current.len(),
-        current
-            .iter()
-            .zip(desired)
-            .flat_map(|(c, d)| [c.x - d.x, c.y - d.y]),
-    );
+    let l = scheme_interaction(scheme, current, desired);
+    let error = feature_error(current, desired);
     let (pinv, rank) = pseudo_inverse(&l);
     if rank == 0 {
         return Err(ServoError::Singular);

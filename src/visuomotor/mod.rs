@@ -7,5 +7,8 @@ pub mod features;
 pub mod free_flying;
 pub mod joint_limits;
 
-pub use control::{InteractionScheme, ServoError, ServoStep, camera_velocity, joint_velocity};
+pub use control::{
+    InteractionScheme, ServoError, ServoStep, camera_velocity, feature_error, joint_velocity,
+    scheme_interaction,
+};
 pub use features::{PointFeature, interaction_matrix, project_points};
