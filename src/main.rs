@@ -980,7 +980,7 @@ fn cmd_tasks(data: &DataRoot, json: bool) -> Result<u8, Failure> {
         println!("{}", serde_json::Value::Array(rows));
     } else {
         println!(
-            "{:<12} {:<18} {:<34} description",
+            "{:<14} {:<18} {:<34} description",
             "task", "robots", "needs (not built yet)"
         );
         for r in rows {
@@ -997,7 +997,7 @@ fn cmd_tasks(data: &DataRoot, json: bool) -> Result<u8, Failure> {
                 .filter_map(|v| v.as_str())
                 .collect();
             println!(
-                "{:<12} {:<18} {:<34} {}",
+                "{:<14} {:<18} {:<34} {}",
                 r["name"].as_str().unwrap_or(""),
                 robots.join(","),
                 if not_built.is_empty() {

@@ -82,7 +82,7 @@ fn a_task_needing_unbuilt_parts_is_not_reported_done() {
         .iter()
         .map(|m| m.as_str().unwrap())
         .collect();
-    assert_eq!(missing, ["perception"]);
+    assert_eq!(missing, ["ioa-pipeline"]);
     assert!(out.contains("does not have yet"));
 }
 

@@ -30,12 +30,16 @@ pub enum Part {
     Visuomotor,
     /// CRR's Q-learning decision layer.
     Decision,
+    /// iOA's whole loop in `robotd run` (Fig. 1): perception feeding memory's recall, reasoning
+    /// choosing behaviours, motion carrying them out on the robot.
+    IoaPipeline,
 }
 
 impl Part {
     /// The parts this build of robotd has.
     pub const BUILT: &'static [Part] = &[
         Part::Hardware,
+        Part::Perception,
         Part::Memory,
         Part::Reasoning,
         Part::Motion,
@@ -58,6 +62,7 @@ impl Part {
             Part::Motion => "motion",
             Part::Visuomotor => "visuomotor",
             Part::Decision => "decision",
+            Part::IoaPipeline => "ioa-pipeline",
         }
     }
 }
@@ -296,6 +301,15 @@ kind = "no-faults"
             Path::new("t.toml"),
         )
         .unwrap();
-        assert_eq!(t.missing_parts(), vec![Part::Perception]);
+        assert!(t.missing_parts().is_empty());
+        let t = parse_task(
+            &MINIMAL.replace(
+                "duration_s",
+                "needs = [\"perception\", \"ioa-pipeline\"]\nduration_s",
+            ),
+            Path::new("t.toml"),
+        )
+        .unwrap();
+        assert_eq!(t.missing_parts(), vec![Part::IoaPipeline]);
     }
 }
