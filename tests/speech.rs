@@ -107,6 +107,11 @@ fn a_word_missing_from_the_dictionary_or_a_missing_model_is_reported() {
     c.hmm = "/nonexistent/en-us".into();
     let e = Recognizer::new(&c).err().unwrap();
     assert!(matches!(e, SpeechError::Model(_)), "{e}");
+    // A directory that is not an acoustic model.
+    c.hmm = std::env::temp_dir();
+    let e = Recognizer::new(&c).err().unwrap();
+    assert!(matches!(e, SpeechError::Model(_)), "{e}");
+    assert!(e.to_string().contains("mdef"), "{e}");
     let mut c = Config::builtin().perception.speech;
     c.cues.clear();
     assert!(matches!(

@@ -85,9 +85,11 @@ impl Recognizer {
         if c.cues.is_empty() {
             return Err(SpeechError::NoCues);
         }
-        for p in [&c.hmm, &c.dict] {
-            if !p.exists() {
-                return Err(SpeechError::Model(p.clone()));
+        // The acoustic model's files pocketsphinx cannot start without.
+        let needed = ["mdef", "means", "variances", "transition_matrices"];
+        for p in std::iter::once(c.dict.clone()).chain(needed.iter().map(|f| c.hmm.join(f))) {
+            if !p.is_file() {
+                return Err(SpeechError::Model(p));
             }
         }
         let dict =
@@ -133,10 +135,14 @@ impl Recognizer {
             .map_err(|e| SpeechError::Decoder(e.to_string()))
             .and_then(|cfg| {
                 // ps_init returns NULL on a model it cannot load; the crate asserts on that.
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                // Quietly: the failure is reported as an error, not as a panic message.
+                let hook = std::panic::take_hook();
+                std::panic::set_hook(Box::new(|_| {}));
+                let d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     pocketsphinx::PsDecoder::init(cfg)
-                }))
-                .map_err(|_| {
+                }));
+                std::panic::set_hook(hook);
+                d.map_err(|_| {
                     SpeechError::Decoder(format!("the decoder did not start with the model {hmm}"))
                 })
             });
