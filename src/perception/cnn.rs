@@ -72,39 +72,26 @@ pub fn crop_input(frame: &RgbdFrame, obj: &DetectedObject) -> Result<Vec<f32>, o
     let side = (((u1 - u0 + 1).max(v1 - v0 + 1) as f64 * 1.1).ceil() as i64).max(4);
     let (cu, cv) = ((u0 + u1) / 2, (v0 + v1) / 2);
     let (su, sv) = (cu - side / 2, cv - side / 2);
-    let mut mask = vec![false; (w * h) as usize];
-    for &p in &obj.pixels {
-        mask[p] = true;
-    }
     let zc = obj.centroid[2] as f32;
     let n = side as usize;
-    // Channel-major planes at full resolution, then each plane resized by pixel-area averaging
-    // (OpenCV's INTER_AREA handles at most 4 channels at once).
+    // Channel-major planes at full resolution holding the object's own pixels, then each plane
+    // resized by pixel-area averaging (OpenCV's INTER_AREA handles at most 4 channels at once).
     let mut src = vec![0f32; CHANNELS * n * n];
-    for y in 0..side {
-        let v = sv + y;
-        if !(0..h).contains(&v) {
+    for &i in &obj.pixels {
+        let (u, v) = ((i as i64) % w, (i as i64) / w);
+        let (x, y) = (u - su, v - sv);
+        if !(0..side).contains(&x) || !(0..side).contains(&y) || v >= h {
             continue;
         }
-        for x in 0..side {
-            let u = su + x;
-            if !(0..w).contains(&u) {
-                continue;
-            }
-            let i = (v * w + u) as usize;
-            if !mask[i] {
-                continue;
-            }
-            let o = y as usize * n + x as usize;
-            for c in 0..3 {
-                src[c * n * n + o] = frame.rgb[i * 3 + c] as f32 / 255.0 - 0.5;
-            }
-            let z = frame.depth_mm[i];
-            if z > 0 {
-                src[3 * n * n + o] = ((z as f32 / 1000.0 - zc) / DEPTH_SCALE_M).clamp(-1.0, 1.0);
-            }
-            src[4 * n * n + o] = 1.0;
+        let o = y as usize * n + x as usize;
+        for c in 0..3 {
+            src[c * n * n + o] = frame.rgb[i * 3 + c] as f32 / 255.0 - 0.5;
         }
+        let z = frame.depth_mm[i];
+        if z > 0 {
+            src[3 * n * n + o] = ((z as f32 / 1000.0 - zc) / DEPTH_SCALE_M).clamp(-1.0, 1.0);
+        }
+        src[4 * n * n + o] = 1.0;
     }
     let mut out = vec![0f32; CROP_LEN];
     for (plane, dst) in src
