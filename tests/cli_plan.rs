@@ -214,3 +214,25 @@ fn bad_input_is_explained_with_exit_2() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn a_robot_without_arms_is_bad_input_not_a_panic() {
+    // A data root whose TX-40 file lists no [[arms]].
+    let d = scratch("plan-no-arms");
+    std::fs::create_dir_all(d.join("robots")).unwrap();
+    std::fs::create_dir_all(d.join("tasks")).unwrap();
+    let repo = common::repo();
+    std::fs::copy(repo.join("robots/tx40.urdf"), d.join("robots/tx40.urdf")).unwrap();
+    let toml = std::fs::read_to_string(repo.join("robots/tx40.toml")).unwrap();
+    let cut = toml.find("[[arms]]").expect("the shipped TX-40 has arms");
+    std::fs::write(d.join("robots/tx40.toml"), &toml[..cut]).unwrap();
+    for goal in ["pose:0.3,0,0.3", "0,0,0,0,0,0"] {
+        let (code, _, err) = common::run_robotd(
+            &d,
+            &std::env::temp_dir(),
+            &["plan", "--robot", "tx40", "--goal", goal],
+        );
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("no [[arms]]"), "{err}");
+    }
+}

@@ -154,6 +154,11 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
     };
     let goal = parse_goal(a.goal.as_deref().expect("clap requires --goal"))?;
     let q_full = spec.home.clone();
+    if spec.arms.is_empty() {
+        return Err(bad_input(format!(
+            "robot '{name}' lists no [[arms]] in its robot file: there is no arm to plan for"
+        )));
+    }
     let arm = match (&a.arm, &goal) {
         (Some(n), _) => spec.arms.iter().find(|x| &x.name == n).ok_or_else(|| {
             let names: Vec<&str> = spec.arms.iter().map(|x| x.name.as_str()).collect();
@@ -162,9 +167,8 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
                 names.join(", ")
             ))
         })?,
-        (None, Goal::Pose(p, _)) => {
-            closer_arm(&spec, &q_full, &p.translation.vector.into()).expect("arms exist")
-        }
+        (None, Goal::Pose(p, _)) => closer_arm(&spec, &q_full, &p.translation.vector.into())
+            .expect("the robot has arms (checked above)"),
         (None, Goal::Joints(_)) => &spec.arms[0],
     };
     let prob = ArmProblem::new(&spec, arm, &q_full, &scene).map_err(bad_input)?;
