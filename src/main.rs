@@ -326,46 +326,18 @@ enum CrrExperiment {
     /// knowledge; prints Table 2.1.
     #[command(name = "crr-es1")]
     CrrEs1 {
-        /// Seed.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Responses per case.
-        #[arg(long, default_value_t = 20)]
-        responses: usize,
-        /// Reach with the TX-40's visual servo in the loop (a failed reach is punished).
-        #[arg(long)]
-        embodied: bool,
-        /// The experimenter speaks (espeak-ng) and the robot listens (pocketsphinx) instead of
-        /// passing words as text.
-        #[arg(long)]
-        speech: bool,
+        #[command(flatten)]
+        opts: cli::decision::EsOptions,
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Print JSON (key `cases`).
-        #[arg(long)]
-        json: bool,
     },
     /// ES2: the object grasped, learn where to release it; prints Table 2.2.
     #[command(name = "crr-es2")]
     CrrEs2 {
-        /// Seed.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Responses.
-        #[arg(long, default_value_t = 20)]
-        responses: usize,
-        /// Reach the object with the TX-40's visual servo before each release.
-        #[arg(long)]
-        embodied: bool,
-        /// The experimenter speaks (espeak-ng) and the robot listens (pocketsphinx) instead of
-        /// passing words as text.
-        #[arg(long)]
-        speech: bool,
+        #[command(flatten)]
+        opts: cli::decision::EsOptions,
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
     },
 }
 
@@ -731,53 +703,15 @@ fn main() -> ExitCode {
             )
         }),
         Command::Experiment {
-            command:
-                CrrExperiment::CrrEs1 {
-                    seed,
-                    responses,
-                    embodied,
-                    speech,
-                    cfg,
-                    json,
-                },
-        } => cfg.load().and_then(|c| {
-            cli::decision::crr_es1(
-                &data,
-                &c,
-                &state,
-                &cli::decision::EsOptions {
-                    seed,
-                    responses,
-                    embodied,
-                    speech,
-                    json,
-                },
-            )
-        }),
+            command: CrrExperiment::CrrEs1 { opts, cfg },
+        } => cfg
+            .load()
+            .and_then(|c| cli::decision::crr_es1(&data, &c, &state, &opts)),
         Command::Experiment {
-            command:
-                CrrExperiment::CrrEs2 {
-                    seed,
-                    responses,
-                    embodied,
-                    speech,
-                    cfg,
-                    json,
-                },
-        } => cfg.load().and_then(|c| {
-            cli::decision::crr_es2(
-                &data,
-                &c,
-                &state,
-                &cli::decision::EsOptions {
-                    seed,
-                    responses,
-                    embodied,
-                    speech,
-                    json,
-                },
-            )
-        }),
+            command: CrrExperiment::CrrEs2 { opts, cfg },
+        } => cfg
+            .load()
+            .and_then(|c| cli::decision::crr_es2(&data, &c, &state, &opts)),
         Command::Decision {
             command: DecisionCommand::Show { json },
         } => cli::decision::show(&state, json),

@@ -150,17 +150,24 @@ pub fn crr_es1(
 }
 
 /// The options both CRR experiments take.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, clap::Args)]
 pub struct EsOptions {
     /// Seed.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Responses (per case for ES1).
+    /// Responses (ES1: per case).
+    #[arg(long, default_value_t = 20)]
     pub responses: usize,
-    /// The TX-40's visual servo in the loop.
+    /// Reach with the TX-40's visual servo in the loop, on its rendered camera (ES2: before
+    /// each release); a failed reach is punished.
+    #[arg(long)]
     pub embodied: bool,
-    /// Spoken cues through espeak-ng and pocketsphinx.
+    /// The experimenter speaks (espeak-ng) and the robot listens (pocketsphinx) instead of
+    /// passing words as text.
+    #[arg(long)]
     pub speech: bool,
-    /// Print JSON.
+    /// Print JSON (ES1: key `cases`).
+    #[arg(long)]
     pub json: bool,
 }
 
