@@ -3,10 +3,8 @@
 //! Time is an integer count of microseconds. The schedule ticks at the DSP period (0.5 ms) and,
 //! at each tick, says which loops fire: the DSP loop, the rapier world, the CAN cycle, the TX-40
 //! controller, the visual servo loop, the camera. Loops fire at integer multiples of their
-//! period, so a lockstep run is exactly reproducible. [`Pacer`] paces ticks to the wall clock for
-//! `--realtime` and measures each loop's lateness.
-
-use std::time::{Duration, Instant};
+//! period, so a lockstep run is exactly reproducible. The real-time executor
+//! ([`crate::runtime::realtime`]) paces the same ticks to the wall clock.
 
 use serde::Serialize;
 
@@ -150,27 +148,6 @@ impl Schedule {
     }
 }
 
-/// Lateness statistics of one loop under `--realtime`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct JitterReport {
-    /// The loop.
-    pub loop_name: &'static str,
-    /// Its period (us).
-    pub period_us: u64,
-    /// Cycles measured.
-    pub cycles: u64,
-    /// Median lateness of a cycle's start against its ideal time (us).
-    pub p50_us: f64,
-    /// 99th percentile lateness (us).
-    pub p99_us: f64,
-    /// Largest lateness (us).
-    pub max_us: f64,
-    /// Simulated time of the cycle with the largest lateness (s).
-    pub max_at_s: f64,
-    /// Cycles that started a whole period or more late (a missed cycle).
-    pub missed: u64,
-}
-
 /// What [`elevate_for_realtime`] managed to do.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct RealtimeSetup {
@@ -215,85 +192,6 @@ pub fn elevate_for_realtime(priority: i32) -> RealtimeSetup {
     s
 }
 
-/// Paces ticks to the wall clock and records each loop's lateness.
-#[derive(Debug)]
-pub struct Pacer {
-    start: Instant,
-    spin: Duration,
-    lateness: Vec<(LoopKind, u64, Vec<u32>)>,
-    worst: Vec<(u32, u64)>,
-}
-
-impl Pacer {
-    /// A pacer starting now, spinning for the last `spin` before each tick, measuring `loops`.
-    pub fn new(spin: Duration, loops: &[(LoopKind, u64)]) -> Self {
-        Self {
-            start: Instant::now(),
-            spin,
-            lateness: loops.iter().map(|&(k, p)| (k, p, Vec::new())).collect(),
-            worst: vec![(0, 0); loops.len()],
-        }
-    }
-
-    /// Waits until the wall clock reaches the tick's time, then records how late each loop that
-    /// fires at this tick starts.
-    pub fn wait(&mut self, tick: &Tick) {
-        let due = self.start + Duration::from_micros(tick.now.us());
-        loop {
-            let now = Instant::now();
-            if now >= due {
-                break;
-            }
-            let left = due - now;
-            if left > self.spin {
-                std::thread::sleep(left - self.spin);
-            } else {
-                std::hint::spin_loop();
-            }
-        }
-        let late = Instant::now().saturating_duration_since(due).as_micros();
-        let late = u32::try_from(late).unwrap_or(u32::MAX);
-        for ((k, _, v), w) in self.lateness.iter_mut().zip(&mut self.worst) {
-            if tick.fires(*k) {
-                v.push(late);
-                if late > w.0 {
-                    *w = (late, tick.now.us());
-                }
-            }
-        }
-    }
-
-    /// The lateness statistics per loop.
-    pub fn report(&self) -> Vec<JitterReport> {
-        self.lateness
-            .iter()
-            .zip(&self.worst)
-            .map(|((k, period, v), w)| {
-                let mut s = v.clone();
-                s.sort_unstable();
-                let pct = |p: f64| -> f64 {
-                    if s.is_empty() {
-                        0.0
-                    } else {
-                        let i = ((s.len() - 1) as f64 * p).round() as usize;
-                        f64::from(s[i])
-                    }
-                };
-                JitterReport {
-                    loop_name: k.name(),
-                    period_us: *period,
-                    cycles: s.len() as u64,
-                    p50_us: pct(0.5),
-                    p99_us: pct(0.99),
-                    max_us: s.last().map_or(0.0, |&m| f64::from(m)),
-                    max_at_s: w.1 as f64 * 1e-6,
-                    missed: s.iter().filter(|&&l| u64::from(l) >= *period).count() as u64,
-                }
-            })
-            .collect()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -323,19 +221,5 @@ mod tests {
             .collect();
         assert_eq!(cam, vec![0, 33_000, 66_000, 99_000]);
         assert!(!ticks[1].fires(LoopKind::Physics));
-    }
-
-    #[test]
-    fn pacer_reports_missed_cycles() {
-        let mut p = Pacer::new(Duration::from_micros(0), &[(LoopKind::CanCycle, 1000)]);
-        let mut s = Schedule::new(1000, &[(LoopKind::CanCycle, 1000)]);
-        let t = s.next_tick();
-        p.wait(&t);
-        std::thread::sleep(Duration::from_millis(5));
-        let t = s.next_tick();
-        p.wait(&t);
-        let r = &p.report()[0];
-        assert_eq!(r.cycles, 2);
-        assert!(r.missed >= 1, "{r:?}");
     }
 }

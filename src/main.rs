@@ -9,11 +9,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use robotd::config::Config;
 use robotd::paths::DataRoot;
-use robotd::robot::{Fidelity, available_robots, load_robot};
-use robotd::run::{RunOptions, RunReport, run_task};
+use robotd::robot::{available_robots, load_robot};
 use robotd::task::{available_tasks, load_task};
 
-use cli::{EXIT_BAD_INPUT, EXIT_TASK_FAILED, Failure, bad_input};
+use cli::{ConfigArgs, Failure, bad_input};
 
 #[derive(Parser)]
 #[command(
@@ -46,24 +45,6 @@ struct Cli {
     command: Command,
 }
 
-/// The configuration layers on top of config/default.toml.
-#[derive(clap::Args, Debug)]
-struct ConfigArgs {
-    /// A TOML file with any subset of config/default.toml's keys.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Override one key, e.g. --set can.deadline_cycles=5 (repeatable; applied after --config).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
-}
-
-impl ConfigArgs {
-    fn load(&self) -> Result<Config, Failure> {
-        Config::load(self.config.as_deref(), &self.sets)
-            .map_err(|e| bad_input(format!("configuration: {e}")))
-    }
-}
-
 #[derive(Clone, Copy, ValueEnum)]
 enum LogFormat {
     /// Readable lines.
@@ -75,39 +56,9 @@ enum LogFormat {
 #[derive(Subcommand)]
 enum Command {
     /// Run a task on a simulated robot and report whether it was done.
-    #[command(
-        after_help = "The run is lockstep (as fast as the CPU allows) and deterministic: the \
-        same seed, config and files give the same event log byte for byte. --realtime paces the \
-        schedule to the wall clock and reports each loop's jitter."
-    )]
-    Run {
-        /// Robot name (see `robotd robots`).
-        #[arg(long)]
-        robot: String,
-        /// Task name (see `robotd tasks`).
-        #[arg(long)]
-        task: String,
-        #[command(flatten)]
-        cfg: ConfigArgs,
-        /// Seed of every random draw (object placement, frame losses).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Pace to the wall clock and report loop jitter (p50, p99, max) and missed cycles.
-        #[arg(long)]
-        realtime: bool,
-        /// Simulated seconds to run (default: the task's duration).
-        #[arg(long, value_name = "S")]
-        duration: Option<f64>,
-        /// Simulation fidelity (default: sim.fidelity in the config).
-        #[arg(long, value_enum)]
-        fidelity: Option<FidelityArg>,
-        /// Write events.jsonl and report.json into this directory.
-        #[arg(long, value_name = "DIR")]
-        report: Option<PathBuf>,
-        /// Print the report as one JSON object on the last line of stdout.
-        #[arg(long)]
-        json: bool,
-    },
+    Run(Box<cli::run::RunArgs>),
+    /// Show a pipeline's graph: its nodes, their rates and the topics between them.
+    Graph(cli::graph::GraphArgs),
     /// List the robots.
     Robots {
         /// Print JSON.
@@ -487,14 +438,6 @@ enum BehaviorsCommand {
     },
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum FidelityArg {
-    /// Actuator model per joint posing kinematic links.
-    Actuator,
-    /// Full multibody dynamics in rapier.
-    FullDynamics,
-}
-
 fn init_logging(format: LogFormat, level: &str) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .or_else(|_| tracing_subscriber::EnvFilter::try_new(level))
@@ -519,30 +462,8 @@ fn main() -> ExitCode {
         .or_else(|| std::env::var_os("ROBOTD_STATE").map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("state"));
     let result = match cli.command {
-        Command::Run {
-            robot,
-            task,
-            cfg,
-            seed,
-            realtime,
-            duration,
-            fidelity,
-            report,
-            json,
-        } => cmd_run(
-            &data,
-            RunArgs {
-                robot,
-                task,
-                cfg,
-                seed,
-                realtime,
-                duration,
-                fidelity,
-                report,
-                json,
-            },
-        ),
+        Command::Run(args) => cli::run::run(&data, &state, &args),
+        Command::Graph(args) => cli::graph::run(&data, &args).map(|()| 0),
         Command::Robots { json } => cmd_robots(&data, json),
         Command::Tasks { json } => cmd_tasks(&data, json),
         Command::DocMot {
@@ -726,124 +647,6 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
-}
-
-struct RunArgs {
-    robot: String,
-    task: String,
-    cfg: ConfigArgs,
-    seed: u64,
-    realtime: bool,
-    duration: Option<f64>,
-    fidelity: Option<FidelityArg>,
-    report: Option<PathBuf>,
-    json: bool,
-}
-
-fn cmd_run(data: &DataRoot, a: RunArgs) -> Result<u8, Failure> {
-    let config = a.cfg.load()?;
-    let opts = RunOptions {
-        robot: a.robot,
-        task: a.task,
-        seed: a.seed,
-        realtime: a.realtime,
-        duration_s: a.duration,
-        fidelity: a.fidelity.map(|f| match f {
-            FidelityArg::Actuator => Fidelity::Actuator,
-            FidelityArg::FullDynamics => Fidelity::FullDynamics,
-        }),
-    };
-    tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
-    let out = run_task(data, &config, &opts).map_err(|e| bad_input(format!("run: {e}")))?;
-    if let Some(dir) = &a.report {
-        let write = |name: &str, bytes: &[u8]| {
-            robotd::persist::write_atomic(&dir.join(name), bytes).map_err(|e| Failure {
-                code: EXIT_BAD_INPUT,
-                message: format!("--report {}: cannot write {name}: {e}", dir.display()),
-            })
-        };
-        write("events.jsonl", out.events.bytes())?;
-        let json = serde_json::to_vec_pretty(&out.report).expect("reports serialise");
-        write("report.json", &json)?;
-    }
-    print_report(&out.report);
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&out.report).expect("reports serialise")
-        );
-    }
-    Ok(if out.report.success {
-        0
-    } else {
-        EXIT_TASK_FAILED
-    })
-}
-
-fn print_report(r: &RunReport) {
-    println!(
-        "robotd run: {} / {} (seed {}, {} fidelity)",
-        r.robot, r.task, r.seed, r.fidelity
-    );
-    println!(
-        "  simulated {:.2} s in {:.2} s ({:.1}x real time)",
-        r.sim_time_s, r.wall_time_s, r.real_time_factor
-    );
-    println!(
-        "  tracking: largest error {:.4} rad ({}), rms {:.5} rad",
-        r.tracking.max_error_rad, r.tracking.worst_joint, r.tracking.rms_error_rad
-    );
-    let l = &r.link;
-    if l.kind == "can" {
-        println!(
-            "  CAN: {} cycles, bus load mean {:.1} % / max {:.1} %, {} frames, {} lost",
-            l.cycles,
-            100.0 * l.bus_load_mean,
-            100.0 * l.bus_load_max,
-            l.frames,
-            l.dropped
-        );
-    } else {
-        println!("  controller link: {} cycles", l.cycles);
-    }
-    if let Some(s) = &r.realtime_setup {
-        println!(
-            "  realtime: SCHED_FIFO priority {}, memory {}",
-            s.fifo_priority,
-            if s.memory_locked {
-                "locked"
-            } else {
-                "not locked"
-            }
-        );
-    }
-    if let Some(j) = &r.realtime {
-        println!("  realtime loop lateness (us):");
-        for x in j {
-            println!(
-                "    {:<10} period {:>6}  p50 {:>6.0}  p99 {:>6.0}  max {:>6.0} (at {:.3} s)  missed {} of {}",
-                x.loop_name,
-                x.period_us,
-                x.p50_us,
-                x.p99_us,
-                x.max_us,
-                x.max_at_s,
-                x.missed,
-                x.cycles
-            );
-        }
-    }
-    println!("  faults: {}", r.faults);
-    println!("  criteria:");
-    for c in &r.criteria {
-        println!(
-            "    {} {:<24} {}",
-            if c.passed { "PASS" } else { "FAIL" },
-            c.kind,
-            c.detail
-        );
-    }
-    println!("  {}", r.summary);
 }
 
 fn cmd_robots(data: &DataRoot, json: bool) -> Result<u8, Failure> {

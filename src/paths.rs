@@ -34,6 +34,11 @@ impl DataRoot {
         self.0.join("tasks")
     }
 
+    /// `pipelines/`: the graphs of nodes and topics.
+    pub fn pipelines(&self) -> PathBuf {
+        self.0.join("pipelines")
+    }
+
     /// The root itself.
     pub fn path(&self) -> &Path {
         &self.0

@@ -4,6 +4,33 @@
 use std::io::Write;
 use std::path::Path;
 
+/// The largest text file robotd reads (pipelines, tasks, configs): 16 MiB.
+pub const MAX_TEXT_BYTES: u64 = 16 << 20;
+
+/// Reads the text file at `path`, refusing what is not a regular file (a FIFO would block, a
+/// device would not end) and anything larger than [`MAX_TEXT_BYTES`].
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    use std::io::{Error, ErrorKind, Read};
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(Error::new(ErrorKind::InvalidInput, "not a regular file"));
+    }
+    if meta.len() > MAX_TEXT_BYTES {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!(
+                "{} bytes, more than the {MAX_TEXT_BYTES} robotd reads",
+                meta.len()
+            ),
+        ));
+    }
+    let mut s = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_TEXT_BYTES + 1)
+        .read_to_string(&mut s)?;
+    Ok(s)
+}
+
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path

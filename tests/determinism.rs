@@ -9,12 +9,9 @@ fn events(task: &str, robot: &str, seed: u64, sets: &[&str]) -> Vec<u8> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let config = Config::load(None, &sets).unwrap();
     let opts = RunOptions {
-        robot: robot.into(),
-        task: task.into(),
         seed,
-        realtime: false,
         duration_s: Some(2.0),
-        fidelity: None,
+        ..RunOptions::new(robot, task)
     };
     run_task(&common::data(), &config, &opts)
         .unwrap()

@@ -28,7 +28,7 @@ fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
         let n = 1 + (seed % 6) as usize;
         let scene = random_scene(n, seed);
         let rs = RenderScene::from_scene(&scene, &|_| None);
-        let frame = rs.render(&cam, &k, &CameraNoise::default(), seed);
+        let (frame, labels) = rs.render_labelled(&cam, &k, &CameraNoise::default(), seed);
         let r = perceive_table(&frame, &SegmentSettings::default()).unwrap();
         // The true table top in the optical frame.
         let top = scene.table.as_ref().unwrap();
@@ -49,7 +49,7 @@ fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
             if it.class == "floor" || it.class == "table" {
                 continue;
             }
-            let seen = frame.labels.iter().filter(|&&l| l as usize == i).count();
+            let seen = labels.iter().filter(|&&l| l as usize == i).count();
             if seen < 100 {
                 continue;
             }
@@ -58,7 +58,7 @@ fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
                 let hits = o
                     .pixels
                     .iter()
-                    .filter(|&&p| frame.labels[p] as usize == i)
+                    .filter(|&&p| labels[p] as usize == i)
                     .count();
                 hits * 2 > o.pixels.len()
             });
@@ -73,7 +73,7 @@ fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
                             o.points,
                             o.pixels
                                 .iter()
-                                .filter(|&&p| frame.labels[p] as usize == i)
+                                .filter(|&&p| labels[p] as usize == i)
                                 .count(),
                         )
                     })
@@ -223,7 +223,7 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
     let mut hw = robotd::hardware::SafetyLimits::new(sim);
     let mut schedule = robotd::clock::Schedule::new(config.schedule.dsp_period_us, &loops);
     let noise = CameraNoise::default();
-    assert!(hw.inner().camera_frame(&noise, 0).is_none());
+    assert!(hw.inner().stamped_frame(&noise, 0).is_none());
     let mut frames = Vec::new();
     // The head turns while the camera runs; read a frame every 10 ms.
     for i in 0..=600u64 {
@@ -237,7 +237,7 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
         }
         robotd::hardware::Hardware::step(&mut hw, &tick);
         if i % 20 == 0 {
-            frames.push(hw.inner().camera_frame(&noise, 0).unwrap());
+            frames.push(hw.inner().stamped_frame(&noise, 0).unwrap());
         }
     }
     // 300 ms: camera ticks at 0, 33, ..., 297 ms.

@@ -6,6 +6,7 @@ use super::{
     Fault, FaultEvent, Hardware, HardwareError, JointTarget, JointTargets, LinkStats, SensorFrame,
 };
 use crate::clock::Tick;
+use crate::msg::{AudioChunk, CameraFrame, GripState, HandCommand};
 use crate::robot::RobotSpec;
 
 /// A [`Hardware`] whose commands are checked against the robot's joint limits.
@@ -128,5 +129,25 @@ impl<H: Hardware> Hardware for SafetyLimits<H> {
 
     fn link_stats(&self) -> LinkStats {
         self.inner.link_stats()
+    }
+
+    fn camera_frame(&mut self) -> Option<CameraFrame> {
+        self.inner.camera_frame()
+    }
+
+    fn audio(&mut self) -> Option<AudioChunk> {
+        self.inner.audio()
+    }
+
+    fn command_hand(&mut self, cmd: &HandCommand) -> Result<(), HardwareError> {
+        self.inner.command_hand(cmd)
+    }
+
+    fn grip_state(&self) -> GripState {
+        self.inner.grip_state()
+    }
+
+    fn base_pose(&self) -> Option<nalgebra::Isometry3<f64>> {
+        self.inner.base_pose()
     }
 }

@@ -12,8 +12,10 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::clock::{SimTime, Tick};
+use crate::msg::{AudioChunk, CameraFrame, GripState, HandCommand};
 use crate::robot::RobotSpec;
 
+pub use crate::msg::{Fault, FaultEvent, JointTarget};
 pub use limits::SafetyLimits;
 
 /// One joint's measured state.
@@ -37,73 +39,8 @@ pub struct SensorFrame {
     pub camera_pose: Isometry3<f64>,
 }
 
-/// A target for one joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(tag = "mode", content = "value", rename_all = "kebab-case")]
-pub enum JointTarget {
-    /// Go to this position (rad).
-    Position(f64),
-    /// Move at this velocity (rad/s).
-    Velocity(f64),
-}
-
-impl JointTarget {
-    /// The number in the target.
-    pub fn value(self) -> f64 {
-        match self {
-            JointTarget::Position(v) | JointTarget::Velocity(v) => v,
-        }
-    }
-}
-
 /// Targets for some joints: `None` keeps a joint's previous target.
 pub type JointTargets = [Option<JointTarget>];
-
-/// Something went wrong in the body or its link, or a command was changed for safety.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum Fault {
-    /// A position target outside the joint's limits was clamped to them.
-    TargetClamped {
-        joint: String,
-        requested: f64,
-        applied: f64,
-    },
-    /// A velocity target above the joint's speed limit was clamped.
-    VelocityClamped {
-        joint: String,
-        requested: f64,
-        applied: f64,
-    },
-    /// A command contained NaN or infinity and was rejected whole.
-    NonFiniteTarget { joint: String },
-    /// A command arrived during a safe hold and was refused.
-    CommandRefused { reason: String },
-    /// A CAN node missed its deadline (states not all in by the end of a cycle).
-    DeadlineMissed {
-        node: u8,
-        name: String,
-        in_a_row: u32,
-    },
-    /// A CAN node was declared dead.
-    NodeDead { node: u8, name: String, cycles: u32 },
-    /// A dead CAN node answers again.
-    NodeRecovered { node: u8, name: String },
-    /// The link holds every joint where it was last seen.
-    SafeHold { reason: String },
-    /// More frames were queued than the bus could send in a cycle.
-    BusOverrun { backlog: usize },
-}
-
-/// A fault with the time it happened.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FaultEvent {
-    /// Simulated time.
-    pub t_us: u64,
-    /// What happened.
-    #[serde(flatten)]
-    pub fault: Fault,
-}
 
 /// Errors a backend returns (the command is not applied).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -114,6 +51,9 @@ pub enum HardwareError {
     /// A target is NaN or infinite.
     #[error("joint '{joint}': target {value} is not a finite number")]
     NonFinite { joint: String, value: f64 },
+    /// The body has no such capability (no hand of that name, no gripper).
+    #[error("{0}")]
+    Unsupported(String),
 }
 
 /// Traffic statistics of the brain-to-controller link.
@@ -155,4 +95,34 @@ pub trait Hardware {
 
     /// Link traffic so far.
     fn link_stats(&self) -> LinkStats;
+
+    /// The camera's newest frame on its schedule, once per frame: `None` when no frame came
+    /// since the last call, or the body has no camera. RGB-D on Mybot-KSR's head, colour on the
+    /// TX-40's flange.
+    fn camera_frame(&mut self) -> Option<CameraFrame> {
+        None
+    }
+
+    /// Microphone audio that arrived since the last call, if any.
+    fn audio(&mut self) -> Option<AudioChunk> {
+        None
+    }
+
+    /// Opens or closes a hand or gripper.
+    fn command_hand(&mut self, cmd: &HandCommand) -> Result<(), HardwareError> {
+        Err(HardwareError::Unsupported(format!(
+            "this body has no hand or gripper '{}'",
+            cmd.hand
+        )))
+    }
+
+    /// The measured grip state: which links touch what, what each hand holds.
+    fn grip_state(&self) -> GripState {
+        GripState::default()
+    }
+
+    /// The walking base's pose in the world, for a body that walks.
+    fn base_pose(&self) -> Option<Isometry3<f64>> {
+        None
+    }
 }

@@ -14,7 +14,7 @@ use opencv::dnn::{self, NetTrait, NetTraitConst};
 use opencv::imgproc;
 
 use super::segment::DetectedObject;
-use crate::hardware::sim::camera::RgbdFrame;
+use crate::msg::RgbdFrame;
 
 /// `[perception.cnn]`.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]

@@ -8,7 +8,7 @@ use opencv::imgproc;
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::hardware::sim::camera::Intrinsics;
+use crate::msg::Intrinsics;
 
 /// `[perception.color]`: the binarisation thresholds and the feature points' spread.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

@@ -64,7 +64,7 @@ pub fn scene_samples(spec: &RobotSpec, scene_seed: u64) -> Result<Vec<Sample>, o
     };
     let rs = RenderScene::from_scene(&scene, &|_| None);
     let k = Intrinsics::of(&spec.camera);
-    let frame = rs.render(&cam, &k, &noise, rng.random());
+    let (frame, labels) = rs.render_labelled(&cam, &k, &noise, rng.random());
     let Ok(found) = perceive_table(&frame, &SegmentSettings::default()) else {
         return Ok(Vec::new());
     };
@@ -72,7 +72,7 @@ pub fn scene_samples(spec: &RobotSpec, scene_seed: u64) -> Result<Vec<Sample>, o
     for obj in &found.objects {
         let mut counts = vec![0usize; rs.items.len()];
         for &p in &obj.pixels {
-            if let Some(c) = counts.get_mut(frame.labels[p] as usize) {
+            if let Some(c) = counts.get_mut(labels[p] as usize) {
                 *c += 1;
             }
         }

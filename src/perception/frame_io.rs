@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use opencv::core::{Mat, MatTraitConst, MatTraitConstManual, Point, Rect, Scalar, Vector};
 use opencv::{imgcodecs, imgproc};
 
-use crate::hardware::sim::camera::{Intrinsics, RgbdFrame};
+use crate::msg::{Intrinsics, RgbdFrame};
 
 /// Why a recorded frame cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -102,7 +102,6 @@ pub fn load_frame(rgb: &Path, depth: &Path, fxycxy: [f64; 4]) -> Result<RgbdFram
             height: h,
         },
         rgb: rgb_m.data_bytes()?.to_vec(),
-        labels: vec![u16::MAX; depth_mm.len()],
         depth_mm,
     })
 }

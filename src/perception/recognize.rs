@@ -7,7 +7,7 @@ use std::time::Instant;
 use super::cnn::{Classifier, CnnError, crop_input};
 use super::plane::Plane;
 use super::segment::{DetectedObject, PerceptionError, SegmentSettings, perceive_table};
-use crate::hardware::sim::camera::RgbdFrame;
+use crate::msg::RgbdFrame;
 
 /// An object found and recognised.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -7,7 +7,7 @@
 use nalgebra::{Matrix2, Point3, Vector2, Vector3};
 
 use super::plane::{Plane, PlaneSettings, fit_plane};
-use crate::hardware::sim::camera::RgbdFrame;
+use crate::msg::RgbdFrame;
 
 /// Segmentation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]

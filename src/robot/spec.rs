@@ -191,6 +191,8 @@ struct RobotFile {
     actuators: Vec<ActuatorGroup>,
     #[serde(default)]
     arms: Vec<ArmFile>,
+    /// The pipeline `robotd run` runs this robot's tasks on (`pipelines/<name>.toml`).
+    pipeline: String,
 }
 
 #[derive(Debug, Deserialize)]
@@ -245,6 +247,8 @@ pub struct RobotSpec {
     pub actuator_group: Vec<String>,
     /// The arms, for motion planning.
     pub arms: Vec<ArmSpec>,
+    /// The pipeline its tasks run on (`pipelines/<name>.toml`).
+    pub pipeline: String,
 }
 
 impl RobotSpec {
@@ -462,5 +466,6 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
         actuators: params,
         actuator_group: groups,
         arms,
+        pipeline: file.pipeline,
     })
 }

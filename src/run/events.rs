@@ -28,6 +28,12 @@ impl EventLog {
         self.count += 1;
     }
 
+    /// Appends every event of `other`.
+    pub fn append(&mut self, other: &EventLog) {
+        self.buf.extend_from_slice(&other.buf);
+        self.count += other.count;
+    }
+
     /// The log's bytes.
     pub fn bytes(&self) -> &[u8] {
         &self.buf

@@ -1,15 +1,19 @@
-//! Running a task on a simulated robot: the loop that wires the schedule, the body and (as they
-//! are built) the brain's parts; the scoring of the task's success criteria on the simulator's
-//! truth; the event log and the report.
+//! Running a task on a simulated robot: the robot's pipeline (`pipelines/<name>.toml`) is
+//! loaded and checked, its nodes are built around the body, and an executor of
+//! [`crate::runtime`] runs them (lockstep by default, real time with `--realtime`). After each
+//! tick the task's success criteria are scored on the simulator's truth, which no node sees.
+//! The result is the event log and the report.
 //!
-//! Until the cognitive pipelines exist, the brain's part of a run is the task's scripted joint
-//! trajectory (or holding the home posture), and a task that needs a part this build lacks is
-//! reported as not done, with the parts it lacks named.
+//! Until the cognitive pipelines are wired, the brain's part of a run is the task's scripted
+//! joint trajectory (or holding the home posture), and a task that needs a part this build lacks
+//! is reported as not done, with the parts it lacks named.
 
 mod criteria;
 mod events;
+pub mod nodes;
 
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -17,12 +21,15 @@ use serde::Serialize;
 pub use criteria::CriterionResult;
 pub use events::EventLog;
 
-use crate::clock::{JitterReport, LoopKind, Pacer, Schedule};
+use crate::clock::Schedule;
 use crate::config::Config;
 use crate::hardware::sim::{SimBuilder, SimTruth};
-use crate::hardware::{Hardware, JointTarget, LinkStats, SafetyLimits};
+use crate::hardware::{Hardware, LinkStats, SafetyLimits};
 use crate::paths::DataRoot;
 use crate::robot::{Fidelity, RobotError, load_robot};
+use crate::runtime::realtime::NodeLateness;
+use crate::runtime::signal::Interrupt;
+use crate::runtime::{Graph, GraphError, Lockstep, Stop};
 use crate::task::{ResolvedScript, TaskError, load_task};
 
 /// What to run.
@@ -40,6 +47,26 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     /// Fidelity override (else the config's choice).
     pub fidelity: Option<Fidelity>,
+    /// The pipeline to run (else the robot's).
+    pub pipeline: Option<String>,
+    /// The flag a signal sets to stop the run cleanly.
+    pub interrupt: Interrupt,
+}
+
+impl RunOptions {
+    /// Options for `robot` and `task` with every other choice at its default.
+    pub fn new(robot: &str, task: &str) -> Self {
+        Self {
+            robot: robot.into(),
+            task: task.into(),
+            seed: 0,
+            realtime: false,
+            duration_s: None,
+            fidelity: None,
+            pipeline: None,
+            interrupt: Interrupt::never(),
+        }
+    }
 }
 
 /// Why a run could not start.
@@ -64,6 +91,12 @@ pub enum RunError {
     /// A duration that is not a positive number of seconds.
     #[error("--duration {0}: must be a positive number of seconds, at most 3600")]
     Duration(f64),
+    /// The pipeline file is not a runnable graph.
+    #[error(transparent)]
+    Graph(#[from] GraphError),
+    /// A node could not be built, or the executor could not start.
+    #[error("{0}")]
+    Setup(String),
 }
 
 /// How closely the joints followed the script.
@@ -106,9 +139,13 @@ pub struct RunReport {
     pub link: LinkStats,
     /// Tracking of the scripted (or held) joint positions.
     pub tracking: TrackingSummary,
-    /// Loop jitter with `--realtime`.
+    /// The pipeline run.
+    pub pipeline: String,
+    /// Why the run ended (finished, a signal, a node's failure or request).
+    pub stopped: Stop,
+    /// Each node's lateness with `--realtime`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub realtime: Option<Vec<JitterReport>>,
+    pub realtime: Option<Vec<NodeLateness>>,
     /// Scheduler and memory setup with `--realtime`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime_setup: Option<crate::clock::RealtimeSetup>,
@@ -132,6 +169,7 @@ struct StartEvent<'a> {
     seed: u64,
     fidelity: &'a str,
     dofs: usize,
+    pipeline: &'a str,
 }
 
 #[derive(Serialize)]
@@ -142,7 +180,27 @@ struct StateEvent<'a> {
     objects: std::collections::BTreeMap<&'a str, [f64; 3]>,
 }
 
-/// Runs `opts` with `config`, finding robots and tasks under `data`.
+/// Loads the pipeline `name` and checks it against the node kinds of [`nodes`].
+pub fn load_pipeline(data: &DataRoot, name: &str) -> Result<Graph, GraphError> {
+    let path = data.pipelines().join(format!("{name}.toml"));
+    if !path.is_file() {
+        let have = crate::paths::toml_stems(&data.pipelines());
+        return Err(GraphError::Io {
+            path,
+            message: format!(
+                "no such pipeline '{name}'; the pipelines are {}",
+                if have.is_empty() {
+                    "none".to_string()
+                } else {
+                    have.join(", ")
+                }
+            ),
+        });
+    }
+    Graph::load(&path, &nodes::spec_of, &nodes::kind_names())
+}
+
+/// Runs `opts` with `config`, finding robots, tasks and pipelines under `data`.
 pub fn run_task(
     data: &DataRoot,
     config: &Config,
@@ -171,6 +229,11 @@ pub fn run_task(
         None => ResolvedScript::hold(&spec.home),
     };
     let missing: Vec<&'static str> = task.missing_parts().iter().map(|p| p.name()).collect();
+    let pipeline = opts
+        .pipeline
+        .clone()
+        .unwrap_or_else(|| spec.pipeline.clone());
+    let mut graph = load_pipeline(data, &pipeline)?;
 
     let mut builder = SimBuilder::new(spec.clone(), config)
         .scene(&task.scene)
@@ -182,24 +245,33 @@ pub fn run_task(
     let fidelity = sim.fidelity();
     let loops = sim.schedule_loops(config);
     let link_loop = sim.link_loop();
-    let mut hw = SafetyLimits::new(sim);
-    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    graph.check_rates(&loops, link_loop)?;
+    let hw = Arc::new(Mutex::new(SafetyLimits::new(sim)));
+    let schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let tick_us = schedule.tick_us();
     let ticks = ((duration_s * 1e6) / tick_us as f64).round() as u64;
-    let realtime_setup = opts.realtime.then(|| {
-        let s = crate::clock::elevate_for_realtime(config.realtime.fifo_priority);
-        for n in &s.notes {
-            tracing::warn!("realtime: {n}");
-        }
-        s
-    });
-    let mut pacer = opts
-        .realtime
-        .then(|| Pacer::new(Duration::from_micros(config.realtime.spin_us), &loops));
-
     let n = spec.dof_count();
-    let mut log = EventLog::default();
-    log.push(
+    let parts = nodes::RunParts {
+        body: hw.clone(),
+        link: link_loop,
+        script: script.clone(),
+        dofs: n,
+    };
+    let built = graph
+        .nodes
+        .iter()
+        .map(|d| nodes::build(d, &parts))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(RunError::Setup)?;
+    let faults_topic = graph
+        .nodes
+        .iter()
+        .find(|d| d.spec.kind == "body")
+        .and_then(|d| d.outputs.get(5).copied().flatten())
+        .map(|t| graph.topics[t].name.clone());
+
+    let mut start_log = EventLog::default();
+    start_log.push(
         0,
         "run-start",
         StartEvent {
@@ -208,45 +280,17 @@ pub fn run_task(
             seed: opts.seed,
             fidelity: fidelity.name(),
             dofs: n,
+            pipeline: &graph.name,
         },
     );
     let mut scorer = criteria::Scorer::new(&task.success, &spec, &script);
-    let mut reference = vec![0.0; n];
-    let mut targets = vec![None; n];
     let sample_every = config.run.state_sample_ms * 1000;
     let progress_every = (config.run.progress_every_s * 1e6) as u64;
-    let mut faults = 0usize;
     let wall = Instant::now();
-
-    for _ in 0..=ticks {
-        let tick = schedule.next_tick();
-        if let Some(p) = pacer.as_mut() {
-            p.wait(&tick);
-        }
-        let t = tick.now.secs();
-        if tick.fires(link_loop) {
-            script.at(t, &mut reference);
-            for (tg, &r) in targets.iter_mut().zip(&reference) {
-                *tg = Some(JointTarget::Position(r));
-            }
-            if let Err(e) = hw.command(&targets) {
-                log.push(
-                    tick.now.us(),
-                    "command-rejected",
-                    serde_json::json!({ "why": e.to_string() }),
-                );
-            }
-        }
-        hw.step(&tick);
-        if tick.fires(link_loop) || tick.fires(LoopKind::Camera) {
-            for f in hw.drain_faults() {
-                faults += 1;
-                tracing::warn!(t_s = f.t_us as f64 * 1e-6, fault = ?f.fault, "fault");
-                log.push(f.t_us, "fault", &f.fault);
-            }
-        }
-        scorer.observe(&tick, &hw);
-        if tick.now.us() % sample_every == 0 {
+    let mut observe = |tick: &crate::clock::Tick, log: &mut EventLog| {
+        let Ok(hw) = hw.lock() else { return };
+        scorer.observe(tick, &*hw);
+        if sample_every > 0 && tick.now.us() % sample_every == 0 {
             let objects = task
                 .scene
                 .objects
@@ -267,6 +311,7 @@ pub fn run_task(
         }
         if progress_every > 0 && tick.now.us() > 0 && tick.now.us() % progress_every == 0 {
             let w = wall.elapsed().as_secs_f64();
+            let t = tick.now.secs();
             tracing::info!(
                 "t = {:.1} s of {:.1} s ({:.1}x real time)",
                 t,
@@ -274,17 +319,59 @@ pub fn run_task(
                 if w > 0.0 { t / w } else { f64::INFINITY }
             );
         }
-    }
-    for f in hw.drain_faults() {
-        faults += 1;
-        log.push(f.t_us, "fault", &f.fault);
-    }
-    let sim_time_s = ticks as f64 * tick_us as f64 * 1e-6;
+    };
+    let interrupted = || opts.interrupt.signal();
+    let (stopped, events, faults, ticks_run, realtime, realtime_setup) = if opts.realtime {
+        let setup = crate::clock::elevate_for_realtime(config.realtime.fifo_priority);
+        for n in &setup.notes {
+            tracing::warn!("realtime: {n}");
+        }
+        let out = crate::runtime::realtime::run(
+            graph.clone(),
+            schedule,
+            built,
+            ticks + 1,
+            Duration::from_micros(config.realtime.spin_us),
+            &interrupted,
+            &mut observe,
+        )
+        .map_err(|e| RunError::Setup(format!("the real-time executor cannot start: {e}")))?;
+        let faults = faults_topic
+            .as_ref()
+            .and_then(|f| out.counts.iter().find(|(t, _)| t == f))
+            .map_or(0, |c| c.1);
+        let mut log = start_log;
+        log.append(&out.log);
+        (
+            out.stop,
+            log,
+            faults,
+            out.ticks,
+            Some(out.lateness),
+            Some(setup),
+        )
+    } else {
+        let mut exec = Lockstep::new(graph.clone(), schedule, built);
+        *exec.log_mut() = start_log;
+        let stopped = exec.run(ticks + 1, &interrupted, &mut observe);
+        let faults = faults_topic.as_ref().map_or(0, |f| exec.count(f));
+        let ran = exec.last_tick().map_or(0, |t| t.index + 1);
+        (stopped, exec.log().clone(), faults, ran, None, None)
+    };
+    let faults = faults as usize;
+    let mut log = events;
+    let sim_time_s = ticks_run.saturating_sub(1) as f64 * tick_us as f64 * 1e-6;
     let wall_time_s = wall.elapsed().as_secs_f64();
-    let (results, tracking) = scorer.finish(&hw, faults);
+    let hw = hw
+        .lock()
+        .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
+    let (results, tracking) = scorer.finish(&*hw, faults);
     let all_passed = results.iter().all(|r| r.passed);
-    let success = all_passed && missing.is_empty();
-    let summary = if !missing.is_empty() {
+    let finished = stopped == Stop::Finished;
+    let success = all_passed && missing.is_empty() && finished;
+    let summary = if !finished {
+        format!("stopped at t = {sim_time_s:.2} s: {}", stopped.describe())
+    } else if !missing.is_empty() {
         format!(
             "not done: task '{}' needs {}, which this build of robotd does not have yet; the robot {} for {:.1} s",
             task.name,
@@ -311,9 +398,9 @@ pub fn run_task(
         format!("failed: criteria not met: {}", failed.join(", "))
     };
     log.push(
-        ticks * tick_us,
+        ticks_run.saturating_sub(1) * tick_us,
         "run-end",
-        serde_json::json!({ "success": success, "faults": faults }),
+        serde_json::json!({ "success": success, "faults": faults, "stopped": &stopped }),
     );
     let report = RunReport {
         success,
@@ -333,7 +420,9 @@ pub fn run_task(
         faults,
         link: hw.link_stats(),
         tracking,
-        realtime: pacer.map(|p| p.report()),
+        pipeline: graph.name.clone(),
+        stopped,
+        realtime,
         realtime_setup,
         summary,
     };

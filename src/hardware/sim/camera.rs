@@ -9,56 +9,13 @@
 //! `edge_jump_m` to a neighbour: the projector's shadow). Colour: each shape's colour, shaded
 //! Lambertian under one directional light plus ambient, with a seeded gain and per-pixel noise.
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use parry3d::math::Vector;
 use rand::{RngExt, SeedableRng};
 
 use crate::task::{Scene, ShapeSpec};
 
-/// Pinhole intrinsics (px).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Intrinsics {
-    /// Focal length along x.
-    pub fx: f64,
-    /// Focal length along y.
-    pub fy: f64,
-    /// Principal point x.
-    pub cx: f64,
-    /// Principal point y.
-    pub cy: f64,
-    /// Width (px).
-    pub width: u32,
-    /// Height (px).
-    pub height: u32,
-}
-
-impl Intrinsics {
-    /// A robot camera's intrinsics.
-    pub fn of(c: &crate::robot::CameraSpec) -> Self {
-        Self {
-            fx: c.fx,
-            fy: c.fy,
-            cx: c.cx,
-            cy: c.cy,
-            width: c.width,
-            height: c.height,
-        }
-    }
-}
-
-/// One RGB-D frame: colour (RGB, row-major), depth in millimetres (0: no return), and the
-/// ground-truth label of every pixel (index into the scene's items, `u16::MAX` for none).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RgbdFrame {
-    /// Intrinsics.
-    pub intrinsics: Intrinsics,
-    /// RGB bytes, 3 per pixel.
-    pub rgb: Vec<u8>,
-    /// Depth (mm), 0 where there is no return.
-    pub depth_mm: Vec<u16>,
-    /// Which scene item each pixel sees (truth, for tests and datasets).
-    pub labels: Vec<u16>,
-}
+pub use crate::msg::{Intrinsics, RgbdFrame};
 
 /// Noise and lighting settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -286,6 +243,19 @@ impl RenderScene {
         noise: &CameraNoise,
         seed: u64,
     ) -> RgbdFrame {
+        self.render_labelled(camera, k, noise, seed).0
+    }
+
+    /// [`RenderScene::render`], with the ground-truth label of every pixel: the index into
+    /// [`RenderScene::items`] of the item it sees, `u16::MAX` for none (for tests and datasets;
+    /// never on a topic).
+    pub fn render_labelled(
+        &self,
+        camera: &Isometry3<f64>,
+        k: &Intrinsics,
+        noise: &CameraNoise,
+        seed: u64,
+    ) -> (RgbdFrame, Vec<u16>) {
         let (w, h) = (k.width as usize, k.height as usize);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let gain = 1.0 + noise.light_variation * rng.random_range(-1.0..=1.0);
@@ -382,12 +352,14 @@ impl RenderScene {
                 depth_mm[px] = (zn * 1000.0).round().clamp(1.0, 65535.0) as u16;
             }
         }
-        RgbdFrame {
-            intrinsics: *k,
-            rgb,
-            depth_mm,
+        (
+            RgbdFrame {
+                intrinsics: *k,
+                rgb,
+                depth_mm,
+            },
             labels,
-        }
+        )
     }
 }
 
@@ -438,21 +410,4 @@ pub fn gaussian(rng: &mut impl rand::Rng) -> f64 {
     let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
-impl RgbdFrame {
-    /// The 3D point (optical frame, m) of pixel (u, v), if it has a return.
-    pub fn point(&self, u: usize, v: usize) -> Option<Point3<f64>> {
-        let k = &self.intrinsics;
-        let d = self.depth_mm[v * k.width as usize + u];
-        if d == 0 {
-            return None;
-        }
-        let z = f64::from(d) / 1000.0;
-        Some(Point3::new(
-            (u as f64 - k.cx) / k.fx * z,
-            (v as f64 - k.cy) / k.fy * z,
-            z,
-        ))
-    }
 }

@@ -29,6 +29,7 @@ use crate::hardware::{
     FaultEvent, Hardware, HardwareError, JointState, JointTargets, LinkStats, SensorFrame,
 };
 use crate::model::LinkId;
+use crate::msg::{CameraFrame, CameraImage, ColorFrame, Contact, GripState};
 use crate::robot::{Fidelity, RobotSpec};
 use crate::task::Scene;
 
@@ -69,6 +70,11 @@ pub struct SimHardware {
     dt: f64,
     /// The world as the camera saw it at its last tick.
     shot: Option<CameraShot>,
+    /// The camera's noise, and the seed its frames are drawn from.
+    camera_noise: camera::CameraNoise,
+    seed: u64,
+    /// The sequence number of the last frame [`Hardware::camera_frame`] delivered.
+    delivered: Option<u64>,
 }
 
 /// The world at one camera tick: what that frame shows, kept so that the frame can be rendered
@@ -102,6 +108,7 @@ pub struct SimBuilder<'a> {
     seed: u64,
     fidelity: Option<Fidelity>,
     start: Option<Vec<f64>>,
+    camera_noise: camera::CameraNoise,
 }
 
 impl<'a> SimBuilder<'a> {
@@ -114,7 +121,14 @@ impl<'a> SimBuilder<'a> {
             seed: 0,
             fidelity: None,
             start: None,
+            camera_noise: camera::CameraNoise::default(),
         }
+    }
+
+    /// The camera's noise (default: [`camera::CameraNoise::default`]).
+    pub fn camera_noise(mut self, noise: camera::CameraNoise) -> Self {
+        self.camera_noise = noise;
+        self
     }
 
     /// The world around the robot.
@@ -222,6 +236,9 @@ impl<'a> SimBuilder<'a> {
             tau: vec![0.0; n],
             dt,
             shot: None,
+            camera_noise: self.camera_noise,
+            seed: self.seed,
+            delivered: None,
         }
     }
 }
@@ -250,7 +267,7 @@ impl SimHardware {
     /// The latest frame of the camera's schedule (`[schedule] camera_period_us`, 33 ms): the
     /// world as it was at the last camera tick, rendered now with `noise` (seeded by the frame's
     /// sequence number and `seed`); `None` before the first camera tick.
-    pub fn camera_frame(&self, noise: &camera::CameraNoise, seed: u64) -> Option<StampedFrame> {
+    pub fn stamped_frame(&self, noise: &camera::CameraNoise, seed: u64) -> Option<StampedFrame> {
         let shot = self.shot.as_ref()?;
         let k = camera::Intrinsics::of(&self.spec.camera);
         let scene = camera::RenderScene::from_scene(&self.scene, &|name| {
@@ -442,6 +459,53 @@ impl Hardware for SimHardware {
 
     fn link_stats(&self) -> LinkStats {
         self.link.stats()
+    }
+
+    fn camera_frame(&mut self) -> Option<CameraFrame> {
+        let seq = self.shot.as_ref()?.seq;
+        if self.delivered == Some(seq) {
+            return None;
+        }
+        self.delivered = Some(seq);
+        let f = self.stamped_frame(&self.camera_noise, self.seed)?;
+        let image = if self.spec.camera.depth {
+            CameraImage::Rgbd(f.frame)
+        } else {
+            CameraImage::Color(ColorFrame {
+                intrinsics: f.frame.intrinsics,
+                rgb: f.frame.rgb,
+            })
+        };
+        Some(CameraFrame {
+            seq: f.seq,
+            stamp_us: (f.stamp_s * 1e6).round() as u64,
+            image,
+        })
+    }
+
+    fn grip_state(&self) -> GripState {
+        let name = |l: LinkId| self.spec.model.links[l].name.clone();
+        GripState {
+            stamp_us: self.sensors.stamp.us(),
+            contacts: self
+                .world
+                .link_contacts()
+                .into_iter()
+                .map(|(l, object)| Contact {
+                    link: name(l),
+                    object,
+                })
+                .collect(),
+            holding: self
+                .held
+                .iter()
+                .map(|(o, l, _)| (name(*l), o.clone()))
+                .collect(),
+        }
+    }
+
+    fn base_pose(&self) -> Option<Isometry3<f64>> {
+        Some(self.spec.base_pose)
     }
 }
 

@@ -228,7 +228,8 @@ impl SimWorld {
                     let c = shape_collider(s, &in_group)
                         .density(0.0)
                         .friction(1.0)
-                        .collision_groups(robot_groups);
+                        .collision_groups(robot_groups)
+                        .user_data(l as u128 + 1);
                     physics
                         .colliders
                         .insert_with_parent(c, g.body, &mut physics.bodies);
@@ -318,6 +319,35 @@ impl SimWorld {
                 b.set_next_kinematic_position(to_pose(pose));
             }
         }
+    }
+
+    /// The robot's links touching scene objects now (rapier's active contacts of the last
+    /// step), as (link, object) pairs, sorted. A held object is posed, not simulated against
+    /// the hand, so its contacts with the hand do not show here.
+    pub fn link_contacts(&self) -> Vec<(LinkId, String)> {
+        let c = &self.physics.colliders;
+        let mut out: Vec<(LinkId, String)> = Vec::new();
+        for pair in self.physics.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact() {
+                continue;
+            }
+            let (Some(a), Some(b)) = (c.get(pair.collider1), c.get(pair.collider2)) else {
+                continue;
+            };
+            let (link, other) = match (a.user_data, b.user_data) {
+                (0, 0) => continue,
+                (l, 0) => (l, b),
+                (0, l) => (l, a),
+                _ => continue,
+            };
+            let Some(body) = other.parent() else { continue };
+            if let Some((name, _)) = self.objects.iter().find(|(_, h)| *h == body) {
+                out.push(((link - 1) as LinkId, name.clone()));
+            }
+        }
+        out.sort();
+        out.dedup();
+        out
     }
 
     /// The scene objects' names.

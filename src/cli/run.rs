@@ -1,0 +1,166 @@
+//! `robotd run`: run a task on a simulated robot, on the robot's pipeline, and report whether it
+//! was done.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use robotd::paths::DataRoot;
+use robotd::robot::Fidelity;
+use robotd::run::{RunOptions, RunReport, run_task};
+use robotd::runtime::Stop;
+use robotd::runtime::signal::{self, Interrupt};
+
+use super::{ConfigArgs, EXIT_BAD_INPUT, EXIT_TASK_FAILED, Failure, bad_input};
+
+/// The simulation's fidelity on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum FidelityArg {
+    /// Actuator model per joint posing kinematic links.
+    Actuator,
+    /// Full multibody dynamics in rapier.
+    FullDynamics,
+}
+
+/// Arguments of `robotd run`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "The run is lockstep (as fast as the CPU allows) and deterministic: the \
+    same seed, config and files give the same event log byte for byte. --realtime paces the \
+    schedule to the wall clock (nodes as tokio tasks) and reports each node's lateness.\n\n\
+    The nodes and topics come from the robot's pipeline (pipelines/<name>.toml; see `robotd \
+    graph`). Ctrl-C, SIGTERM or SIGHUP stop the run cleanly: the nodes stop, the report and \
+    event log are written, and robotd exits 130 (SIGINT), 143 (SIGTERM) or 129 (SIGHUP).\n\n\
+    Exit status: 0 the task was done, 1 it ran but was not done, 2 bad input."
+)]
+pub struct RunArgs {
+    /// Robot name (see `robotd robots`).
+    #[arg(long)]
+    pub robot: String,
+    /// Task name (see `robotd tasks`).
+    #[arg(long)]
+    pub task: String,
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
+    /// Seed of every random draw (object placement, frame losses).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Pace to the wall clock and report each node's lateness (p50, p99, max) and missed
+    /// periods.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Simulated seconds to run (default: the task's duration).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Simulation fidelity (default: sim.fidelity in the config).
+    #[arg(long, value_enum)]
+    pub fidelity: Option<FidelityArg>,
+    /// The pipeline to run (default: the robot's; see `robotd graph`).
+    #[arg(long, value_name = "NAME")]
+    pub pipeline: Option<String>,
+    /// Write events.jsonl and report.json into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+    /// Print the report as one JSON object on the last line of stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `robotd run`.
+pub fn run(data: &DataRoot, _state: &Path, a: &RunArgs) -> Result<u8, Failure> {
+    let config = a.cfg.load()?;
+    let interrupt = Interrupt::install()
+        .map_err(|e| bad_input(format!("run: cannot install the signal handlers: {e}")))?;
+    let opts = RunOptions {
+        seed: a.seed,
+        realtime: a.realtime,
+        duration_s: a.duration,
+        fidelity: a.fidelity.map(|f| match f {
+            FidelityArg::Actuator => Fidelity::Actuator,
+            FidelityArg::FullDynamics => Fidelity::FullDynamics,
+        }),
+        pipeline: a.pipeline.clone(),
+        interrupt,
+        ..RunOptions::new(&a.robot, &a.task)
+    };
+    tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
+    let out = run_task(data, &config, &opts).map_err(|e| bad_input(format!("run: {e}")))?;
+    if let Some(dir) = &a.report {
+        let write = |name: &str, bytes: &[u8]| {
+            robotd::persist::write_atomic(&dir.join(name), bytes).map_err(|e| Failure {
+                code: EXIT_BAD_INPUT,
+                message: format!("--report {}: cannot write {name}: {e}", dir.display()),
+            })
+        };
+        write("events.jsonl", out.events.bytes())?;
+        let json = serde_json::to_vec_pretty(&out.report).map_err(bad_input)?;
+        write("report.json", &json)?;
+    }
+    print_report(&out.report);
+    if a.json {
+        println!("{}", serde_json::to_string(&out.report).map_err(bad_input)?);
+    }
+    Ok(match out.report.stopped {
+        Stop::Signal { signal: sig } => signal::exit_code(sig),
+        _ if out.report.success => 0,
+        _ => EXIT_TASK_FAILED,
+    })
+}
+
+fn print_report(r: &RunReport) {
+    println!(
+        "robotd run: {} / {} (seed {}, {} fidelity, pipeline {})",
+        r.robot, r.task, r.seed, r.fidelity, r.pipeline
+    );
+    println!(
+        "  simulated {:.2} s in {:.2} s ({:.1}x real time)",
+        r.sim_time_s, r.wall_time_s, r.real_time_factor
+    );
+    println!(
+        "  tracking: largest error {:.4} rad ({}), rms {:.5} rad",
+        r.tracking.max_error_rad, r.tracking.worst_joint, r.tracking.rms_error_rad
+    );
+    let l = &r.link;
+    if l.kind == "can" {
+        println!(
+            "  CAN: {} cycles, bus load mean {:.1} % / max {:.1} %, {} frames, {} lost",
+            l.cycles,
+            100.0 * l.bus_load_mean,
+            100.0 * l.bus_load_max,
+            l.frames,
+            l.dropped
+        );
+    } else {
+        println!("  controller link: {} cycles", l.cycles);
+    }
+    if let Some(s) = &r.realtime_setup {
+        println!(
+            "  realtime: SCHED_FIFO priority {}, memory {}",
+            s.fifo_priority,
+            if s.memory_locked {
+                "locked"
+            } else {
+                "not locked"
+            }
+        );
+    }
+    if let Some(j) = &r.realtime {
+        println!("  node lateness (us):");
+        for x in j {
+            println!(
+                "    {:<12} {:<10} p50 {:>6.0}  p99 {:>6.0}  max {:>6.0}  missed {} of {}",
+                x.node, x.rate, x.p50_us, x.p99_us, x.max_us, x.missed, x.activations
+            );
+        }
+    }
+    println!("  faults: {}", r.faults);
+    println!("  criteria:");
+    for c in &r.criteria {
+        println!(
+            "    {} {:<24} {}",
+            if c.passed { "PASS" } else { "FAIL" },
+            c.kind,
+            c.detail
+        );
+    }
+    println!("  {}", r.summary);
+}

@@ -1,0 +1,472 @@
+//! The vocabulary between the parts: every message a node publishes on a topic of the runtime
+//! ([`crate::runtime`]). Each is plain data, serde-serialisable for the event log (and for the
+//! network), and knows its [`MsgType`], which the pipeline files name and the graph checks.
+//!
+//! The messages follow the papers' figures: the body's joint states and commands, camera frames
+//! and audio, hand and gripper commands and grip state, faults (iOA Fig. 1 and CRR Fig. 2.2's
+//! PRS); the perceived table scene (iOA's perception), a heard cue (CRR's AUS), image features
+//! (CRR's VIS), a recalled task with its procedures (iOA's memory), the chosen behaviour and the
+//! gaze target (iOA's reasoning), and a planned trajectory.
+
+mod image;
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+
+pub use image::{CameraFrame, CameraImage, ColorFrame, Intrinsics, RgbdFrame};
+
+/// A rigid pose as plain numbers: translation (m) and a unit quaternion (i, j, k, w).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Translation (m).
+    pub translation: [f64; 3],
+    /// Rotation as a unit quaternion, (i, j, k, w).
+    pub rotation: [f64; 4],
+}
+
+impl From<&Isometry3<f64>> for Pose {
+    fn from(p: &Isometry3<f64>) -> Self {
+        let q = p.rotation.quaternion();
+        Self {
+            translation: [p.translation.x, p.translation.y, p.translation.z],
+            rotation: [q.i, q.j, q.k, q.w],
+        }
+    }
+}
+
+impl From<&Pose> for Isometry3<f64> {
+    fn from(p: &Pose) -> Self {
+        let [i, j, k, w] = p.rotation;
+        Isometry3::from_parts(
+            Translation3::from(p.translation),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k)),
+        )
+    }
+}
+
+/// A target for one joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", content = "value", rename_all = "kebab-case")]
+pub enum JointTarget {
+    /// Go to this position (rad).
+    Position(f64),
+    /// Move at this velocity (rad/s).
+    Velocity(f64),
+}
+
+impl JointTarget {
+    /// The number in the target.
+    pub fn value(self) -> f64 {
+        match self {
+            JointTarget::Position(v) | JointTarget::Velocity(v) => v,
+        }
+    }
+}
+
+/// Something went wrong in the body or its link, or a command was changed for safety.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Fault {
+    /// A position target outside the joint's limits was clamped to them.
+    TargetClamped {
+        joint: String,
+        requested: f64,
+        applied: f64,
+    },
+    /// A velocity target above the joint's speed limit was clamped.
+    VelocityClamped {
+        joint: String,
+        requested: f64,
+        applied: f64,
+    },
+    /// A command contained NaN or infinity and was rejected whole.
+    NonFiniteTarget { joint: String },
+    /// A command arrived during a safe hold and was refused.
+    CommandRefused { reason: String },
+    /// A CAN node missed its deadline (states not all in by the end of a cycle).
+    DeadlineMissed {
+        node: u8,
+        name: String,
+        in_a_row: u32,
+    },
+    /// A CAN node was declared dead.
+    NodeDead { node: u8, name: String, cycles: u32 },
+    /// A dead CAN node answers again.
+    NodeRecovered { node: u8, name: String },
+    /// The link holds every joint where it was last seen.
+    SafeHold { reason: String },
+    /// More frames were queued than the bus could send in a cycle.
+    BusOverrun { backlog: usize },
+}
+
+/// A fault with the time it happened.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultEvent {
+    /// Simulated time.
+    pub t_us: u64,
+    /// What happened.
+    #[serde(flatten)]
+    pub fault: Fault,
+}
+
+/// The measured joint states (CRR's PRS), as the link delivers them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointStates {
+    /// When the controllers last reported (us).
+    pub stamp_us: u64,
+    /// Position per DOF (rad).
+    pub position: Vec<f64>,
+    /// Velocity per DOF (rad/s).
+    pub velocity: Vec<f64>,
+}
+
+/// Targets for the joints: one entry per DOF, `None` keeps a joint's previous target.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointCommand {
+    /// Per DOF.
+    pub targets: Vec<Option<JointTarget>>,
+}
+
+/// A chunk of microphone audio.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AudioChunk {
+    /// Simulated time of the chunk's first sample (us).
+    pub stamp_us: u64,
+    /// Sample rate (Hz).
+    pub sample_rate_hz: u32,
+    /// Mono samples.
+    pub samples: Vec<i16>,
+}
+
+/// A spoken cue recognised in the audio (CRR's AUS).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeardCue {
+    /// When the utterance ended (us).
+    pub stamp_us: u64,
+    /// The cue's word.
+    pub cue: String,
+    /// The recogniser's score (pocketsphinx's log score).
+    pub score: i32,
+}
+
+/// An object perceived on the table (iOA's perception: cluster, box, CNN class and colour).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeenObject {
+    /// The CNN's class, or "unknown".
+    pub class: String,
+    /// The class's softmax probability.
+    pub score: f64,
+    /// Mean colour of its pixels (RGB, 0 to 1).
+    pub color: [f64; 3],
+    /// Centroid in the world frame (m).
+    pub position: [f64; 3],
+    /// Oriented box in the world frame: centre (m).
+    pub box_center: [f64; 3],
+    /// Box axes (unit rows), the table's normal first.
+    pub box_axes: [[f64; 3]; 3],
+    /// Half extents along the axes (m).
+    pub box_half_extents: [f64; 3],
+    /// Image region: u_min, v_min, u_max, v_max (px).
+    pub region: [u32; 4],
+}
+
+/// The perceived table scene: the plane and the objects on it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TableScene {
+    /// Exposure time of the frame it was seen in (us).
+    pub stamp_us: u64,
+    /// The camera frame's sequence number.
+    pub frame_seq: u64,
+    /// The table plane in the world frame, n . x = d (unit n), if one was found.
+    pub plane: Option<([f64; 3], f64)>,
+    /// The objects, largest first.
+    pub objects: Vec<SeenObject>,
+}
+
+/// One procedure of a recalled task, with its objects (iOA Fig. 7: OM moves, OA is aimed at).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcedureStep {
+    /// The procedure (grasp, move, pour, ...).
+    pub procedure: String,
+    /// The moving object OM.
+    pub moving_object: Option<String>,
+    /// The aimed object OA.
+    pub aimed_object: Option<String>,
+}
+
+/// A task recalled by procedural memory (F3), with its procedures (F2) in order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecalledTask {
+    /// The task's name.
+    pub task: String,
+    /// Its choice value in F3.
+    pub activation: f64,
+    /// The procedures in order.
+    pub procedures: Vec<ProcedureStep>,
+}
+
+/// The primitive behaviour DoC-MoT chose this cycle, with every candidate's evaluation E(b).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChosenBehaviour {
+    /// The procedure being served.
+    pub procedure: String,
+    /// The winner.
+    pub behaviour: String,
+    /// The situation s1..s4 (iOA Table 1) it was chosen in.
+    pub situation: [f64; 4],
+    /// E(b) of every candidate, in the candidates' order.
+    pub evaluations: Vec<(String, f64)>,
+}
+
+/// Where the gaze state machine wants the head to look.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GazeTarget {
+    /// The point to look at, world frame (m).
+    pub point: [f64; 3],
+    /// The state machine's state (Fig. 5).
+    pub state: String,
+}
+
+/// Image features (CRR's VIS): the blob's feature points, area and centroid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageFeatures {
+    /// Exposure time of the frame (us).
+    pub stamp_us: u64,
+    /// Whether the object was seen at all.
+    pub visible: bool,
+    /// Feature points (px).
+    pub points: Vec<[f64; 2]>,
+    /// Centroid (px).
+    pub centroid: [f64; 2],
+    /// Zeroth moment m00 (px^2).
+    pub area: f64,
+}
+
+/// A timed joint-space trajectory for some DOFs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// The DOFs, in the order of each point's entries.
+    pub dofs: Vec<usize>,
+    /// Time of each point from the trajectory's start (s).
+    pub times: Vec<f64>,
+    /// Joint positions at each time (rad).
+    pub points: Vec<Vec<f64>>,
+}
+
+/// Open or close a hand or gripper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HandAction {
+    /// Open the fingers or jaws.
+    Open,
+    /// Close until contact.
+    Close,
+}
+
+/// A command to one hand (Mybot-KSR's `left` or `right`) or gripper (the TX-40's `gripper`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HandCommand {
+    /// Which hand.
+    pub hand: String,
+    /// What to do.
+    pub action: HandAction,
+}
+
+/// A link of the robot touching a scene object.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Contact {
+    /// The robot's link.
+    pub link: String,
+    /// The object.
+    pub object: String,
+}
+
+/// The measured grip state: which links touch what, and what each hand holds.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct GripState {
+    /// When it was measured (us).
+    pub stamp_us: u64,
+    /// Robot links in contact with objects, sorted.
+    pub contacts: Vec<Contact>,
+    /// (hand, object) for every hand that holds an object.
+    pub holding: Vec<(String, String)>,
+}
+
+/// The walking base's pose (Mybot-KSR's pelvis) in the world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BasePose {
+    /// When it was measured (us).
+    pub stamp_us: u64,
+    /// The pose.
+    pub pose: Pose,
+}
+
+/// Declares the message enum: each type, its variant and its name in pipeline files.
+macro_rules! messages {
+    ($($ty:ident),* $(,)?) => {
+        /// Any message on a topic.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(tag = "type", content = "msg")]
+        pub enum Msg {
+            $(
+                #[doc = concat!("A [`", stringify!($ty), "`].")]
+                $ty($ty),
+            )*
+        }
+
+        /// The type of a message, as pipeline files name it.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+        pub enum MsgType {
+            $(
+                #[doc = concat!("[`", stringify!($ty), "`].")]
+                $ty,
+            )*
+        }
+
+        impl MsgType {
+            /// Every type.
+            pub const ALL: &'static [MsgType] = &[$(MsgType::$ty),*];
+
+            /// The name pipeline files use.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(MsgType::$ty => stringify!($ty),)*
+                }
+            }
+        }
+
+        impl Msg {
+            /// The message's type.
+            pub fn ty(&self) -> MsgType {
+                match self {
+                    $(Msg::$ty(_) => MsgType::$ty,)*
+                }
+            }
+        }
+
+        $(
+            impl Message for $ty {
+                const TYPE: MsgType = MsgType::$ty;
+                fn of(msg: &Msg) -> Option<&Self> {
+                    match msg {
+                        Msg::$ty(m) => Some(m),
+                        #[allow(unreachable_patterns)]
+                        _ => None,
+                    }
+                }
+            }
+
+            impl From<$ty> for Msg {
+                fn from(m: $ty) -> Msg {
+                    Msg::$ty(m)
+                }
+            }
+        )*
+    };
+}
+
+messages!(
+    JointStates,
+    JointCommand,
+    CameraFrame,
+    AudioChunk,
+    HeardCue,
+    TableScene,
+    RecalledTask,
+    ChosenBehaviour,
+    GazeTarget,
+    ImageFeatures,
+    Trajectory,
+    HandCommand,
+    GripState,
+    BasePose,
+    FaultEvent,
+);
+
+/// A message type: the [`Msg`] variant it is carried in.
+pub trait Message: Into<Msg> + Sized {
+    /// Its type.
+    const TYPE: MsgType;
+    /// The message inside `msg`, if `msg` is of this type.
+    fn of(msg: &Msg) -> Option<&Self>;
+}
+
+impl std::str::FromStr for MsgType {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        MsgType::ALL
+            .iter()
+            .copied()
+            .find(|t| t.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = MsgType::ALL.iter().map(|t| t.name()).collect();
+                format!(
+                    "unknown message type '{s}'; the types are {}",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
+impl std::fmt::Display for MsgType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_message_round_trips_through_json() {
+        let msgs: Vec<Msg> = vec![
+            JointStates {
+                stamp_us: 10_000,
+                position: vec![0.1, -0.2],
+                velocity: vec![0.0, 1.5],
+            }
+            .into(),
+            JointCommand {
+                targets: vec![Some(JointTarget::Position(0.3)), None],
+            }
+            .into(),
+            HandCommand {
+                hand: "right".into(),
+                action: HandAction::Close,
+            }
+            .into(),
+            FaultEvent {
+                t_us: 5,
+                fault: Fault::SafeHold {
+                    reason: "test".into(),
+                },
+            }
+            .into(),
+        ];
+        for m in msgs {
+            let s = serde_json::to_string(&m).unwrap();
+            let back: Msg = serde_json::from_str(&s).unwrap();
+            assert_eq!(back, m, "{s}");
+        }
+    }
+
+    #[test]
+    fn types_parse_by_name_and_reject_others() {
+        assert_eq!("JointStates".parse::<MsgType>(), Ok(MsgType::JointStates));
+        let e = "JointState".parse::<MsgType>().unwrap_err();
+        assert!(e.contains("unknown message type 'JointState'"), "{e}");
+        assert!(e.contains("JointCommand"), "{e}");
+    }
+
+    #[test]
+    fn poses_convert_both_ways() {
+        let iso = Isometry3::new(
+            nalgebra::Vector3::new(1.0, 2.0, 3.0),
+            nalgebra::Vector3::new(0.1, 0.2, 0.3),
+        );
+        let back: Isometry3<f64> = (&Pose::from(&iso)).into();
+        assert!((back.translation.vector - iso.translation.vector).norm() < 1e-12);
+        assert!(back.rotation.angle_to(&iso.rotation) < 1e-12);
+    }
+}

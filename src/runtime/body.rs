@@ -1,0 +1,145 @@
+//! The body as a node: it takes joint and hand commands, steps the [`Hardware`] behind it
+//! every tick of the schedule, and publishes what the body measures (joint states and grip at
+//! the link's cycle, camera frames at the camera's, audio as it comes, faults). The hardware is
+//! shared so that the run's scoring can read the simulator's truth after each tick: the brain's
+//! nodes only ever see the topics.
+
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use super::node::{Io, Node, NodeError, NodeSpec, Port};
+use crate::clock::LoopKind;
+use crate::hardware::Hardware;
+use crate::msg::{
+    BasePose, Fault, FaultEvent, HandCommand, JointCommand, JointStates, MsgType, Pose,
+};
+
+/// A body shared between its node and the run's scoring.
+pub type SharedBody<H> = Arc<Mutex<H>>;
+
+const IN_COMMANDS: usize = 0;
+const IN_HANDS: usize = 1;
+const OUT_STATES: usize = 0;
+const OUT_CAMERA: usize = 1;
+const OUT_AUDIO: usize = 2;
+const OUT_GRIP: usize = 3;
+const OUT_BASE: usize = 4;
+const OUT_FAULTS: usize = 5;
+
+/// The body node's ports.
+pub const BODY_SPEC: NodeSpec = NodeSpec {
+    kind: "body",
+    about: "the robot: joint and hand commands in; joint states, camera, audio, grip, base pose \
+            and faults out (every tick)",
+    inputs: &[
+        Port::new("commands", MsgType::JointCommand),
+        Port::new("hands", MsgType::HandCommand),
+    ],
+    outputs: &[
+        Port::new("states", MsgType::JointStates),
+        Port::new("camera", MsgType::CameraFrame),
+        Port::new("audio", MsgType::AudioChunk),
+        Port::new("grip", MsgType::GripState),
+        Port::new("base", MsgType::BasePose),
+        Port::new("faults", MsgType::FaultEvent),
+    ],
+};
+
+/// The body's node.
+pub struct BodyNode<H> {
+    hw: SharedBody<H>,
+    link: LoopKind,
+}
+
+impl<H: Hardware> BodyNode<H> {
+    /// The node of `hw`, whose link exchanges states and commands on `link`.
+    pub fn new(hw: SharedBody<H>, link: LoopKind) -> Self {
+        Self { hw, link }
+    }
+
+    fn lock(&self) -> Result<MutexGuard<'_, H>, NodeError> {
+        self.hw
+            .lock()
+            .map_err(|_| NodeError("the body's lock was poisoned by a panic".into()))
+    }
+}
+
+fn publish_faults<H: Hardware>(hw: &mut H, io: &mut Io<'_>) {
+    for f in hw.drain_faults() {
+        io.publish(OUT_FAULTS, f);
+    }
+}
+
+impl<H: Hardware + Send> Node for BodyNode<H> {
+    fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        let tick = *io.tick();
+        let mut hw = self.lock()?;
+        let t_us = hw.sensors().stamp.us();
+        let mut refused = Vec::new();
+        while let Some(c) = io.pop::<JointCommand>(IN_COMMANDS) {
+            if let Err(e) = hw.command(&c.targets) {
+                refused.push(e.to_string());
+            }
+        }
+        while let Some(c) = io.pop::<HandCommand>(IN_HANDS) {
+            if let Err(e) = hw.command_hand(&c) {
+                refused.push(e.to_string());
+            }
+        }
+        for reason in refused {
+            io.publish(
+                OUT_FAULTS,
+                FaultEvent {
+                    t_us,
+                    fault: Fault::CommandRefused { reason },
+                },
+            );
+        }
+        hw.step(&tick);
+        let link = tick.fires(self.link);
+        if link {
+            let s = hw.sensors();
+            io.publish(
+                OUT_STATES,
+                JointStates {
+                    stamp_us: s.stamp.us(),
+                    position: s.joints.iter().map(|j| j.position).collect(),
+                    velocity: s.joints.iter().map(|j| j.velocity).collect(),
+                },
+            );
+            if io.is_bound(OUT_GRIP) {
+                io.publish(OUT_GRIP, hw.grip_state());
+            }
+            if io.is_bound(OUT_BASE) {
+                if let Some(p) = hw.base_pose() {
+                    io.publish(
+                        OUT_BASE,
+                        BasePose {
+                            stamp_us: tick.now.us(),
+                            pose: Pose::from(&p),
+                        },
+                    );
+                }
+            }
+        }
+        if tick.fires(LoopKind::Camera) && io.is_bound(OUT_CAMERA) {
+            if let Some(f) = hw.camera_frame() {
+                io.publish(OUT_CAMERA, f);
+            }
+        }
+        if io.is_bound(OUT_AUDIO) {
+            if let Some(a) = hw.audio() {
+                io.publish(OUT_AUDIO, a);
+            }
+        }
+        if link || tick.fires(LoopKind::Camera) {
+            publish_faults(&mut *hw, io);
+        }
+        Ok(())
+    }
+
+    fn stop(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        let mut hw = self.lock()?;
+        publish_faults(&mut *hw, io);
+        Ok(())
+    }
+}

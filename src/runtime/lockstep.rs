@@ -1,0 +1,249 @@
+//! The lockstep executor: one tick of the schedule after another, as fast as the CPU allows.
+//! Within a tick the nodes run in the graph's order, each only if its rate fires (or, for
+//! `on-input`, if an input has news); a message is delivered to its readers as soon as it is
+//! published, or at the end of the tick on a delayed topic. Nothing depends on the wall clock,
+//! so the same graph, seed and inputs give the same event log byte for byte.
+
+use std::sync::Arc;
+
+use super::graph::{Graph, TopicKind};
+use super::node::{Inbox, Io, Node, Rate};
+use super::{Stop, Wiring};
+use crate::clock::{Schedule, Tick};
+use crate::msg::Msg;
+use crate::run::EventLog;
+
+/// Runs a graph in lockstep.
+pub struct Lockstep {
+    graph: Graph,
+    schedule: Schedule,
+    nodes: Vec<Box<dyn Node>>,
+    inboxes: Vec<Vec<Inbox>>,
+    bound_out: Vec<Vec<bool>>,
+    subs: Vec<Vec<(usize, usize)>>,
+    deferred: Vec<(usize, Arc<Msg>)>,
+    counts: Vec<u64>,
+    log: EventLog,
+    out: Vec<(usize, Msg)>,
+    activations: u64,
+    last: Option<Tick>,
+}
+
+impl Lockstep {
+    /// An executor for `graph` (its rates checked) on `schedule`, with `nodes` built for
+    /// `graph.nodes` in the same order.
+    pub fn new(graph: Graph, schedule: Schedule, nodes: Vec<Box<dyn Node>>) -> Self {
+        let w = Wiring::of(&graph);
+        Self {
+            inboxes: w.inboxes,
+            bound_out: w.bound_out,
+            subs: w.subs,
+            counts: vec![0; graph.topics.len()],
+            graph,
+            schedule,
+            nodes,
+            deferred: Vec::new(),
+            log: EventLog::default(),
+            out: Vec::new(),
+            activations: 0,
+            last: None,
+        }
+    }
+
+    /// The graph.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// The event log so far (the executor's messages and whatever the caller added).
+    pub fn log(&self) -> &EventLog {
+        &self.log
+    }
+
+    /// The event log, to add the caller's own events.
+    pub fn log_mut(&mut self) -> &mut EventLog {
+        &mut self.log
+    }
+
+    /// Messages published on topic `name` so far.
+    pub fn count(&self, name: &str) -> u64 {
+        self.graph.topic(name).map_or(0, |t| self.counts[t])
+    }
+
+    /// Node activations so far.
+    pub fn activations(&self) -> u64 {
+        self.activations
+    }
+
+    /// The last tick run.
+    pub fn last_tick(&self) -> Option<Tick> {
+        self.last
+    }
+
+    fn call(&mut self, i: usize, tick: Tick, phase: Phase) -> Result<(), Stop> {
+        let mut stop_req = None;
+        let r = {
+            let mut io = Io::new(
+                tick,
+                &mut self.inboxes[i],
+                &self.bound_out[i],
+                &mut self.out,
+                &mut stop_req,
+            );
+            let node = &mut self.nodes[i];
+            match phase {
+                Phase::Start => node.start(&mut io),
+                Phase::Process => node.process(&mut io),
+                Phase::Stop => node.stop(&mut io),
+            }
+        };
+        for b in &mut self.inboxes[i] {
+            b.fresh = false;
+        }
+        self.activations += 1;
+        let name = &self.graph.nodes[i].name;
+        r.map_err(|e| Stop::NodeFailed {
+            node: name.clone(),
+            error: e.0,
+        })?;
+        self.route(i, tick)?;
+        match stop_req {
+            Some(why) => Err(Stop::Requested {
+                node: self.graph.nodes[i].name.clone(),
+                why,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn route(&mut self, i: usize, tick: Tick) -> Result<(), Stop> {
+        let def = &self.graph.nodes[i];
+        for (port, msg) in self.out.drain(..) {
+            let Some(t) = def.outputs.get(port).copied().flatten() else {
+                continue;
+            };
+            let topic = &self.graph.topics[t];
+            if msg.ty() != topic.ty {
+                return Err(Stop::NodeFailed {
+                    node: def.name.clone(),
+                    error: format!(
+                        "published a {} on topic '{}', which carries {}",
+                        msg.ty(),
+                        topic.name,
+                        topic.ty
+                    ),
+                });
+            }
+            self.counts[t] += 1;
+            if topic.log {
+                self.log.push(tick.now.us(), &topic.name, &msg);
+            }
+            let m = Arc::new(msg);
+            if topic.delay {
+                self.deferred.push((t, m));
+            } else {
+                for &(n, p) in &self.subs[t] {
+                    self.inboxes[n][p].deliver(m.clone());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Starts every node, in order, at time zero.
+    pub fn start(&mut self) -> Result<(), Stop> {
+        let tick = Schedule::new(self.schedule.tick_us(), &[]).next_tick();
+        for k in 0..self.graph.order.len() {
+            let i = self.graph.order[k];
+            self.call(i, tick, Phase::Start)?;
+        }
+        self.flush_deferred();
+        Ok(())
+    }
+
+    fn flush_deferred(&mut self) {
+        for (t, m) in self.deferred.drain(..) {
+            for &(n, p) in &self.subs[t] {
+                self.inboxes[n][p].deliver(m.clone());
+            }
+        }
+    }
+
+    /// Runs the next tick of the schedule.
+    pub fn tick(&mut self) -> Result<Tick, Stop> {
+        let tick = self.schedule.next_tick();
+        self.last = Some(tick);
+        for k in 0..self.graph.order.len() {
+            let i = self.graph.order[k];
+            let fires = match self.graph.nodes[i].rate {
+                Rate::Loop(l) => tick.fires(l),
+                Rate::OnInput => self.inboxes[i].iter().any(|b| b.fresh),
+                // Resolved by Graph::check_rates; a graph that skipped it runs the node never.
+                Rate::Link => false,
+            };
+            if fires {
+                self.call(i, tick, Phase::Process)?;
+            }
+        }
+        self.flush_deferred();
+        Ok(tick)
+    }
+
+    /// Runs `ticks` ticks, or until `interrupted` names a signal, a node fails or asks to stop;
+    /// `observe` sees every tick after the nodes ran. The nodes are stopped in every case.
+    pub fn run(
+        &mut self,
+        ticks: u64,
+        interrupted: &dyn Fn() -> Option<i32>,
+        observe: &mut dyn FnMut(&Tick, &mut EventLog),
+    ) -> Stop {
+        let mut why = self.start().err();
+        if why.is_none() {
+            for _ in 0..ticks {
+                if let Some(sig) = interrupted() {
+                    why = Some(Stop::Signal { signal: sig });
+                    break;
+                }
+                match self.tick() {
+                    Ok(t) => observe(&t, &mut self.log),
+                    Err(e) => {
+                        why = Some(e);
+                        break;
+                    }
+                }
+            }
+        }
+        let stopped = self.stop_nodes();
+        why.or(stopped).unwrap_or(Stop::Finished)
+    }
+
+    /// Stops every node (in order, at the last tick's time); the first failure, if any.
+    pub fn stop_nodes(&mut self) -> Option<Stop> {
+        let tick = self
+            .last
+            .unwrap_or_else(|| Schedule::new(self.schedule.tick_us(), &[]).next_tick());
+        let mut first = None;
+        for k in 0..self.graph.order.len() {
+            let i = self.graph.order[k];
+            if let Err(e) = self.call(i, tick, Phase::Stop) {
+                if first.is_none() && !matches!(e, Stop::Requested { .. }) {
+                    first = Some(e);
+                }
+            }
+        }
+        self.flush_deferred();
+        first
+    }
+
+    /// Whether topic `t` is a command topic (queued).
+    pub fn is_command(&self, t: usize) -> bool {
+        self.graph.topics[t].kind == TopicKind::Command
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Phase {
+    Start,
+    Process,
+    Stop,
+}
