@@ -150,4 +150,15 @@ impl<H: Hardware> Hardware for SafetyLimits<H> {
     fn base_pose(&self) -> Option<nalgebra::Isometry3<f64>> {
         self.inner.base_pose()
     }
+
+    fn command_base(&mut self, pose: &nalgebra::Isometry3<f64>) -> Result<(), HardwareError> {
+        let v = pose.to_homogeneous();
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(HardwareError::NonFinite {
+                joint: "base".into(),
+                value: f64::NAN,
+            });
+        }
+        self.inner.command_base(pose)
+    }
 }

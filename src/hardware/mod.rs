@@ -8,6 +8,10 @@ pub mod dsp;
 mod limits;
 pub mod sim;
 
+/// The simulated body, for the places that build one (`robotd run` and the tools) and for
+/// scoring on its truth; the brain's parts never use these.
+pub use sim::{SimBuilder, SimHardware, SimTruth};
+
 use nalgebra::Isometry3;
 use serde::Serialize;
 
@@ -124,5 +128,13 @@ pub trait Hardware {
     /// The walking base's pose in the world, for a body that walks.
     fn base_pose(&self) -> Option<Isometry3<f64>> {
         None
+    }
+
+    /// Places the walking base (Mybot-KSR's pelvis) at `pose`: the simulation's floating base
+    /// is kinematic, posed by the walking controller under its planned centre of mass.
+    fn command_base(&mut self, _pose: &Isometry3<f64>) -> Result<(), HardwareError> {
+        Err(HardwareError::Unsupported(
+            "this body has no walking base".into(),
+        ))
     }
 }

@@ -178,6 +178,20 @@ impl RobotModel {
         self.links.iter().map(|l| l.inertial.mass).sum()
     }
 
+    /// The whole body's centre of mass in the root frame at joint positions `q` (the
+    /// mass-weighted mean of the links' centres of mass).
+    pub fn center_of_mass(&self, q: &[f64]) -> nalgebra::Vector3<f64> {
+        let poses = self.link_poses(q);
+        let mut m = 0.0;
+        let mut c = nalgebra::Vector3::zeros();
+        for (l, link) in self.links.iter().enumerate() {
+            let i = &link.inertial;
+            m += i.mass;
+            c += (poses[l] * nalgebra::Point3::from(i.com)).coords * i.mass;
+        }
+        if m > 0.0 { c / m } else { c }
+    }
+
     /// Pose of the child link of `joint` relative to its parent link at joint position `q`.
     pub fn joint_transform(&self, joint: &Joint, q: f64) -> Isometry3<f64> {
         match joint.kind {

@@ -18,6 +18,7 @@ pub type SharedBody<H> = Arc<Mutex<H>>;
 
 const IN_COMMANDS: usize = 0;
 const IN_HANDS: usize = 1;
+const IN_BASE: usize = 2;
 const OUT_STATES: usize = 0;
 const OUT_CAMERA: usize = 1;
 const OUT_AUDIO: usize = 2;
@@ -28,11 +29,12 @@ const OUT_FAULTS: usize = 5;
 /// The body node's ports.
 pub const BODY_SPEC: NodeSpec = NodeSpec {
     kind: "body",
-    about: "the robot: joint and hand commands in; joint states, camera, audio, grip, base pose \
+    about: "the robot: joint, hand and base commands in; joint states, camera, audio, grip, base pose \
             and faults out (every tick)",
     inputs: &[
         Port::new("commands", MsgType::JointCommand),
         Port::new("hands", MsgType::HandCommand),
+        Port::new("base", MsgType::BasePose),
     ],
     outputs: &[
         Port::new("states", MsgType::JointStates),
@@ -65,6 +67,7 @@ impl<H: Hardware> BodyNode<H> {
 
 fn publish_faults<H: Hardware>(hw: &mut H, io: &mut Io<'_>) {
     for f in hw.drain_faults() {
+        tracing::warn!(t_s = f.t_us as f64 * 1e-6, fault = ?f.fault, "fault");
         io.publish(OUT_FAULTS, f);
     }
 }
@@ -82,6 +85,11 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
         }
         while let Some(c) = io.pop::<HandCommand>(IN_HANDS) {
             if let Err(e) = hw.command_hand(&c) {
+                refused.push(e.to_string());
+            }
+        }
+        while let Some(b) = io.pop::<BasePose>(IN_BASE) {
+            if let Err(e) = hw.command_base(&(&b.pose).into()) {
                 refused.push(e.to_string());
             }
         }

@@ -9,6 +9,7 @@
 //! behind it every tick, and publishes what its sensors give.
 
 mod body;
+pub mod drive;
 mod graph;
 mod lockstep;
 mod node;

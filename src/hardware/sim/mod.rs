@@ -507,6 +507,10 @@ impl Hardware for SimHardware {
     fn base_pose(&self) -> Option<Isometry3<f64>> {
         Some(self.spec.base_pose)
     }
+
+    fn command_base(&mut self, pose: &Isometry3<f64>) -> Result<(), HardwareError> {
+        self.set_base_pose(*pose).map_err(HardwareError::Unsupported)
+    }
 }
 
 impl SimTruth for SimHardware {
