@@ -58,10 +58,7 @@ pub fn dataset(data: &DataRoot, a: &DatasetArgs) -> Result<(), Failure> {
         message: e.to_string(),
     })?;
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).expect("a summary serialises")
-        );
+        println!("{}", serde_json::to_string(&summary).map_err(bad_input)?);
     } else {
         println!(
             "{} crops from {} scenes in {}",
@@ -159,10 +156,7 @@ pub fn perceive(data: &DataRoot, config: &Config, a: &PerceiveArgs) -> Result<()
         frame_io::save_annotated(&frame, &boxes, out).map_err(bad_input)?;
     }
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&found).expect("perception output serialises")
-        );
+        println!("{}", serde_json::to_string(&found).map_err(bad_input)?);
         return Ok(());
     }
     let n = found.plane.n();

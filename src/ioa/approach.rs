@@ -89,7 +89,9 @@ impl Node for Walker {
         let t = io.now().secs();
         if let Some((tc, g)) = self.change {
             if t >= tc {
-                self.pattern.set_gait(g).map_err(|e| NodeError(e.to_string()))?;
+                self.pattern
+                    .set_gait(g)
+                    .map_err(|e| NodeError(e.to_string()))?;
                 self.change = None;
             }
         }
@@ -177,7 +179,10 @@ pub fn walk(
     ];
     let log = Arc::new(Mutex::new(ApproachLog::default()));
     let walker = Walker {
-        legs: [(lchain.clone(), ldofs.clone()), (rchain.clone(), rdofs.clone())],
+        legs: [
+            (lchain.clone(), ldofs.clone()),
+            (rchain.clone(), rdofs.clone()),
+        ],
         q_legs,
         pattern,
         change,
@@ -240,6 +245,9 @@ pub fn walk(
         Stop::Requested { .. } | Stop::Finished => {}
         other => return Err(other.describe()),
     }
-    let log = log.lock().map_err(|_| "the walk's log was poisoned")?.clone();
+    let log = log
+        .lock()
+        .map_err(|_| "the walk's log was poisoned")?
+        .clone();
     Ok(log)
 }

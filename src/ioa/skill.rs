@@ -7,16 +7,21 @@
 //! right arm's five joints realise both: palm position (3) and the bottle's axis (2), by
 //! damped least squares ([`Chain::ik_point_axis`]).
 
+use std::sync::{Arc, Mutex};
+
 use nalgebra::{Point3, Vector3};
 use rand::{RngExt, SeedableRng};
 
 use crate::clock::Schedule;
 use crate::config::Config;
-use crate::hardware::sim::{SimBuilder, SimHardware, SimTruth};
-use crate::hardware::{Hardware, JointTarget, SafetyLimits};
+use crate::hardware::{SafetyLimits, SimBuilder, SimTruth};
 use crate::motion::Chain;
 use crate::motion::learned::{Demonstration, LearnError, LearnedMotion};
+use crate::motion::profile::min_jerk;
+use crate::msg::{JointCommand, JointStates, JointTarget};
 use crate::robot::{ArmSpec, RobotSpec};
+use crate::runtime::drive::{drive, inputs, outputs};
+use crate::runtime::{Io, Node, NodeError, Stop};
 use crate::task::{Scene, SceneObject, ShapeSpec};
 
 /// The skills the scripted demonstrator performs.
@@ -51,11 +56,6 @@ impl Skill {
 /// (the pour task's bowl, at x = 0.45 m, is 0.55 m from the shoulder, beyond the arm's
 /// 0.50 m: the approach behaviour walks the robot closer).
 pub const BOWL: [f64; 3] = [0.32, -0.05, 0.73];
-
-fn min_jerk(u: f64) -> f64 {
-    let u = u.clamp(0.0, 1.0);
-    10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5)
-}
 
 /// The demonstrator's script: (x, y, z, tilt) relative to the bowl at time t, with the seed's
 /// natural variation (start, goal, timing and tilt amplitude), and its duration.
@@ -193,15 +193,77 @@ pub fn arm_pose_for(spec: &RobotSpec, position: &Vector3<f64>) -> Result<Vec<f64
     Ok(q)
 }
 
+/// A skill's trajectory: skill coordinates (x, y, z, tilt) relative to the reference at time t.
+pub type SkillTrajectory = Box<dyn Fn(f64) -> [f64; 4] + Send>;
+
+/// The skill controller: each link cycle, the trajectory's coordinates become the right arm's
+/// joints by IK (palm position and bottle axis), and the measured coordinates are logged from
+/// the joint states the link delivers.
+struct SkillPlayer {
+    trajectory: SkillTrajectory,
+    reference: Vector3<f64>,
+    chain: Chain,
+    arm_dofs: Vec<usize>,
+    dofs: usize,
+    q_cmd: Vec<f64>,
+    h: nalgebra::Unit<Vector3<f64>>,
+    log: Arc<Mutex<SkillLog>>,
+}
+
+impl Node for SkillPlayer {
+    fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        let t = io.now().secs();
+        let c = (self.trajectory)(t);
+        let target = self.reference + Vector3::new(c[0], c[1], c[2]);
+        // The tilt axis follows the forearm while the bottle is upright, then stays.
+        if c[3].abs() < 1e-3 {
+            self.h = tilt_axis(&self.chain, &self.q_cmd);
+        }
+        let (q, ep, _) = self.chain.ik_point_axis(
+            &target,
+            &GRASP_AXIS,
+            &direction(c[3], &self.h),
+            &self.q_cmd,
+            30,
+            0.02,
+        );
+        self.q_cmd = q;
+        let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
+        for (&d, &v) in self.arm_dofs.iter().zip(&self.q_cmd) {
+            targets[d] = Some(JointTarget::Position(v));
+        }
+        io.publish(outputs::COMMANDS, JointCommand { targets });
+        let mut log = self
+            .log
+            .lock()
+            .map_err(|_| NodeError("the skill's log was poisoned".into()))?;
+        log.worst_ik_m = log.worst_ik_m.max(ep);
+        log.q.push(self.q_cmd.clone());
+        // Measured: from the joint states the link delivers.
+        let Some(states) = io.latest::<JointStates>(inputs::STATES) else {
+            return Err(NodeError("no joint states from the body".into()));
+        };
+        let qm: Vec<f64> = self.arm_dofs.iter().map(|&d| states.position[d]).collect();
+        let tip = self.chain.fk(&qm);
+        let p = tip.translation.vector - self.reference;
+        let a = tip.rotation * GRASP_AXIS;
+        log.t.push(t);
+        log.commanded.push(c);
+        log.measured.push([p.x, p.y, p.z, tilt_of(&a)]);
+        Ok(())
+    }
+}
+
 /// Runs `trajectory(t)` (skill coordinates relative to `reference`) for `duration` seconds on
 /// the simulated Mybot-KSR holding a bottle in its right hand, in `scene` plus the bottle. The
-/// arm starts at `trajectory(0)` with the bottle upright.
+/// arm starts at `trajectory(0)` with the bottle upright. The skill is a controller node over
+/// the body; the bottle's pose is measured on the simulation.
 pub fn run_skill(
     spec: &RobotSpec,
     config: &Config,
     scene: &Scene,
     reference: [f64; 3],
-    trajectory: &dyn Fn(f64) -> [f64; 4],
+    trajectory: SkillTrajectory,
     duration: f64,
 ) -> Result<SkillLog, String> {
     let r = Vector3::from(reference);
@@ -212,70 +274,62 @@ pub fn run_skill(
     for (&d, &v) in arm.dofs.iter().zip(&q_arm0) {
         q0[d] = v;
     }
-    let axis_in_hand = GRASP_AXIS;
     let mut scene = scene.clone();
     scene.objects.push(bottle_in_hand(&chain, &q_arm0));
-    let sim: SimHardware = SimBuilder::new(spec.clone(), config)
+    let mut sim = SimBuilder::new(spec.clone(), config)
         .scene(&scene)
         .start(q0.clone())
         .build();
+    // The demonstrator starts with the bottle in the hand: part of the scenario, set up on the
+    // simulation before the run (the grasp is a rigid attachment; see the README).
+    sim.grasp("bottle", &spec.model.links[arm.tip].name)?;
     let loops = sim.schedule_loops(config);
     let link = sim.link_loop();
-    let mut hw = SafetyLimits::new(sim);
-    hw.inner_mut()
-        .grasp("bottle", &spec.model.links[arm.tip].name)?;
-    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
-    let mut q_cmd = q_arm0.clone();
-    let mut h = tilt_axis(&chain, &q_cmd);
-    let mut log = SkillLog::default();
-    let ticks = (duration * 1e6 / schedule.tick_us() as f64).round() as u64;
-    for _ in 0..=ticks {
-        let tick = schedule.next_tick();
-        let t = tick.now.secs();
-        if tick.fires(link) {
-            let c = trajectory(t);
-            let target = r + Vector3::new(c[0], c[1], c[2]);
-            // The tilt axis follows the forearm while the bottle is upright, then stays.
-            if c[3].abs() < 1e-3 {
-                h = tilt_axis(&chain, &q_cmd);
-            }
-            let (q, ep, _) = chain.ik_point_axis(
-                &target,
-                &axis_in_hand,
-                &direction(c[3], &h),
-                &q_cmd,
-                30,
-                0.02,
-            );
-            log.worst_ik_m = log.worst_ik_m.max(ep);
-            q_cmd = q;
-            log.q.push(q_cmd.clone());
-            let mut targets: Vec<Option<JointTarget>> = vec![None; spec.dof_count()];
-            for (&d, &v) in arm.dofs.iter().zip(&q_cmd) {
-                targets[d] = Some(JointTarget::Position(v));
-            }
-            hw.command(&targets).map_err(|e| e.to_string())?;
-            // Measured: from the joint states the link delivers.
-            let qm: Vec<f64> = arm
-                .dofs
-                .iter()
-                .map(|&d| hw.sensors().joints[d].position)
-                .collect();
-            let tip = chain.fk(&qm);
-            let p = tip.translation.vector - r;
-            let a = tip.rotation * axis_in_hand;
-            log.t.push(t);
-            log.commanded.push(c);
-            log.measured.push([p.x, p.y, p.z, tilt_of(&a)]);
-            if let Some(b) = hw.inner().object_pose("bottle") {
-                let ax = b.rotation * Vector3::z();
-                let bp = b.translation.vector;
-                log.bottle
-                    .push(([bp.x, bp.y, bp.z], ax.z.clamp(-1.0, 1.0).acos()));
-            }
+    let hw = Arc::new(Mutex::new(SafetyLimits::new(sim)));
+    let tick_us = Schedule::new(config.schedule.dsp_period_us, &loops).tick_us();
+    let ticks = (duration * 1e6 / tick_us as f64).round() as u64;
+    let log = Arc::new(Mutex::new(SkillLog::default()));
+    let player = SkillPlayer {
+        trajectory,
+        reference: r,
+        h: tilt_axis(&chain, &q_arm0),
+        chain,
+        arm_dofs: arm.dofs.clone(),
+        dofs: spec.dof_count(),
+        q_cmd: q_arm0,
+        log: log.clone(),
+    };
+    let (body, bottle_log) = (hw.clone(), log.clone());
+    let mut observe = |tick: &crate::clock::Tick, _: &mut crate::run::EventLog| {
+        if !tick.fires(link) {
+            return;
         }
-        hw.step(&tick);
+        let (Ok(hw), Ok(mut log)) = (body.lock(), bottle_log.lock()) else {
+            return;
+        };
+        if let Some(b) = hw.object_pose("bottle") {
+            let ax = b.rotation * Vector3::z();
+            let bp = b.translation.vector;
+            log.bottle
+                .push(([bp.x, bp.y, bp.z], ax.z.clamp(-1.0, 1.0).acos()));
+        }
+    };
+    let (stop, _) = drive(
+        hw,
+        &loops,
+        link,
+        tick_us,
+        Box::new(player),
+        ticks + 1,
+        &mut observe,
+    )?;
+    if stop != Stop::Finished {
+        return Err(stop.describe());
     }
+    let log = log
+        .lock()
+        .map_err(|_| "the skill's log was poisoned")?
+        .clone();
     Ok(log)
 }
 
@@ -293,7 +347,7 @@ pub fn record(
 ) -> Result<Demonstration, String> {
     let (f, duration) = script(skill, START, seed);
     let scene = Scene::default();
-    let log = run_skill(spec, config, &scene, BOWL, &f, duration)?;
+    let log = run_skill(spec, config, &scene, BOWL, Box::new(f), duration)?;
     Ok(Demonstration {
         columns: ["x", "y", "z", "tilt"].map(String::from).to_vec(),
         t: log.t.clone(),
@@ -418,6 +472,6 @@ pub fn run_learned(
         }),
         objects: vec![bowl_at(Point3::from(bowl))],
     };
-    let log = run_skill(spec, config, &scene, bowl, &f, duration)?;
+    let log = run_skill(spec, config, &scene, bowl, Box::new(f), duration)?;
     Ok(SkillRun { morphed, dt, log })
 }

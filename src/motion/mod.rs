@@ -21,6 +21,7 @@ pub mod morph;
 pub mod nn;
 pub mod planner;
 pub mod post;
+pub mod profile;
 pub mod rrt_connect;
 pub mod rrt_star;
 pub mod scene;

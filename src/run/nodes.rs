@@ -20,7 +20,11 @@ pub const SCRIPT_SPEC: NodeSpec = NodeSpec {
 };
 
 /// Every kind, for the graph's checks and `robotd graph`.
-pub const KINDS: &[NodeSpec] = &[BODY_SPEC, SCRIPT_SPEC, crate::runtime::drive::CONTROLLER_SPEC];
+pub const KINDS: &[NodeSpec] = &[
+    BODY_SPEC,
+    SCRIPT_SPEC,
+    crate::runtime::drive::CONTROLLER_SPEC,
+];
 
 /// The spec of `kind`.
 pub fn spec_of(kind: &str) -> Option<NodeSpec> {

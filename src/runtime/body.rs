@@ -1,6 +1,6 @@
 //! The body as a node: it takes joint and hand commands, steps the [`Hardware`] behind it
-//! every tick of the schedule, and publishes what the body measures (joint states and grip at
-//! the link's cycle, camera frames at the camera's, audio as it comes, faults). The hardware is
+//! every tick of the schedule, and publishes what the body measures (joint states when the link
+//! delivers them, grip and base pose at the link's cycle, camera frames at the camera's, audio as it comes, faults). The hardware is
 //! shared so that the run's scoring can read the simulator's truth after each tick: the brain's
 //! nodes only ever see the topics.
 
@@ -50,19 +50,24 @@ pub const BODY_SPEC: NodeSpec = NodeSpec {
 pub struct BodyNode<H> {
     hw: SharedBody<H>,
     link: LoopKind,
+    /// The stamp of the joint states published last.
+    published: Option<u64>,
 }
 
 impl<H: Hardware> BodyNode<H> {
     /// The node of `hw`, whose link exchanges states and commands on `link`.
     pub fn new(hw: SharedBody<H>, link: LoopKind) -> Self {
-        Self { hw, link }
+        Self {
+            hw,
+            link,
+            published: None,
+        }
     }
+}
 
-    fn lock(&self) -> Result<MutexGuard<'_, H>, NodeError> {
-        self.hw
-            .lock()
-            .map_err(|_| NodeError("the body's lock was poisoned by a panic".into()))
-    }
+fn lock<H>(hw: &SharedBody<H>) -> Result<MutexGuard<'_, H>, NodeError> {
+    hw.lock()
+        .map_err(|_| NodeError("the body's lock was poisoned by a panic".into()))
 }
 
 fn publish_faults<H: Hardware>(hw: &mut H, io: &mut Io<'_>) {
@@ -72,10 +77,30 @@ fn publish_faults<H: Hardware>(hw: &mut H, io: &mut Io<'_>) {
     }
 }
 
+fn publish_states<H: Hardware>(hw: &H, io: &mut Io<'_>) {
+    let s = hw.sensors();
+    io.publish(
+        OUT_STATES,
+        JointStates {
+            stamp_us: s.stamp.us(),
+            position: s.joints.iter().map(|j| j.position).collect(),
+            velocity: s.joints.iter().map(|j| j.velocity).collect(),
+        },
+    );
+}
+
 impl<H: Hardware + Send> Node for BodyNode<H> {
+    /// The body's state before the first tick: a controller's first cycle has states to read.
+    fn start(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        let hw = lock(&self.hw)?;
+        publish_states(&*hw, io);
+        self.published = Some(hw.sensors().stamp.us());
+        Ok(())
+    }
+
     fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         let tick = *io.tick();
-        let mut hw = self.lock()?;
+        let mut hw = lock(&self.hw)?;
         let t_us = hw.sensors().stamp.us();
         let mut refused = Vec::new();
         while let Some(c) = io.pop::<JointCommand>(IN_COMMANDS) {
@@ -103,17 +128,14 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
             );
         }
         hw.step(&tick);
+        // Joint states as soon as the link has delivered new ones.
+        let stamp = hw.sensors().stamp.us();
+        if self.published != Some(stamp) {
+            publish_states(&*hw, io);
+            self.published = Some(stamp);
+        }
         let link = tick.fires(self.link);
         if link {
-            let s = hw.sensors();
-            io.publish(
-                OUT_STATES,
-                JointStates {
-                    stamp_us: s.stamp.us(),
-                    position: s.joints.iter().map(|j| j.position).collect(),
-                    velocity: s.joints.iter().map(|j| j.velocity).collect(),
-                },
-            );
             if io.is_bound(OUT_GRIP) {
                 io.publish(OUT_GRIP, hw.grip_state());
             }
@@ -146,7 +168,7 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
     }
 
     fn stop(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
-        let mut hw = self.lock()?;
+        let mut hw = lock(&self.hw)?;
         publish_faults(&mut *hw, io);
         Ok(())
     }

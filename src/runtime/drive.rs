@@ -56,7 +56,11 @@ pub fn controller_graph(
     loops: &[(LoopKind, u64)],
     link: LoopKind,
 ) -> Result<Graph, super::GraphError> {
-    let spec_of = |k: &str| [BODY_SPEC, CONTROLLER_SPEC].into_iter().find(|s| s.kind == k);
+    let spec_of = |k: &str| {
+        [BODY_SPEC, CONTROLLER_SPEC]
+            .into_iter()
+            .find(|s| s.kind == k)
+    };
     let mut g = Graph::parse(
         Path::new("pipelines/controller.toml"),
         PIPELINE,

@@ -11,6 +11,7 @@
 mod body;
 pub mod drive;
 mod graph;
+mod harness;
 mod lockstep;
 mod node;
 pub mod realtime;
@@ -18,6 +19,7 @@ pub mod signal;
 
 pub use body::{BODY_SPEC, BodyNode, SharedBody};
 pub use graph::{Graph, GraphError, NodeDef, TopicDef, TopicKind};
+pub use harness::Harness;
 pub use lockstep::Lockstep;
 pub use node::{Inbox, Io, Node, NodeError, NodeSpec, Port, Rate};
 

@@ -117,7 +117,7 @@ impl Shared {
                     b[p].deliver(m.clone());
                 }
                 if let Ok(wakers) = self.on_input.lock() {
-                    if let Some(w) = &wakers[n] {
+                    if let Some(w) = wakers.get(n).and_then(Option::as_ref) {
                         w.send_replace(Some(Wake {
                             tick,
                             due: Instant::now(),
@@ -368,7 +368,7 @@ pub fn run(
     // Closing the wakers ends the tasks, which stop their nodes.
     drop(wakers);
     if let Ok(mut w) = shared.on_input.lock() {
-        w.clear();
+        w.iter_mut().for_each(|w| *w = None);
     }
     let mut recs: Vec<Option<Recorder>> = inline_rec.into_iter().map(Some).collect();
     let done = rt.block_on(async {

@@ -509,7 +509,8 @@ impl Hardware for SimHardware {
     }
 
     fn command_base(&mut self, pose: &Isometry3<f64>) -> Result<(), HardwareError> {
-        self.set_base_pose(*pose).map_err(HardwareError::Unsupported)
+        self.set_base_pose(*pose)
+            .map_err(HardwareError::Unsupported)
     }
 }
 
