@@ -7,10 +7,13 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 use robotd::config::Config;
-use robotd::crr::eye::FeatureSensor;
-use robotd::crr::servo::{JointLaw, ServoSettings, reach_setup, run};
+use robotd::crr::servo::{JointLaw, ServoSettings, Vision, reach_setup, run};
+use robotd::hardware::sim::camera::{CameraNoise, RenderScene};
+use robotd::msg::Intrinsics;
 use robotd::paths::DataRoot;
+use robotd::perception::color::features;
 use robotd::robot::load_robot;
+use robotd::visuomotor::joint_space::depth_from_area;
 use robotd::visuomotor::{InteractionScheme, PointFeature, camera_velocity};
 
 fn bench(c: &mut Criterion) {
@@ -60,14 +63,41 @@ fn servo_iteration(c: &mut Criterion) {
         joint_limits: None,
         duration_s: 1.0,
     };
-    let mut r = reach_setup(&spec, &config, 1, config.visuomotor.binning).unwrap();
+    let r = reach_setup(&spec, &config, 1, config.visuomotor.binning).unwrap();
+    let Vision::Eye {
+        scene,
+        z_star,
+        m00_star,
+        ..
+    } = &r.vision
+    else {
+        panic!("the reach sees with the eye")
+    };
+    // What the simulated body does to deliver the eye's frame, then the two modules' work.
+    let rs = RenderScene::from_scene(scene, &|_| None);
+    let k = Intrinsics::of(&spec.camera).binned(config.visuomotor.binning);
+    let noise = CameraNoise {
+        light_variation: 0.0,
+        ..CameraNoise::default()
+    };
     let camera = spec.base_pose * spec.model.link_pose(&r.q0, spec.camera_link);
     let law = JointLaw::new(&spec);
     let mut i = 0u64;
     c.bench_function("tx40_servo_iteration_render_perceive_control", |b| {
         b.iter(|| {
             i += 1;
-            let current = r.eye.measure(&camera, i).unwrap();
+            let frame = rs.render(&camera, &k, &noise, i);
+            let f = features(&frame.rgb, &k, &config.perception.color).unwrap();
+            let z = depth_from_area(*z_star, *m00_star, f.m00);
+            let current: Vec<PointFeature> = f
+                .points
+                .iter()
+                .map(|p| PointFeature {
+                    x: p[0],
+                    y: p[1],
+                    z,
+                })
+                .collect();
             law.step(&r.q0, &current, &r.desired, &settings).0
         })
     });
@@ -75,8 +105,9 @@ fn servo_iteration(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("one_second_66_iterations", |b| {
         b.iter(|| {
-            let mut r = reach_setup(&spec, &config, 1, config.visuomotor.binning).unwrap();
-            run(&spec, &config, &r.q0, &mut r.eye, &r.desired, &settings)
+            let r = reach_setup(&spec, &config, 1, config.visuomotor.binning).unwrap();
+            run(&spec, &config, &r.q0, &r.vision, &r.desired, &settings)
+                .unwrap()
                 .log
                 .len()
         })

@@ -148,14 +148,14 @@ fn es2_runs_with_the_tx40_servo_in_the_loop() {
     let mut reaches = 0;
     let mut reacher = |t: u64| {
         reaches += 1;
-        let mut r = reach_setup(&spec, &c, t, c.visuomotor.binning).unwrap();
+        let r = reach_setup(&spec, &c, t, c.visuomotor.binning).unwrap();
         let s = ServoSettings {
             lambda: 1.0,
             scheme: robotd::visuomotor::InteractionScheme::Current,
             joint_limits: None,
             duration_s: 6.0,
         };
-        let out = run(&spec, &c, &r.q0, &mut r.eye, &r.desired, &s);
+        let out = run(&spec, &c, &r.q0, &r.vision, &r.desired, &s).unwrap();
         out.reached(spec.camera.fx, c.visuomotor.tolerance_px)
     };
     let r = es2(&mdp, &sem, &c.decision, 3, 5, &mut reacher, &mut text_ear).unwrap();

@@ -283,7 +283,9 @@ fn bad_pipelines_exit_2_from_the_command_line() {
     let (code, _, err) = common::run_robotd(&d, &d, &["graph", "--pipeline", "nope"]);
     assert_eq!(code, 2);
     assert!(
-        err.contains("no such pipeline 'nope'; the pipelines are controller, crr, ioa"),
+        err.contains(
+            "no such pipeline 'nope'; the pipelines are controller, crr, ioa, joint-limits, reach"
+        ),
         "{err}"
     );
 }

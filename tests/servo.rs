@@ -3,8 +3,7 @@
 mod common;
 
 use robotd::config::Config;
-use robotd::crr::eye::ProjectedPoints;
-use robotd::crr::servo::{ServoSettings, joint_limit_setup, run};
+use robotd::crr::servo::{ServoSettings, Vision, joint_limit_setup, run};
 use robotd::visuomotor::InteractionScheme;
 
 fn experiment(secondary: bool) -> (f64, f64, f64) {
@@ -21,10 +20,11 @@ fn experiment(secondary: bool) -> (f64, f64, f64) {
         &spec,
         &config,
         &q0,
-        &mut ProjectedPoints(points),
+        &Vision::Projected(points),
         &desired,
         &settings,
-    );
+    )
+    .unwrap();
     assert!(out.stopped.is_none(), "{:?}", out.stopped);
     let first: f64 = out.log[0].error.iter().map(|e| e * e).sum();
     let q6_max = out.log.iter().map(|r| r.q[5].abs()).fold(0.0, f64::max);
@@ -70,8 +70,8 @@ fn the_tx40_reaches_the_object_from_50_seeded_placements() {
     };
     let mut worst: f64 = 0.0;
     for seed in 0..50 {
-        let mut r = reach_setup(&spec, &config, seed, config.visuomotor.binning).unwrap();
-        let out = run(&spec, &config, &r.q0, &mut r.eye, &r.desired, &settings);
+        let r = reach_setup(&spec, &config, seed, config.visuomotor.binning).unwrap();
+        let out = run(&spec, &config, &r.q0, &r.vision, &r.desired, &settings).unwrap();
         assert!(out.stopped.is_none(), "seed {seed}: {:?}", out.stopped);
         let rms = out.final_rms_px(spec.camera.fx);
         let first: f64 = out.log[0].error.iter().map(|e| e * e).sum();
@@ -97,12 +97,11 @@ fn the_tx40_reaches_the_object_from_50_seeded_placements() {
 
 #[test]
 fn the_reach_stops_safely_when_the_eye_loses_the_ball() {
-    use robotd::crr::eye::FeatureSensor;
-    use robotd::crr::servo::reach_setup;
+    use robotd::crr::servo::{look, reach_setup};
     use robotd::visuomotor::ServoError;
     let spec = common::robot("tx40");
     let config = Config::builtin();
-    let mut r = reach_setup(&spec, &config, 0, config.visuomotor.binning).unwrap();
+    let r = reach_setup(&spec, &config, 0, config.visuomotor.binning).unwrap();
     // The arm turned a quarter turn away: the ball is out of view from the first frame.
     let mut q0 = r.q0.clone();
     q0[0] += std::f64::consts::FRAC_PI_2;
@@ -112,7 +111,7 @@ fn the_reach_stops_safely_when_the_eye_loses_the_ball() {
         joint_limits: None,
         duration_s: 1.0,
     };
-    let out = run(&spec, &config, &q0, &mut r.eye, &r.desired, &settings);
+    let out = run(&spec, &config, &q0, &r.vision, &r.desired, &settings).unwrap();
     assert!(
         matches!(out.stopped, Some(ServoError::NotSeen(_))),
         "{:?}",
@@ -121,6 +120,15 @@ fn the_reach_stops_safely_when_the_eye_loses_the_ball() {
     assert!(out.log.is_empty());
     assert!(!out.reached(spec.camera.fx, config.visuomotor.tolerance_px));
     // From the start pose the same eye sees it.
-    let camera = spec.base_pose * spec.model.link_pose(&r.q0, spec.camera_link);
-    assert_eq!(r.eye.measure(&camera, 0).unwrap().len(), 2);
+    let seen = look(&spec, &config, &r.q0, &r.vision).unwrap();
+    let robotd::msg::Msg::ImageFeatures(f) = seen else {
+        panic!("{seen:?}")
+    };
+    assert_eq!(f.lost, None);
+    assert_eq!(f.points.len(), 2);
+    let turned = look(&spec, &config, &q0, &r.vision).unwrap();
+    let robotd::msg::Msg::ImageFeatures(f) = turned else {
+        panic!("{turned:?}")
+    };
+    assert!(f.lost.is_some() && f.points.is_empty(), "{f:?}");
 }

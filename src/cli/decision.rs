@@ -79,7 +79,7 @@ fn embodied_reacher(
     let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
     let config = config.clone();
     Ok(move |t: u64| {
-        let Ok(mut r) = reach_setup(
+        let Ok(r) = reach_setup(
             &spec,
             &config,
             seed.wrapping_mul(1000).wrapping_add(t),
@@ -93,8 +93,8 @@ fn embodied_reacher(
             joint_limits: None,
             duration_s: 6.0,
         };
-        let out = run(&spec, &config, &r.q0, &mut r.eye, &r.desired, &settings);
-        out.reached(spec.camera.fx, config.visuomotor.tolerance_px)
+        run(&spec, &config, &r.q0, &r.vision, &r.desired, &settings)
+            .is_ok_and(|out| out.reached(spec.camera.fx, config.visuomotor.tolerance_px))
     })
 }
 

@@ -204,8 +204,7 @@ pub fn joint_limit_experiment(
     lambda: f64,
     json: bool,
 ) -> Result<u8, Failure> {
-    use robotd::crr::eye::ProjectedPoints;
-    use robotd::crr::servo::{ServoSettings, joint_limit_setup, run};
+    use robotd::crr::servo::{ServoSettings, Vision, joint_limit_setup, run};
     if !(rho > 0.0
         && rho <= 0.5
         && beta.is_finite()
@@ -234,10 +233,11 @@ pub fn joint_limit_experiment(
             &spec,
             config,
             &q0,
-            &mut ProjectedPoints(points.clone()),
+            &Vision::Projected(points.clone()),
             &desired,
             &settings,
-        );
+        )
+        .map_err(bad_input)?;
         if let Some(dir) = report {
             write_servo_csv(&dir.join(format!("{name}.csv")), &out.log)?;
             let joints: Vec<Series> = (0..6)
@@ -354,7 +354,7 @@ pub fn reach(
     duration_s: f64,
     json: bool,
 ) -> Result<u8, Failure> {
-    use robotd::crr::servo::{ServoSettings, reach_setup, run};
+    use robotd::crr::servo::{ServoSettings, Vision, reach_setup, run};
     if !(lambda.is_finite() && lambda > 0.0) {
         return Err(bad_input(format!(
             "--lambda {lambda}: the gain must be positive"
@@ -374,10 +374,12 @@ pub fn reach(
     let mut r =
         reach_setup(&spec, config, seed, config.visuomotor.binning).map_err(|e| Failure {
             code: EXIT_TASK_FAILED,
-            message: format!("the eye does not see the ball at the grasp pose: {e}"),
+            message: e,
         })?;
     if images {
-        r.eye.keep_every = Some(10);
+        if let Vision::Eye { keep_every, .. } = &mut r.vision {
+            *keep_every = Some(10);
+        }
     }
     let desired = r.desired.clone();
     if let Some(dir) = report {
@@ -390,17 +392,20 @@ pub fn reach(
         joint_limits: None,
         duration_s,
     };
-    let out = run(&spec, config, &r.q0, &mut r.eye, &desired, &settings);
+    let out = run(&spec, config, &r.q0, &r.vision, &desired, &settings).map_err(|e| Failure {
+        code: EXIT_TASK_FAILED,
+        message: format!("the reach could not run: {e}"),
+    })?;
     if let Some(dir) = report {
         if logs {
             write_servo_csv(&dir.join("reach.csv"), &out.log)?;
         }
         if images {
             // The eye's own frames, with the current (red) and desired (green) features.
-            let k = r.eye.k;
+            let k = robotd::msg::Intrinsics::of(&spec.camera).binned(config.visuomotor.binning);
             let px = |x: f64, y: f64| [k.fx * x + k.cx, k.fy * y + k.cy];
             let want: Vec<[f64; 2]> = desired.iter().map(|d| px(d.x, d.y)).collect();
-            for f in &r.eye.kept {
+            for f in &out.frames {
                 let p = dir.join(format!("frame-{:05}.png", f.iteration));
                 let now: Vec<[f64; 2]> = f
                     .found

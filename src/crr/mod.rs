@@ -1,5 +1,5 @@
-//! CRR's pipelines: wiring of perception (the eye-in-hand camera's colour features) and the
-//! visuomotor module to the simulated TX-40.
+//! CRR's pipelines: its modules as nodes (the visual perception module, the visuomotor module)
+//! and the reach over the simulated TX-40 that wires them.
 
-pub mod eye;
+pub mod nodes;
 pub mod servo;

@@ -1,57 +1,57 @@
-//! The TX-40's visual servo loop (CRR section 2.5.3): every servo period (15 ms, 66 Hz) the two
-//! point features are measured, the joint velocities of eq. (2.5) with J_e = L_e cVn nJ(q)
-//! (eq. (2.10)) are computed, optionally with the joint-limit secondary task in the null space
-//! (eqs. (2.13)-(2.15)), and sent to the arm through the Hardware trait as velocity targets.
+//! The TX-40's visual servo, on the executor (CRR section 2.5.3): the reach pipeline
+//! (`pipelines/reach.toml`: the eye's frames every servo period, the visual perception module's
+//! colour features, the visuomotor module's IBVS law, 66 Hz) or the joint-limit experiment's
+//! (`pipelines/joint-limits.toml`: the same law on exactly projected points), over the
+//! simulated TX-40. Both files are built into the binary.
 //!
-//! The features come from a [`FeatureSensor`]: the rendered eye-in-hand camera and CRR's
-//! colour features ([`Eye`]) for reaching, exactly projected points for the joint-limit
-//! experiment.
+//! The visuomotor module computes the joint velocities of eq. (2.5) with J_e = L_e cVn nJ(q)
+//! (eq. (2.10)), optionally with the joint-limit task in the null space (eqs. (2.13)-(2.15)),
+//! and sends them to the arm as velocity targets.
 
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Vector3};
+use std::path::Path;
+use std::sync::{Arc, Mutex};
 
-use super::eye::{Eye, FeatureSensor};
-use crate::clock::{LoopKind, Schedule};
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use super::nodes::{
+    COLOR_FEATURES_SPEC, ColorVision, EyeFrame, IBVS_SPEC, PROJECTED_FEATURES_SPEC,
+    ProjectedVision, ServoLog, Visuomotor, image_features,
+};
+use crate::clock::Schedule;
 use crate::config::Config;
-use crate::hardware::sim::camera::RenderScene;
-use crate::hardware::sim::{SimBuilder, SimTruth};
-use crate::hardware::{Hardware, JointTarget, SafetyLimits};
-use crate::perception::color::ColorError;
+use crate::hardware::sim::camera::CameraNoise;
+use crate::hardware::{Hardware, SafetyLimits, SimBuilder, SimHardware};
+use crate::motion::Chain;
+use crate::motion::chain::IkSettings;
+use crate::msg::{CameraFrame, Msg};
+use crate::perception::color::features;
 use crate::robot::RobotSpec;
+use crate::runtime::{BODY_SPEC, BodyNode, Graph, Lockstep, Node, Stop};
 use crate::task::{Scene, SceneObject, ShapeSpec};
 use crate::visuomotor::features::project_points;
-use crate::visuomotor::joint_limits::secondary_task;
-use crate::visuomotor::{
-    InteractionScheme, PointFeature, ServoError, feature_error, joint_velocity, scheme_interaction,
+use crate::visuomotor::{PointFeature, ServoError};
+
+pub use super::nodes::ServoRow;
+pub use crate::visuomotor::joint_space::{
+    JointLaw, ServoSettings, feature_points, twist_transform,
 };
 
-/// The servo's settings.
+/// What the servo sees the object with.
 #[derive(Debug, Clone)]
-pub struct ServoSettings {
-    /// Gain lambda.
-    pub lambda: f64,
-    /// Where the interaction matrix is evaluated.
-    pub scheme: InteractionScheme,
-    /// Joint-limit avoidance (rho, beta), or none.
-    pub joint_limits: Option<(f64, f64)>,
-    /// Simulated duration (s).
-    pub duration_s: f64,
-}
-
-/// One servo iteration's log line (CRR's VSL mode).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ServoRow {
-    /// Current features (x, y), normalised image coordinates.
-    pub features: Vec<(f64, f64)>,
-    /// Time (s).
-    pub t: f64,
-    /// Measured joint positions (rad).
-    pub q: Vec<f64>,
-    /// Commanded joint velocities (rad/s).
-    pub qd: Vec<f64>,
-    /// Feature error e (4 values).
-    pub error: Vec<f64>,
-    /// Camera velocity L_e^+-equivalent: cVn nJ qd (m/s, rad/s).
-    pub camera_velocity: [f64; 6],
+pub enum Vision {
+    /// The eye-in-hand camera on `scene` (the presented object held still in it), read binned
+    /// by `binning`, through CRR's colour features; the depth from the area taught at the goal
+    /// (`z_star`, `m00_star`). Every `keep_every`-th frame is kept (VSI mode).
+    Eye {
+        scene: Scene,
+        binning: u32,
+        z_star: f64,
+        m00_star: f64,
+        keep_every: Option<u64>,
+        seed: u64,
+    },
+    /// The object's known points (world), projected exactly (ViSP's ideal sensor).
+    Projected(Vec<Point3<f64>>),
 }
 
 /// The iterations [`ServoOutcome::final_rms_px`] averages over (0.5 s at 66 Hz).
@@ -64,6 +64,8 @@ pub struct ServoOutcome {
     pub log: Vec<ServoRow>,
     /// Why the loop stopped early (features lost), if it did.
     pub stopped: Option<ServoError>,
+    /// The frames the eye kept (VSI mode).
+    pub frames: Vec<EyeFrame>,
 }
 
 impl ServoOutcome {
@@ -94,152 +96,130 @@ impl ServoOutcome {
     }
 }
 
-/// The 6 x 6 twist transformation cVn for the pose `c_m_n` of frame n in the camera frame.
-pub fn twist_transform(c_m_n: &Isometry3<f64>) -> DMatrix<f64> {
-    let r = c_m_n.rotation.to_rotation_matrix().into_inner();
-    let t: Matrix3<f64> = c_m_n.translation.vector.cross_matrix();
-    let mut v = DMatrix::zeros(6, 6);
-    v.view_mut((0, 0), (3, 3)).copy_from(&r);
-    v.view_mut((0, 3), (3, 3)).copy_from(&(t * r));
-    v.view_mut((3, 3), (3, 3)).copy_from(&r);
-    v
+const REACH: &str = include_str!("../../pipelines/reach.toml");
+const JOINT_LIMITS: &str = include_str!("../../pipelines/joint-limits.toml");
+
+/// The CRR modules' node kinds, with the body's.
+pub const KINDS: [crate::runtime::NodeSpec; 3] =
+    [COLOR_FEATURES_SPEC, PROJECTED_FEATURES_SPEC, IBVS_SPEC];
+
+/// The noise of the eye: constant light, as in CRR's lab.
+fn eye_noise() -> CameraNoise {
+    CameraNoise {
+        light_variation: 0.0,
+        ..CameraNoise::default()
+    }
 }
 
-/// Two feature points beside `centroid` on a line of -45 degrees in the image, `half` metres
-/// from it, in the plane facing the camera at `camera` (CRR section 2.5.2).
-pub fn feature_points(
-    camera: &Isometry3<f64>,
-    centroid: &Point3<f64>,
-    half: f64,
-) -> [Point3<f64>; 2] {
-    // Image x right, y down: a -45 degree slope goes right and up, i.e. (+x, -y).
-    let dir = camera.rotation * Vector3::new(1.0, -1.0, 0.0).normalize();
-    [centroid + dir * half, centroid - dir * half]
-}
-
-/// The joint-space control law of one servo iteration, eq. (2.5) with J_e = L_e cVn nJ(q)
-/// (eq. (2.10)) and the joint-limit task of eqs. (2.13)-(2.15) in the null space.
-pub struct JointLaw<'a> {
-    spec: &'a RobotSpec,
-    flange: crate::model::LinkId,
-    c_v_n: DMatrix<f64>,
-    limits: Vec<(f64, f64)>,
-}
-
-impl<'a> JointLaw<'a> {
-    /// The law for `spec`'s camera on its flange (the link named "flange", else the camera's).
-    pub fn new(spec: &'a RobotSpec) -> Self {
-        let flange = spec
-            .model
-            .link_by_name("flange")
-            .unwrap_or(spec.camera_link);
-        // The camera's pose on the flange, and the twist transform from flange to camera.
-        let zero = vec![0.0; spec.dof_count()];
-        let f_m_c = spec.model.link_pose(&zero, flange).inverse()
-            * spec.model.link_pose(&zero, spec.camera_link);
-        Self {
-            spec,
-            flange,
-            c_v_n: twist_transform(&f_m_c.inverse()),
-            limits: spec.model.position_limits(),
+/// The simulated TX-40 for `vision`, starting at `q0`, the presented object held still.
+fn body(
+    spec: &RobotSpec,
+    config: &Config,
+    q0: &[f64],
+    vision: &Vision,
+) -> Result<SimHardware, String> {
+    let mut b = SimBuilder::new(spec.clone(), config).start(q0.to_vec());
+    if let Vision::Eye {
+        scene,
+        binning,
+        seed,
+        ..
+    } = vision
+    {
+        b = b
+            .scene(scene)
+            .seed(*seed)
+            .camera_binning(*binning)
+            .camera_noise(eye_noise());
+    }
+    let mut sim = b.build();
+    if let Vision::Eye { scene, .. } = vision {
+        for o in &scene.objects {
+            sim.hold_in_place(&o.name)?;
         }
     }
-
-    /// The joint velocities at `q` for `current` features towards `desired`; also the error e
-    /// and the camera velocity cVn nJ qd.
-    pub fn step(
-        &self,
-        q: &[f64],
-        current: &[PointFeature],
-        desired: &[PointFeature],
-        settings: &ServoSettings,
-    ) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
-        let l = scheme_interaction(settings.scheme, current, desired);
-        let e = feature_error(current, desired);
-        let n_j = self.spec.model.link_jacobian(q, self.flange);
-        // eq. (2.10)
-        let j_e = &l * &self.c_v_n * &n_j;
-        // eq. (2.5), static target; the joint-limit task moves against e_s.
-        let g = settings
-            .joint_limits
-            .map(|(rho, beta)| -secondary_task(q, &self.limits, rho, beta));
-        let (qd, _) = joint_velocity(&j_e, &e, settings.lambda, None, g.as_ref());
-        let v_cam = &self.c_v_n * &n_j * &qd;
-        (qd, e, v_cam)
-    }
+    Ok(sim)
 }
 
-/// Runs the servo on the simulated `spec` from `q0` towards `desired` features, measured by
-/// `sensor` every servo period.
+/// Runs the servo on the simulated `spec` from `q0` towards `desired` features, seen by
+/// `vision`, every servo period.
 pub fn run(
     spec: &RobotSpec,
     config: &Config,
     q0: &[f64],
-    sensor: &mut dyn FeatureSensor,
+    vision: &Vision,
     desired: &[PointFeature],
     settings: &ServoSettings,
-) -> ServoOutcome {
-    let sim = SimBuilder::new(spec.clone(), config)
-        .start(q0.to_vec())
-        .build();
+) -> Result<ServoOutcome, String> {
+    let sim = body(spec, config, q0, vision)?;
     let loops = sim.schedule_loops(config);
     let link = sim.link_loop();
-    let mut hw = SafetyLimits::new(sim);
-    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
-    let law = JointLaw::new(spec);
-    let ticks = (settings.duration_s * 1e6 / schedule.tick_us() as f64).round() as u64;
-    let mut log = Vec::new();
-    let mut command: Vec<Option<JointTarget>> =
-        vec![Some(JointTarget::Velocity(0.0)); spec.dof_count()];
-    let mut iteration = 0u64;
-    for _ in 0..=ticks {
-        let tick = schedule.next_tick();
-        if tick.fires(LoopKind::Servo) {
-            let q: Vec<f64> = hw.sensors().joints.iter().map(|j| j.position).collect();
-            let camera =
-                spec.base_pose * spec.model.link_pose(hw.true_positions(), spec.camera_link);
-            let measured = sensor.measure(&camera, iteration);
-            iteration += 1;
-            let current = match measured.and_then(|c| {
-                if c.len() == desired.len() {
-                    Ok(c)
-                } else {
-                    Err(ServoError::Count {
-                        current: c.len(),
-                        desired: desired.len(),
-                    })
-                }
-            }) {
-                Ok(c) => c,
-                Err(e) => {
-                    // Features lost: stop the arm and report.
-                    let stop = vec![Some(JointTarget::Velocity(0.0)); spec.dof_count()];
-                    let _ = hw.command(&stop);
-                    return ServoOutcome {
-                        log,
-                        stopped: Some(e),
-                    };
-                }
-            };
-            let (qd, e, v_cam) = law.step(&q, &current, desired, settings);
-            for (c, v) in command.iter_mut().zip(qd.iter()) {
-                *c = Some(JointTarget::Velocity(*v));
+    let hw = Arc::new(Mutex::new(SafetyLimits::new(sim)));
+    let (text, file) = match vision {
+        Vision::Eye { .. } => (REACH, "pipelines/reach.toml"),
+        Vision::Projected(_) => (JOINT_LIMITS, "pipelines/joint-limits.toml"),
+    };
+    let spec_of = |k: &str| {
+        std::iter::once(BODY_SPEC)
+            .chain(KINDS)
+            .find(|s| s.kind == k)
+    };
+    let kinds = ["body", "color-features", "projected-features", "ibvs"];
+    let mut graph =
+        Graph::parse(Path::new(file), text, &spec_of, &kinds).map_err(|e| e.to_string())?;
+    graph.check_rates(&loops, link).map_err(|e| e.to_string())?;
+    let log = Arc::new(Mutex::new(ServoLog::default()));
+    let kept = Arc::new(Mutex::new(Vec::new()));
+    let mut nodes: Vec<Box<dyn Node>> = Vec::new();
+    for d in &graph.nodes {
+        nodes.push(match (d.spec.kind, vision) {
+            ("body", _) => Box::new(BodyNode::new(hw.clone(), link)),
+            ("color-features", Vision::Eye { keep_every, .. }) => Box::new(ColorVision::new(
+                config.perception.color,
+                *keep_every,
+                kept.clone(),
+            )),
+            ("projected-features", Vision::Projected(points)) => Box::new(ProjectedVision::new(
+                spec.model.clone(),
+                spec.base_pose,
+                spec.camera_link,
+                points.clone(),
+            )),
+            ("ibvs", _) => Box::new(Visuomotor::new(
+                JointLaw::new(spec),
+                desired.to_vec(),
+                settings.clone(),
+                match vision {
+                    Vision::Eye {
+                        z_star, m00_star, ..
+                    } => Some((*z_star, *m00_star)),
+                    Vision::Projected(_) => None,
+                },
+                spec.dof_count(),
+                log.clone(),
+            )),
+            (k, _) => {
+                return Err(format!(
+                    "{file}: node '{}' of kind '{k}' does not fit this vision",
+                    d.name
+                ));
             }
-            log.push(ServoRow {
-                features: current.iter().map(|f| (f.x, f.y)).collect(),
-                t: tick.now.secs(),
-                q,
-                qd: qd.iter().copied().collect(),
-                error: e.iter().copied().collect(),
-                camera_velocity: std::array::from_fn(|k| v_cam[k]),
-            });
-        }
-        if tick.fires(link) {
-            let _ = hw.command(&command);
-        }
-        hw.step(&tick);
+        });
     }
-    ServoOutcome { log, stopped: None }
+    let schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    let ticks = (settings.duration_s * 1e6 / schedule.tick_us() as f64).round() as u64;
+    let mut exec = Lockstep::new(graph, schedule, nodes);
+    match exec.run(ticks + 1, &|| None, &mut |_, _| {}) {
+        Stop::Finished | Stop::Requested { .. } => {}
+        other => return Err(other.describe()),
+    }
+    let log = std::mem::take(&mut *log.lock().map_err(|_| "the servo's log was poisoned")?);
+    let frames = std::mem::take(&mut *kept.lock().map_err(|_| "the eye's frames were poisoned")?);
+    Ok(ServoOutcome {
+        log: log.rows,
+        stopped: log.stopped,
+        frames,
+    })
 }
 
 /// The CRR joint-limit experiment (Figs. 2.9-2.11): the TX-40 at q = (0, 90, -90, 0, 0, 0)
@@ -277,30 +257,63 @@ pub const BALL_RADIUS_M: f64 = 0.03;
 /// The depth of the ball's centre at the grasp pose (m).
 pub const GRASP_DEPTH_M: f64 = 0.15;
 
-/// CRR's reaching task, set up: the start, the eye that sees the ball, and the desired
+/// CRR's reaching task, set up: the start, the eye on the ball's scene, and the desired
 /// features taught from the grasp pose.
 pub struct Reach {
     /// Start joint positions (home).
     pub q0: Vec<f64>,
     /// The ball's centre (world).
     pub ball: Point3<f64>,
-    /// The eye-in-hand camera on the ball's scene.
-    pub eye: Eye,
+    /// The eye on the ball's scene, with what it was taught.
+    pub vision: Vision,
     /// The features of the ball seen from the grasp pose.
     pub desired: Vec<PointFeature>,
 }
 
+/// The arm's joints that put the camera at `goal` (world), from `q0`, by damped least squares.
+fn camera_ik(spec: &RobotSpec, goal: &Isometry3<f64>, q0: &[f64]) -> Result<Vec<f64>, String> {
+    let m = &spec.model;
+    let mut chain = Chain::from_model(m, m.root, spec.camera_link, None, q0)
+        .ok_or("the camera is not below the robot's root")?;
+    chain.base = spec.base_pose * chain.base;
+    let dofs = chain.dofs.clone();
+    let q_start: Vec<f64> = dofs.iter().map(|&d| q0[d]).collect();
+    let q = chain
+        .ik_dls(goal, &q_start, &IkSettings::default())
+        .map_err(|e| format!("the grasp pose is out of the arm's reach: {e}"))?;
+    let mut full = q0.to_vec();
+    for (&d, &v) in dofs.iter().zip(&q) {
+        full[d] = v;
+    }
+    Ok(full)
+}
+
+/// The frame the eye sees with the arm at `q` (the first of its schedule), through the body.
+fn frame_at(
+    spec: &RobotSpec,
+    config: &Config,
+    q: &[f64],
+    vision: &Vision,
+) -> Result<CameraFrame, String> {
+    let mut sim = body(spec, config, q, vision)?;
+    let loops = sim.schedule_loops(config);
+    let tick = Schedule::new(config.schedule.dsp_period_us, &loops).next_tick();
+    sim.step(&tick);
+    sim.camera_frame()
+        .ok_or_else(|| "the eye gave no frame at its first tick".to_string())
+}
+
 /// CRR's reaching task: the TX-40 starts at its home pose and a red ball (radius
-/// [`BALL_RADIUS_M`]) is presented in view 18 to 24 cm from the camera, placed by `seed`. The
-/// desired features are those the eye sees with the ball centred [`GRASP_DEPTH_M`] ahead (the
-/// grasp pose in front of it). (Much farther and the arm must stretch through its elbow
-/// singularity.) The eye reads the camera binned by `binning`.
+/// [`BALL_RADIUS_M`]) is presented in view 18 to 24 cm from the camera, placed by `seed`, and
+/// held still there. The desired features are taught from the image the eye takes with the arm
+/// at the grasp pose, the ball centred [`GRASP_DEPTH_M`] ahead. (Much farther and the arm must
+/// stretch through its elbow singularity.) The eye reads the camera binned by `binning`.
 pub fn reach_setup(
     spec: &RobotSpec,
     config: &Config,
     seed: u64,
     binning: u32,
-) -> Result<Reach, ColorError> {
+) -> Result<Reach, String> {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let q0 = spec.home.clone();
@@ -326,13 +339,14 @@ pub fn reach_setup(
             jitter: 0.0,
         }],
     };
-    let mut eye = Eye::new(
-        RenderScene::from_scene(&scene, &|_| None),
-        &spec.camera,
+    let mut vision = Vision::Eye {
+        scene,
         binning,
-        config.perception.color,
+        z_star: GRASP_DEPTH_M,
+        m00_star: 0.0,
+        keep_every: None,
         seed,
-    );
+    };
     // The grasp pose: the camera's start orientation, the ball centred GRASP_DEPTH_M ahead.
     let goal = Isometry3::from_parts(
         nalgebra::Translation3::from(
@@ -340,11 +354,52 @@ pub fn reach_setup(
         ),
         camera.rotation,
     );
-    let desired = eye.teach(&goal, GRASP_DEPTH_M)?;
+    let q_goal = camera_ik(spec, &goal, &q0)?;
+    let f = frame_at(spec, config, &q_goal, &vision)?;
+    let found = features(
+        f.image.rgb(),
+        f.image.intrinsics(),
+        &config.perception.color,
+    )
+    .map_err(|e| format!("the eye does not see the ball at the grasp pose: {e}"))?;
+    if let Vision::Eye { m00_star, .. } = &mut vision {
+        *m00_star = found.m00;
+    }
+    let desired = found
+        .points
+        .iter()
+        .map(|p| PointFeature {
+            x: p[0],
+            y: p[1],
+            z: GRASP_DEPTH_M,
+        })
+        .collect();
     Ok(Reach {
         q0,
         ball,
-        eye,
+        vision,
         desired,
     })
+}
+
+/// The features the eye measures with the arm at `q` (a check of the setup), as the
+/// visuomotor module would get them.
+pub fn look(spec: &RobotSpec, config: &Config, q: &[f64], vision: &Vision) -> Result<Msg, String> {
+    let f = frame_at(spec, config, q, vision)?;
+    let found = features(
+        f.image.rgb(),
+        f.image.intrinsics(),
+        &config.perception.color,
+    );
+    Ok(image_features(found.as_ref().map_err(|e| e.to_string()), f.stamp_us).into())
+}
+
+/// The projection check of the joint-limit setup: the points' features from the camera at `q`.
+pub fn project_at(
+    spec: &RobotSpec,
+    q: &[f64],
+    points: &[Point3<f64>],
+) -> Result<Vec<PointFeature>, ServoError> {
+    let camera = spec.base_pose * spec.model.link_pose(q, spec.camera_link);
+    project_points(&camera.inverse(), points)
 }

@@ -34,6 +34,22 @@ impl Intrinsics {
         }
     }
 
+    /// The intrinsics of the camera read `b` x `b` binned (each sample the mean of b x b
+    /// pixels): focal lengths and size divided by b, the principal point moved to the binned
+    /// pixel grid.
+    pub fn binned(&self, b: u32) -> Self {
+        let b = b.max(1);
+        let f = f64::from(b);
+        Self {
+            fx: self.fx / f,
+            fy: self.fy / f,
+            cx: (self.cx + 0.5) / f - 0.5,
+            cy: (self.cy + 0.5) / f - 0.5,
+            width: (self.width / b).max(1),
+            height: (self.height / b).max(1),
+        }
+    }
+
     /// Pixels in one image.
     pub fn pixels(&self) -> usize {
         self.width as usize * self.height as usize

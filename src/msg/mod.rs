@@ -227,18 +227,18 @@ pub struct GazeTarget {
     pub state: String,
 }
 
-/// Image features (CRR's VIS): the blob's feature points, area and centroid.
+/// Image features (CRR's VIS): the object's feature points and its area in the image.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ImageFeatures {
     /// Exposure time of the frame (us).
     pub stamp_us: u64,
-    /// Whether the object was seen at all.
-    pub visible: bool,
-    /// Feature points (px).
+    /// Why the object was not seen, if it was not (then the rest is empty).
+    pub lost: Option<String>,
+    /// Feature points in normalised image coordinates (x = (u - cx) / fx, y = (v - cy) / fy).
     pub points: Vec<[f64; 2]>,
-    /// Centroid (px).
-    pub centroid: [f64; 2],
-    /// Zeroth moment m00 (px^2).
+    /// The points' depths where the sensor measures them (m); empty for a colour camera.
+    pub depths: Vec<f64>,
+    /// Zeroth moment m00: the region's area (px), 0 where not measured.
     pub area: f64,
 }
 

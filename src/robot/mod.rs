@@ -5,6 +5,6 @@
 mod spec;
 
 pub use spec::{
-    ActuatorGroup, ActuatorParams, ArmSpec, CameraSpec, CanNodeSpec, Fidelity, LinkSpec,
-    RobotError, RobotSpec, available_robots, load_robot,
+    ActuatorGroup, ActuatorParams, ArmSpec, CameraRate, CameraSpec, CanNodeSpec, Fidelity,
+    LinkSpec, RobotError, RobotSpec, available_robots, load_robot,
 };

@@ -173,6 +173,31 @@ pub struct CameraSpec {
     /// Whether the camera also measures depth.
     #[serde(default)]
     pub depth: bool,
+    /// The schedule's loop it delivers frames on: `camera` (33 ms, a 30 Hz RGB-D camera) or
+    /// `servo` (15 ms, the TX-40's eye feeding the 66 Hz visual servo).
+    #[serde(default)]
+    pub rate: CameraRate,
+}
+
+/// The loop a camera delivers frames on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CameraRate {
+    /// The schedule's camera loop (`[schedule] camera_period_us`).
+    #[default]
+    Camera,
+    /// The visual servo loop (`[schedule] servo_period_us`).
+    Servo,
+}
+
+impl CameraRate {
+    /// The schedule's loop.
+    pub fn loop_kind(self) -> crate::clock::LoopKind {
+        match self {
+            CameraRate::Camera => crate::clock::LoopKind::Camera,
+            CameraRate::Servo => crate::clock::LoopKind::Servo,
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]

@@ -151,7 +151,7 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
                 }
             }
         }
-        if tick.fires(LoopKind::Camera) && io.is_bound(OUT_CAMERA) {
+        if io.is_bound(OUT_CAMERA) {
             if let Some(f) = hw.camera_frame() {
                 io.publish(OUT_CAMERA, f);
             }
@@ -167,8 +167,13 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
         Ok(())
     }
 
+    /// Applies the commands still queued (a controller's last word, such as stopping the arm)
+    /// and reports the last faults.
     fn stop(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         let mut hw = lock(&self.hw)?;
+        while let Some(c) = io.pop::<JointCommand>(IN_COMMANDS) {
+            let _ = hw.command(&c.targets);
+        }
         publish_faults(&mut *hw, io);
         Ok(())
     }

@@ -217,8 +217,11 @@ impl Lockstep {
         why.or(stopped).unwrap_or(Stop::Finished)
     }
 
-    /// Stops every node (in order, at the last tick's time); the first failure, if any.
+    /// Stops every node (in order, at the last tick's time), after delivering what the last
+    /// tick left on delayed topics (a last command reaches its reader's `stop`); the first
+    /// failure, if any.
     pub fn stop_nodes(&mut self) -> Option<Stop> {
+        self.flush_deferred();
         let tick = self
             .last
             .unwrap_or_else(|| Schedule::new(self.schedule.tick_us(), &[]).next_tick());

@@ -6,6 +6,7 @@ pub mod control;
 pub mod features;
 pub mod free_flying;
 pub mod joint_limits;
+pub mod joint_space;
 
 pub use control::{
     InteractionScheme, ServoError, ServoStep, camera_velocity, feature_error, joint_velocity,

@@ -75,6 +75,8 @@ pub struct SimHardware {
     seed: u64,
     /// The sequence number of the last frame [`Hardware::camera_frame`] delivered.
     delivered: Option<u64>,
+    /// The camera's intrinsics as read (binned).
+    intrinsics: camera::Intrinsics,
 }
 
 /// The world at one camera tick: what that frame shows, kept so that the frame can be rendered
@@ -109,6 +111,7 @@ pub struct SimBuilder<'a> {
     fidelity: Option<Fidelity>,
     start: Option<Vec<f64>>,
     camera_noise: camera::CameraNoise,
+    camera_binning: u32,
 }
 
 impl<'a> SimBuilder<'a> {
@@ -122,7 +125,14 @@ impl<'a> SimBuilder<'a> {
             fidelity: None,
             start: None,
             camera_noise: camera::CameraNoise::default(),
+            camera_binning: 1,
         }
+    }
+
+    /// Reads the camera `b` x `b` binned (1: full resolution).
+    pub fn camera_binning(mut self, b: u32) -> Self {
+        self.camera_binning = b.max(1);
+        self
     }
 
     /// The camera's noise (default: [`camera::CameraNoise::default`]).
@@ -222,6 +232,7 @@ impl<'a> SimBuilder<'a> {
             camera_pose,
         };
         let n = spec.dof_count();
+        let spec_camera = spec.camera.clone();
         SimHardware {
             scene: self.scene,
             held: Vec::new(),
@@ -239,6 +250,7 @@ impl<'a> SimBuilder<'a> {
             camera_noise: self.camera_noise,
             seed: self.seed,
             delivered: None,
+            intrinsics: camera::Intrinsics::of(&spec_camera).binned(self.camera_binning),
         }
     }
 }
@@ -269,7 +281,7 @@ impl SimHardware {
     /// sequence number and `seed`); `None` before the first camera tick.
     pub fn stamped_frame(&self, noise: &camera::CameraNoise, seed: u64) -> Option<StampedFrame> {
         let shot = self.shot.as_ref()?;
-        let k = camera::Intrinsics::of(&self.spec.camera);
+        let k = self.intrinsics;
         let scene = camera::RenderScene::from_scene(&self.scene, &|name| {
             shot.objects
                 .iter()
@@ -309,6 +321,14 @@ impl SimHardware {
         self.spec.base_pose = pose;
         self.world.set_base_pose(pose);
         Ok(())
+    }
+
+    /// Holds a scene object still where it is (an experimenter presenting it): it becomes
+    /// kinematic and stays put until released. Errors if there is no such object.
+    pub fn hold_in_place(&mut self, object: &str) -> Result<(), String> {
+        self.world
+            .set_object_held(object, true)
+            .ok_or_else(|| format!("no object '{object}' in the scene"))
     }
 
     /// Releases a grasped object: it is dynamic again, at rest where it is.
@@ -434,7 +454,7 @@ impl Hardware for SimHardware {
                 }
             }
         }
-        if tick.fires(LoopKind::Camera) {
+        if tick.fires(self.spec.camera.rate.loop_kind()) {
             let q = self.true_positions();
             self.sensors.camera_pose =
                 self.spec.base_pose * self.spec.model.link_pose(q, self.spec.camera_link);
