@@ -47,7 +47,7 @@ impl Node for Listener {
     }
 }
 
-fn executor(talk: bool, listener: bool) -> Lockstep {
+fn executor(talk: bool, listener: bool) -> Lockstep<'static> {
     let mut text = String::from(
         "name = \"bench\"\n[topics.c]\ntype = \"JointCommand\"\nkind = \"command\"\n\
          [[nodes]]\nname = \"talker\"\nkind = \"talker\"\nrate = \"dsp\"\n",

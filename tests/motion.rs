@@ -5,14 +5,14 @@ mod common;
 
 use nalgebra::{Isometry3, Point3};
 use rand::{RngExt, SeedableRng};
-use robotd::clock::Schedule;
 use robotd::config::Config;
 use robotd::hardware::SafetyLimits;
 use robotd::hardware::sim::SimBuilder;
+use robotd::ioa::anytime::execute_goals;
 use robotd::motion::anytime::Anytime;
 use robotd::motion::arm::{ArmProblem, closer_arm};
 use robotd::motion::chain::{IkSettings, pose_error};
-use robotd::motion::execute::{ExecSettings, execute_goals};
+use robotd::motion::execute::ExecSettings;
 use robotd::motion::planner::{Budget, PlannerKind, plan};
 use robotd::motion::post::shortcut;
 use robotd::motion::rrt_star::{RrtStar, RrtStarSettings};
@@ -329,16 +329,15 @@ fn a_sequence_of_targets_is_reached_in_order_through_the_hardware_trait() {
         .build();
     let loops = sim.schedule_loops(&config);
     let link = sim.link_loop();
-    let mut hw = SafetyLimits::new(sim);
-    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    let hw = std::sync::Arc::new(std::sync::Mutex::new(SafetyLimits::new(sim)));
     let vmax: Vec<f64> = prob.chain.joints.iter().map(|j| j.velocity).collect();
     let settings = ExecSettings {
         iterations_per_cycle: 1,
         ..ExecSettings::default()
     };
     let reports = execute_goals(
-        &mut hw,
-        &mut schedule,
+        hw,
+        &loops,
         link,
         &arm.dofs,
         &vmax,
@@ -348,7 +347,8 @@ fn a_sequence_of_targets_is_reached_in_order_through_the_hardware_trait() {
         &goals,
         &settings,
         0,
-    );
+    )
+    .unwrap();
     println!(
         "{:?}",
         reports

@@ -1,5 +1,6 @@
 //! iOA's pipelines: wiring of the parts into behaviours on the simulated Mybot-KSR. No
 //! algorithm lives here.
 
+pub mod anytime;
 pub mod approach;
 pub mod skill;

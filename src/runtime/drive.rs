@@ -74,18 +74,18 @@ pub fn controller_graph(
 /// Runs `controller` over `body` (whose schedule is `loops` with ticks of `tick_us`, exchanging
 /// commands on `link`) for at most `max_ticks` ticks, or until the controller asks to stop;
 /// `observe` sees every tick after the nodes ran (for measurements on the simulator's truth).
-pub fn drive<H: Hardware + Send + 'static>(
+pub fn drive<'a, H: Hardware + Send + 'static>(
     body: SharedBody<H>,
     loops: &[(LoopKind, u64)],
     link: LoopKind,
     tick_us: u64,
-    controller: Box<dyn Node>,
+    controller: Box<dyn Node + 'a>,
     max_ticks: u64,
     observe: &mut dyn FnMut(&Tick, &mut EventLog),
 ) -> Result<(Stop, EventLog), String> {
     let graph = controller_graph(loops, link).map_err(|e| e.to_string())?;
     let mut controller = Some(controller);
-    let mut nodes: Vec<Box<dyn Node>> = Vec::new();
+    let mut nodes: Vec<Box<dyn Node + 'a>> = Vec::new();
     for d in &graph.nodes {
         nodes.push(match d.spec.kind {
             "body" => Box::new(BodyNode::new(body.clone(), link)),

@@ -14,10 +14,10 @@ use crate::msg::Msg;
 use crate::run::EventLog;
 
 /// Runs a graph in lockstep.
-pub struct Lockstep {
+pub struct Lockstep<'a> {
     graph: Graph,
     schedule: Schedule,
-    nodes: Vec<Box<dyn Node>>,
+    nodes: Vec<Box<dyn Node + 'a>>,
     inboxes: Vec<Vec<Inbox>>,
     bound_out: Vec<Vec<bool>>,
     subs: Vec<Vec<(usize, usize)>>,
@@ -29,10 +29,10 @@ pub struct Lockstep {
     last: Option<Tick>,
 }
 
-impl Lockstep {
+impl<'a> Lockstep<'a> {
     /// An executor for `graph` (its rates checked) on `schedule`, with `nodes` built for
-    /// `graph.nodes` in the same order.
-    pub fn new(graph: Graph, schedule: Schedule, nodes: Vec<Box<dyn Node>>) -> Self {
+    /// `graph.nodes` in the same order (a node may borrow what outlives the executor).
+    pub fn new(graph: Graph, schedule: Schedule, nodes: Vec<Box<dyn Node + 'a>>) -> Self {
         let w = Wiring::of(&graph);
         Self {
             inboxes: w.inboxes,
