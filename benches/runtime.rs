@@ -57,10 +57,10 @@ fn executor(talk: bool, listener: bool) -> Lockstep<'static> {
         text.push_str("outputs = { out = \"c\" }\n");
     }
     if listener {
-        text.push_str(
-            "[[nodes]]\nname = \"listener\"\nkind = \"listener\"\nrate = \"dsp\"\n\
-             inputs = { commands = \"c\" }\n",
-        );
+        text.push_str("[[nodes]]\nname = \"listener\"\nkind = \"listener\"\nrate = \"dsp\"\n");
+        if talk {
+            text.push_str("inputs = { commands = \"c\" }\n");
+        }
         nodes.push(Box::new(Listener));
     }
     let specs = |k: &str| [TALKER, LISTENER].into_iter().find(|s| s.kind == k);

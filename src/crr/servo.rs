@@ -19,8 +19,7 @@ use super::nodes::{
 };
 use crate::clock::Schedule;
 use crate::config::Config;
-use crate::hardware::sim::camera::CameraNoise;
-use crate::hardware::{Hardware, SafetyLimits, SimBuilder, SimHardware};
+use crate::hardware::{CameraNoise, Hardware, SafetyLimits, SimBuilder, SimHardware};
 use crate::motion::Chain;
 use crate::motion::chain::IkSettings;
 use crate::msg::{CameraFrame, Msg};

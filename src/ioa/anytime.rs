@@ -114,7 +114,9 @@ impl<'a, V: Validity + ?Sized + Sync> Node for AnytimeExecutor<'a, V> {
                     .zip(goal)
                     .map(|(&d, g)| (q.position[d] - g).abs())
                     .fold(0.0, f64::max);
-                let leg = self.leg.take().expect("a leg is under way");
+                let Some(leg) = self.leg.take() else {
+                    return Ok(());
+                };
                 self.report(GoalReport {
                     reached: true,
                     final_error,

@@ -342,6 +342,13 @@ macro_rules! messages {
                     $(Msg::$ty(_) => MsgType::$ty,)*
                 }
             }
+
+            /// Writes the message inside (without its type tag) as JSON.
+            pub fn write_body<W: std::io::Write>(&self, w: W) -> serde_json::Result<()> {
+                match self {
+                    $(Msg::$ty(m) => serde_json::to_writer(w, m),)*
+                }
+            }
         }
 
         $(

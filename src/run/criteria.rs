@@ -4,8 +4,7 @@ use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
 use crate::clock::{LoopKind, Tick};
-use crate::hardware::Hardware;
-use crate::hardware::sim::SimTruth;
+use crate::hardware::{Hardware, SimTruth};
 use crate::robot::RobotSpec;
 use crate::task::{Criterion, ResolvedScript};
 

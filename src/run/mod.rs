@@ -23,8 +23,7 @@ pub use events::EventLog;
 
 use crate::clock::Schedule;
 use crate::config::Config;
-use crate::hardware::sim::{SimBuilder, SimTruth};
-use crate::hardware::{Hardware, LinkStats, SafetyLimits};
+use crate::hardware::{Hardware, LinkStats, SafetyLimits, SimBuilder, SimTruth};
 use crate::paths::DataRoot;
 use crate::robot::{Fidelity, RobotError, load_robot};
 use crate::runtime::realtime::NodeLateness;

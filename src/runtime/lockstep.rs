@@ -123,20 +123,12 @@ impl<'a> Lockstep<'a> {
                 continue;
             };
             let topic = &self.graph.topics[t];
-            if msg.ty() != topic.ty {
-                return Err(Stop::NodeFailed {
-                    node: def.name.clone(),
-                    error: format!(
-                        "published a {} on topic '{}', which carries {}",
-                        msg.ty(),
-                        topic.name,
-                        topic.ty
-                    ),
-                });
+            if let Some(e) = super::type_mismatch(&def.name, topic, &msg) {
+                return Err(e);
             }
             self.counts[t] += 1;
             if topic.log {
-                self.log.push(tick.now.us(), &topic.name, &msg);
+                self.log.push_msg(tick.now.us(), &topic.name, &msg);
             }
             let m = Arc::new(msg);
             if topic.delay {

@@ -49,6 +49,19 @@ impl Stop {
     }
 }
 
+/// The failure of a node that published `msg` on a topic of another type.
+pub(crate) fn type_mismatch(node: &str, topic: &TopicDef, msg: &crate::msg::Msg) -> Option<Stop> {
+    (msg.ty() != topic.ty).then(|| Stop::NodeFailed {
+        node: node.to_owned(),
+        error: format!(
+            "published a {} on topic '{}', which carries {}",
+            msg.ty(),
+            topic.name,
+            topic.ty
+        ),
+    })
+}
+
 /// Who reads what: each node's inboxes, which outputs are bound, each topic's readers.
 pub(crate) struct Wiring {
     pub inboxes: Vec<Vec<Inbox>>,

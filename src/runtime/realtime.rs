@@ -93,22 +93,14 @@ impl Shared {
                 continue;
             };
             let topic = &self.graph.topics[t];
-            if msg.ty() != topic.ty {
-                self.fail(Stop::NodeFailed {
-                    node: def.name.clone(),
-                    error: format!(
-                        "published a {} on topic '{}', which carries {}",
-                        msg.ty(),
-                        topic.name,
-                        topic.ty
-                    ),
-                });
+            if let Some(e) = super::type_mismatch(&def.name, topic, &msg) {
+                self.fail(e);
                 continue;
             }
             self.counts[t].fetch_add(1, Ordering::Relaxed);
             if topic.log {
                 if let Ok(mut l) = self.log.lock() {
-                    l.push(tick.now.us(), &topic.name, &msg);
+                    l.push_msg(tick.now.us(), &topic.name, &msg);
                 }
             }
             let m = Arc::new(msg);
