@@ -4,7 +4,7 @@
 mod common;
 
 use robotd::hardware::sim::camera::{CameraNoise, Intrinsics, RenderScene};
-use robotd::perception::dataset::head_camera;
+use robotd::ioa::dataset::head_camera;
 use robotd::perception::frame_io::save_frame;
 use robotd::perception::synthetic::random_scene;
 

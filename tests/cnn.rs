@@ -3,8 +3,8 @@
 
 mod common;
 
+use robotd::ioa::dataset::{scene_samples, scene_seed, write_dataset};
 use robotd::perception::cnn::{Classifier, CnnError, RETRAIN};
-use robotd::perception::dataset::{scene_samples, scene_seed, write_dataset};
 
 fn model() -> std::path::PathBuf {
     common::data().path().join("models/object-cnn.onnx")

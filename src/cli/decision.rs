@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use robotd::config::Config;
 use robotd::decision::Mdp;
 use robotd::decision::experiment::{Ear, QEntry, es1, es2, text_ear};
-use robotd::hardware::sim::voice::{Voice, speak};
+use robotd::hardware::{Voice, speak};
 use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
 use robotd::perception::speech::Recognizer;

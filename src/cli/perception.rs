@@ -5,11 +5,12 @@ use std::path::PathBuf;
 
 use clap::Args;
 use robotd::config::Config;
+use robotd::ioa::dataset;
 use robotd::paths::DataRoot;
 use robotd::perception::cnn::Classifier;
 use robotd::perception::frame_io::{self, Annotation};
 use robotd::perception::recognize::{RecognizeError, recognize};
-use robotd::perception::{SegmentSettings, dataset, speech};
+use robotd::perception::{SegmentSettings, speech};
 
 use super::{Failure, bad_input};
 

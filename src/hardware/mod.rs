@@ -10,7 +10,8 @@ pub mod sim;
 
 /// The simulated body, for the places that build one (`robotd run` and the tools) and for
 /// scoring on its truth; the brain's parts never use these.
-pub use sim::camera::CameraNoise;
+pub use sim::camera::{CameraNoise, RenderScene};
+pub use sim::voice::{Voice, VoiceError, speak};
 pub use sim::{SimBuilder, SimHardware, SimTruth};
 
 use nalgebra::Isometry3;

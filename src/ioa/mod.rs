@@ -3,4 +3,5 @@
 
 pub mod anytime;
 pub mod approach;
+pub mod dataset;
 pub mod skill;

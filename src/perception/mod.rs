@@ -5,7 +5,6 @@
 
 pub mod cnn;
 pub mod color;
-pub mod dataset;
 pub mod frame_io;
 pub mod plane;
 pub mod recognize;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::doc_mot::{Behaviour, SITUATIONS};
+use super::behaviour::{Behaviour, SITUATIONS};
 
 /// The link strength matrix L = (l_ij), one row per behaviour, one column per situational input.
 ///

@@ -3,6 +3,7 @@
 //! behaviours, and the gaze state machine of the attention module.
 
 pub mod attention;
+pub mod behaviour;
 pub mod doc_mot;
 pub mod fuzzy;
 pub mod learning;

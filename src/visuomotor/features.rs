@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, Isometry3, Point3};
 
-use super::control::ServoError;
+use super::error::ServoError;
 
 /// A point's image feature: normalised coordinates x = X/Z, y = Y/Z and its depth Z (m).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -3,6 +3,7 @@
 //! null space of the primary task, eqs. (2.13)-(2.15); and a free-flying camera to tune gains.
 
 pub mod control;
+mod error;
 pub mod features;
 pub mod free_flying;
 pub mod joint_limits;

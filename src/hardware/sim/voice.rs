@@ -32,8 +32,8 @@ pub enum VoiceError {
         reason: String,
     },
     /// The speech could not be read back.
-    #[error(transparent)]
-    Read(#[from] crate::perception::speech::SpeechError),
+    #[error("cannot read the spoken audio back from {path}: {reason}")]
+    Read { path: PathBuf, reason: String },
 }
 
 fn run(program: &'static str, args: &[&str]) -> Result<(), VoiceError> {
@@ -80,5 +80,14 @@ pub fn speak(text: &str, voice: &Voice) -> Result<Vec<i16>, VoiceError> {
         "sox",
         &[&raw_s, "-r", "16000", "-c", "1", "-b", "16", &wav_s],
     )?;
-    Ok(crate::perception::speech::read_wav(&wav.0)?)
+    // sox wrote 16-bit mono samples at 16 kHz.
+    let read = |e: hound::Error| VoiceError::Read {
+        path: wav.0.clone(),
+        reason: e.to_string(),
+    };
+    hound::WavReader::open(&wav.0)
+        .map_err(read)?
+        .samples::<i16>()
+        .collect::<Result<_, _>>()
+        .map_err(read)
 }

@@ -1,4 +1,5 @@
-//! The CNN's training data, rendered by robotd itself: seeded table-top scenes seen by
+//! The CNN's training data, rendered by robotd itself (a tool wiring the simulated camera's
+//! renderer to iOA's perception): seeded table-top scenes seen by
 //! Mybot-KSR's head camera from varied gaze directions, under varied lighting and sensor
 //! noise, segmented by the same table-top perception that runs at inference, each cluster
 //! labelled with the class of the object most of its pixels show. Occlusion comes from the
@@ -12,10 +13,11 @@ use std::path::Path;
 use nalgebra::Isometry3;
 use rand::{RngExt, SeedableRng};
 
-use super::cnn::{CROP, CROP_LEN, crop_input};
-use super::segment::{SegmentSettings, perceive_table};
-use super::synthetic::{CLASSES, random_scene};
-use crate::hardware::sim::camera::{CameraNoise, Intrinsics, RenderScene};
+use crate::hardware::{CameraNoise, RenderScene};
+use crate::msg::Intrinsics;
+use crate::perception::cnn::{CROP, CROP_LEN, crop_input};
+use crate::perception::segment::{SegmentSettings, perceive_table};
+use crate::perception::synthetic::{CLASSES, random_scene};
 use crate::robot::RobotSpec;
 
 /// A cluster must be at least this share one object's pixels to be labelled with it.
