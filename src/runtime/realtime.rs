@@ -124,10 +124,24 @@ impl Shared {
     fn call(&self, i: usize, node: &mut dyn Node, tick: Tick, phase: u8) -> bool {
         let mut out = Vec::new();
         let mut stop_req = None;
-        let r = {
-            let Ok(mut inbox) = self.inboxes[i].lock() else {
+        // The node works on a snapshot of its inboxes, taken under the lock (the queues handed
+        // over, the news marked seen): a publisher never waits for a slow node, and what arrives
+        // meanwhile is there for its next activation.
+        let mut inbox: Vec<Inbox> = {
+            let Ok(mut shared) = self.inboxes[i].lock() else {
                 return false;
             };
+            shared
+                .iter_mut()
+                .map(|b| {
+                    let snapshot = b.clone();
+                    b.queue.clear();
+                    b.fresh = false;
+                    snapshot
+                })
+                .collect()
+        };
+        let r = {
             let mut io = Io::new(
                 tick,
                 &mut inbox,
@@ -135,16 +149,21 @@ impl Shared {
                 &mut out,
                 &mut stop_req,
             );
-            let r = match phase {
+            match phase {
                 0 => node.start(&mut io),
                 1 => node.process(&mut io),
                 _ => node.stop(&mut io),
-            };
-            for b in inbox.iter_mut() {
-                b.fresh = false;
             }
-            r
         };
+        // Commands the node did not take stay queued, ahead of those that came meanwhile.
+        if inbox.iter().any(|b| !b.queue.is_empty()) {
+            if let Ok(mut shared) = self.inboxes[i].lock() {
+                for (s, mut local) in shared.iter_mut().zip(inbox) {
+                    local.queue.append(&mut s.queue);
+                    s.queue = local.queue;
+                }
+            }
+        }
         let name = &self.graph.nodes[i].name;
         if let Err(e) = r {
             self.fail(Stop::NodeFailed {
