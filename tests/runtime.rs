@@ -280,6 +280,25 @@ fn bad_pipelines_exit_2_from_the_command_line() {
         err.contains("node 'body': reads topic 'joint_commands', which no node publishes"),
         "{err}"
     );
+    // A pipeline whose kinds `robotd run` cannot build is refused before anything runs.
+    let (code, _, err) = common::run_robotd(
+        &d,
+        &d,
+        &[
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--pipeline",
+            "reach",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("`robotd run` cannot build a 'color-features' node"),
+        "{err}"
+    );
     let (code, _, err) = common::run_robotd(&d, &d, &["graph", "--pipeline", "nope"]);
     assert_eq!(code, 2);
     assert!(
@@ -314,6 +333,16 @@ fn robotd_graph_draws_text_dot_and_json() {
         out.contains("\"script\" -> \"body\" [label=\"joint_commands (JointCommand)\"]"),
         "{out}"
     );
+    // Every shipped pipeline loads and draws.
+    for p in ["ioa", "crr", "controller", "reach", "joint-limits"] {
+        let (code, out, err) = common::run_robotd(
+            common::repo(),
+            &std::env::temp_dir(),
+            &["graph", "--pipeline", p, "--dot"],
+        );
+        assert_eq!(code, 0, "{p}: {err}");
+        assert!(out.starts_with(&format!("digraph \"{p}\"")), "{out}");
+    }
     let (code, out, _) = common::run_robotd(
         common::repo(),
         &std::env::temp_dir(),

@@ -24,6 +24,9 @@ pub const KINDS: &[NodeSpec] = &[
     BODY_SPEC,
     SCRIPT_SPEC,
     crate::runtime::drive::CONTROLLER_SPEC,
+    crate::crr::nodes::COLOR_FEATURES_SPEC,
+    crate::crr::nodes::PROJECTED_FEATURES_SPEC,
+    crate::crr::nodes::IBVS_SPEC,
 ];
 
 /// The spec of `kind`.
@@ -86,7 +89,8 @@ pub fn build<H: Hardware + Send + 'static>(
         "body" => Ok(Box::new(BodyNode::new(parts.body.clone(), parts.link))),
         "joint-script" => Ok(Box::new(ScriptNode::new(parts.script.clone(), parts.dofs))),
         other => Err(format!(
-            "node '{}': no constructor for kind '{other}'",
+            "node '{}': `robotd run` cannot build a '{other}' node; the tools that drive one \
+             build it (`robotd walk`, `robotd demo`, `robotd servo`)",
             def.name
         )),
     }
