@@ -81,6 +81,15 @@ pub struct Tick {
 }
 
 impl Tick {
+    /// Time zero, before any loop fires: when nodes start (and stop, if no tick ran).
+    pub fn start() -> Self {
+        Self {
+            index: 0,
+            now: SimTime(0),
+            fired: 0,
+        }
+    }
+
     /// Whether `kind` fires at this tick.
     pub fn fires(&self, kind: LoopKind) -> bool {
         self.fired & kind.bit() != 0

@@ -49,11 +49,6 @@ impl Intrinsics {
             height: (self.height / b).max(1),
         }
     }
-
-    /// Pixels in one image.
-    pub fn pixels(&self) -> usize {
-        self.width as usize * self.height as usize
-    }
 }
 
 /// One RGB-D frame: colour (RGB, row-major) and depth in millimetres (0: no return).

@@ -266,7 +266,10 @@ pub fn run_task(
         .nodes
         .iter()
         .find(|d| d.spec.kind == "body")
-        .and_then(|d| d.outputs.get(5).copied().flatten())
+        .and_then(|d| {
+            let port = d.spec.outputs.iter().position(|p| p.name == "faults")?;
+            d.outputs[port]
+        })
         .map(|t| graph.topics[t].name.clone());
 
     let mut start_log = EventLog::default();

@@ -79,7 +79,7 @@ impl Harness {
     /// Starts the node (once), returning what it published.
     pub fn start(&mut self) -> Result<Vec<(String, Msg)>, NodeError> {
         self.started = true;
-        let t = Schedule::new(self.schedule.tick_us(), &[]).next_tick();
+        let t = Tick::start();
         self.call(t, true)
     }
 

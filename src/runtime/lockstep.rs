@@ -6,7 +6,7 @@
 
 use std::sync::Arc;
 
-use super::graph::{Graph, TopicKind};
+use super::graph::Graph;
 use super::node::{Inbox, Io, Node, Rate};
 use super::{Stop, Wiring};
 use crate::clock::{Schedule, Tick};
@@ -25,7 +25,6 @@ pub struct Lockstep<'a> {
     counts: Vec<u64>,
     log: EventLog,
     out: Vec<(usize, Msg)>,
-    activations: u64,
     last: Option<Tick>,
 }
 
@@ -45,7 +44,6 @@ impl<'a> Lockstep<'a> {
             deferred: Vec::new(),
             log: EventLog::default(),
             out: Vec::new(),
-            activations: 0,
             last: None,
         }
     }
@@ -68,11 +66,6 @@ impl<'a> Lockstep<'a> {
     /// Messages published on topic `name` so far.
     pub fn count(&self, name: &str) -> u64 {
         self.graph.topic(name).map_or(0, |t| self.counts[t])
-    }
-
-    /// Node activations so far.
-    pub fn activations(&self) -> u64 {
-        self.activations
     }
 
     /// The last tick run.
@@ -100,7 +93,6 @@ impl<'a> Lockstep<'a> {
         for b in &mut self.inboxes[i] {
             b.fresh = false;
         }
-        self.activations += 1;
         let name = &self.graph.nodes[i].name;
         r.map_err(|e| Stop::NodeFailed {
             node: name.clone(),
@@ -144,7 +136,7 @@ impl<'a> Lockstep<'a> {
 
     /// Starts every node, in order, at time zero.
     pub fn start(&mut self) -> Result<(), Stop> {
-        let tick = Schedule::new(self.schedule.tick_us(), &[]).next_tick();
+        let tick = Tick::start();
         for k in 0..self.graph.order.len() {
             let i = self.graph.order[k];
             self.call(i, tick, Phase::Start)?;
@@ -214,9 +206,7 @@ impl<'a> Lockstep<'a> {
     /// failure, if any.
     pub fn stop_nodes(&mut self) -> Option<Stop> {
         self.flush_deferred();
-        let tick = self
-            .last
-            .unwrap_or_else(|| Schedule::new(self.schedule.tick_us(), &[]).next_tick());
+        let tick = self.last.unwrap_or_else(Tick::start);
         let mut first = None;
         for k in 0..self.graph.order.len() {
             let i = self.graph.order[k];
@@ -228,11 +218,6 @@ impl<'a> Lockstep<'a> {
         }
         self.flush_deferred();
         first
-    }
-
-    /// Whether topic `t` is a command topic (queued).
-    pub fn is_command(&self, t: usize) -> bool {
-        self.graph.topics[t].kind == TopicKind::Command
     }
 }
 

@@ -283,7 +283,7 @@ pub fn run(
         graph,
     });
     let tick_us = schedule.tick_us();
-    let zero = Schedule::new(tick_us, &[]).next_tick();
+    let zero = Tick::start();
 
     // Start every node in order, on this thread.
     let mut nodes: Vec<Option<Box<dyn Node>>> = nodes.into_iter().map(Some).collect();

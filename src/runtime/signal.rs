@@ -43,11 +43,6 @@ impl Interrupt {
             s => Some(s as i32),
         }
     }
-
-    /// Sets the flag as if `sig` had arrived.
-    pub fn raise(&self, sig: i32) {
-        self.last.store(sig as usize, Ordering::Relaxed);
-    }
 }
 
 /// The exit code after `sig`: 128 + its number.
