@@ -83,7 +83,7 @@ fn bad_input_exits_2_with_a_message() {
         ),
         (
             vec!["walk", "--to", "1.5", "--change-at", "3:x"],
-            "T:LENGTH:PERIOD",
+            "'x' is not a number",
         ),
     ] {
         let (code, _, err) = run(&args);

@@ -116,8 +116,8 @@ fn a_robot_plans_around_a_post_to_a_pose_goal() {
         "plan",
         "--robot",
         "mybot-ksr",
-        "--goal",
-        "pose:0.35,0.25,0.95",
+        "--goal-pose",
+        "0.35,0.25,0.95",
         "--iterations",
         "100",
         "--time",
@@ -132,7 +132,7 @@ fn bad_input_is_explained_with_exit_2() {
     let s = scene();
     let sc = s.to_str().unwrap();
     // Unreachable: says how far.
-    let (code, _, err) = run(&["plan", "--robot", "tx40", "--goal", "pose:2,0,0.3"]);
+    let (code, _, err) = run(&["plan", "--robot", "tx40", "--goal-pose", "2,0,0.3"]);
     assert_eq!(code, 2);
     assert!(err.contains("unreachable") && err.contains(" m "), "{err}");
     // Start in collision: names the links and the obstacle.
@@ -226,11 +226,11 @@ fn a_robot_without_arms_is_bad_input_not_a_panic() {
     let toml = std::fs::read_to_string(repo.join("robots/tx40.toml")).unwrap();
     let cut = toml.find("[[arms]]").expect("the shipped TX-40 has arms");
     std::fs::write(d.join("robots/tx40.toml"), &toml[..cut]).unwrap();
-    for goal in ["pose:0.3,0,0.3", "0,0,0,0,0,0"] {
+    for goal in [["--goal-pose", "0.3,0,0.3"], ["--goal", "0,0,0,0,0,0"]] {
         let (code, _, err) = common::run_robotd(
             &d,
             &std::env::temp_dir(),
-            &["plan", "--robot", "tx40", "--goal", goal],
+            &["plan", "--robot", "tx40", goal[0], goal[1]],
         );
         assert_eq!(code, 2, "{err}");
         assert!(err.contains("no [[arms]]"), "{err}");

@@ -53,7 +53,7 @@ fn doc_mot_prints_lambda_and_both_integrals() {
     for (dens, vals, want) in [
         ("0.5,1.5", "0.1,0.2", "densities must be numbers in [0, 1]"),
         ("0.5,0.5", "0.1", "1 values for 2 densities"),
-        ("0.5,NaN", "0.1,0.2", "densities must be numbers"),
+        ("0.5,NaN", "0.1,0.2", "'NaN' is not a finite number"),
         ("0,0", "0.1,0.2", "all densities are 0"),
     ] {
         let (code, _, err) = run(&d, &["doc-mot", "--densities", dens, "--values", vals]);

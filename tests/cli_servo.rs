@@ -8,7 +8,7 @@ fn run(args: &[&str]) -> (i32, String, String) {
     common::run_robotd(common::repo(), &std::env::temp_dir(), args)
 }
 
-const START: &str = "0.15 -0.1 1 0.174533 -0.174533 0.872665";
+const START: &str = "0.15,-0.1,1,0.174533,-0.174533,0.872665";
 
 #[test]
 fn simulate_writes_the_csv_and_the_plot() {
@@ -21,7 +21,7 @@ fn simulate_writes_the_csv_and_the_plot() {
         "--start",
         START,
         "--goal",
-        "0 0 0.75 0 0 0",
+        "0,0,0.75,0,0,0",
         "--points",
         "square:0.2",
         "--lambda",
@@ -53,15 +53,15 @@ fn simulate_writes_the_csv_and_the_plot() {
 fn simulate_rejects_bad_input_and_stops_safely_when_features_are_lost() {
     for (args, want) in [
         (
-            vec!["--start", "0 0 1 0 0", "--goal", "0 0 1 0 0 0"],
-            "expected six finite numbers",
+            vec!["--start", "0,0,1,0,0", "--goal", "0,0,1,0,0,0"],
+            "expected six numbers",
         ),
         (
-            vec!["--start", "0 0 -1 0 0 0", "--goal", "0 0 1 0 0 0"],
+            vec!["--start", "0,0,-1,0,0,0", "--goal", "0,0,1,0,0,0"],
             "at or behind the camera",
         ),
         (
-            vec!["--start", START, "--goal", "0 0 1 0 0 0", "--lambda", "0"],
+            vec!["--start", START, "--goal", "0,0,1,0,0,0", "--lambda", "0"],
             "gain must be positive",
         ),
         (
@@ -69,7 +69,7 @@ fn simulate_rejects_bad_input_and_stops_safely_when_features_are_lost() {
                 "--start",
                 START,
                 "--goal",
-                "0 0 1 0 0 0",
+                "0,0,1,0,0,0",
                 "--points",
                 "square:-1",
             ],
@@ -90,7 +90,7 @@ fn simulate_rejects_bad_input_and_stops_safely_when_features_are_lost() {
         "--start",
         START,
         "--goal",
-        "0 0 0.2 0 0 0",
+        "0,0,0.2,0,0,0",
         "--lambda",
         "60",
         "--dt",

@@ -3,14 +3,15 @@
 
 use std::path::PathBuf;
 
-use clap::{Subcommand, ValueEnum};
-use robotd::config::Config;
+use clap::{Args, Subcommand, ValueEnum};
 use robotd::ioa::skill::{self, Skill};
 use robotd::motion::learned::LearnedMotion;
 use robotd::motion::morph::{correlation, speed_profile};
 use robotd::paths::DataRoot;
 
-use super::{EXIT_TASK_FAILED, Failure, bad_input};
+use robotd::robot::Architecture;
+
+use super::{ConfigArgs, Context, Failure, bad_input, finite, task_failed};
 
 /// A skill on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -28,6 +29,18 @@ impl SkillArg {
             SkillArg::Shake => Skill::Shake,
         }
     }
+}
+
+/// Arguments of `robotd demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    #[command(subcommand)]
+    pub command: DemoCommand,
+    /// The robot (default: the robot of the ioa pipeline).
+    #[arg(long, global = true)]
+    pub robot: Option<String>,
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
 }
 
 /// `robotd demo` subcommands.
@@ -69,8 +82,8 @@ pub enum DemoCommand {
         #[arg(long, value_enum)]
         skill: SkillArg,
         /// The bowl's position x,y,z (m, world; default: where it stood for the demonstrations).
-        #[arg(long, allow_hyphen_values = true)]
-        bowl: Option<String>,
+        #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', allow_hyphen_values = true, value_parser = finite)]
+        bowl: Option<Vec<f64>>,
         /// Hold the bottle this much higher over the bowl than learned (m; a taller bottle).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         raise: f64,
@@ -97,14 +110,12 @@ fn write(path: &std::path::Path, text: &str) -> Result<(), Failure> {
 }
 
 /// Runs `robotd demo ...`.
-pub fn run(data: &DataRoot, config: &Config, cmd: &DemoCommand) -> Result<(), Failure> {
-    let spec = robotd::robot::load_robot(&data.robots(), "mybot-ksr").map_err(bad_input)?;
-    match cmd {
+pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
+    let (data, config) = (&ctx.data, &a.cfg.load()?);
+    let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
+    match &a.command {
         DemoCommand::Record { skill, seed, out } => {
-            let d = skill::record(&spec, config, skill.skill(), *seed).map_err(|e| Failure {
-                code: EXIT_TASK_FAILED,
-                message: e,
-            })?;
+            let d = skill::record(&spec, config, skill.skill(), *seed).map_err(task_failed)?;
             let csv = format!(
                 "# {} demonstration recorded by `robotd demo record --skill {} --seed {seed}`\n{}",
                 skill.skill().name(),
@@ -115,7 +126,7 @@ pub fn run(data: &DataRoot, config: &Config, cmd: &DemoCommand) -> Result<(), Fa
                 Some(p) => write(p, &csv)?,
                 None => print!("{csv}"),
             }
-            Ok(())
+            Ok(0)
         }
         DemoCommand::Learn {
             skill,
@@ -156,7 +167,7 @@ pub fn run(data: &DataRoot, config: &Config, cmd: &DemoCommand) -> Result<(), Fa
                     end[3]
                 );
             }
-            Ok(())
+            Ok(0)
         }
         DemoCommand::Run {
             skill,
@@ -166,18 +177,14 @@ pub fn run(data: &DataRoot, config: &Config, cmd: &DemoCommand) -> Result<(), Fa
             csv,
             json,
         } => {
-            let bowl = match bowl {
+            let bowl = match bowl.as_deref() {
                 None => skill::BOWL,
-                Some(s) => {
-                    let v: Vec<f64> = s
-                        .split(',')
-                        .map(|x| x.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
-                        .collect::<Option<_>>()
-                        .ok_or_else(|| bad_input(format!("--bowl '{s}' is not x,y,z")))?;
-                    if v.len() != 3 {
-                        return Err(bad_input(format!("--bowl '{s}' needs three numbers x,y,z")));
-                    }
-                    [v[0], v[1], v[2]]
+                Some(&[x, y, z]) => [x, y, z],
+                Some(v) => {
+                    return Err(bad_input(format!(
+                        "--bowl needs three numbers x,y,z; got {}",
+                        v.len()
+                    )));
                 }
             };
             if !raise.is_finite() {
@@ -241,7 +248,7 @@ pub fn run(data: &DataRoot, config: &Config, cmd: &DemoCommand) -> Result<(), Fa
                     final_tilt.to_degrees()
                 );
             }
-            Ok(())
+            Ok(0)
         }
     }
 }

@@ -4,11 +4,10 @@
 use std::fmt::Write;
 
 use clap::Args;
-use robotd::paths::DataRoot;
 use robotd::run::load_pipeline;
 use robotd::runtime::{Graph, Rate};
 
-use super::{Failure, bad_input};
+use super::{Context, Failure, bad_input};
 
 /// Arguments of `robotd graph`.
 #[derive(Debug, Args)]
@@ -30,8 +29,8 @@ pub struct GraphArgs {
 }
 
 /// Runs `robotd graph`.
-pub fn run(data: &DataRoot, a: &GraphArgs) -> Result<(), Failure> {
-    let g = load_pipeline(data, &a.pipeline).map_err(|e| bad_input(format!("graph: {e}")))?;
+pub fn run(ctx: &Context, a: &GraphArgs) -> Result<u8, Failure> {
+    let g = load_pipeline(&ctx.data, &a.pipeline).map_err(|e| bad_input(format!("graph: {e}")))?;
     let out = if a.dot {
         dot(&g)
     } else if a.json {
@@ -40,7 +39,7 @@ pub fn run(data: &DataRoot, a: &GraphArgs) -> Result<(), Failure> {
         text(&g)
     };
     print!("{out}");
-    Ok(())
+    Ok(0)
 }
 
 fn ports(g: &Graph, n: usize, input: bool) -> Vec<(&'static str, &str)> {

@@ -1,17 +1,54 @@
-//! The command line's subcommands, one file each with its own arguments.
+//! The command line's subcommands, one file each with its own arguments and its `run`.
+//!
+//! Every subcommand's `run` takes the [`Context`] (where the data and the learned state live)
+//! and its own `Args`, and returns the exit code or a [`Failure`]. `--json` prints one JSON
+//! object (or array) on the last line of stdout, in every command.
 
+pub mod art;
+pub mod behaviors;
+pub mod dataset;
 pub mod decision;
 pub mod demo;
+pub mod doc_mot;
+pub mod experiment;
 pub mod graph;
+pub mod hear;
+pub mod learn;
 pub mod memory;
-pub mod perception;
+pub mod perceive;
 pub mod plan;
-pub mod reasoning;
+pub mod robots;
 pub mod run;
 pub mod servo;
+pub mod state;
+pub mod tasks;
+pub mod teach;
 pub mod walk;
 
 use std::path::PathBuf;
+
+use robotd::paths::DataRoot;
+use robotd::robot::{Architecture, RobotSpec, find_robot};
+
+/// What every subcommand may read: the data root and the learned-state directory.
+pub struct Context {
+    /// Where robots/, tasks/, pipelines/ and config/ are.
+    pub data: DataRoot,
+    /// Where learned state is kept (link strengths, procedural memory, Q-table).
+    pub state: PathBuf,
+}
+
+impl Context {
+    /// The robot named by `--robot`, or else the one robot in the data root that runs
+    /// `architecture`'s pipeline.
+    pub fn robot(
+        &self,
+        name: Option<&str>,
+        architecture: Architecture,
+    ) -> Result<RobotSpec, Failure> {
+        find_robot(&self.data.robots(), name, architecture).map_err(bad_input)
+    }
+}
 
 /// The configuration layers on top of config/default.toml.
 #[derive(clap::Args, Debug)]
@@ -50,5 +87,31 @@ pub fn bad_input(e: impl std::fmt::Display) -> Failure {
     Failure {
         code: EXIT_BAD_INPUT,
         message: e.to_string(),
+    }
+}
+
+/// A failed-task failure (exit 1).
+pub fn task_failed(e: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: EXIT_TASK_FAILED,
+        message: e.to_string(),
+    }
+}
+
+/// A finite number, for clap's list arguments (`value_delimiter`): NaN and infinities are bad
+/// input.
+pub fn finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!("'{s}' is not a finite number")),
+        Err(_) => Err(format!("'{s}' is not a number")),
+    }
+}
+
+/// Prints a `--json` answer: one compact line on stdout.
+pub fn print_json(v: &impl serde::Serialize) {
+    match serde_json::to_string(v) {
+        Ok(s) => println!("{s}"),
+        Err(e) => eprintln!("error: the JSON answer does not serialise: {e}"),
     }
 }

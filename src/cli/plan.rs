@@ -10,10 +10,10 @@ use robotd::motion::post::shortcut;
 use robotd::motion::rrt_star::RrtStarSettings;
 use robotd::motion::scene::PlanningScene;
 use robotd::motion::space::path_length;
-use robotd::motion::{OpwParams, Problem, Space, Validity};
+use robotd::motion::{Problem, Space, Validity};
 use robotd::paths::DataRoot;
 
-use super::{EXIT_TASK_FAILED, Failure, bad_input};
+use super::{Context, EXIT_TASK_FAILED, Failure, bad_input, finite};
 
 /// The planner on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -28,10 +28,10 @@ pub enum PlannerArg {
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
     robotd plan --problem shared/bench/tx40-tabletop.toml --json\n  \
-    robotd plan --robot tx40 --scene scene.toml --start 0,0.5,1,0,0.8,0 --goal pose:0.4,0.2,0.1\n  \
-    robotd plan --robot mybot-ksr --scene scene.toml --goal pose:0.35,-0.2,0.85   (the closer arm)\n\n\
-    Goals: joint values of the arm (comma-separated, rad), or pose:x,y,z (position of the tip, m,\n\
-    world frame) or pose:x,y,z,rx,ry,rz (with a rotation vector, rad). --start defaults to the\n\
+    robotd plan --robot tx40 --scene scene.toml --start 0,0.5,1,0,0.8,0 --goal-pose 0.4,0.2,0.1\n  \
+    robotd plan --robot mybot-ksr --scene scene.toml --goal-pose 0.35,-0.2,0.85   (the closer arm)\n\n\
+    Goals: --goal joint values of the arm (comma-separated, rad), or --goal-pose x,y,z (position\n\
+    of the tip, m, world frame) or x,y,z,rx,ry,rz (with a rotation vector, rad). --start defaults to the\n\
     robot's home posture. Exit status: 0 a path was found, 1 none within the budget (the\n\
     closest approach is reported), 2 bad input.")]
 pub struct PlanArgs {
@@ -49,11 +49,22 @@ pub struct PlanArgs {
     #[arg(long)]
     pub arm: Option<String>,
     /// Start joint values of the arm, comma-separated (rad).
-    #[arg(long, allow_hyphen_values = true)]
-    pub start: Option<String>,
-    /// Goal: joint values, or pose:x,y,z[,rx,ry,rz].
-    #[arg(long, allow_hyphen_values = true, required_unless_present = "problem")]
-    pub goal: Option<String>,
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = finite)]
+    pub start: Option<Vec<f64>>,
+    /// Goal joint values of the arm, comma-separated (rad).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_parser = finite,
+        required_unless_present_any = ["problem", "goal_pose"],
+        conflicts_with = "goal_pose"
+    )]
+    pub goal: Option<Vec<f64>>,
+    /// Goal pose of the arm's tip instead: x,y,z (m, world frame), or x,y,z,rx,ry,rz with a
+    /// rotation vector (rad).
+    #[arg(long, value_name = "X,Y,Z[,RX,RY,RZ]", value_delimiter = ',', allow_hyphen_values = true, value_parser = finite)]
+    pub goal_pose: Option<Vec<f64>>,
     /// The planner.
     #[arg(long, value_enum, default_value_t = PlannerArg::RrtStar)]
     pub planner: PlannerArg,
@@ -78,22 +89,10 @@ pub struct PlanArgs {
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub simplify: usize,
     #[command(flatten)]
-    pub cfg: crate::ConfigArgs,
+    pub cfg: super::ConfigArgs,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, Failure> {
-    s.split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| bad_input(format!("{what}: '{p}' in '{s}' is not a number")))
-        })
-        .collect()
 }
 
 enum Goal {
@@ -101,9 +100,8 @@ enum Goal {
     Pose(Isometry3<f64>, bool),
 }
 
-fn parse_goal(s: &str) -> Result<Goal, Failure> {
-    if let Some(rest) = s.strip_prefix("pose:") {
-        let v = parse_numbers(rest, "--goal pose")?;
+fn parse_goal(a: &PlanArgs) -> Result<Goal, Failure> {
+    if let Some(v) = &a.goal_pose {
         return match v.len() {
             3 => Ok(Goal::Pose(Isometry3::translation(v[0], v[1], v[2]), false)),
             6 => Ok(Goal::Pose(
@@ -114,11 +112,11 @@ fn parse_goal(s: &str) -> Result<Goal, Failure> {
                 true,
             )),
             n => Err(bad_input(format!(
-                "--goal pose: needs x,y,z or x,y,z,rx,ry,rz; got {n} numbers"
+                "--goal-pose: needs x,y,z or x,y,z,rx,ry,rz; got {n} numbers"
             ))),
         };
     }
-    Ok(Goal::Joints(parse_numbers(s, "--goal")?))
+    Ok(Goal::Joints(a.goal.clone().unwrap_or_default()))
 }
 
 struct Prepared {
@@ -152,7 +150,7 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
         Some(p) => PlanningScene::load(p).map_err(bad_input)?,
         None => PlanningScene::default(),
     };
-    let goal = parse_goal(a.goal.as_deref().expect("clap requires --goal"))?;
+    let goal = parse_goal(a)?;
     let q_full = spec.home.clone();
     if spec.arms.is_empty() {
         return Err(bad_input(format!(
@@ -174,7 +172,7 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
     let prob = ArmProblem::new(&spec, arm, &q_full, &scene).map_err(bad_input)?;
     let n = arm.dofs.len();
     let start = match &a.start {
-        Some(s) => parse_numbers(s, "--start")?,
+        Some(s) => s.clone(),
         None => prob.arm_q(&q_full),
     };
     if start.len() != n {
@@ -187,7 +185,7 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
     let goal_q = match goal {
         Goal::Joints(q) => q,
         Goal::Pose(p, with_rotation) => {
-            let opw = (spec.name == "tx40" && with_rotation).then(OpwParams::tx40);
+            let opw = arm.opw.filter(|_| with_rotation);
             let target = if with_rotation || n >= 6 {
                 p
             } else {
@@ -230,7 +228,8 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
 }
 
 /// Runs `robotd plan`.
-pub fn run(data: &DataRoot, a: &PlanArgs) -> Result<(), Failure> {
+pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
+    let data = &ctx.data;
     if !(a.time.is_finite() && a.time > 0.0) {
         return Err(bad_input(format!(
             "--time {} must be a positive number of seconds",
@@ -314,7 +313,7 @@ pub fn run(data: &DataRoot, a: &PlanArgs) -> Result<(), Failure> {
         }
     }
     if ok {
-        Ok(())
+        Ok(0)
     } else {
         let closest = reports
             .iter()

@@ -1,16 +1,15 @@
 //! `robotd run`: run a task on a simulated robot, on the robot's pipeline, and report whether it
 //! was done.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use robotd::paths::DataRoot;
 use robotd::robot::Fidelity;
 use robotd::run::{RunOptions, RunReport, run_task};
 use robotd::runtime::Stop;
 use robotd::runtime::signal::{self, Interrupt};
 
-use super::{ConfigArgs, EXIT_BAD_INPUT, EXIT_TASK_FAILED, Failure, bad_input};
+use super::{ConfigArgs, Context, EXIT_BAD_INPUT, EXIT_TASK_FAILED, Failure, bad_input};
 
 /// The simulation's fidelity on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -66,7 +65,8 @@ pub struct RunArgs {
 }
 
 /// Runs `robotd run`.
-pub fn run(data: &DataRoot, _state: &Path, a: &RunArgs) -> Result<u8, Failure> {
+pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
+    let data = &ctx.data;
     let config = a.cfg.load()?;
     let interrupt = Interrupt::install()
         .map_err(|e| bad_input(format!("run: cannot install the signal handlers: {e}")))?;

@@ -1,40 +1,181 @@
-//! `robotd servo simulate`: a free-flying camera servoed on a planar target, to tune gains.
+//! `robotd servo simulate|reach|experiment`: CRR's visual servoing tools: a free-flying camera
+//! to tune gains, the TX-40 reaching an object in view, and the joint-limit experiment.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
+use clap::{Args, Subcommand, ValueEnum};
 use robotd::plot::{Series, line_chart};
+use robotd::robot::Architecture;
 use robotd::visuomotor::InteractionScheme;
 use robotd::visuomotor::free_flying::{Iteration, simulate_logged, square};
 
-use super::{EXIT_TASK_FAILED, Failure, bad_input};
+use super::{ConfigArgs, Context, EXIT_TASK_FAILED, Failure, bad_input, finite, task_failed};
 
-/// Parses "tx ty tz rx ry rz" (metres; rotation vector theta u in radians).
-pub fn parse_pose(s: &str, what: &str) -> Result<Isometry3<f64>, Failure> {
-    let v: Vec<f64> = s
-        .split(|c: char| c.is_whitespace() || c == ',')
-        .filter(|t| !t.is_empty())
-        .map(|t| t.parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| {
-            bad_input(format!(
-                "{what} '{s}': expected six numbers \"tx ty tz rx ry rz\""
-            ))
-        })?;
-    if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
-        return Err(bad_input(format!(
-            "{what} '{s}': expected six finite numbers \"tx ty tz rx ry rz\""
-        )));
+/// Arguments of `robotd servo`.
+#[derive(Debug, Args)]
+pub struct ServoArgs {
+    #[command(subcommand)]
+    pub command: ServoCommand,
+}
+
+/// The subcommands of `robotd servo`.
+#[derive(Debug, Subcommand)]
+pub enum ServoCommand {
+    /// A free-flying camera servoed on a planar target (CRR eq. 2.4): the tool to tune gains.
+    #[command(
+        after_help = "Example (the classic four-point case):\n  robotd servo simulate --start 0.15,-0.1,1,0.1745,-0.1745,0.8727 \\\n    --goal 0,0,0.75,0,0,0 --points square:0.2 --lambda 0.5 --dt 0.04 --iterations 300 --csv ibvs.csv --plot ibvs.png"
+    )]
+    Simulate(SimulateArgs),
+    /// The TX-40 servos onto an object presented in view (CRR's reaching, 66 Hz).
+    Reach(ReachArgs),
+    /// The visuomotor experiments on the simulated TX-40.
+    Experiment {
+        #[command(subcommand)]
+        command: ExperimentCommand,
+    },
+}
+
+/// Arguments of `robotd servo simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The target's pose in the camera frame at the start: tx,ty,tz,rx,ry,rz (m; rotation
+    /// vector, rad).
+    #[arg(long, value_name = "TX,TY,TZ,RX,RY,RZ", value_delimiter = ',', allow_hyphen_values = true, value_parser = finite, required = true)]
+    pub start: Vec<f64>,
+    /// The desired pose of the target in the camera frame.
+    #[arg(long, value_name = "TX,TY,TZ,RX,RY,RZ", value_delimiter = ',', allow_hyphen_values = true, value_parser = finite, required = true)]
+    pub goal: Vec<f64>,
+    /// square:SIDE, or a CSV file of x,y,z points in the target frame.
+    #[arg(long, default_value = "square:0.2")]
+    pub points: String,
+    /// Gain lambda (> 0).
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    pub lambda: f64,
+    /// Where the interaction matrix is evaluated.
+    #[arg(long, value_enum, default_value_t = SchemeArg::Current)]
+    pub interaction: SchemeArg,
+    /// Integration step (s): the velocity is held as a constant twist over it.
+    #[arg(long, default_value_t = 0.04, allow_negative_numbers = true)]
+    pub dt: f64,
+    /// Iterations.
+    #[arg(long, default_value_t = 200)]
+    pub iterations: usize,
+    /// Write iter, err_sq, vx, vy, vz, wx, wy, wz per iteration.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Write a PNG plot of the velocities and the error.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Print a JSON summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `robotd servo reach`.
+#[derive(Debug, Args)]
+pub struct ReachArgs {
+    /// The arm (default: the robot of the crr pipeline).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Seed of the object's placement and turn.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// vs: servo only; vsi: also camera frames with the features drawn; vsl: also CSV logs;
+    /// vsil: both.
+    #[arg(long, value_enum, default_value_t = ModeArg::Vs)]
+    pub mode: ModeArg,
+    /// Where vsi/vsl/vsil write.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+    /// Gain lambda (default: [visuomotor] lambda).
+    #[arg(long, allow_negative_numbers = true)]
+    pub lambda: Option<f64>,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
+    pub duration: f64,
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The visuomotor experiments.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// CRR Figs. 2.9-2.11: the TX-40 at q = (0, 90, -90, 0, 0, 0) deg, the object rotated -10 deg
+    /// about the camera's z axis, q6 limited to +-5 deg; servoed without and with joint-limit
+    /// avoidance.
+    JointLimits(JointLimitsArgs),
+}
+
+/// Arguments of `robotd servo experiment joint-limits`.
+#[derive(Debug, Args)]
+pub struct JointLimitsArgs {
+    /// The arm (default: the robot of the crr pipeline).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Write CSV logs and PNG plots of both runs here.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+    /// Activation margin rho (eqs. 2.13-2.14), in (0, 0.5] (default: [visuomotor] rho).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rho: Option<f64>,
+    /// Amplitude beta of the secondary task, eq. 2.15 (default: [visuomotor] beta).
+    #[arg(long, allow_negative_numbers = true)]
+    pub beta: Option<f64>,
+    /// Gain lambda.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    pub lambda: f64,
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// CRR's visuomotor modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModeArg {
+    /// Visual servoing only.
+    Vs,
+    /// Plus camera frames with the current and desired features.
+    Vsi,
+    /// Plus CSV logs.
+    Vsl,
+    /// Both.
+    Vsil,
+}
+
+/// Where the interaction matrix is evaluated.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SchemeArg {
+    /// L_e at the current features.
+    Current,
+    /// L_e* at the desired features.
+    Desired,
+    /// (L_e + L_e*) / 2.
+    Mean,
+}
+
+/// A pose from six numbers tx,ty,tz,rx,ry,rz (metres; rotation vector theta u in radians).
+fn pose(v: &[f64], what: &str) -> Result<Isometry3<f64>, Failure> {
+    match v {
+        &[tx, ty, tz, rx, ry, rz] => Ok(Isometry3::new(
+            Vector3::new(tx, ty, tz),
+            Vector3::new(rx, ry, rz),
+        )),
+        _ => Err(bad_input(format!(
+            "{what}: expected six numbers tx,ty,tz,rx,ry,rz; got {}",
+            v.len()
+        ))),
     }
-    Ok(Isometry3::new(
-        Vector3::new(v[0], v[1], v[2]),
-        Vector3::new(v[3], v[4], v[5]),
-    ))
 }
 
 /// `--points`: "square:SIDE" or a CSV file of x,y,z per line (target frame, metres).
-pub fn parse_points(s: &str) -> Result<Vec<Point3<f64>>, Failure> {
+fn parse_points(s: &str) -> Result<Vec<Point3<f64>>, Failure> {
     if let Some(side) = s.strip_prefix("square:") {
         let side: f64 = side
             .parse()
@@ -70,20 +211,6 @@ pub fn parse_points(s: &str) -> Result<Vec<Point3<f64>>, Failure> {
         return Err(bad_input(format!("{s}: no points")));
     }
     Ok(pts)
-}
-
-/// The options of `robotd servo simulate`.
-pub struct SimulateArgs<'a> {
-    pub start: &'a str,
-    pub goal: &'a str,
-    pub points: &'a str,
-    pub lambda: f64,
-    pub scheme: InteractionScheme,
-    pub dt: f64,
-    pub iterations: usize,
-    pub csv: Option<PathBuf>,
-    pub plot: Option<PathBuf>,
-    pub json: bool,
 }
 
 fn write_csv(path: &Path, log: &[Iteration]) -> Result<(), Failure> {
@@ -129,11 +256,27 @@ fn write_plot(path: &Path, log: &[Iteration]) -> Result<(), Failure> {
     .map_err(bad_input)
 }
 
-/// Runs the simulation and writes what was asked.
-pub fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
-    let start = parse_pose(a.start, "--start")?;
-    let goal = parse_pose(a.goal, "--goal")?;
-    let points = parse_points(a.points)?;
+/// Runs `robotd servo`.
+pub fn run(ctx: &Context, a: &ServoArgs) -> Result<u8, Failure> {
+    match &a.command {
+        ServoCommand::Simulate(s) => simulate(s),
+        ServoCommand::Reach(r) => reach(ctx, r),
+        ServoCommand::Experiment {
+            command: ExperimentCommand::JointLimits(j),
+        } => joint_limit_experiment(ctx, j),
+    }
+}
+
+/// Runs the free-flying simulation and writes what was asked.
+fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
+    let start = pose(&a.start, "--start")?;
+    let goal = pose(&a.goal, "--goal")?;
+    let points = parse_points(&a.points)?;
+    let scheme = match a.interaction {
+        SchemeArg::Current => InteractionScheme::Current,
+        SchemeArg::Desired => InteractionScheme::Desired,
+        SchemeArg::Mean => InteractionScheme::Mean,
+    };
     if !(a.lambda.is_finite() && a.lambda > 0.0) {
         return Err(bad_input(format!(
             "--lambda {}: the gain must be positive",
@@ -150,7 +293,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
         return Err(bad_input("--iterations: at least 1"));
     }
     let (log, stopped) =
-        simulate_logged(start, goal, &points, a.lambda, a.scheme, a.dt, a.iterations)
+        simulate_logged(start, goal, &points, a.lambda, scheme, a.dt, a.iterations)
             .map_err(|e| bad_input(format!("at the start or goal: {e}")))?;
     if let Some(p) = &a.csv {
         write_csv(p, &log)?;
@@ -195,15 +338,11 @@ pub fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
 
 /// `robotd servo experiment joint-limits`: CRR's Figs. 2.9-2.11, with and without the
 /// secondary task; CSV logs and PNG plots into `report`.
-pub fn joint_limit_experiment(
-    data: &robotd::paths::DataRoot,
-    config: &robotd::config::Config,
-    report: Option<&Path>,
-    rho: f64,
-    beta: f64,
-    lambda: f64,
-    json: bool,
-) -> Result<u8, Failure> {
+fn joint_limit_experiment(ctx: &Context, a: &JointLimitsArgs) -> Result<u8, Failure> {
+    let config = &a.cfg.load()?;
+    let (report, lambda, json) = (a.report.as_deref(), a.lambda, a.json);
+    let rho = a.rho.unwrap_or(config.visuomotor.rho);
+    let beta = a.beta.unwrap_or(config.visuomotor.beta);
     use robotd::crr::servo::{ServoSettings, Vision, joint_limit_setup, run};
     if !(rho > 0.0
         && rho <= 0.5
@@ -216,7 +355,7 @@ pub fn joint_limit_experiment(
             "--rho {rho} --beta {beta} --lambda {lambda}: rho in (0, 0.5], beta and lambda positive"
         )));
     }
-    let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
+    let spec = ctx.robot(a.robot.as_deref(), Architecture::Crr)?;
     let (spec, q0, points, desired) = joint_limit_setup(&spec, -10.0, 5.0);
     let mut results = Vec::new();
     for (name, secondary) in [
@@ -329,31 +468,12 @@ fn write_servo_csv(path: &Path, log: &[robotd::crr::servo::ServoRow]) -> Result<
         .map_err(|e| bad_input(format!("{}: {e}", path.display())))
 }
 
-/// CRR's visuomotor modes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    /// Visual servoing only.
-    Vs,
-    /// Plus camera frames with the current and desired features.
-    Vsi,
-    /// Plus CSV logs.
-    Vsl,
-    /// Both.
-    Vsil,
-}
-
 /// `robotd servo reach`: the TX-40 servos onto an object presented in view (placed by the seed).
-#[allow(clippy::too_many_arguments)]
-pub fn reach(
-    data: &robotd::paths::DataRoot,
-    config: &robotd::config::Config,
-    seed: u64,
-    mode: Mode,
-    report: Option<&Path>,
-    lambda: f64,
-    duration_s: f64,
-    json: bool,
-) -> Result<u8, Failure> {
+fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
+    let config = &a.cfg.load()?;
+    let (seed, mode, report, duration_s, json) =
+        (a.seed, a.mode, a.report.as_deref(), a.duration, a.json);
+    let lambda = a.lambda.unwrap_or(config.visuomotor.lambda);
     use robotd::crr::servo::{ServoSettings, Vision, reach_setup, run};
     if !(lambda.is_finite() && lambda > 0.0) {
         return Err(bad_input(format!(
@@ -363,19 +483,15 @@ pub fn reach(
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 600.0) {
         return Err(bad_input(format!("--duration {duration_s}: 0 to 600 s")));
     }
-    let images = matches!(mode, Mode::Vsi | Mode::Vsil);
-    let logs = matches!(mode, Mode::Vsl | Mode::Vsil);
+    let images = matches!(mode, ModeArg::Vsi | ModeArg::Vsil);
+    let logs = matches!(mode, ModeArg::Vsl | ModeArg::Vsil);
     if (images || logs) && report.is_none() {
         return Err(bad_input(
             "--mode vsi, vsl and vsil write files: give --report DIR",
         ));
     }
-    let spec = robotd::robot::load_robot(&data.robots(), "tx40").map_err(bad_input)?;
-    let mut r =
-        reach_setup(&spec, config, seed, config.visuomotor.binning).map_err(|e| Failure {
-            code: EXIT_TASK_FAILED,
-            message: e,
-        })?;
+    let spec = ctx.robot(a.robot.as_deref(), Architecture::Crr)?;
+    let mut r = reach_setup(&spec, config, seed, config.visuomotor.binning).map_err(task_failed)?;
     if images {
         if let Vision::Eye { keep_every, .. } = &mut r.vision {
             *keep_every = Some(10);

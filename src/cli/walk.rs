@@ -4,12 +4,11 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use robotd::config::Config;
 use robotd::ioa::approach;
 use robotd::motion::walking::Gait;
-use robotd::paths::DataRoot;
+use robotd::robot::Architecture;
 
-use super::{Failure, bad_input};
+use super::{ConfigArgs, Context, Failure, bad_input, finite};
 
 /// Arguments of `robotd walk`.
 #[derive(Debug, Args)]
@@ -31,41 +30,45 @@ pub struct WalkArgs {
     #[arg(long, default_value_t = 0.8)]
     pub period: f64,
     /// Change the gait while walking: T:LENGTH:PERIOD (s, m, s).
-    #[arg(long, value_name = "T:LEN:PERIOD")]
-    pub change_at: Option<String>,
+    #[arg(long, value_name = "T:LEN:PERIOD", value_delimiter = ':', value_parser = finite)]
+    pub change_at: Option<Vec<f64>>,
     /// Write the samples (t, CoM, ZMP, ZMP reference, feet) as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// The robot that walks (default: the robot of the ioa pipeline).
+    #[arg(long)]
+    pub robot: Option<String>,
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
 }
 
 /// Runs `robotd walk`.
-pub fn run(data: &DataRoot, config: &Config, a: &WalkArgs) -> Result<(), Failure> {
-    let spec = robotd::robot::load_robot(&data.robots(), "mybot-ksr").map_err(bad_input)?;
+pub fn run(ctx: &Context, a: &WalkArgs) -> Result<u8, Failure> {
+    let config = &a.cfg.load()?;
+    let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
     let gait = Gait {
         step_length: a.step_length,
         period: a.period,
         ..Gait::default()
     };
-    let change = match &a.change_at {
+    let change = match a.change_at.as_deref() {
         None => None,
-        Some(s) => {
-            let v: Vec<f64> = s
-                .split(':')
-                .map(|x| x.parse::<f64>().ok().filter(|v| v.is_finite()))
-                .collect::<Option<_>>()
-                .filter(|v: &Vec<f64>| v.len() == 3)
-                .ok_or_else(|| bad_input(format!("--change-at '{s}' is not T:LENGTH:PERIOD")))?;
-            Some((
-                v[0],
-                Gait {
-                    step_length: v[1],
-                    period: v[2],
-                    ..gait
-                },
-            ))
+        Some(&[t, step_length, period]) => Some((
+            t,
+            Gait {
+                step_length,
+                period,
+                ..gait
+            },
+        )),
+        Some(v) => {
+            return Err(bad_input(format!(
+                "--change-at needs T:LENGTH:PERIOD, three numbers; got {}",
+                v.len()
+            )));
         }
     };
     let log = approach::walk(&spec, config, a.to, gait, change).map_err(bad_input)?;
@@ -123,5 +126,5 @@ pub fn run(data: &DataRoot, config: &Config, a: &WalkArgs) -> Result<(), Failure
             margin * 1e3
         );
     }
-    Ok(())
+    Ok(0)
 }

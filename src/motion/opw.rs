@@ -6,7 +6,8 @@
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
 /// The seven OPW parameters (m) and a tool offset along the flange's z axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct OpwParams {
     /// Shoulder offset along x (0 for the TX-40).
     pub a1: f64,
@@ -27,20 +28,6 @@ pub struct OpwParams {
 }
 
 impl OpwParams {
-    /// The TX-40, as in `robots/tx40.urdf` and the planning benchmark, with its 0.1 m tool.
-    pub fn tx40() -> Self {
-        Self {
-            a1: 0.0,
-            a2: 0.0,
-            b: 0.035,
-            c1: 0.320,
-            c2: 0.225,
-            c3: 0.225,
-            c4: 0.065,
-            tool: 0.100,
-        }
-    }
-
     /// Up to eight joint solutions placing the tool tip at `target` (base frame), each wrapped
     /// into (-pi, pi]. Solutions that do not exist (the wrist centre out of reach) are left out.
     pub fn inverse(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
@@ -137,7 +124,12 @@ mod tests {
     fn every_opw_solution_reaches_the_pose_and_one_is_the_original() {
         use rand::{RngExt, SeedableRng};
         let chain = tx40_chain();
-        let opw = OpwParams::tx40();
+        // The TX-40's geometry as its robot file gives it.
+        let robots = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/robots"));
+        let spec = crate::robot::load_robot(robots, "tx40").unwrap();
+        let opw = spec.arms[0]
+            .opw
+            .expect("robots/tx40.toml gives the arm's OPW geometry");
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for _ in 0..200 {
             let q: Vec<f64> = (0..6).map(|_| rng.random_range(-2.0..2.0)).collect();

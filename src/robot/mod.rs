@@ -5,6 +5,6 @@
 mod spec;
 
 pub use spec::{
-    ActuatorGroup, ActuatorParams, ArmSpec, CameraRate, CameraSpec, CanNodeSpec, Fidelity,
-    LinkSpec, RobotError, RobotSpec, available_robots, load_robot,
+    ActuatorGroup, ActuatorParams, Architecture, ArmSpec, CameraRate, CameraSpec, CanNodeSpec,
+    Fidelity, LinkSpec, RobotError, RobotSpec, available_robots, find_robot, load_robot,
 };

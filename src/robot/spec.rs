@@ -7,6 +7,7 @@ use nalgebra::Isometry3;
 use serde::Deserialize;
 
 use crate::model::{DofId, LinkId, RobotModel, UrdfError, load_urdf};
+use crate::motion::OpwParams;
 
 /// How faithfully the joints are simulated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -55,6 +56,78 @@ pub enum RobotError {
     /// The robot file disagrees with the URDF or with itself.
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
+    /// The robot runs another architecture than the tool needs.
+    #[error("robot '{name}' runs the {runs} pipeline; this needs a robot of the {needs} pipeline ({})", if candidates.is_empty() { "there is none".to_string() } else { candidates.join(", ") })]
+    WrongArchitecture {
+        name: String,
+        runs: String,
+        needs: &'static str,
+        candidates: Vec<String>,
+    },
+    /// No robot, or several, run the architecture a tool needs, and none was named.
+    #[error("{} robots in {dir} run the {needs} pipeline ({}); name one with --robot", candidates.len(), candidates.join(", "))]
+    Ambiguous {
+        dir: PathBuf,
+        needs: &'static str,
+        candidates: Vec<String>,
+    },
+}
+
+/// The two architectures robotd implements, named as the robots' `pipeline` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Architecture {
+    /// iOA on a humanoid (Mybot-KSR): `pipeline = "ioa"`.
+    Ioa,
+    /// CRR on an arm with an eye-in-hand camera (TX-40): `pipeline = "crr"`.
+    Crr,
+}
+
+impl Architecture {
+    /// The pipeline name a robot of this architecture runs.
+    pub fn pipeline(self) -> &'static str {
+        match self {
+            Architecture::Ioa => "ioa",
+            Architecture::Crr => "crr",
+        }
+    }
+}
+
+/// The robot named `name`, checked to run `architecture`; or, when no name is given, the one
+/// robot in `robots_dir` that runs it. Tools take robot names from the data this way, never
+/// from code.
+pub fn find_robot(
+    robots_dir: &Path,
+    name: Option<&str>,
+    architecture: Architecture,
+) -> Result<RobotSpec, RobotError> {
+    let needs = architecture.pipeline();
+    let candidates = || -> Vec<String> {
+        available_robots(robots_dir)
+            .into_iter()
+            .filter(|n| load_robot(robots_dir, n).is_ok_and(|s| s.pipeline == needs))
+            .collect()
+    };
+    if let Some(name) = name {
+        let spec = load_robot(robots_dir, name)?;
+        if spec.pipeline != needs {
+            return Err(RobotError::WrongArchitecture {
+                name: name.to_owned(),
+                runs: spec.pipeline,
+                needs,
+                candidates: candidates(),
+            });
+        }
+        return Ok(spec);
+    }
+    let found = candidates();
+    match found.as_slice() {
+        [one] => load_robot(robots_dir, one),
+        _ => Err(RobotError::Ambiguous {
+            dir: robots_dir.to_owned(),
+            needs,
+            candidates: found,
+        }),
+    }
 }
 
 /// Parameters of one joint's drive train and DSP controller.
@@ -228,6 +301,8 @@ struct ArmFile {
     tip: String,
     #[serde(default)]
     tip_offset: [f64; 3],
+    #[serde(default)]
+    opw: Option<OpwParams>,
 }
 
 /// An arm the motion planner moves: its joints, base to tip, and the point it reaches with.
@@ -241,6 +316,9 @@ pub struct ArmSpec {
     pub tip: LinkId,
     /// The reaching point in the tip link's frame (m).
     pub tip_offset: [f64; 3],
+    /// The arm's ortho-parallel geometry, for closed-form inverse kinematics, when it has one
+    /// (the TX-40's `[arms.opw]`).
+    pub opw: Option<OpwParams>,
 }
 
 /// A loaded, validated robot.
@@ -466,11 +544,19 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
                 a.name
             )));
         }
+        if a.opw.is_some() && dofs.len() != 6 {
+            return Err(invalid(format!(
+                "arm '{}': opw needs 6 joints, the arm has {}",
+                a.name,
+                dofs.len()
+            )));
+        }
         arms.push(ArmSpec {
             name: a.name.clone(),
             dofs,
             tip,
             tip_offset: a.tip_offset,
+            opw: a.opw,
         });
     }
     let b = file.base_pose;
