@@ -7,8 +7,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 
-use robotd::motion::gmm::{FitSettings, Gmm};
 use robotd::motion::learned::LearnedMotion;
+use robotd::motion::learned::gmm::{FitSettings, Gmm};
 use robotd::motion::walking::{Gait, WalkingPattern};
 
 /// Five demonstrations of a smooth 6-joint motion with seeded variation in timing and amplitude.

@@ -8,8 +8,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 
-use robotd::motion::planner::{Budget, PlanReport, PlannerKind, plan};
-use robotd::motion::rrt_star::RrtStarSettings;
+use robotd::motion::planning::planner::{Budget, PlanReport, PlannerKind, plan};
+use robotd::motion::planning::rrt_star::RrtStarSettings;
 use robotd::motion::{Problem, Validity};
 
 fn problem() -> Problem {

@@ -174,7 +174,7 @@ pub struct PerceptionConfig {
 #[serde(deny_unknown_fields)]
 pub struct MotionConfig {
     /// The RRT* planner.
-    pub rrt_star: crate::motion::rrt_star::RrtStarSettings,
+    pub rrt_star: crate::motion::planning::rrt_star::RrtStarSettings,
 }
 
 /// `[memory]`.

@@ -9,15 +9,15 @@ use robotd::config::Config;
 use robotd::hardware::SafetyLimits;
 use robotd::hardware::sim::SimBuilder;
 use robotd::ioa::anytime::execute_goals;
-use robotd::motion::anytime::Anytime;
-use robotd::motion::arm::{ArmProblem, closer_arm};
-use robotd::motion::chain::{IkSettings, pose_error};
-use robotd::motion::execute::ExecSettings;
-use robotd::motion::planner::{Budget, PlannerKind, plan};
-use robotd::motion::post::shortcut;
-use robotd::motion::rrt_star::{RrtStar, RrtStarSettings};
-use robotd::motion::scene::PlanningScene;
-use robotd::motion::space::{Space, Validity};
+use robotd::motion::collision::scene::PlanningScene;
+use robotd::motion::kinematics::chain::{IkSettings, pose_error};
+use robotd::motion::planning::anytime::Anytime;
+use robotd::motion::planning::anytime::ExecSettings;
+use robotd::motion::planning::arm::{ArmProblem, closer_arm};
+use robotd::motion::planning::planner::{Budget, PlannerKind, plan};
+use robotd::motion::planning::post::shortcut;
+use robotd::motion::planning::rrt_star::{RrtStar, RrtStarSettings};
+use robotd::motion::planning::space::{Space, Validity};
 use robotd::motion::{OpwParams, Problem};
 
 fn bench() -> Problem {
@@ -87,7 +87,7 @@ fn rrt_star_solves_the_benchmark_and_its_paths_are_collision_free_when_rechecked
         assert!(cost > 1.3148 && cost < 2.6, "seed {seed}: {cost}");
         let short = shortcut(&p.space, &p.model, &path, 200, seed);
         assert!(densely_valid(&p.space, &p.model, &short));
-        assert!(robotd::motion::space::path_length(&short) <= cost + 1e-9);
+        assert!(robotd::motion::planning::space::path_length(&short) <= cost + 1e-9);
     }
 }
 
@@ -185,7 +185,7 @@ fn the_tree_stays_consistent_and_the_anytime_cost_never_increases() {
     }
     assert!(any.at_goal());
     assert_eq!(walked.last().unwrap(), &p.goal);
-    assert!((robotd::motion::space::path_length(&walked) - last).abs() < 1e-9);
+    assert!((robotd::motion::planning::space::path_length(&walked) - last).abs() < 1e-9);
     assert!(densely_valid(&p.space, &p.model, &walked));
 }
 
@@ -219,7 +219,7 @@ fn opw_and_numeric_ik_agree() {
             .map(|s| {
                 s.iter()
                     .zip(&num)
-                    .map(|(a, b)| robotd::motion::opw::wrap(a - b).abs())
+                    .map(|(a, b)| robotd::motion::kinematics::opw::wrap(a - b).abs())
                     .fold(0.0, f64::max)
             })
             .fold(f64::INFINITY, f64::min);

@@ -5,8 +5,8 @@ mod common;
 
 use robotd::config::Config;
 use robotd::ioa::skill::{self, Skill};
+use robotd::motion::learned::morph::{correlation, speed_profile};
 use robotd::motion::learned::{Demonstration, LearnError, LearnedMotion};
-use robotd::motion::morph::{correlation, speed_profile};
 
 fn demos(skill: Skill) -> Vec<Demonstration> {
     skill::load_demos(&common::data().tasks(), skill).unwrap()
@@ -165,7 +165,7 @@ fn bad_demonstrations_and_targets_are_explained() {
     assert!(matches!(
         LearnedMotion::learn(&ds[..1], Some(200), 200, 0),
         Err(LearnError::Gmm(
-            robotd::motion::gmm::GmmError::TooFewSamples { .. }
+            robotd::motion::learned::gmm::GmmError::TooFewSamples { .. }
         ))
     ));
     let mut other = ds[1].clone();

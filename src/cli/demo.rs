@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 use robotd::ioa::skill::{self, Skill};
 use robotd::motion::learned::LearnedMotion;
-use robotd::motion::morph::{correlation, speed_profile};
+use robotd::motion::learned::morph::{correlation, speed_profile};
 use robotd::paths::DataRoot;
 
 use robotd::robot::Architecture;

@@ -4,12 +4,12 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use robotd::motion::arm::{ArmProblem, GoalError, closer_arm};
-use robotd::motion::planner::{Budget, PlanReport, PlannerKind, plan};
-use robotd::motion::post::shortcut;
-use robotd::motion::rrt_star::RrtStarSettings;
-use robotd::motion::scene::PlanningScene;
-use robotd::motion::space::path_length;
+use robotd::motion::collision::scene::PlanningScene;
+use robotd::motion::planning::arm::{ArmProblem, GoalError, closer_arm};
+use robotd::motion::planning::planner::{Budget, PlanReport, PlannerKind, plan};
+use robotd::motion::planning::post::shortcut;
+use robotd::motion::planning::rrt_star::RrtStarSettings;
+use robotd::motion::planning::space::path_length;
 use robotd::motion::{Problem, Space, Validity};
 use robotd::paths::DataRoot;
 

@@ -21,7 +21,7 @@ use crate::clock::Schedule;
 use crate::config::Config;
 use crate::hardware::{CameraNoise, Hardware, SafetyLimits, SimBuilder, SimHardware};
 use crate::motion::Chain;
-use crate::motion::chain::IkSettings;
+use crate::motion::kinematics::chain::IkSettings;
 use crate::msg::{CameraFrame, Msg};
 use crate::perception::color::features;
 use crate::robot::RobotSpec;

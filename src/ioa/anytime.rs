@@ -1,6 +1,6 @@
 //! Anytime execution (iOA Fig. 4) as a controller node over the body: for each joint goal in
-//! turn the arm commits to the next edge of the best RRT* path ([`crate::motion::anytime`]),
-//! the edge is timed within the joint limits ([`crate::motion::post::Trajectory`]) and streamed
+//! turn the arm commits to the next edge of the best RRT* path ([`crate::motion::planning::anytime`]),
+//! the edge is timed within the joint limits ([`crate::motion::planning::post::Trajectory`]) and streamed
 //! as position targets every command cycle, while the planner improves the rest of the path a
 //! fixed number of iterations per cycle (so a lockstep run stays deterministic).
 
@@ -8,10 +8,10 @@ use std::sync::{Arc, Mutex};
 
 use crate::clock::LoopKind;
 use crate::hardware::Hardware;
-use crate::motion::anytime::Anytime;
-use crate::motion::execute::{ExecSettings, GoalReport};
-use crate::motion::post::Trajectory;
-use crate::motion::space::{Space, Validity};
+use crate::motion::planning::anytime::Anytime;
+use crate::motion::planning::anytime::{ExecSettings, GoalReport};
+use crate::motion::planning::post::Trajectory;
+use crate::motion::planning::space::{Space, Validity};
 use crate::msg::{JointCommand, JointStates, JointTarget};
 use crate::runtime::drive::{drive, inputs, outputs};
 use crate::runtime::{Io, Node, NodeError, SharedBody, Stop};

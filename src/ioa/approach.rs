@@ -19,7 +19,7 @@ use crate::config::Config;
 use crate::hardware::{Hardware, SafetyLimits, SimBuilder, SimTruth};
 use crate::model::DofId;
 use crate::motion::Chain;
-use crate::motion::chain::IkSettings;
+use crate::motion::kinematics::chain::IkSettings;
 use crate::motion::walking::{Gait, WalkSample, WalkingPattern};
 use crate::msg::{BasePose, JointCommand, JointTarget, Pose};
 use crate::robot::{Fidelity, RobotSpec};

@@ -1,29 +1,18 @@
-//! Motion (iOA section 2.3.3, Fig. 4): kinematics of serial chains, collision checking, RRT*
-//! and RRT-Connect planning in joint space, path post-processing and time parameterisation, and
-//! anytime execution that starts on the first path and switches to better ones while moving.
+//! Motion (iOA section 2.3.3, Fig. 4), by concept as the architecture draws it:
+//!
+//! - [`kinematics`]: serial chains and closed-form inverse kinematics;
+//! - [`collision`]: the planning scene and the checkers against it;
+//! - [`planning`]: RRT* and RRT-Connect in joint space, post-processing, anytime planning;
+//! - [`learned`]: demonstrated motions (GMM/GMR) morphed to new goals, and motion profiles;
+//! - [`walking`]: the walking pattern generator (ZMP preview control).
 
-pub mod chain;
-pub mod opw;
-pub mod problem;
-pub mod space;
-pub mod spheres;
-
-pub use chain::{Chain, IkError, IkSettings};
-pub use opw::OpwParams;
-pub use problem::Problem;
-pub use space::{Space, Validity};
-pub mod anytime;
-pub mod arm;
-pub mod execute;
-pub mod gmm;
+pub mod collision;
+pub mod kinematics;
 pub mod learned;
-pub mod morph;
-pub mod nn;
-pub mod planner;
-pub mod post;
-pub mod profile;
-pub mod rrt_connect;
-pub mod rrt_star;
-pub mod scene;
-pub mod shapes;
+pub mod planning;
 pub mod walking;
+
+pub use kinematics::chain::{Chain, IkError, IkSettings};
+pub use kinematics::opw::OpwParams;
+pub use planning::problem::Problem;
+pub use planning::space::{Space, Validity};

@@ -7,15 +7,15 @@
 //!   the path;
 //! - lazy parent selection: neighbours are tried in order of the cost through them, and only
 //!   until one connects;
-//! - a k-d tree ([`super::nn::KdTree`]) for nearest neighbours;
+//! - a k-d tree ([`crate::motion::planning::nn::KdTree`]) for nearest neighbours;
 //! - re-rooting at a committed state for anytime execution (Karaman, Walter, Perez, Frazzoli
 //!   and Teller, "Anytime motion planning using the RRT*", 2011).
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::nn::KdTree;
-use super::space::{Space, Validity, distance};
+use crate::motion::planning::nn::KdTree;
+use crate::motion::planning::space::{Space, Validity, distance};
 
 /// Settings of [`RrtStar`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -358,7 +358,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
         }
         if self.settings.connect_first {
             let root = self.root().to_vec();
-            let mut c = super::rrt_connect::RrtConnect::new(
+            let mut c = crate::motion::planning::rrt_connect::RrtConnect::new(
                 self.space,
                 self.validity,
                 &root,

@@ -6,7 +6,7 @@
 
 use rand::{RngExt, SeedableRng};
 
-use super::space::{Space, Validity, distance, interpolate, path_length};
+use crate::motion::planning::space::{Space, Validity, distance, interpolate, path_length};
 
 /// Random shortcutting (Geraerts and Overmars, "Creating high-quality paths for motion
 /// planning", 2007): two points at random arc lengths along the path are joined by a straight

@@ -4,8 +4,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::chain::Chain;
-use super::space::Validity;
+use crate::motion::kinematics::chain::Chain;
+use crate::motion::planning::space::Validity;
 
 /// Most joints and spheres the allocation-free check handles.
 const MAX_JOINTS: usize = 12;

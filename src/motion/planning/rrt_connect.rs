@@ -6,8 +6,8 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::nn::KdTree;
-use super::space::{Space, Validity};
+use crate::motion::planning::nn::KdTree;
+use crate::motion::planning::space::{Space, Validity};
 
 struct Tree {
     kd: KdTree,

@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::rrt_connect::RrtConnect;
-use super::rrt_star::{RrtStar, RrtStarSettings};
-use super::space::{Space, Validity, path_length};
+use crate::motion::planning::rrt_connect::RrtConnect;
+use crate::motion::planning::rrt_star::{RrtStar, RrtStarSettings};
+use crate::motion::planning::space::{Space, Validity, path_length};
 
 /// Which planner.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]

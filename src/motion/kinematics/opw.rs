@@ -108,7 +108,7 @@ pub fn wrap(a: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::model::parse_urdf;
-    use crate::motion::chain::{Chain, pose_error};
+    use crate::motion::kinematics::chain::{Chain, pose_error};
     use std::path::Path;
 
     fn tx40_chain() -> Chain {

@@ -1,12 +1,16 @@
 //! Motions learned from demonstrations (iOA section 2.3.3): time-indexed demonstrations are
 //! modelled by a Gaussian mixture over (t, x), Gaussian mixture regression gives the mean motion
 //! and its covariance, and a movement primitive learned from the mean morphs it to a new start
-//! and goal ([`super::morph`]).
+//! and goal ([`crate::motion::learned::morph`]).
+
+pub mod gmm;
+pub mod morph;
+pub mod profile;
 
 use std::path::Path;
 
-use super::gmm::{FitSettings, Gmm, GmmError};
-use super::morph::{Dmp, DmpSettings, MorphError};
+use gmm::{FitSettings, Gmm, GmmError};
+use morph::{Dmp, DmpSettings, MorphError};
 
 /// One demonstration: rows of (t, values...) with a header naming the columns.
 #[derive(Debug, Clone, PartialEq)]

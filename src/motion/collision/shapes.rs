@@ -7,9 +7,9 @@ use parry3d::math::{Pose, Rot3, Vector};
 use parry3d::query::intersection_test;
 use parry3d::shape::SharedShape;
 
-use super::scene::{ObstacleShape, PlanningScene};
-use super::space::Validity;
 use crate::model::{DofId, Geometry, LinkId, RobotModel};
+use crate::motion::collision::scene::{ObstacleShape, PlanningScene};
+use crate::motion::planning::space::Validity;
 
 /// nalgebra isometry to parry pose (f32).
 fn to_pose(iso: &Isometry3<f64>) -> Pose {

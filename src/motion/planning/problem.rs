@@ -7,10 +7,10 @@ use std::path::Path;
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use serde::Deserialize;
 
-use super::chain::{Chain, ChainJoint};
-use super::opw::OpwParams;
-use super::space::Space;
-use super::spheres::{AaBox, ChainPoint, Segment, SphereModel};
+use crate::motion::collision::spheres::{AaBox, ChainPoint, Segment, SphereModel};
+use crate::motion::kinematics::chain::{Chain, ChainJoint};
+use crate::motion::kinematics::opw::OpwParams;
+use crate::motion::planning::space::Space;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -270,7 +270,7 @@ impl Problem {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::space::{Validity, distance};
+    use crate::motion::planning::space::{Validity, distance};
 
     fn bench() -> Problem {
         Problem::load(Path::new(concat!(

@@ -4,11 +4,11 @@
 
 use nalgebra::{Isometry3, Point3, Translation3};
 
-use super::chain::{Chain, IkError, IkSettings};
-use super::opw::OpwParams;
-use super::scene::PlanningScene;
-use super::shapes::ShapeChecker;
-use super::space::{Space, Validity};
+use crate::motion::collision::scene::PlanningScene;
+use crate::motion::collision::shapes::ShapeChecker;
+use crate::motion::kinematics::chain::{Chain, IkError, IkSettings};
+use crate::motion::kinematics::opw::OpwParams;
+use crate::motion::planning::space::{Space, Validity};
 use crate::robot::{ArmSpec, RobotSpec};
 
 /// Motion checks every this fraction of the joint space's diagonal (as the benchmark).
@@ -86,7 +86,8 @@ impl ArmProblem {
                 .map(|s| s.to_vec())
                 .collect();
             sols.sort_by(|a, b| {
-                super::space::distance(a, q_start).total_cmp(&super::space::distance(b, q_start))
+                crate::motion::planning::space::distance(a, q_start)
+                    .total_cmp(&crate::motion::planning::space::distance(b, q_start))
             });
             if let Some(s) = sols.iter().find(|s| self.checker.is_valid(s)) {
                 return Ok(s.clone());
