@@ -141,6 +141,38 @@ pub struct Config {
     pub visuomotor: VisuomotorConfig,
 }
 
+/// The sections the simulated body reads, and no others: `[sim]`, `[schedule]`, `[can]` and
+/// `[faults]`. The simulator is built from these, so it cannot depend on a brain's tunables.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyConfig {
+    /// `[sim]`.
+    pub sim: SimConfig,
+    /// `[schedule]`.
+    pub schedule: ScheduleConfig,
+    /// `[can]`.
+    pub can: CanConfig,
+    /// `[faults]`.
+    pub faults: FaultConfig,
+}
+
+impl From<&Config> for BodyConfig {
+    fn from(c: &Config) -> Self {
+        Self {
+            sim: c.sim.clone(),
+            schedule: c.schedule.clone(),
+            can: c.can.clone(),
+            faults: c.faults.clone(),
+        }
+    }
+}
+
+impl Config {
+    /// The sections the simulated body reads.
+    pub fn body(&self) -> BodyConfig {
+        self.into()
+    }
+}
+
 /// `[visuomotor]`.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]

@@ -2,7 +2,7 @@
 //! or the TX-40's controller interface.
 
 use crate::clock::{LoopKind, Tick};
-use crate::config::Config;
+use crate::config::BodyConfig;
 use crate::hardware::can::{
     CanBus, CanMaster, Endpoint, MasterEvent, NodeLayout, SYNC_ID, WireTarget, decode_command,
     state_frames,
@@ -57,7 +57,7 @@ pub enum SimLink {
 
 impl SimLink {
     /// The link of `spec`, starting with the joints at `q0`.
-    pub fn new(spec: &RobotSpec, config: &Config, seed: u64, q0: &[f64]) -> Self {
+    pub fn new(spec: &RobotSpec, config: &BodyConfig, seed: u64, q0: &[f64]) -> Self {
         match &spec.link {
             LinkSpec::Can { nodes } => {
                 let layouts: Vec<NodeLayout> = nodes

@@ -23,7 +23,7 @@ pub use multibody::MultibodyPlant;
 pub use world::{LinkBodies, SimWorld};
 
 use crate::clock::{LoopKind, SimTime, Tick};
-use crate::config::Config;
+use crate::config::BodyConfig;
 use crate::hardware::dsp::JointServo;
 use crate::hardware::{
     FaultEvent, Hardware, HardwareError, JointState, JointTargets, LinkStats, SensorFrame,
@@ -103,10 +103,10 @@ pub struct StampedFrame {
 
 /// Builds a [`SimHardware`].
 #[derive(Debug, Clone)]
-pub struct SimBuilder<'a> {
+pub struct SimBuilder {
     spec: RobotSpec,
     scene: Scene,
-    config: &'a Config,
+    config: BodyConfig,
     seed: u64,
     fidelity: Option<Fidelity>,
     start: Option<Vec<f64>>,
@@ -114,13 +114,15 @@ pub struct SimBuilder<'a> {
     camera_binning: u32,
 }
 
-impl<'a> SimBuilder<'a> {
-    /// A builder for `spec` with `config`.
-    pub fn new(spec: RobotSpec, config: &'a Config) -> Self {
+impl SimBuilder {
+    /// A builder for `spec` with the body's sections of `config` (`[sim]`, `[schedule]`,
+    /// `[can]`, `[faults]`; pass a whole [`crate::config::Config`] and the builder keeps only
+    /// those).
+    pub fn new(spec: RobotSpec, config: impl Into<BodyConfig>) -> Self {
         Self {
             spec,
             scene: Scene::default(),
-            config,
+            config: config.into(),
             seed: 0,
             fidelity: None,
             start: None,
@@ -167,7 +169,7 @@ impl<'a> SimBuilder<'a> {
 
     /// Builds the simulation.
     pub fn build(self) -> SimHardware {
-        let c = self.config;
+        let c = &self.config;
         let spec = self.spec;
         let fidelity = self
             .fidelity
@@ -363,7 +365,8 @@ impl SimHardware {
     }
 
     /// The loops this simulation needs in the schedule, with their periods from `config`.
-    pub fn schedule_loops(&self, config: &Config) -> Vec<(LoopKind, u64)> {
+    pub fn schedule_loops(&self, config: impl Into<BodyConfig>) -> Vec<(LoopKind, u64)> {
+        let config: BodyConfig = config.into();
         let s = &config.schedule;
         let physics = match self.fidelity {
             Fidelity::Actuator => config.sim.physics_step_us,
