@@ -6,5 +6,6 @@ mod spec;
 
 pub use spec::{
     ActuatorGroup, ActuatorParams, Architecture, ArmSpec, CameraRate, CameraSpec, CanNodeSpec,
-    Fidelity, LinkSpec, RobotError, RobotSpec, available_robots, find_robot, load_robot,
+    Fidelity, HandSpec, LinkSpec, MicrophoneSpec, RobotError, RobotSpec, available_robots,
+    find_robot, load_robot,
 };

@@ -291,6 +291,46 @@ struct RobotFile {
     arms: Vec<ArmFile>,
     /// The pipeline `robotd run` runs this robot's tasks on (`pipelines/<name>.toml`).
     pipeline: String,
+    #[serde(default)]
+    hands: Vec<HandFile>,
+    #[serde(default)]
+    microphone: Option<MicrophoneSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HandFile {
+    name: String,
+    joints: Vec<String>,
+    palm: String,
+    #[serde(default = "default_close_speed")]
+    close_speed: f64,
+}
+
+fn default_close_speed() -> f64 {
+    1.5
+}
+
+/// A hand (or gripper): fingers that open to their lower joint limits and close towards their
+/// upper ones until they touch something, and the palm an object is held by.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandSpec {
+    /// Name ("left", "right", "gripper"), as hand commands name it.
+    pub name: String,
+    /// The finger joints.
+    pub dofs: Vec<DofId>,
+    /// The link that holds a grasped object.
+    pub palm: LinkId,
+    /// How fast a finger closes (rad/s).
+    pub close_speed: f64,
+}
+
+/// The microphone: mono audio at one sample rate.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MicrophoneSpec {
+    /// Samples per second (CRR's recogniser takes 16 kHz).
+    pub sample_rate_hz: u32,
 }
 
 #[derive(Debug, Deserialize)]
@@ -352,6 +392,10 @@ pub struct RobotSpec {
     pub arms: Vec<ArmSpec>,
     /// The pipeline its tasks run on (`pipelines/<name>.toml`).
     pub pipeline: String,
+    /// The hands or grippers.
+    pub hands: Vec<HandSpec>,
+    /// The microphone, if the body hears.
+    pub microphone: Option<MicrophoneSpec>,
 }
 
 impl RobotSpec {
@@ -559,6 +603,43 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
             opw: a.opw,
         });
     }
+    let mut hands = Vec::new();
+    for h in &file.hands {
+        let dofs = h
+            .joints
+            .iter()
+            .map(|j| lookup(j, &format!("hand '{}'", h.name)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let palm = model.link_by_name(&h.palm).ok_or_else(|| {
+            invalid(format!(
+                "hand '{}': palm '{}' is not a link of the URDF",
+                h.name, h.palm
+            ))
+        })?;
+        if dofs.is_empty() || !(h.close_speed.is_finite() && h.close_speed > 0.0) {
+            return Err(invalid(format!(
+                "hand '{}' needs finger joints and a positive close_speed",
+                h.name
+            )));
+        }
+        if hands.iter().any(|o: &HandSpec| o.name == h.name) {
+            return Err(invalid(format!("two hands are named '{}'", h.name)));
+        }
+        hands.push(HandSpec {
+            name: h.name.clone(),
+            dofs,
+            palm,
+            close_speed: h.close_speed,
+        });
+    }
+    if let Some(m) = &file.microphone {
+        if !(8000..=96_000).contains(&m.sample_rate_hz) {
+            return Err(invalid(format!(
+                "[microphone] sample_rate_hz = {}: 8000 to 96000",
+                m.sample_rate_hz
+            )));
+        }
+    }
     let b = file.base_pose;
     if b.iter().any(|v| !v.is_finite()) {
         return Err(invalid("base_pose must be finite".into()));
@@ -578,5 +659,7 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
         actuator_group: groups,
         arms,
         pipeline: file.pipeline,
+        hands,
+        microphone: file.microphone,
     })
 }

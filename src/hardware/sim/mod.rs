@@ -8,7 +8,9 @@
 mod actuator;
 pub mod camera;
 mod convert;
+pub mod hand;
 mod link;
+pub mod microphone;
 mod multibody;
 pub mod voice;
 mod world;
@@ -29,7 +31,9 @@ use crate::hardware::{
     FaultEvent, Hardware, HardwareError, JointState, JointTargets, LinkStats, SensorFrame,
 };
 use crate::model::LinkId;
-use crate::msg::{CameraFrame, CameraImage, ColorFrame, Contact, GripState};
+use crate::msg::{
+    AudioChunk, CameraFrame, CameraImage, ColorFrame, Contact, GripState, HandCommand,
+};
 use crate::robot::{Fidelity, RobotSpec};
 use crate::task::Scene;
 
@@ -56,8 +60,13 @@ enum Plant {
 pub struct SimHardware {
     /// The scene the world was built from (for the camera's renderer).
     scene: Scene,
-    /// Objects held in a hand: (object, link, pose of the object in the link frame).
-    held: Vec<(String, LinkId, Isometry3<f64>)>,
+    /// Objects held: (object, link, pose of the object in the link frame, holder: the hand's
+    /// name, or the link's for a scripted grasp).
+    held: Vec<(String, LinkId, Isometry3<f64>, String)>,
+    /// The hands' controllers.
+    hands: Vec<hand::SimHand>,
+    /// The microphone, if the body hears.
+    microphone: Option<microphone::Microphone>,
     spec: RobotSpec,
     fidelity: Fidelity,
     world: SimWorld,
@@ -238,6 +247,14 @@ impl SimBuilder {
         SimHardware {
             scene: self.scene,
             held: Vec::new(),
+            hands: spec
+                .hands
+                .iter()
+                .map(|h| hand::SimHand::new(h, &spec.model))
+                .collect(),
+            microphone: spec
+                .microphone
+                .map(|m| microphone::Microphone::new(m.sample_rate_hz)),
             spec,
             fidelity,
             world,
@@ -271,11 +288,82 @@ impl SimHardware {
             .world
             .object_pose(object)
             .ok_or_else(|| format!("no object '{object}' in the scene"))?;
+        self.attach(object, l, obj, link.to_owned());
+        Ok(())
+    }
+
+    /// Holds `object` (now at `pose`) by link `l` for `holder`.
+    fn attach(&mut self, object: &str, l: LinkId, pose: Isometry3<f64>, holder: String) {
         let lp = self.link_world_pose(l);
         self.world.set_object_held(object, true);
-        self.held.retain(|(o, _, _)| o != object);
-        self.held.push((object.to_owned(), l, lp.inverse() * obj));
+        self.held.retain(|(o, ..)| o != object);
+        self.held
+            .push((object.to_owned(), l, lp.inverse() * pose, holder));
+    }
+
+    /// Plays `samples` (at the microphone's sample rate) into the room from now: the simulated
+    /// experimenter speaking. Errors if the body has no microphone.
+    pub fn play(&mut self, samples: Vec<i16>) -> Result<(), String> {
+        let now = self.sensors.stamp.us();
+        let mic = self
+            .microphone
+            .as_mut()
+            .ok_or_else(|| format!("robot '{}' has no [microphone]", self.spec.name))?;
+        mic.play(now, samples);
         Ok(())
+    }
+
+    /// Whether sound played into the room has not reached the microphone's output yet.
+    pub fn sound_pending(&self) -> bool {
+        self.microphone.as_ref().is_some_and(|m| m.pending())
+    }
+
+    /// One DSP tick of the hands: holds and releases now, and the finger targets that take
+    /// over from the joint commands.
+    fn step_hands(&mut self) -> Vec<(usize, crate::hardware::JointTarget)> {
+        if self.hands.iter().all(|h| !h.active()) {
+            return Vec::new();
+        }
+        let contacts = if self.hands.iter().any(|h| h.closing()) {
+            self.world.link_contacts()
+        } else {
+            Vec::new()
+        };
+        let q = self.true_positions().to_vec();
+        let mut events = Vec::new();
+        let mut fingers = Vec::new();
+        for (i, h) in self.hands.iter_mut().enumerate() {
+            let (targets, event) = h.tick(&q, &contacts);
+            fingers.extend(targets);
+            events.push((i, event));
+        }
+        for (i, event) in events {
+            let name = self.hands[i].name().to_owned();
+            match event {
+                hand::HandEvent::None => {}
+                hand::HandEvent::Hold(object) => {
+                    if let Some(pose) = self.world.object_pose(&object) {
+                        let palm = self.hands[i].palm();
+                        self.attach(&object, palm, pose, name);
+                    }
+                }
+                hand::HandEvent::Release => self.release_held_by(&name),
+            }
+        }
+        fingers
+    }
+
+    /// Releases whatever `holder` holds.
+    fn release_held_by(&mut self, holder: &str) {
+        let objects: Vec<String> = self
+            .held
+            .iter()
+            .filter(|(.., h)| h == holder)
+            .map(|(o, ..)| o.clone())
+            .collect();
+        for o in objects {
+            self.release(&o);
+        }
     }
 
     /// The latest frame of the camera's schedule (`[schedule] camera_period_us`, 33 ms): the
@@ -335,8 +423,8 @@ impl SimHardware {
 
     /// Releases a grasped object: it is dynamic again, at rest where it is.
     pub fn release(&mut self, object: &str) {
-        if self.held.iter().any(|(o, _, _)| o == object) {
-            self.held.retain(|(o, _, _)| o != object);
+        if self.held.iter().any(|(o, ..)| o == object) {
+            self.held.retain(|(o, ..)| o != object);
             self.world.set_object_held(object, false);
         }
     }
@@ -350,7 +438,7 @@ impl SimHardware {
     fn held_poses(&self) -> Vec<(String, Isometry3<f64>)> {
         self.held
             .iter()
-            .map(|(name, l, rel)| (name.clone(), self.link_world_pose(*l) * rel))
+            .map(|(name, l, rel, _)| (name.clone(), self.link_world_pose(*l) * rel))
             .collect()
     }
 
@@ -421,6 +509,11 @@ impl Hardware for SimHardware {
     }
 
     fn step(&mut self, tick: &Tick) {
+        let fingers = if tick.fires(LoopKind::Dsp) {
+            self.step_hands()
+        } else {
+            Vec::new()
+        };
         let (q, qd) = match &self.plant {
             Plant::Actuator(p) => (p.q(), p.qd()),
             Plant::Multibody(p) => (p.q(), p.qd()),
@@ -433,6 +526,9 @@ impl Hardware for SimHardware {
             &mut self.sensors,
             &mut self.faults,
         );
+        for (d, t) in fingers {
+            self.servos[d].set_target(t);
+        }
         if tick.fires(LoopKind::Dsp) {
             let held = self.held_poses();
             for (d, s) in self.servos.iter_mut().enumerate() {
@@ -506,6 +602,32 @@ impl Hardware for SimHardware {
         })
     }
 
+    fn audio(&mut self) -> Option<AudioChunk> {
+        let now = self.sensors.stamp.us();
+        self.microphone.as_mut()?.read(now)
+    }
+
+    fn command_hand(&mut self, cmd: &HandCommand) -> Result<(), HardwareError> {
+        let Some(i) = self.hands.iter().position(|h| h.name() == cmd.hand) else {
+            let names: Vec<&str> = self.hands.iter().map(|h| h.name()).collect();
+            return Err(HardwareError::Unsupported(if names.is_empty() {
+                format!("robot '{}' has no hand or gripper", self.spec.name)
+            } else {
+                format!(
+                    "robot '{}' has no hand '{}'; its hands: {}",
+                    self.spec.name,
+                    cmd.hand,
+                    names.join(", ")
+                )
+            }));
+        };
+        if let hand::HandEvent::Release = self.hands[i].command(cmd.action) {
+            let name = cmd.hand.clone();
+            self.release_held_by(&name);
+        }
+        Ok(())
+    }
+
     fn grip_state(&self) -> GripState {
         let name = |l: LinkId| self.spec.model.links[l].name.clone();
         GripState {
@@ -522,7 +644,7 @@ impl Hardware for SimHardware {
             holding: self
                 .held
                 .iter()
-                .map(|(o, l, _)| (name(*l), o.clone()))
+                .map(|(o, _, _, holder)| (holder.clone(), o.clone()))
                 .collect(),
         }
     }
