@@ -657,3 +657,143 @@ fn sigterm_stops_a_realtime_run_cleanly() {
         143,
     );
 }
+
+/// A teacher: at every activation, a situation to serve the grasp in and a recommendation.
+const TEACHER: NodeSpec = NodeSpec {
+    kind: "teacher",
+    about: "a situation and a recommendation per activation",
+    inputs: &[],
+    outputs: &[
+        Port::new("situation", MsgType::Situation),
+        Port::new("recommendation", MsgType::Recommendation),
+    ],
+};
+struct Teacher(std::sync::Arc<std::sync::atomic::AtomicU64>);
+impl Node for Teacher {
+    fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        let s = [1.5, 1.0, 0.6, 0.0];
+        io.publish(
+            0,
+            robotd::msg::Situation {
+                stamp_us: io.now().us(),
+                procedure: "grasp".into(),
+                s,
+            },
+        );
+        io.publish(
+            1,
+            robotd::msg::Recommendation {
+                s,
+                behaviour: "approach".into(),
+            },
+        );
+        self.0.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        Ok(())
+    }
+}
+
+fn teach_graph() -> Graph {
+    let text = "name = \"teach\"
+[topics.situation]
+type = \"Situation\"
+kind = \"sensor\"
+[topics.recommendations]
+type = \"Recommendation\"
+kind = \"command\"
+[topics.behaviour]
+type = \"ChosenBehaviour\"
+kind = \"sensor\"
+log = true
+[[nodes]]
+name = \"teacher\"
+kind = \"teacher\"
+rate = \"can-cycle\"
+outputs = { situation = \"situation\", recommendation = \"recommendations\" }
+[[nodes]]
+name = \"selector\"
+kind = \"doc-mot\"
+rate = \"on-input\"
+inputs = { situation = \"situation\", recommendations = \"recommendations\" }
+outputs = { behaviour = \"behaviour\" }
+";
+    let specs = |k: &str| {
+        [TEACHER, robotd::ioa::nodes::DOC_MOT_SPEC]
+            .into_iter()
+            .find(|s| s.kind == k)
+    };
+    let mut g = Graph::parse(
+        Path::new("teach.toml"),
+        text,
+        &specs,
+        &["teacher", "doc-mot"],
+    )
+    .unwrap();
+    g.check_rates(&TEACH_LOOPS, LoopKind::CanCycle).unwrap();
+    g
+}
+
+const TEACH_LOOPS: [(LoopKind, u64); 2] = [(LoopKind::Dsp, 500), (LoopKind::CanCycle, 10_000)];
+
+/// The teacher and the selector, interrupted (as Ctrl-C does) once `after` recommendations
+/// were sent: the selector saves what it learned when it stops.
+fn teach_and_interrupt(state: &Path, realtime: bool, after: u64) -> (Stop, u64, Vec<u8>) {
+    let config = Config::load(None, &[]).unwrap();
+    let sent = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let nodes: Vec<Box<dyn Node>> = vec![
+        Box::new(Teacher(sent.clone())),
+        Box::new(robotd::ioa::nodes::DocMotNode::new(&config.reasoning, Some(state)).unwrap()),
+    ];
+    let counter = sent.clone();
+    let interrupted =
+        move || (counter.load(std::sync::atomic::Ordering::SeqCst) >= after).then_some(2);
+    let schedule = Schedule::new(500, &TEACH_LOOPS);
+    let (stop, log) = if realtime {
+        let out = robotd::runtime::realtime::run(
+            teach_graph(),
+            schedule,
+            nodes,
+            1_000_000,
+            std::time::Duration::from_micros(50),
+            &interrupted,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        (out.stop, out.log.bytes().to_vec())
+    } else {
+        let mut exec = Lockstep::new(teach_graph(), schedule, nodes);
+        let stop = exec.run(1_000_000, &interrupted, &mut |_, _| {});
+        (stop, exec.log().bytes().to_vec())
+    };
+    (stop, sent.load(std::sync::atomic::Ordering::SeqCst), log)
+}
+
+#[test]
+fn interrupted_runs_save_what_was_learned_in_either_executor() {
+    let state = common::scratch("runtime-learned");
+    let links = robotd::reasoning::links_path(&state);
+    // Lockstep: interrupted after 12 recommendations, all of them learned and saved.
+    let (stop, sent, log) = teach_and_interrupt(&state, false, 12);
+    assert_eq!(stop, Stop::Signal { signal: 2 });
+    assert_eq!(sent, 12);
+    let (learned, n) = robotd::reasoning::LinkMatrix::load_or_new(&links).unwrap();
+    assert_eq!(n, 12, "every recommendation is in the saved file");
+    assert_ne!(learned, robotd::reasoning::LinkMatrix::new());
+    // The selector chose a behaviour for each situation, into the log.
+    let text = String::from_utf8(log).unwrap();
+    assert!(
+        text.lines()
+            .filter(|l| l.contains("\"event\":\"behaviour\""))
+            .count()
+            >= 11,
+        "{text}"
+    );
+    // Real time: the next run starts from what the first learned and adds to it.
+    let (stop, sent, _) = teach_and_interrupt(&state, true, 5);
+    assert_eq!(stop, Stop::Signal { signal: 2 });
+    let (_, n) = robotd::reasoning::LinkMatrix::load_or_new(&links).unwrap();
+    assert!(n >= 12 + 5 && n <= 12 + sent, "{n} after {sent} more");
+    // Nothing learned, nothing written: a run without recommendations leaves the file alone.
+    let before = std::fs::read(&links).unwrap();
+    let (_, _, _) = teach_and_interrupt(&state, false, 0);
+    assert_eq!(std::fs::read(&links).unwrap(), before);
+}

@@ -80,6 +80,7 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         }),
         pipeline: a.pipeline.clone(),
         interrupt,
+        state: Some(ctx.state.clone()),
         ..RunOptions::new(&a.robot, &a.task)
     };
     tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");

@@ -10,10 +10,7 @@ use super::{Failure, bad_input};
 /// The format tag of the Q-table file.
 pub const Q_TABLE_FORMAT: &str = "robotd-q-table";
 
-/// The behaviour selector's link strengths (iOA eq. 5).
-pub fn links_path(state: &Path) -> PathBuf {
-    state.join("reasoning").join("links.json")
-}
+pub use robotd::reasoning::links_path;
 
 /// The Q-table the last CRR experiment learned.
 pub fn q_table_path(state: &Path) -> PathBuf {

@@ -4,4 +4,5 @@
 pub mod anytime;
 pub mod approach;
 pub mod dataset;
+pub mod nodes;
 pub mod skill;

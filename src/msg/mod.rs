@@ -218,6 +218,29 @@ pub struct ChosenBehaviour {
     pub evaluations: Vec<(String, f64)>,
 }
 
+/// The situation of iOA's Table 1, as the world is perceived: s1 (body to the object), s2 (hand
+/// to the object), s3 (the object to its target) in metres, s4 (the object's orientation
+/// difference to its goal) in degrees, for the procedure being served.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Situation {
+    /// When it was perceived (us).
+    pub stamp_us: u64,
+    /// The procedure being served ("grasp", "move", ...; see `[reasoning] procedures`).
+    pub procedure: String,
+    /// s1..s4.
+    pub s: [f64; 4],
+}
+
+/// A person's recommendation of a behaviour in a situation: what iOA's link strengths learn
+/// from (eq. 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Recommendation {
+    /// The situation s1..s4.
+    pub s: [f64; 4],
+    /// The behaviour recommended in it (a name of Table 2, or b1..b7).
+    pub behaviour: String,
+}
+
 /// Where the gaze state machine wants the head to look.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GazeTarget {
@@ -380,6 +403,8 @@ messages!(
     HeardCue,
     TableScene,
     RecalledTask,
+    Situation,
+    Recommendation,
     ChosenBehaviour,
     GazeTarget,
     ImageFeatures,

@@ -2,7 +2,7 @@
 //! weights each behaviour's partial evaluations in eq. (4), learned from behaviours a person
 //! recommends, and kept in the state directory across restarts.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +57,12 @@ impl Default for LinkMatrix {
     fn default() -> Self {
         Self::new()
     }
+}
+
+/// Where the link strengths live in a state directory: `reasoning/links.json`, shared by
+/// `robotd teach` and the running selector.
+pub fn links_path(state: &Path) -> PathBuf {
+    state.join("reasoning").join("links.json")
 }
 
 impl LinkMatrix {

@@ -15,5 +15,5 @@ pub use doc_mot::{
     Behaviour, BehaviourSelector, DocMotConfig, Evaluation, Membership, SelectError, Situation,
 };
 pub use fuzzy::{FuzzyError, Integrals, LambdaMeasure, integrate};
-pub use learning::{LinkError, LinkMatrix};
+pub use learning::{LinkError, LinkMatrix, links_path};
 pub use sequencing::{Procedure, Sequencer};

@@ -50,6 +50,9 @@ pub struct RunOptions {
     pub pipeline: Option<String>,
     /// The flag a signal sets to stop the run cleanly.
     pub interrupt: Interrupt,
+    /// The state directory learned state is loaded from and saved to when the run stops
+    /// (`None`: nothing learned is kept).
+    pub state: Option<std::path::PathBuf>,
 }
 
 impl RunOptions {
@@ -64,6 +67,7 @@ impl RunOptions {
             fidelity: None,
             pipeline: None,
             interrupt: Interrupt::never(),
+            state: None,
         }
     }
 }
@@ -255,6 +259,8 @@ pub fn run_task(
         link: link_loop,
         script: script.clone(),
         dofs: n,
+        reasoning: config.reasoning.clone(),
+        state: opts.state.clone(),
     };
     let built = graph
         .nodes

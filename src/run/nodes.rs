@@ -27,6 +27,7 @@ pub const KINDS: &[NodeSpec] = &[
     crate::crr::nodes::COLOR_FEATURES_SPEC,
     crate::crr::nodes::PROJECTED_FEATURES_SPEC,
     crate::crr::nodes::IBVS_SPEC,
+    crate::ioa::nodes::DOC_MOT_SPEC,
 ];
 
 /// The spec of `kind`.
@@ -78,6 +79,10 @@ pub struct RunParts<H> {
     pub script: ResolvedScript,
     /// The robot's DOF count.
     pub dofs: usize,
+    /// iOA's behaviour selection settings.
+    pub reasoning: crate::reasoning::DocMotConfig,
+    /// Where learned state is loaded from and saved to (`None`: learned in memory only).
+    pub state: Option<std::path::PathBuf>,
 }
 
 /// Builds the node `def` from `parts`.
@@ -88,6 +93,10 @@ pub fn build<H: Hardware + Send + 'static>(
     match def.spec.kind {
         "body" => Ok(Box::new(BodyNode::new(parts.body.clone(), parts.link))),
         "joint-script" => Ok(Box::new(ScriptNode::new(parts.script.clone(), parts.dofs))),
+        "doc-mot" => Ok(Box::new(
+            crate::ioa::nodes::DocMotNode::new(&parts.reasoning, parts.state.as_deref())
+                .map_err(|e| format!("node '{}': {e}", def.name))?,
+        )),
         other => Err(format!(
             "node '{}': `robotd run` cannot build a '{other}' node; the tools that drive one \
              build it (`robotd walk`, `robotd demo`, `robotd servo`)",
