@@ -25,6 +25,7 @@ fn hand_and_box(offset: [f64; 3]) -> (Rig, RobotSpec) {
     let (r, p, y) = pose.rotation.euler_angles();
     let t = pose.translation.vector;
     let scene = Scene {
+        particles: Vec::new(),
         table: None,
         objects: vec![SceneObject {
             name: "box".into(),

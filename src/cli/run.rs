@@ -163,5 +163,16 @@ fn print_report(r: &RunReport) {
             c.detail
         );
     }
+    if !r.diagnostics.is_empty() {
+        println!("  diagnostics (reported, not deciding):");
+        for c in &r.diagnostics {
+            println!(
+                "    {} {:<24} {}",
+                if c.passed { "yes " } else { "no  " },
+                c.kind,
+                c.detail
+            );
+        }
+    }
     println!("  {}", r.summary);
 }

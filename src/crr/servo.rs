@@ -324,6 +324,7 @@ pub fn reach_setup(
             rng.random_range(0.18..0.24),
         );
     let scene = Scene {
+        particles: Vec::new(),
         table: None,
         objects: vec![SceneObject {
             name: "ball".into(),

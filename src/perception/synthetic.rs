@@ -167,6 +167,7 @@ pub fn random_scene(n: usize, seed: u64) -> Scene {
         });
     }
     Scene {
+        particles: Vec::new(),
         table: Some(t),
         objects,
     }

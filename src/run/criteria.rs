@@ -6,7 +6,7 @@ use serde::Serialize;
 use crate::clock::{LoopKind, Tick};
 use crate::hardware::{Hardware, SimTruth};
 use crate::robot::RobotSpec;
-use crate::task::{Criterion, ResolvedScript};
+use crate::task::{Criterion, ResolvedScript, Scene, ShapeSpec};
 
 use super::TrackingSummary;
 
@@ -42,11 +42,43 @@ pub struct Scorer<'a> {
     sq_sum: f64,
     samples: u64,
     tilted_in_region: Vec<bool>,
+    scene: &'a Scene,
+    /// Every object's pose at the first observation.
+    start: Vec<(String, nalgebra::Isometry3<f64>)>,
+}
+
+/// How many of `particles` lie inside the container `shape` standing at `pose`: within its
+/// inner radius, between its base and its rim (a particle's radius above it allowed).
+fn particles_inside(
+    particles: &[Point3<f64>],
+    shape: &ShapeSpec,
+    pose: &nalgebra::Isometry3<f64>,
+) -> usize {
+    let (r, h) = match *shape {
+        ShapeSpec::Container { radius, height, .. } | ShapeSpec::Cylinder { radius, height } => {
+            (radius, height)
+        }
+        ShapeSpec::Box { half_extents } => {
+            (half_extents[0].min(half_extents[1]), 2.0 * half_extents[2])
+        }
+        ShapeSpec::Sphere { radius } => (radius, 2.0 * radius),
+    };
+    let inv = pose.inverse();
+    particles
+        .iter()
+        .map(|p| inv * p)
+        .filter(|q| (q.x * q.x + q.y * q.y).sqrt() <= r && q.z >= -h / 2.0 && q.z <= h / 2.0 + 0.01)
+        .count()
 }
 
 impl<'a> Scorer<'a> {
     /// A scorer for `criteria` on `spec` following `script`.
-    pub fn new(criteria: &'a [Criterion], spec: &RobotSpec, script: &'a ResolvedScript) -> Self {
+    pub fn new(
+        criteria: &'a [Criterion],
+        spec: &RobotSpec,
+        script: &'a ResolvedScript,
+        scene: &'a Scene,
+    ) -> Self {
         let after_s = criteria
             .iter()
             .find_map(|c| match c {
@@ -65,6 +97,8 @@ impl<'a> Scorer<'a> {
             sq_sum: 0.0,
             samples: 0,
             tilted_in_region: vec![false; criteria.len()],
+            scene,
+            start: Vec::new(),
         }
     }
 
@@ -72,6 +106,14 @@ impl<'a> Scorer<'a> {
     pub fn observe<H: Hardware + SimTruth>(&mut self, tick: &Tick, hw: &H) {
         if !tick.fires(LoopKind::Camera) {
             return;
+        }
+        if self.start.is_empty() {
+            self.start = self
+                .scene
+                .objects
+                .iter()
+                .filter_map(|o| Some((o.name.clone(), hw.object_pose(&o.name)?)))
+                .collect();
         }
         let t = tick.now.secs();
         if t >= self.after_s {
@@ -176,6 +218,65 @@ impl<'a> Scorer<'a> {
                             "object-upright",
                             tilt.is_some_and(|t| t <= *max_tilt_deg),
                             format!("{object} ends tilted {:.1} degrees, allowed {max_tilt_deg}", tilt.unwrap_or(f64::NAN)),
+                        )
+                    }
+                    Criterion::ParticlesIn { container, min_fraction } => {
+                        let particles = hw.particle_positions();
+                        let shape = self.scene.objects.iter().find(|o| &o.name == container).map(|o| &o.shape);
+                        let n = match (shape, hw.object_pose(container)) {
+                            (Some(s), Some(p)) => particles_inside(&particles, s, &p),
+                            _ => 0,
+                        };
+                        let fraction = if particles.is_empty() { 0.0 } else { n as f64 / particles.len() as f64 };
+                        (
+                            "particles-in",
+                            !particles.is_empty() && fraction >= *min_fraction,
+                            format!(
+                                "{n} of {} particles in {container} ({:.0} %), at least {:.0} % needed",
+                                particles.len(),
+                                fraction * 100.0,
+                                min_fraction * 100.0
+                            ),
+                        )
+                    }
+                    Criterion::ObjectBackInPlace { object, max_distance_m, max_tilt_deg } => {
+                        let start = self.start.iter().find(|(n, _)| n == object).map(|(_, p)| *p);
+                        let now = hw.object_pose(object);
+                        let (d, tilt) = match (start, now) {
+                            (Some(a), Some(b)) => ((b.translation.vector - a.translation.vector).norm(), tilt_deg(&b)),
+                            _ => (f64::INFINITY, f64::NAN),
+                        };
+                        (
+                            "object-back-in-place",
+                            d <= *max_distance_m && tilt <= *max_tilt_deg,
+                            format!(
+                                "{object} ends {:.1} cm from where it started (allowed {:.1}), tilted {tilt:.1} degrees (allowed {max_tilt_deg})",
+                                d * 100.0,
+                                max_distance_m * 100.0
+                            ),
+                        )
+                    }
+                    Criterion::OthersUndisturbed { except, max_move_m, max_tilt_deg } => {
+                        let mut moved = Vec::new();
+                        for (name, a) in &self.start {
+                            if except.contains(name) {
+                                continue;
+                            }
+                            let Some(b) = hw.object_pose(name) else { continue };
+                            let d = (b.translation.vector - a.translation.vector).norm();
+                            let tilt = tilt_deg(&b) - tilt_deg(a);
+                            if d > *max_move_m || tilt > *max_tilt_deg {
+                                moved.push(format!("{name} moved {:.1} cm, tilted {tilt:.0} degrees", d * 100.0));
+                            }
+                        }
+                        (
+                            "others-undisturbed",
+                            moved.is_empty(),
+                            if moved.is_empty() {
+                                format!("no other object moved more than {:.1} cm or fell over", max_move_m * 100.0)
+                            } else {
+                                moved.join("; ")
+                            },
                         )
                     }
                     Criterion::NoFaults => (

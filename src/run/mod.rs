@@ -8,7 +8,7 @@
 //! joint trajectory (or holding the home posture), and a task that needs a part this build lacks
 //! is reported as not done, with the parts it lacks named.
 
-mod criteria;
+pub mod criteria;
 mod events;
 pub mod nodes;
 
@@ -136,6 +136,8 @@ pub struct RunReport {
     pub missing_parts: Vec<&'static str>,
     /// Each success criterion.
     pub criteria: Vec<CriterionResult>,
+    /// Each diagnostic: measured and reported, not deciding success.
+    pub diagnostics: Vec<CriterionResult>,
     /// Fault events during the run.
     pub faults: usize,
     /// Link traffic.
@@ -291,13 +293,15 @@ pub fn run_task(
             pipeline: &graph.name,
         },
     );
-    let mut scorer = criteria::Scorer::new(&task.success, &spec, &script);
+    let mut scorer = criteria::Scorer::new(&task.success, &spec, &script, &task.scene);
+    let mut diagnostics = criteria::Scorer::new(&task.diagnostics, &spec, &script, &task.scene);
     let sample_every = config.run.state_sample_ms * 1000;
     let progress_every = (config.run.progress_every_s * 1e6) as u64;
     let wall = Instant::now();
     let mut observe = |tick: &crate::clock::Tick, log: &mut EventLog| {
         let Ok(hw) = hw.lock() else { return };
         scorer.observe(tick, &*hw);
+        diagnostics.observe(tick, &*hw);
         if sample_every > 0 && tick.now.us() % sample_every == 0 {
             let objects = task
                 .scene
@@ -374,6 +378,7 @@ pub fn run_task(
         .lock()
         .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
     let (results, tracking) = scorer.finish(&*hw, faults);
+    let (diagnosed, _) = diagnostics.finish(&*hw, faults);
     let all_passed = results.iter().all(|r| r.passed);
     let finished = stopped == Stop::Finished;
     let success = all_passed && missing.is_empty() && finished;
@@ -425,6 +430,7 @@ pub fn run_task(
         },
         missing_parts: missing,
         criteria: results,
+        diagnostics: diagnosed,
         faults,
         link: hw.link_stats(),
         tracking,

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use scene::{Scene, SceneObject, ShapeSpec, Table};
+pub use scene::{ParticleFill, Scene, SceneObject, ShapeSpec, Table};
 pub use script::{ResolvedScript, Script, Waypoint};
 
 /// A part of the brain, as named in the papers' architecture figures.
@@ -96,6 +96,27 @@ pub enum Criterion {
     },
     /// At the end the object stands within `max_tilt_deg` of upright.
     ObjectUpright { object: String, max_tilt_deg: f64 },
+    /// At the end at least `min_fraction` of the particles lie inside `container` (within its
+    /// radius, between its base and its rim): a pour measured in the physics.
+    ParticlesIn {
+        container: String,
+        min_fraction: f64,
+    },
+    /// At the end the object stands within `max_tilt_deg` of upright and within
+    /// `max_distance_m` of where it stood at the start (put back).
+    ObjectBackInPlace {
+        object: String,
+        max_distance_m: f64,
+        max_tilt_deg: f64,
+    },
+    /// No object but those listed moved more than `max_move_m` from where it started, or fell
+    /// over (tilted more than `max_tilt_deg`).
+    OthersUndisturbed {
+        #[serde(default)]
+        except: Vec<String>,
+        max_move_m: f64,
+        max_tilt_deg: f64,
+    },
     /// No fault event during the run.
     NoFaults,
 }
@@ -116,6 +137,8 @@ struct TaskFile {
     #[serde(default)]
     demonstration: Option<String>,
     success: Vec<Criterion>,
+    #[serde(default)]
+    diagnostics: Vec<Criterion>,
 }
 
 /// A loaded task.
@@ -137,6 +160,8 @@ pub struct TaskSpec {
     pub script: Option<Script>,
     /// How success is judged.
     pub success: Vec<Criterion>,
+    /// Criteria measured and reported that do not decide success.
+    pub diagnostics: Vec<Criterion>,
     /// A demonstration of the task for the procedural memory (a CSV file, resolved against the
     /// task file's directory).
     pub demonstration: Option<PathBuf>,
@@ -224,15 +249,33 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
     if let Some(s) = &file.script {
         s.validate().map_err(&invalid)?;
     }
-    for c in &file.success {
+    let in_scene = |name: &str| file.scene.objects.iter().any(|o| o.name == name);
+    for c in file.success.iter().chain(&file.diagnostics) {
         match c {
             Criterion::ObjectInRegion { object, .. }
             | Criterion::ObjectTiltedInRegion { object, .. }
             | Criterion::ObjectUpright { object, .. }
-                if !file.scene.objects.iter().any(|o| &o.name == object) =>
-            {
+            | Criterion::ObjectBackInPlace { object, .. }
+            | Criterion::ParticlesIn {
+                container: object, ..
+            } if !in_scene(object) => {
                 return Err(invalid(format!(
                     "a success criterion names object '{object}', which is not in the scene"
+                )));
+            }
+            Criterion::OthersUndisturbed { except, .. } if except.iter().any(|o| !in_scene(o)) => {
+                return Err(invalid(format!(
+                    "others-undisturbed excepts {except:?}; not all are in the scene"
+                )));
+            }
+            Criterion::ParticlesIn { min_fraction, .. } if !(0.0..=1.0).contains(min_fraction) => {
+                return Err(invalid(format!(
+                    "particles-in min_fraction = {min_fraction} must be within [0, 1]"
+                )));
+            }
+            Criterion::ParticlesIn { container, .. } if file.scene.particles.is_empty() => {
+                return Err(invalid(format!(
+                    "particles-in '{container}': the scene has no [[scene.particles]]"
                 )));
             }
             Criterion::Tracking { max_error_rad, .. }
@@ -255,6 +298,7 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         scene: file.scene,
         script: file.script,
         success: file.success,
+        diagnostics: file.diagnostics,
         demonstration: file
             .demonstration
             .map(|d| path.parent().unwrap_or(Path::new(".")).join(d)),

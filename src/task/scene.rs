@@ -22,6 +22,75 @@ pub enum ShapeSpec {
     Cylinder { radius: f64, height: f64 },
     /// A sphere.
     Sphere { radius: f64 },
+    /// An upright cylindrical container open at the top (a bottle, a bowl): a wall and a base
+    /// `wall` thick, the outer radius and height given.
+    Container {
+        radius: f64,
+        height: f64,
+        #[serde(default = "default_wall")]
+        wall: f64,
+    },
+}
+
+fn default_wall() -> f64 {
+    0.004
+}
+
+/// Small balls filling a container from its base: the contents a pour pours (rapier balls with
+/// continuous collision detection).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleFill {
+    /// The container they start in (a scene object of shape `container`).
+    pub inside: String,
+    /// How many.
+    pub count: u32,
+    /// Each one's radius (m).
+    pub radius: f64,
+    /// Each one's mass (kg).
+    #[serde(default = "default_particle_mass")]
+    pub mass: f64,
+}
+
+fn default_particle_mass() -> f64 {
+    0.002
+}
+
+impl ParticleFill {
+    /// Where the particles start in the container's frame (its centre at the origin, z up):
+    /// square layers of balls 1 mm apart, from the base up. `None` if they do not fit.
+    pub fn layout(&self, radius: f64, height: f64, wall: f64) -> Option<Vec<[f64; 3]>> {
+        let r = self.radius;
+        let pitch = 2.0 * r + 0.001;
+        let reach = radius - wall - r;
+        if reach < 0.0 {
+            return None;
+        }
+        let k = (reach / pitch).floor() as i64 + 1;
+        let mut layer = Vec::new();
+        for i in -k..=k {
+            for j in -k..=k {
+                let (x, y) = ((i as f64 + 0.5) * pitch, (j as f64 + 0.5) * pitch);
+                if (x * x + y * y).sqrt() <= reach {
+                    layer.push((x, y));
+                }
+            }
+        }
+        if layer.is_empty() {
+            return None;
+        }
+        let mut out = Vec::with_capacity(self.count as usize);
+        let base = -height / 2.0 + wall + r + 0.0005;
+        for n in 0..self.count as usize {
+            let (x, y) = layer[n % layer.len()];
+            let z = base + (n / layer.len()) as f64 * pitch;
+            if z + r > height / 2.0 {
+                return None;
+            }
+            out.push([x, y, z]);
+        }
+        Some(out)
+    }
 }
 
 /// A movable object on the table.
@@ -63,6 +132,9 @@ pub struct Scene {
     /// Objects.
     #[serde(default)]
     pub objects: Vec<SceneObject>,
+    /// Particles filling containers.
+    #[serde(default)]
+    pub particles: Vec<ParticleFill>,
 }
 
 impl Scene {
@@ -83,6 +155,20 @@ impl Scene {
                 ShapeSpec::Box { half_extents } => half_extents.to_vec(),
                 ShapeSpec::Cylinder { radius, height } => vec![*radius, *height],
                 ShapeSpec::Sphere { radius } => vec![*radius],
+                ShapeSpec::Container {
+                    radius,
+                    height,
+                    wall,
+                } => {
+                    if !(*wall < *radius && *wall < *height) {
+                        return Err(format!(
+                            "scene object '{}': the wall ({wall} m) must be thinner than the \
+                             radius and the height",
+                            o.name
+                        ));
+                    }
+                    vec![*radius, *height, *wall]
+                }
             };
             if !sizes.iter().all(|&s| s.is_finite() && s > 0.0) {
                 return Err(format!("scene object '{}': sizes must be positive", o.name));
@@ -97,6 +183,118 @@ impl Scene {
                 ));
             }
         }
+        for f in &self.particles {
+            let o = self
+                .objects
+                .iter()
+                .find(|o| o.name == f.inside)
+                .ok_or_else(|| {
+                    format!(
+                        "[[scene.particles]] inside = '{}': no such scene object",
+                        f.inside
+                    )
+                })?;
+            let ShapeSpec::Container {
+                radius,
+                height,
+                wall,
+            } = o.shape
+            else {
+                return Err(format!(
+                    "[[scene.particles]] inside = '{}': particles go in a container \
+                     (shape type \"container\")",
+                    f.inside
+                ));
+            };
+            if f.count == 0
+                || !(f.radius.is_finite() && f.radius > 0.0)
+                || !(f.mass.is_finite() && f.mass > 0.0)
+            {
+                return Err(format!(
+                    "[[scene.particles]] in '{}': count, radius and mass must be positive",
+                    f.inside
+                ));
+            }
+            if f.layout(radius, height, wall).is_none() {
+                return Err(format!(
+                    "[[scene.particles]]: {} balls of radius {} m do not fit in '{}'",
+                    f.count, f.radius, f.inside
+                ));
+            }
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(shape: ShapeSpec, count: u32) -> Scene {
+        Scene {
+            table: None,
+            objects: vec![SceneObject {
+                name: "bottle".into(),
+                class: "red bottle".into(),
+                shape,
+                mass: 0.5,
+                position: [0.4, 0.0, 0.8],
+                rpy: [0.0; 3],
+                color: [0.8, 0.1, 0.1],
+                jitter: 0.0,
+            }],
+            particles: vec![ParticleFill {
+                inside: "bottle".into(),
+                count,
+                radius: 0.006,
+                mass: 0.002,
+            }],
+        }
+    }
+
+    const BOTTLE: ShapeSpec = ShapeSpec::Container {
+        radius: 0.033,
+        height: 0.22,
+        wall: 0.004,
+    };
+
+    #[test]
+    fn particles_fill_a_container_from_its_base_without_touching_its_walls() {
+        let s = scene(BOTTLE, 30);
+        s.validate().unwrap();
+        let at = s.particles[0].layout(0.033, 0.22, 0.004).unwrap();
+        assert_eq!(at.len(), 30);
+        for (i, p) in at.iter().enumerate() {
+            assert!((p[0].hypot(p[1])) + 0.006 <= 0.033 - 0.004 + 1e-12, "{p:?}");
+            assert!(p[2] - 0.006 >= -0.11 + 0.004, "{p:?}");
+            for q in &at[..i] {
+                let d =
+                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+                assert!(d >= 0.012, "{p:?} overlaps {q:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn particles_that_do_not_fit_or_have_no_container_are_refused() {
+        let e = scene(BOTTLE, 1000).validate().unwrap_err();
+        assert!(e.contains("1000 balls") && e.contains("do not fit"), "{e}");
+        let e = scene(
+            ShapeSpec::Cylinder {
+                radius: 0.033,
+                height: 0.22,
+            },
+            30,
+        )
+        .validate()
+        .unwrap_err();
+        assert!(e.contains("particles go in a container"), "{e}");
+        let mut s = scene(BOTTLE, 30);
+        s.particles[0].inside = "jug".into();
+        assert!(
+            s.validate()
+                .unwrap_err()
+                .contains("'jug': no such scene object")
+        );
     }
 }

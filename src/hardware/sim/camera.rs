@@ -222,7 +222,9 @@ impl RenderScene {
         for o in &scene.objects {
             let hit = match &o.shape {
                 ShapeSpec::Box { half_extents: h } => Hit::Box(h.map(|v| v as f32)),
-                ShapeSpec::Cylinder { radius, height } => {
+                // The renderer draws a container as its closed cylinder.
+                ShapeSpec::Cylinder { radius, height }
+                | ShapeSpec::Container { radius, height, .. } => {
                     Hit::Cylinder(*radius as f32, (*height / 2.0) as f32)
                 }
                 ShapeSpec::Sphere { radius } => Hit::Sphere(*radius as f32),

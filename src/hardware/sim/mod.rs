@@ -45,6 +45,8 @@ pub trait SimTruth {
     fn true_velocities(&self) -> &[f64];
     /// A scene object's pose in the world.
     fn object_pose(&self, name: &str) -> Option<Isometry3<f64>>;
+    /// Where every particle of the scene's fills is (world frame, m).
+    fn particle_positions(&self) -> Vec<nalgebra::Point3<f64>>;
     /// Bodies rapier is simulating (awake).
     fn active_bodies(&self) -> usize;
 }
@@ -421,6 +423,16 @@ impl SimHardware {
             .ok_or_else(|| format!("no object '{object}' in the scene"))
     }
 
+    /// Moves an object held in place (the experimenter's hand) to `pose` for the next physics
+    /// step. Errors if there is no such object.
+    pub fn move_held_in_place(&mut self, object: &str, pose: Isometry3<f64>) -> Result<(), String> {
+        self.world
+            .object_pose(object)
+            .ok_or_else(|| format!("no object '{object}' in the scene"))?;
+        self.world.pose_held_object(object, &pose);
+        Ok(())
+    }
+
     /// Releases a grasped object: it is dynamic again, at rest where it is.
     pub fn release(&mut self, object: &str) {
         if self.held.iter().any(|(o, ..)| o == object) {
@@ -678,6 +690,10 @@ impl SimTruth for SimHardware {
         self.world.object_pose(name)
     }
 
+    fn particle_positions(&self) -> Vec<nalgebra::Point3<f64>> {
+        self.world.particle_positions()
+    }
+
     fn active_bodies(&self) -> usize {
         self.world.active_bodies()
     }
@@ -692,6 +708,9 @@ impl<H: SimTruth + Hardware> SimTruth for crate::hardware::SafetyLimits<H> {
     }
     fn object_pose(&self, name: &str) -> Option<Isometry3<f64>> {
         self.inner().object_pose(name)
+    }
+    fn particle_positions(&self) -> Vec<nalgebra::Point3<f64>> {
+        self.inner().particle_positions()
     }
     fn active_bodies(&self) -> usize {
         self.inner().active_bodies()

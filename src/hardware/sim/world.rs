@@ -51,6 +51,7 @@ pub struct SimWorld {
     /// Where the robot's base stands.
     pub base_pose: Isometry3<f64>,
     objects: Vec<(String, RigidBodyHandle)>,
+    particles: Vec<RigidBodyHandle>,
 }
 
 impl std::fmt::Debug for SimWorld {
@@ -60,6 +61,36 @@ impl std::fmt::Debug for SimWorld {
             .field("objects", &self.objects)
             .finish()
     }
+}
+
+/// The walls and base of an open container: 24 slabs around the axis and a disc, in the
+/// object's frame (its centre at the origin, z up).
+fn container_parts(radius: f64, height: f64, wall: f64) -> Vec<(Pose, SharedShape)> {
+    const SLABS: usize = 24;
+    let half_side = radius * (std::f64::consts::PI / SLABS as f64).tan() + wall / 2.0;
+    let mut parts: Vec<(Pose, SharedShape)> = (0..SLABS)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / SLABS as f64;
+            let r = radius - wall / 2.0;
+            let pose = Isometry3::from_parts(
+                nalgebra::Translation3::new(r * a.cos(), r * a.sin(), 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a),
+            );
+            (
+                to_pose(&pose),
+                SharedShape::cuboid((wall / 2.0) as f32, half_side as f32, (height / 2.0) as f32),
+            )
+        })
+        .collect();
+    let base = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, -height / 2.0 + wall / 2.0),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    parts.push((
+        to_pose(&base),
+        SharedShape::cylinder((wall / 2.0) as f32, (radius - wall) as f32),
+    ));
+    parts
 }
 
 fn shape_collider(shape: &ShapeInstance, in_body: &Isometry3<f64>) -> ColliderBuilder {
@@ -156,6 +187,11 @@ impl SimWorld {
                     )
                 }
                 ShapeSpec::Sphere { radius } => ColliderBuilder::ball(*radius as f32),
+                ShapeSpec::Container {
+                    radius,
+                    height,
+                    wall,
+                } => ColliderBuilder::compound(container_parts(*radius, *height, *wall)),
             };
             let c =
                 builder
@@ -170,6 +206,46 @@ impl SimWorld {
                 .colliders
                 .insert_with_parent(c, body, &mut physics.bodies);
             objects.push((o.name.clone(), body));
+        }
+        // Particles where their container stands.
+        let mut particles = Vec::new();
+        for f in &scene.particles {
+            let (Some(o), Some((_, h))) = (
+                scene.objects.iter().find(|o| o.name == f.inside),
+                objects.iter().find(|(n, _)| *n == f.inside),
+            ) else {
+                continue;
+            };
+            let ShapeSpec::Container {
+                radius,
+                height,
+                wall,
+            } = o.shape
+            else {
+                continue;
+            };
+            let container = from_pose(physics.bodies[*h].position());
+            for p in f.layout(radius, height, wall).unwrap_or_default() {
+                let at = container * nalgebra::Point3::from(p);
+                let body = physics.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .translation(to_vector(&at.coords))
+                        .ccd_enabled(true)
+                        .can_sleep(false),
+                );
+                let c = ColliderBuilder::ball(f.radius as f32)
+                    .mass(f.mass as f32)
+                    .friction(0.3)
+                    .collision_groups(InteractionGroups::new(
+                        OBJECT,
+                        Group::ALL,
+                        InteractionTestMode::And,
+                    ));
+                physics
+                    .colliders
+                    .insert_with_parent(c, body, &mut physics.bodies);
+                particles.push(body);
+            }
         }
 
         // The robot: one body per group of welded links.
@@ -265,7 +341,17 @@ impl SimWorld {
             link_in_group,
             base_pose,
             objects,
+            particles,
         }
+    }
+
+    /// Where every particle is (world frame).
+    pub fn particle_positions(&self) -> Vec<nalgebra::Point3<f64>> {
+        self.particles
+            .iter()
+            .filter_map(|h| self.physics.bodies.get(*h))
+            .map(|b| nalgebra::Point3::from(from_pose(b.position()).translation.vector))
+            .collect()
     }
 
     /// Moves the robot's base (its root link) for the next step: a kinematic pelvis.

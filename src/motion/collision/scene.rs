@@ -152,7 +152,9 @@ impl PlanningScene {
                 ShapeSpec::Box { half_extents } => ObstacleShape::Box {
                     half_extents: *half_extents,
                 },
-                ShapeSpec::Cylinder { radius, height } => ObstacleShape::Cylinder {
+                // A container is avoided as its closed cylinder.
+                ShapeSpec::Cylinder { radius, height }
+                | ShapeSpec::Container { radius, height, .. } => ObstacleShape::Cylinder {
                     radius: *radius,
                     height: *height,
                 },
