@@ -141,3 +141,44 @@ fn balls_stay_in_a_bottle_that_stands() {
         "after 2 s standing, every ball is still in the bottle"
     );
 }
+
+/// Which of the pour's objects the head camera sees from the start drawn with `seed` (their
+/// centres projected through the camera's intrinsics), with the start's heading turned by
+/// `turn_deg` more.
+fn seen_at_start(seed: u64, turn_deg: f64) -> (Vec<String>, f64) {
+    let mut spec = common::robot("mybot-ksr");
+    let task = load_task(&common::data().tasks(), "pour").unwrap();
+    let mut start = task.start.clone().expect("the pour has a [start]");
+    start.yaw_deg += turn_deg;
+    spec.base_pose = start.draw(&spec.base_pose, seed);
+    let camera = spec.base_pose * spec.model.link_pose(&spec.home, spec.camera_link);
+    let c = &spec.camera;
+    let seen = task
+        .scene
+        .objects
+        .iter()
+        .filter(|o| {
+            let p = camera.inverse() * Point3::from(o.position);
+            let (u, v) = (c.fx * p.x / p.z + c.cx, c.fy * p.y / p.z + c.cy);
+            p.z > 0.0
+                && (0.0..f64::from(c.width)).contains(&u)
+                && (0.0..f64::from(c.height)).contains(&v)
+        })
+        .map(|o| o.name.clone())
+        .collect();
+    let table = task.scene.table.as_ref().unwrap();
+    let near_edge = table.center[0] - table.half_extents[0];
+    (seen, near_edge - spec.base_pose.translation.x)
+}
+
+#[test]
+fn the_robot_starts_away_from_the_table_with_the_objects_out_of_view() {
+    for seed in 0..20 {
+        let (seen, distance) = seen_at_start(seed, 0.0);
+        assert!(seen.is_empty(), "seed {seed}: sees {seen:?}");
+        assert!((1.3..=1.7).contains(&distance), "seed {seed}: {distance} m");
+    }
+    // The check can fail: turned to face the table, the robot sees the objects.
+    let (seen, _) = seen_at_start(0, -120.0);
+    assert!(seen.len() >= 3, "facing the table it sees {seen:?}");
+}

@@ -211,7 +211,7 @@ pub fn run_task(
     config: &Config,
     opts: &RunOptions,
 ) -> Result<RunOutput, RunError> {
-    let spec = load_robot(&data.robots(), &opts.robot)?;
+    let mut spec = load_robot(&data.robots(), &opts.robot)?;
     let task = load_task(&data.tasks(), &opts.task)?;
     if !task.robots.iter().any(|r| r == &spec.name) {
         return Err(RunError::WrongRobot {
@@ -240,6 +240,9 @@ pub fn run_task(
         .unwrap_or_else(|| spec.pipeline.clone());
     let mut graph = load_pipeline(data, &pipeline)?;
 
+    if let Some(start) = &task.start {
+        spec.base_pose = start.draw(&spec.base_pose, opts.seed);
+    }
     let mut builder = SimBuilder::new(spec.clone(), config)
         .scene(&task.scene)
         .seed(opts.seed);

@@ -121,6 +121,67 @@ pub enum Criterion {
     NoFaults,
 }
 
+/// Where the robot starts on the floor, drawn from the run's seed: its base at `position`
+/// turned `yaw_deg` about the vertical, each shifted uniformly by up to its jitter (iOA section
+/// 3.2: about 1.5 m from the table, turned away from it).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotStart {
+    /// x, y of the base (m, world).
+    pub position: [f64; 2],
+    /// Heading about world z (degrees; 0 faces +x).
+    pub yaw_deg: f64,
+    /// Half-width of the uniform shift of x and y (m).
+    #[serde(default)]
+    pub position_jitter_m: f64,
+    /// Half-width of the uniform shift of the heading (degrees).
+    #[serde(default)]
+    pub yaw_jitter_deg: f64,
+}
+
+impl RobotStart {
+    /// The base pose for `seed`: `base`'s height, roll and pitch, this start's x, y and heading.
+    pub fn draw(&self, base: &nalgebra::Isometry3<f64>, seed: u64) -> nalgebra::Isometry3<f64> {
+        use rand::{RngExt, SeedableRng};
+        // A stream of its own, so that the start does not shift the objects' placements.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5354_4152_5421);
+        let mut shift = |h: f64| {
+            if h > 0.0 {
+                rng.random_range(-h..=h)
+            } else {
+                0.0
+            }
+        };
+        let (dx, dy) = (shift(self.position_jitter_m), shift(self.position_jitter_m));
+        let yaw = (self.yaw_deg + shift(self.yaw_jitter_deg)).to_radians();
+        let (roll, pitch, _) = base.rotation.euler_angles();
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(
+                self.position[0] + dx,
+                self.position[1] + dy,
+                base.translation.vector.z,
+            ),
+            nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+        )
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let ok = self.position.iter().all(|v| v.is_finite())
+            && self.yaw_deg.is_finite()
+            && (0.0..1.0).contains(&self.position_jitter_m)
+            && (0.0..180.0).contains(&self.yaw_jitter_deg);
+        if ok {
+            Ok(())
+        } else {
+            Err(
+                "[start] needs a finite position and yaw_deg, position_jitter_m within [0, 1) \
+                 and yaw_jitter_deg within [0, 180)"
+                    .into(),
+            )
+        }
+    }
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TaskFile {
@@ -132,6 +193,8 @@ struct TaskFile {
     duration_s: f64,
     #[serde(default)]
     scene: Scene,
+    #[serde(default)]
+    start: Option<RobotStart>,
     #[serde(default)]
     script: Option<Script>,
     #[serde(default)]
@@ -156,6 +219,8 @@ pub struct TaskSpec {
     pub duration_s: f64,
     /// The world.
     pub scene: Scene,
+    /// Where the robot starts, if not at its robot file's `base_pose`.
+    pub start: Option<RobotStart>,
     /// A scripted joint trajectory, if the task has one.
     pub script: Option<Script>,
     /// How success is judged.
@@ -246,6 +311,9 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         return Err(invalid("robots must name at least one robot".into()));
     }
     file.scene.validate().map_err(&invalid)?;
+    if let Some(st) = &file.start {
+        st.validate().map_err(&invalid)?;
+    }
     if let Some(s) = &file.script {
         s.validate().map_err(&invalid)?;
     }
@@ -296,6 +364,7 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         needs: file.needs,
         duration_s: file.duration_s,
         scene: file.scene,
+        start: file.start,
         script: file.script,
         success: file.success,
         diagnostics: file.diagnostics,
