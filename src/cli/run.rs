@@ -154,25 +154,21 @@ fn print_report(r: &RunReport) {
         }
     }
     println!("  faults: {}", r.faults);
-    println!("  criteria:");
-    for c in &r.criteria {
-        println!(
-            "    {} {:<24} {}",
-            if c.passed { "PASS" } else { "FAIL" },
-            c.kind,
-            c.detail
-        );
-    }
+    let verdicts =
+        |title: &str, list: &[robotd::run::criteria::CriterionResult], marks: [&str; 2]| {
+            println!("  {title}:");
+            for c in list {
+                let mark = if c.passed { marks[0] } else { marks[1] };
+                println!("    {mark} {:<24} {}", c.kind, c.detail);
+            }
+        };
+    verdicts("criteria", &r.criteria, ["PASS", "FAIL"]);
     if !r.diagnostics.is_empty() {
-        println!("  diagnostics (reported, not deciding):");
-        for c in &r.diagnostics {
-            println!(
-                "    {} {:<24} {}",
-                if c.passed { "yes " } else { "no  " },
-                c.kind,
-                c.detail
-            );
-        }
+        verdicts(
+            "diagnostics (reported, not deciding)",
+            &r.diagnostics,
+            ["yes ", "no  "],
+        );
     }
     println!("  {}", r.summary);
 }

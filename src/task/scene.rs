@@ -57,6 +57,39 @@ fn default_particle_mass() -> f64 {
 }
 
 impl ParticleFill {
+    /// Where the particles start in their container's frame, looked up in `scene`; an error
+    /// names what is wrong (no such object, not a container, too many balls).
+    pub fn start_in(&self, scene: &Scene) -> Result<Vec<[f64; 3]>, String> {
+        let o = scene
+            .objects
+            .iter()
+            .find(|o| o.name == self.inside)
+            .ok_or_else(|| {
+                format!(
+                    "[[scene.particles]] inside = '{}': no such scene object",
+                    self.inside
+                )
+            })?;
+        let ShapeSpec::Container {
+            radius,
+            height,
+            wall,
+        } = o.shape
+        else {
+            return Err(format!(
+                "[[scene.particles]] inside = '{}': particles go in a container \
+                 (shape type \"container\")",
+                self.inside
+            ));
+        };
+        self.layout(radius, height, wall).ok_or_else(|| {
+            format!(
+                "[[scene.particles]]: {} balls of radius {} m do not fit in '{}'",
+                self.count, self.radius, self.inside
+            )
+        })
+    }
+
     /// Where the particles start in the container's frame (its centre at the origin, z up):
     /// square layers of balls 1 mm apart, from the base up. `None` if they do not fit.
     pub fn layout(&self, radius: f64, height: f64, wall: f64) -> Option<Vec<[f64; 3]>> {
@@ -184,28 +217,6 @@ impl Scene {
             }
         }
         for f in &self.particles {
-            let o = self
-                .objects
-                .iter()
-                .find(|o| o.name == f.inside)
-                .ok_or_else(|| {
-                    format!(
-                        "[[scene.particles]] inside = '{}': no such scene object",
-                        f.inside
-                    )
-                })?;
-            let ShapeSpec::Container {
-                radius,
-                height,
-                wall,
-            } = o.shape
-            else {
-                return Err(format!(
-                    "[[scene.particles]] inside = '{}': particles go in a container \
-                     (shape type \"container\")",
-                    f.inside
-                ));
-            };
             if f.count == 0
                 || !(f.radius.is_finite() && f.radius > 0.0)
                 || !(f.mass.is_finite() && f.mass > 0.0)
@@ -215,12 +226,7 @@ impl Scene {
                     f.inside
                 ));
             }
-            if f.layout(radius, height, wall).is_none() {
-                return Err(format!(
-                    "[[scene.particles]]: {} balls of radius {} m do not fit in '{}'",
-                    f.count, f.radius, f.inside
-                ));
-            }
+            f.start_in(self)?;
         }
         Ok(())
     }

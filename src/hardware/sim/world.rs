@@ -210,22 +210,12 @@ impl SimWorld {
         // Particles where their container stands.
         let mut particles = Vec::new();
         for f in &scene.particles {
-            let (Some(o), Some((_, h))) = (
-                scene.objects.iter().find(|o| o.name == f.inside),
-                objects.iter().find(|(n, _)| *n == f.inside),
-            ) else {
-                continue;
-            };
-            let ShapeSpec::Container {
-                radius,
-                height,
-                wall,
-            } = o.shape
-            else {
+            // The scene was validated: every fill is in a container it fits.
+            let Some((_, h)) = objects.iter().find(|(n, _)| *n == f.inside) else {
                 continue;
             };
             let container = from_pose(physics.bodies[*h].position());
-            for p in f.layout(radius, height, wall).unwrap_or_default() {
+            for p in f.start_in(scene).unwrap_or_default() {
                 let at = container * nalgebra::Point3::from(p);
                 let body = physics.bodies.insert(
                     RigidBodyBuilder::dynamic()
