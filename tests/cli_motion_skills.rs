@@ -41,8 +41,14 @@ fn demo_record_learn_and_run() {
         "--csv",
         run_csv.to_str().unwrap(),
     ]);
-    assert_eq!(code, 0, "{err}");
+    // The motion reaches its goal, but the pour is judged in the physics: the demonstrator
+    // tips the bottle with its centre over the bowl, so its mouth (11 cm along the axis)
+    // pours the balls beside it, and the run fails (exit 1) saying how many landed.
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("balls in the bowl"), "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert!(v["balls_in_bowl"].as_u64().unwrap() < 27, "{v}");
+    assert_eq!(v["balls"], 30);
     assert!(v["max_bottle_tilt_deg"].as_f64().unwrap() > 70.0, "{v}");
     assert!(v["final_bottle_tilt_deg"].as_f64().unwrap() < 10.0, "{v}");
     assert!(v["goal_error_m"].as_f64().unwrap() < 0.01, "{v}");

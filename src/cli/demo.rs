@@ -236,6 +236,8 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                         "max_bottle_tilt_deg": max_tilt.to_degrees(),
                         "final_bottle_tilt_deg": final_tilt.to_degrees(),
                         "worst_ik_error_m": log.worst_ik_m,
+                        "balls_in_bowl": log.in_bowl.map(|b| b.0),
+                        "balls": log.in_bowl.map(|b| b.1),
                     })
                 );
             } else {
@@ -247,8 +249,23 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                     max_tilt.to_degrees(),
                     final_tilt.to_degrees()
                 );
+                if let Some((n, of)) = log.in_bowl {
+                    println!("  balls in the bowl          {n} of {of}");
+                }
+            }
+            // A pour is judged in the physics: the balls it put in the bowl.
+            if let (SkillArg::Pour, Some((n, of))) = (skill, log.in_bowl) {
+                if (n as f64) < POURED_FRACTION * of as f64 {
+                    return Err(task_failed(format!(
+                        "the pour put {n} of {of} balls in the bowl; at least {:.0} % must land there",
+                        POURED_FRACTION * 100.0
+                    )));
+                }
             }
             Ok(0)
         }
     }
 }
+
+/// The fraction of the bottle's balls a pour must put in the bowl (as the pour task asks).
+const POURED_FRACTION: f64 = 0.9;

@@ -131,9 +131,10 @@ fn bottle_in_hand(chain: &Chain, q_arm: &[f64]) -> SceneObject {
     SceneObject {
         name: "bottle".into(),
         class: "red bottle".into(),
-        shape: ShapeSpec::Cylinder {
+        shape: ShapeSpec::Container {
             radius: 0.033,
             height: 0.22,
+            wall: 0.004,
         },
         mass: 0.5,
         position: [p.x, p.y, p.z],
@@ -175,7 +176,13 @@ pub struct SkillLog {
     pub q: Vec<Vec<f64>>,
     /// Largest IK error of the commands (m).
     pub worst_ik_m: f64,
+    /// At the end, the bottle's balls that lie in the bowl, and how many there are (when the
+    /// scene has a bowl).
+    pub in_bowl: Option<(usize, usize)>,
 }
+
+/// The balls the demonstrator's bottle holds: what a pour pours.
+pub const BALLS: u32 = 30;
 
 /// The arm configuration that puts the palm at `position` (world) with the bottle upright,
 /// from the home posture; an error says how far it stays if it cannot.
@@ -276,6 +283,12 @@ pub fn run_skill(
     }
     let mut scene = scene.clone();
     scene.objects.push(bottle_in_hand(&chain, &q_arm0));
+    scene.particles.push(crate::task::ParticleFill {
+        inside: "bottle".into(),
+        count: BALLS,
+        radius: 0.006,
+        mass: 0.002,
+    });
     let mut sim = SimBuilder::new(spec.clone(), config)
         .scene(&scene)
         .start(q0.clone())
@@ -326,10 +339,21 @@ pub fn run_skill(
     if stop != Stop::Finished {
         return Err(stop.describe());
     }
-    let log = log
+    let mut log = log
         .lock()
         .map_err(|_| "the skill's log was poisoned")?
         .clone();
+    let hw = body.lock().map_err(|_| "the body's lock was poisoned")?;
+    if let (Some(bowl), Some(pose)) = (
+        scene.objects.iter().find(|o| o.name == "bowl"),
+        hw.object_pose("bowl"),
+    ) {
+        let balls = hw.particle_positions();
+        log.in_bowl = Some((
+            crate::run::criteria::particles_inside(&balls, &bowl.shape, &pose),
+            balls.len(),
+        ));
+    }
     Ok(log)
 }
 
@@ -360,9 +384,10 @@ pub fn bowl_at(position: Point3<f64>) -> SceneObject {
     SceneObject {
         name: "bowl".into(),
         class: "bowl".into(),
-        shape: ShapeSpec::Cylinder {
+        shape: ShapeSpec::Container {
             radius: 0.075,
             height: 0.06,
+            wall: 0.004,
         },
         mass: 0.3,
         position: [position.x, position.y, position.z],

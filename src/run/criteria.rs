@@ -49,7 +49,7 @@ pub struct Scorer<'a> {
 
 /// How many of `particles` lie inside the container `shape` standing at `pose`: within its
 /// inner radius, between its base and its rim (a particle's radius above it allowed).
-fn particles_inside(
+pub fn particles_inside(
     particles: &[Point3<f64>],
     shape: &ShapeSpec,
     pose: &nalgebra::Isometry3<f64>,
