@@ -29,7 +29,8 @@ pub struct SimHand {
     lower: Vec<f64>,
     upper: Vec<f64>,
     action: Option<HandAction>,
-    stopped: Vec<bool>,
+    /// Where each finger stopped while closing (`None`: still moving).
+    stopped: Vec<Option<f64>>,
 }
 
 /// What a hand asks of the simulation after a tick.
@@ -51,7 +52,7 @@ impl SimHand {
             fingers: spec.dofs.iter().map(|&d| joint(d).child).collect(),
             lower: spec.dofs.iter().map(|&d| joint(d).limit.lower).collect(),
             upper: spec.dofs.iter().map(|&d| joint(d).limit.upper).collect(),
-            stopped: vec![false; spec.dofs.len()],
+            stopped: vec![None; spec.dofs.len()],
             spec: spec.clone(),
             action: None,
         }
@@ -70,7 +71,7 @@ impl SimHand {
     /// Starts opening or closing; returns [`HandEvent::Release`] when opening.
     pub fn command(&mut self, action: HandAction) -> HandEvent {
         self.action = Some(action);
-        self.stopped.iter_mut().for_each(|s| *s = false);
+        self.stopped.iter_mut().for_each(|s| *s = None);
         match action {
             HandAction::Open => HandEvent::Release,
             HandAction::Close => HandEvent::None,
@@ -84,7 +85,7 @@ impl SimHand {
 
     /// Whether the hand is closing and some finger still moves.
     pub fn closing(&self) -> bool {
-        self.action == Some(HandAction::Close) && self.stopped.iter().any(|s| !s)
+        self.action == Some(HandAction::Close) && self.stopped.iter().any(Option::is_none)
     }
 
     /// One DSP tick: the finger targets, from the measured joint positions `q` and the links
@@ -103,14 +104,16 @@ impl SimHand {
             let t = match action {
                 HandAction::Open => JointTarget::Position(self.lower[i]),
                 HandAction::Close => {
-                    if !self.stopped[i] {
+                    if self.stopped[i].is_none() {
                         let touching = contacts.iter().any(|(l, _)| *l == self.fingers[i]);
-                        self.stopped[i] = touching || q[d] >= self.upper[i] - 1e-3;
+                        if touching || q[d] >= self.upper[i] - 1e-3 {
+                            self.stopped[i] = Some(q[d].min(self.upper[i]));
+                        }
                     }
-                    if self.stopped[i] {
-                        JointTarget::Position(q[d].min(self.upper[i]))
-                    } else {
-                        JointTarget::Velocity(self.spec.close_speed)
+                    // A stopped finger holds where it stopped.
+                    match self.stopped[i] {
+                        Some(at) => JointTarget::Position(at),
+                        None => JointTarget::Velocity(self.spec.close_speed),
                     }
                 }
             };
@@ -122,14 +125,6 @@ impl SimHand {
         } else {
             HandEvent::None
         };
-        // A stopped finger holds the position it stopped at.
-        if event != HandEvent::None {
-            for (i, (d, t)) in targets.iter_mut().enumerate() {
-                if self.stopped[i] {
-                    *t = JointTarget::Position(q[*d]);
-                }
-            }
-        }
         (targets, event)
     }
 
