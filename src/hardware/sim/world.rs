@@ -63,6 +63,11 @@ impl std::fmt::Debug for SimWorld {
     }
 }
 
+/// What a scene object (or a particle) collides with: everything.
+fn object_groups() -> InteractionGroups {
+    InteractionGroups::new(OBJECT, Group::ALL, InteractionTestMode::And)
+}
+
 /// The walls and base of an open container: 24 slabs around the axis and a disc, in the
 /// object's frame (its centre at the origin, z up).
 fn container_parts(radius: f64, height: f64, wall: f64) -> Vec<(Pose, SharedShape)> {
@@ -193,15 +198,10 @@ impl SimWorld {
                     wall,
                 } => ColliderBuilder::compound(container_parts(*radius, *height, *wall)),
             };
-            let c =
-                builder
-                    .mass(o.mass as f32)
-                    .friction(0.8)
-                    .collision_groups(InteractionGroups::new(
-                        OBJECT,
-                        Group::ALL,
-                        InteractionTestMode::And,
-                    ));
+            let c = builder
+                .mass(o.mass as f32)
+                .friction(0.8)
+                .collision_groups(object_groups());
             physics
                 .colliders
                 .insert_with_parent(c, body, &mut physics.bodies);
@@ -226,11 +226,7 @@ impl SimWorld {
                 let c = ColliderBuilder::ball(f.radius as f32)
                     .mass(f.mass as f32)
                     .friction(0.3)
-                    .collision_groups(InteractionGroups::new(
-                        OBJECT,
-                        Group::ALL,
-                        InteractionTestMode::And,
-                    ));
+                    .collision_groups(object_groups());
                 physics
                     .colliders
                     .insert_with_parent(c, body, &mut physics.bodies);
