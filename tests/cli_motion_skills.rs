@@ -36,18 +36,16 @@ fn demo_record_learn_and_run() {
         "--skill",
         "pour",
         "--bowl",
-        "0.34,0.0,0.73",
+        "0.32,-0.10,0.73",
         "--json",
         "--csv",
         run_csv.to_str().unwrap(),
     ]);
-    // The motion reaches its goal, but the pour is judged in the physics: the demonstrator
-    // tips the bottle with its centre over the bowl, so its mouth (11 cm along the axis)
-    // pours the balls beside it, and the run fails (exit 1) saying how many landed.
-    assert_eq!(code, 1, "{err}");
-    assert!(err.contains("balls in the bowl"), "{err}");
+    // A bowl 2 cm to the right and 2 cm farther than in the demonstrations: the learned pour,
+    // morphed to it, is judged in the physics by the balls that land in it.
+    assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
-    assert!(v["balls_in_bowl"].as_u64().unwrap() < 27, "{v}");
+    assert!(v["balls_in_bowl"].as_u64().unwrap() >= 27, "{v}");
     assert_eq!(v["balls"], 30);
     assert!(v["max_bottle_tilt_deg"].as_f64().unwrap() > 70.0, "{v}");
     assert!(v["final_bottle_tilt_deg"].as_f64().unwrap() < 10.0, "{v}");

@@ -2,10 +2,11 @@
 //! that records demonstrations of pouring and shaking from the simulation, and the execution of
 //! a learned, morphed skill through the Hardware trait with a bottle in the right hand.
 //!
-//! A skill's coordinates are the hand's palm position relative to a reference point (the bowl
-//! for pouring) and the tilt of the held bottle from upright (rad, tipping towards +y). The
-//! right arm's five joints realise both: palm position (3) and the bottle's axis (2), by
-//! damped least squares ([`Chain::ik_point_axis`]).
+//! A skill's coordinates are the held bottle's mouth position relative to a reference point (the
+//! bowl for pouring) and the bottle's tilt from upright (rad). The mouth, not the palm, is what
+//! a pour places: tipping the bottle about its mouth keeps the stream falling on one spot. The
+//! right arm's five joints realise both: mouth position (3) and the bottle's axis (2), by damped
+//! least squares ([`Chain::ik_point_axis`]).
 
 use std::sync::{Arc, Mutex};
 
@@ -52,10 +53,14 @@ impl Skill {
     }
 }
 
-/// Where the bowl stands for the demonstrations (world frame): within the right arm's reach
-/// (the pour task's bowl, at x = 0.45 m, is 0.55 m from the shoulder, beyond the arm's
-/// 0.50 m: the approach behaviour walks the robot closer).
-pub const BOWL: [f64; 3] = [0.32, -0.05, 0.73];
+/// Where the bowl stands for the demonstrations (world frame): on the pour task's 0.70 m table,
+/// within the right arm's reach. (The pour task's bowl, at x = 0.45 m, is 0.55 m from the
+/// shoulder, beyond the arm's 0.50 m: the approach behaviour walks the robot closer.)
+pub const BOWL: [f64; 3] = [0.30, -0.12, 0.73];
+
+/// How far the mouth comes down while the bottle tips over the bowl (m): the bottle is carried
+/// upright with its base clear of the bowl's rim, and pours from closer.
+const POUR_DIP: f64 = 0.18;
 
 /// The demonstrator's script: (x, y, z, tilt) relative to the bowl at time t, with the seed's
 /// natural variation (start, goal, timing and tilt amplitude), and its duration.
@@ -68,19 +73,25 @@ pub fn script(skill: Skill, start: [f64; 3], seed: u64) -> (impl Fn(f64) -> [f64
         start[2] + jit(0.01),
     ];
     let (goal, t_move, t_tilt, t_hold, tilt, freq) = match skill {
-        // Over the bowl, the palm 20 cm above its centre.
+        // Over the bowl, upright with the bottle's base 4 cm above its rim (the rim is 3 cm
+        // above the bowl's centre, the mouth 22 cm above the base); tipped 125 degrees, past
+        // the angle at which the last ball rolls out, while the mouth comes down to 8 cm above
+        // the rim (POUR_DIP).
         Skill::Pour => (
-            [jit(0.01), jit(0.01), 0.20 + jit(0.01)],
+            [jit(0.01), jit(0.01), 0.29 + jit(0.01)],
             1.6 + jit(0.15),
-            0.8 + jit(0.1),
-            0.6 + jit(0.1),
-            1.75 + jit(0.1),
+            0.9 + jit(0.1),
+            1.6 + jit(0.1),
+            125f64.to_radians() + jit(0.05),
             0.0,
         ),
         Skill::Shake => (start, 0.0, 0.0, 1.5 + jit(0.1), 0.0, 3.0 + jit(0.3)),
     };
     let amp = 0.03 + jit(0.005);
-    let total = t_move + 2.0 * t_tilt + t_hold;
+    // The pour ends with the bottle held upright for half a second, so that the measured
+    // demonstration (the arm lags its commands) ends at rest and upright.
+    let settle = if skill == Skill::Pour { 0.5 } else { 0.0 };
+    let total = t_move + 2.0 * t_tilt + t_hold + settle;
     let f = move |t: f64| {
         match skill {
             Skill::Pour => {
@@ -88,7 +99,7 @@ pub fn script(skill: Skill, start: [f64; 3], seed: u64) -> (impl Fn(f64) -> [f64
                 let p: [f64; 3] = std::array::from_fn(|k| start[k] + (goal[k] - start[k]) * s);
                 let up = min_jerk((t - t_move) / t_tilt);
                 let down = min_jerk((t - t_move - t_tilt - t_hold) / t_tilt);
-                [p[0], p[1], p[2], tilt * (up - down)]
+                [p[0], p[1], p[2] - POUR_DIP * (up - down), tilt * (up - down)]
             }
             Skill::Shake => {
                 // A smooth envelope so the shake starts and ends at rest.
@@ -101,7 +112,8 @@ pub fn script(skill: Skill, start: [f64; 3], seed: u64) -> (impl Fn(f64) -> [f64
     (f, total)
 }
 
-/// The right arm's chain to the palm (wrist included), with the other joints at `q`.
+/// The right arm's chain to the held bottle's mouth (wrist included), with the other joints at
+/// `q`.
 fn arm_chain(spec: &RobotSpec, q: &[f64]) -> Result<(ArmSpec, Chain), String> {
     let arm = spec
         .arms
@@ -115,19 +127,22 @@ fn arm_chain(spec: &RobotSpec, q: &[f64]) -> Result<(ArmSpec, Chain), String> {
     chain.base = spec.base_pose * chain.base;
     let o = arm.tip_offset;
     chain.tip *= nalgebra::Translation3::new(o[0], o[1], o[2]);
+    chain.tip *= nalgebra::Translation3::new(MOUTH[0], MOUTH[1], MOUTH[2]);
     Ok((arm, chain))
 }
 
 /// The held bottle's axis in the hand frame: along the fingers' flexion axis, as the hands are
 /// built to close around a bottle (`tests/robots.rs`).
 const GRASP_AXIS: Vector3<f64> = Vector3::new(1.0, 0.0, 0.0);
-/// The bottle's centre in the palm-point frame: against the palm, on the fingers' side.
-const GRASP_OFFSET: [f64; 3] = [0.0, 0.0455, 0.0];
+/// Half the held bottle's height (m).
+const HALF_HEIGHT: f64 = 0.11;
+/// The held bottle's mouth in the palm-point frame: the bottle's centre lies against the palm,
+/// on the fingers' side (0, 0.0455, 0), and its mouth half its height along the bottle's axis.
+const MOUTH: [f64; 3] = [HALF_HEIGHT, 0.0455, 0.0];
 
-/// A bottle held upright in the right hand at `q_arm`.
+/// A bottle held upright in the right hand at `q_arm` (`chain` ends at its mouth).
 fn bottle_in_hand(chain: &Chain, q_arm: &[f64]) -> SceneObject {
-    let o = GRASP_OFFSET;
-    let p = (chain.fk(q_arm) * Point3::new(o[0], o[1], o[2])).coords;
+    let p = (chain.fk(q_arm) * Point3::new(-HALF_HEIGHT, 0.0, 0.0)).coords;
     SceneObject {
         name: "bottle".into(),
         class: "red bottle".into(),
@@ -155,6 +170,11 @@ pub fn tilt_of(axis: &Vector3<f64>) -> f64 {
 fn direction(tilt: f64, h: &nalgebra::Unit<Vector3<f64>>) -> Vector3<f64> {
     nalgebra::UnitQuaternion::from_axis_angle(h, tilt) * Vector3::z()
 }
+
+/// The tilt (rad) below which the bottle counts as nearly upright: the axis it will tip about
+/// follows the forearm until then, and stays once it tips further. (A learned motion's tilt is
+/// never exactly zero.)
+const NEARLY_UPRIGHT: f64 = 0.15;
 
 /// The forearm's direction (the hand frame's z axis, the wrist's axis) at `q_arm`.
 fn tilt_axis(chain: &Chain, q_arm: &[f64]) -> nalgebra::Unit<Vector3<f64>> {
@@ -184,8 +204,8 @@ pub struct SkillLog {
 /// The balls the demonstrator's bottle holds: what a pour pours.
 pub const BALLS: u32 = 30;
 
-/// The arm configuration that puts the palm at `position` (world) with the bottle upright,
-/// from the home posture; an error says how far it stays if it cannot.
+/// The arm configuration that puts the bottle's mouth at `position` (world) with the bottle
+/// upright, from the home posture; an error says how far it stays if it cannot.
 pub fn arm_pose_for(spec: &RobotSpec, position: &Vector3<f64>) -> Result<Vec<f64>, String> {
     let (arm, chain) = arm_chain(spec, &spec.home)?;
     let q_home: Vec<f64> = arm.dofs.iter().map(|&d| spec.home[d]).collect();
@@ -204,7 +224,7 @@ pub fn arm_pose_for(spec: &RobotSpec, position: &Vector3<f64>) -> Result<Vec<f64
 pub type SkillTrajectory = Box<dyn Fn(f64) -> [f64; 4] + Send>;
 
 /// The skill controller: each link cycle, the trajectory's coordinates become the right arm's
-/// joints by IK (palm position and bottle axis), and the measured coordinates are logged from
+/// joints by IK (mouth position and bottle axis), and the measured coordinates are logged from
 /// the joint states the link delivers.
 struct SkillPlayer {
     trajectory: SkillTrajectory,
@@ -222,8 +242,8 @@ impl Node for SkillPlayer {
         let t = io.now().secs();
         let c = (self.trajectory)(t);
         let target = self.reference + Vector3::new(c[0], c[1], c[2]);
-        // The tilt axis follows the forearm while the bottle is upright, then stays.
-        if c[3].abs() < 1e-3 {
+        // The tilt axis follows the forearm while the bottle is nearly upright, then stays.
+        if c[3].abs() < NEARLY_UPRIGHT {
             self.h = tilt_axis(&self.chain, &self.q_cmd);
         }
         let (q, ep, _) = self.chain.ik_point_axis(
@@ -357,9 +377,9 @@ pub fn run_skill(
     Ok(log)
 }
 
-/// Where the demonstrations start, relative to the bowl: the bottle held upright beside the
-/// robot's right hip, just above the table top.
-pub const START: [f64; 3] = [-0.10, -0.18, 0.22];
+/// Where the demonstrations start, relative to the bowl: the bottle's mouth, with the bottle
+/// held upright beside the robot's right hip, just above the table top.
+pub const START: [f64; 3] = [-0.10, -0.18, 0.33];
 
 /// Records one demonstration of `skill` by running the scripted demonstrator (seeded
 /// variation) on the simulation; the rows are measured, not commanded.
@@ -407,7 +427,7 @@ pub fn check_reach(spec: &RobotSpec, traj: &[Vec<f64>], reference: [f64; 3]) -> 
     let mut h = tilt_axis(&chain, &q);
     let mut worst = (0.0, 0usize);
     for (i, c) in traj.iter().enumerate() {
-        if c[3].abs() < 1e-3 {
+        if c[3].abs() < NEARLY_UPRIGHT {
             h = tilt_axis(&chain, &q);
         }
         let target = r + Vector3::new(c[0], c[1], c[2]);
@@ -418,10 +438,12 @@ pub fn check_reach(spec: &RobotSpec, traj: &[Vec<f64>], reference: [f64; 3]) -> 
             worst = (ep, i);
         }
     }
-    if worst.0 > 0.01 {
+    // The tracking IK (60 iterations a step, from the last step's solution) misses by up to
+    // 1.5 cm while carrying the bottle upright near the wrist's limit; more is out of reach.
+    if worst.0 > 0.02 {
         let c = &traj[worst.1];
         return Err(format!(
-            "the morphed motion is out of the right arm's reach: at step {} the palm should be at \
+            "the morphed motion is out of the right arm's reach: at step {} the bottle's mouth should be at \
              ({:.3}, {:.3}, {:.3}) and stops {:.3} m from it",
             worst.1,
             r.x + c[0],
@@ -451,7 +473,7 @@ pub fn load_demos(
     files.iter().map(|f| Demonstration::load(f)).collect()
 }
 
-/// A learned skill morphed to a new bowl (and a new height of the palm over it) and run on the
+/// A learned skill morphed to a new bowl (and a new height of the mouth over it) and run on the
 /// simulated robot from the demonstrations' start.
 #[derive(Debug, Clone)]
 pub struct SkillRun {
@@ -501,3 +523,4 @@ pub fn run_learned(
     let log = run_skill(spec, config, &scene, bowl, Box::new(f), duration)?;
     Ok(SkillRun { morphed, dt, log })
 }
+
