@@ -142,7 +142,11 @@ fn the_pour_empties_the_bottle_into_the_bowl_and_returns_it_upright() {
     let run = skill::run_learned(&spec, &Config::builtin(), &m, bowl, 0.0).unwrap();
     let log = &run.log;
     let most = log.bottle.iter().map(|b| b.1).fold(0.0, f64::max);
-    assert!(most > 110f64.to_radians(), "tipped {:.1} deg", most.to_degrees());
+    assert!(
+        most > 110f64.to_radians(),
+        "tipped {:.1} deg",
+        most.to_degrees()
+    );
     // Poured: the balls are in the bowl, counted in the physics.
     let (n, of) = log.in_bowl.unwrap();
     assert!(n >= 27 && of == 30, "{n} of {of} balls in the bowl");

@@ -99,7 +99,12 @@ pub fn script(skill: Skill, start: [f64; 3], seed: u64) -> (impl Fn(f64) -> [f64
                 let p: [f64; 3] = std::array::from_fn(|k| start[k] + (goal[k] - start[k]) * s);
                 let up = min_jerk((t - t_move) / t_tilt);
                 let down = min_jerk((t - t_move - t_tilt - t_hold) / t_tilt);
-                [p[0], p[1], p[2] - POUR_DIP * (up - down), tilt * (up - down)]
+                [
+                    p[0],
+                    p[1],
+                    p[2] - POUR_DIP * (up - down),
+                    tilt * (up - down),
+                ]
             }
             Skill::Shake => {
                 // A smooth envelope so the shake starts and ends at rest.
@@ -523,4 +528,3 @@ pub fn run_learned(
     let log = run_skill(spec, config, &scene, bowl, Box::new(f), duration)?;
     Ok(SkillRun { morphed, dt, log })
 }
-
