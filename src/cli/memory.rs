@@ -3,10 +3,8 @@
 use std::path::Path;
 
 use clap::{Args, Subcommand};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use robotd::config::Config;
-use robotd::memory::procedural::memory_object;
+use robotd::memory::procedural::bind_object;
 use robotd::memory::store::load_procedural;
 use robotd::paths::DataRoot;
 use robotd::task::load_task;
@@ -99,8 +97,9 @@ fn show(config: &Config, state: &Path, json: bool) -> Result<u8, Failure> {
     Ok(0)
 }
 
-/// `robotd memory recall --task T`: perceives the task's scene (objects placed with the seed)
-/// and recalls the most adequate task and its procedures.
+/// `robotd memory recall --task T`: the task's scene (objects placed with the seed) seen
+/// through Mybot-KSR's head camera from in front of the table, perceived (table plane, objects,
+/// CNN classes), and the most adequate task recalled from the classes seen.
 fn recall(
     config: &Config,
     data: &DataRoot,
@@ -111,27 +110,10 @@ fn recall(
 ) -> Result<u8, Failure> {
     let memory = load_procedural(state, &config.memory.procedural).map_err(bad_input)?;
     let t = load_task(&data.tasks(), task).map_err(bad_input)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    // Until perception exists, the scene's objects are what is perceived (placement drawn from
-    // the seed as the simulation places them).
-    let perceived: Vec<(String, [f64; 3])> = t
-        .scene
-        .objects
-        .iter()
-        .map(|o| {
-            let j = o.jitter;
-            let (dx, dy) = if j > 0.0 {
-                (rng.random_range(-j..=j), rng.random_range(-j..=j))
-            } else {
-                (0.0, 0.0)
-            };
-            (
-                o.class.clone(),
-                [o.position[0] + dx, o.position[1] + dy, o.position[2]],
-            )
-        })
-        .collect();
-    let classes: Vec<&str> = perceived.iter().map(|(c, _)| c.as_str()).collect();
+    let perceived = perceive(config, data, &t, seed)?;
+    let mut classes: Vec<&str> = perceived.iter().map(|(c, _)| c.as_str()).collect();
+    classes.sort_unstable();
+    classes.dedup();
     let r = memory.recall(&classes);
     if json {
         println!(
@@ -139,11 +121,14 @@ fn recall(
             serde_json::json!({ "perceived": perceived, "recall": r })
         );
     } else {
-        let objs: Vec<String> = classes
-            .iter()
-            .map(|c| memory_object(c).to_string())
-            .collect();
-        println!("perceived: {}", objs.join(", "));
+        println!(
+            "perceived through the head camera: {}",
+            if classes.is_empty() {
+                "nothing".to_string()
+            } else {
+                classes.join(", ")
+            }
+        );
         match &r {
             Some(r) => {
                 println!(
@@ -151,11 +136,13 @@ fn recall(
                     r.task, r.task_node, r.choice
                 );
                 for (i, p) in r.procedures.iter().enumerate() {
+                    let om = bind_object(p.moving, &r.instances, &classes)
+                        .unwrap_or_else(|e| format!("{} ({e})", p.moving));
                     println!(
                         "  {}. {} the {} ({} the {})",
                         i + 1,
                         p.action,
-                        p.moving,
+                        om,
                         if p.action == "grasp" { "for" } else { "toward" },
                         p.aimed
                     );
@@ -169,4 +156,65 @@ fn recall(
     } else {
         super::EXIT_TASK_FAILED
     })
+}
+
+/// The classes and world positions Mybot-KSR's head camera perceives of `task`'s scene (placed
+/// with `seed`), standing 0.35 m before the table's near edge, facing it, looking down at it.
+fn perceive(
+    config: &Config,
+    data: &DataRoot,
+    task: &robotd::task::TaskSpec,
+    seed: u64,
+) -> Result<Vec<(String, [f64; 3])>, Failure> {
+    use robotd::hardware::SimBuilder;
+    use robotd::perception::cnn::Classifier;
+    use robotd::perception::recognize::recognize;
+    use robotd::perception::world::{camera_pose, in_world};
+    let robot = task
+        .robots
+        .first()
+        .ok_or_else(|| bad_input(format!("task '{}' names no robot", task.name)))?;
+    let mut spec = robotd::robot::load_robot(&data.robots(), robot).map_err(bad_input)?;
+    let table = task.scene.table.as_ref().ok_or_else(|| {
+        bad_input(format!(
+            "task '{}' has no table to look at; its scene cannot be perceived",
+            task.name
+        ))
+    })?;
+    let (x, y) = (
+        table.center[0] - table.half_extents[0] - 0.35,
+        table.center[1],
+    );
+    spec.base_pose = nalgebra::Isometry3::translation(x, y, spec.base_pose.translation.z);
+    let mut q = spec.home.clone();
+    if let Some(d) = spec.dof("neck_pitch") {
+        q[d] = 0.8;
+    }
+    let sim = SimBuilder::new(spec.clone(), config)
+        .scene(&task.scene)
+        .seed(seed)
+        .start(q.clone())
+        .build();
+    let frame = sim.render_camera(&Default::default(), seed);
+    let model = &config.perception.cnn.model;
+    let model = if model.is_absolute() {
+        model.clone()
+    } else {
+        data.path().join(model)
+    };
+    let mut classifier = Classifier::load(&model).map_err(bad_input)?;
+    let found = recognize(
+        &frame,
+        &robotd::perception::SegmentSettings::default(),
+        &mut classifier,
+    )
+    .map_err(|e| super::task_failed(format!("the head camera sees no table: {e}")))?;
+    let camera = camera_pose(&spec.model, &spec.base_pose, &q, spec.camera_link);
+    let scene = in_world(&found, &frame, &camera, 0, 0);
+    Ok(scene
+        .objects
+        .into_iter()
+        .filter(|o| o.class != "unknown")
+        .map(|o| (o.class, o.position))
+        .collect())
 }

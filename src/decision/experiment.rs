@@ -2,10 +2,10 @@
 //! the cognitive cycle of Fig. 2.7, and the two experimental sets: ES1 (learn when to reach,
 //! Table 2.1) and ES2 (learn where to release, Table 2.2).
 //!
-//! The cognitive cycle: the experimenter's spoken cue (as text until speech recognition exists)
-//! is looked up in semantic memory for its valence; a non-neutral valence is the reward and makes
-//! the agent "stop to think" (the decision is learned); think-remember queries episodic memory
-//! for where the object was last released.
+//! The cognitive cycle: the experimenter's spoken cue (the text itself, or with `--speech` what
+//! pocketsphinx hears of its synthesised voice) is looked up in semantic memory for its valence;
+//! a non-neutral valence is the reward and makes the agent "stop to think" (the decision is
+//! learned); think-remember queries episodic memory for where the object was last released.
 
 use std::collections::BTreeMap;
 

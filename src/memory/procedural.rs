@@ -18,7 +18,9 @@ pub const ACTIONS: [&str; 6] = ["grasp", "move", "tilt", "put down", "push down"
 /// Relative positions are normalised by 10 m (F1^3) ...
 pub const POSITION_SCALE_M: f64 = 10.0;
 
-/// The memory's object category for a perceived class: a coloured bottle is a bottle.
+/// The memory's object category for a perceived class: a coloured bottle is a bottle. F1's
+/// object channels hold categories, as the paper's do; which instance a task handles (the red
+/// bottle, not the yellow one) is kept by its task node ([`TaskNode::instances`]).
 pub fn memory_object(class: &str) -> &str {
     if class.ends_with("bottle") {
         "bottle"
@@ -30,7 +32,7 @@ pub fn memory_object(class: &str) -> &str {
 /// One perceived situation of a demonstration: the F1 input.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Situation {
-    /// The moving object (one of [`MOVING`]).
+    /// The moving object: one of [`MOVING`], or an instance of one ("red bottle").
     pub moving: String,
     /// The aimed object (one of [`AIMED`]).
     pub aimed: String,
@@ -64,8 +66,8 @@ impl Situation {
             }
         }
         Ok(vec![
-            one_hot(&MOVING, &self.moving, "moving object")?,
-            one_hot(&AIMED, &self.aimed, "aimed object")?,
+            one_hot(&MOVING, memory_object(&self.moving), "moving object")?,
+            one_hot(&AIMED, memory_object(&self.aimed), "aimed object")?,
             self.relative
                 .iter()
                 .map(|d| unit(d / (2.0 * POSITION_SCALE_M)))
@@ -108,6 +110,58 @@ pub struct TaskNode {
     pub names: Vec<String>,
     /// Its procedures (F2 nodes), in the order last demonstrated.
     pub sequence: Vec<usize>,
+    /// The object instances its demonstrations named more precisely than F1's categories
+    /// ("red bottle" for the category "bottle"): an open choice of robotd's, since F1 cannot
+    /// tell two bottles apart and Fig. 7's task pours the red one. Recall binds each category
+    /// to the perceived object of the remembered instance ([`bind_object`]).
+    #[serde(default)]
+    pub instances: Vec<String>,
+}
+
+/// The perceived object a recalled task's `category` refers to: the perceived class among the
+/// task's remembered `instances` of that category, or, when the task remembers none, the one
+/// perceived class of that category. The error says why none fits (the instance is not seen,
+/// or several objects of the category are and the task does not say which).
+pub fn bind_object(
+    category: &str,
+    instances: &[String],
+    perceived: &[&str],
+) -> Result<String, String> {
+    let wanted: Vec<&str> = instances
+        .iter()
+        .map(String::as_str)
+        .filter(|i| memory_object(i) == category)
+        .collect();
+    let of_category: Vec<&str> = perceived
+        .iter()
+        .copied()
+        .filter(|c| memory_object(c) == category)
+        .collect();
+    if let Some(w) = wanted.first() {
+        return of_category
+            .iter()
+            .find(|c| *c == w)
+            .map(|c| c.to_string())
+            .ok_or_else(|| {
+                format!(
+                    "the task handles the {w}, and no {w} is seen (seen: {})",
+                    if perceived.is_empty() {
+                        "nothing".to_string()
+                    } else {
+                        perceived.join(", ")
+                    }
+                )
+            });
+    }
+    match of_category.as_slice() {
+        [one] => Ok(one.to_string()),
+        [] => Err(format!("no {category} is seen")),
+        many => Err(format!(
+            "{} objects of the category {category} are seen ({}) and the task does not say which",
+            many.len(),
+            many.join(", ")
+        )),
+    }
 }
 
 /// A procedure decoded from its F2 weights.
@@ -149,6 +203,8 @@ pub struct Recall {
     pub choice: f64,
     /// The ordered procedures.
     pub procedures: Vec<ProcedureView>,
+    /// The object instances the task remembers ([`TaskNode::instances`]).
+    pub instances: Vec<String>,
 }
 
 /// Why the procedural memory refused something.
@@ -306,11 +362,20 @@ impl ProceduralMemory {
         for &j in &sequence {
             y[j] = 1.0;
         }
+        let mut instances: Vec<String> = Vec::new();
+        for s in demo {
+            for o in [&s.moving, &s.aimed] {
+                if memory_object(o) != o && !instances.contains(o) {
+                    instances.push(o.clone());
+                }
+            }
+        }
         let r = self.f3.learn(&[y])?;
         if r.committed {
             self.tasks.push(TaskNode {
                 names: vec![name.to_owned()],
                 sequence: sequence.clone(),
+                instances,
             });
         } else {
             let t = &mut self.tasks[r.node];
@@ -318,6 +383,7 @@ impl ProceduralMemory {
                 t.names.push(name.to_owned());
             }
             t.sequence = sequence.clone();
+            t.instances = instances;
         }
         Ok(LearnReport {
             task_node: r.node,
@@ -355,6 +421,54 @@ impl ProceduralMemory {
             task: t.names[0].clone(),
             choice,
             procedures: t.sequence.iter().map(|&j| self.procedure(j)).collect(),
+            instances: t.instances.clone(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_task_binds_the_instance_it_remembers() {
+        let red = vec!["red bottle".to_string()];
+        let seen = ["bowl", "yellow bottle", "red bottle", "mustard"];
+        assert_eq!(bind_object("bottle", &red, &seen).unwrap(), "red bottle");
+        assert_eq!(bind_object("bowl", &red, &seen).unwrap(), "bowl");
+        // The remembered instance is not on the table: the other bottle does not stand in.
+        let e = bind_object("bottle", &red, &["bowl", "yellow bottle"]).unwrap_err();
+        assert!(
+            e.contains("no red bottle is seen") && e.contains("yellow bottle"),
+            "{e}"
+        );
+        // A task that names no instance takes the one object of the category, and refuses to
+        // guess between two.
+        assert_eq!(
+            bind_object("bottle", &[], &["yellow bottle", "bowl"]).unwrap(),
+            "yellow bottle"
+        );
+        let e = bind_object("bottle", &[], &seen).unwrap_err();
+        assert!(e.contains("does not say which"), "{e}");
+        assert!(bind_object("toy", &[], &seen).is_err());
+    }
+
+    #[test]
+    fn learning_remembers_the_instances_a_demonstration_names() {
+        let mut m =
+            ProceduralMemory::new(&crate::config::Config::builtin().memory.procedural).unwrap();
+        let s = |moving: &str, action: &str| Situation {
+            moving: moving.into(),
+            aimed: "bowl".into(),
+            relative: [0.0, -0.1, 0.1],
+            inclination: [0.0; 3],
+            action: action.into(),
+        };
+        m.learn("pour", &[s("red bottle", "grasp"), s("red bottle", "pour")])
+            .unwrap();
+        assert_eq!(m.tasks()[0].instances, ["red bottle"]);
+        let r = m.recall(&["red bottle", "bowl"]).unwrap();
+        assert_eq!(r.instances, ["red bottle"]);
+        assert_eq!(r.procedures[0].moving, "bottle");
     }
 }

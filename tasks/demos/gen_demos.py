@@ -16,7 +16,7 @@ OUT = os.path.dirname(os.path.abspath(__file__))
 
 TASKS = {
     # name: (moving, aimed, [(action, start rel, end rel, start incl, end incl), ...])
-    "pour": ("bottle", "bowl", [
+    "pour": ("red bottle", "bowl", [
         ("grasp", (0.05, -0.17, 0.08), (0.05, -0.17, 0.08), (0, 0, 0), (0, 0, 0)),
         ("move", (0.05, -0.17, 0.08), (0.0, -0.03, 0.20), (0, 0, 0), (0, 0, 0)),
         ("pour", (0.0, -0.03, 0.20), (0.0, -0.03, 0.20), (0, 0, 0), (1.9, 0, 0)),
