@@ -199,6 +199,9 @@ pub struct PerceptionConfig {
     pub cnn: crate::perception::cnn::CnnConfig,
     /// CRR's spoken cues.
     pub speech: crate::perception::speech::SpeechConfig,
+    /// iOA's object tracking across frames.
+    #[serde(default)]
+    pub tracking: crate::perception::tracking::TrackerSettings,
 }
 
 /// `[motion]`.
@@ -423,6 +426,7 @@ impl ConfigLoader {
         for (section, check) in [
             ("reasoning", config.reasoning.validate()),
             ("attention", config.attention.validate()),
+            ("perception.tracking", config.perception.tracking.validate()),
             ("decision", config.decision.validate()),
             (
                 "memory.procedural",

@@ -183,6 +183,40 @@ pub struct TableScene {
     pub objects: Vec<SeenObject>,
 }
 
+/// An object tracked across frames, in the world frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackedObject {
+    /// Its id, kept while it is tracked.
+    pub id: u32,
+    /// The CNN's class, or "unknown".
+    pub class: String,
+    /// The latest sighting's class probability.
+    pub score: f64,
+    /// Mean colour (RGB, 0 to 1), smoothed.
+    pub color: [f64; 3],
+    /// Centroid in the world frame (m), smoothed.
+    pub position: [f64; 3],
+    /// The latest sighting's box half extents (m), the table's normal first.
+    pub half_extents: [f64; 3],
+    /// When it was first seen (us).
+    pub first_seen_us: u64,
+    /// When it was last seen (us).
+    pub last_seen_us: u64,
+    /// How many frames it was seen in.
+    pub sightings: u32,
+    /// Whether the latest frame saw it.
+    pub visible: bool,
+}
+
+/// The objects tracked so far (iOA's perception after tracking).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackedObjects {
+    /// The frame this update came from (us).
+    pub stamp_us: u64,
+    /// The tracks, oldest first.
+    pub objects: Vec<TrackedObject>,
+}
+
 /// One procedure of a recalled task, with its objects (iOA Fig. 7: OM moves, OA is aimed at).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProcedureStep {
@@ -203,6 +237,9 @@ pub struct RecalledTask {
     pub activation: f64,
     /// The procedures in order.
     pub procedures: Vec<ProcedureStep>,
+    /// Why the task cannot be done with what is seen, when it cannot (its moving object is not
+    /// on the table, say); then `procedures` is empty.
+    pub cannot: Option<String>,
 }
 
 /// The primitive behaviour DoC-MoT chose this cycle, with every candidate's evaluation E(b).
@@ -402,6 +439,7 @@ messages!(
     AudioChunk,
     HeardCue,
     TableScene,
+    TrackedObjects,
     RecalledTask,
     Situation,
     Recommendation,

@@ -11,6 +11,8 @@ pub mod recognize;
 pub mod segment;
 pub mod speech;
 pub mod synthetic;
+pub mod tracking;
+pub mod world;
 
 pub use plane::{Plane, PlaneSettings, fit_plane};
 pub use segment::{DetectedObject, SegmentSettings, TableScene, perceive_table};

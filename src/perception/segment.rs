@@ -22,6 +22,10 @@ pub struct SegmentSettings {
     pub cluster_tolerance_m: f64,
     /// Smallest cluster kept (points).
     pub min_points: usize,
+    /// The floor the robot stands on, in the optical frame, when the robot knows it (from its
+    /// base pose and joints): a plane within 10 degrees and 5 cm of it is not a table. From
+    /// 1.5 m away the floor fills most of the view, and the table is a small part of it.
+    pub floor: Option<Plane>,
 }
 
 impl Default for SegmentSettings {
@@ -32,6 +36,7 @@ impl Default for SegmentSettings {
             max_height_m: 0.5,
             cluster_tolerance_m: 0.02,
             min_points: 60,
+            floor: None,
         }
     }
 }
@@ -126,6 +131,7 @@ fn extent<'a>(
 fn table_plane(
     cloud: &[Point3<f64>],
     s: &PlaneSettings,
+    floor: Option<&Plane>,
 ) -> Result<(Plane, Vec<usize>), PerceptionError> {
     let mut left: Vec<usize> = (0..cloud.len()).collect();
     let mut planes: Vec<(Plane, Vec<usize>)> = Vec::new();
@@ -147,7 +153,11 @@ fn table_plane(
             is_in[i] = true;
         }
         left.retain(|&i| !is_in[i]);
-        planes.push((p, inl));
+        let is_floor = floor
+            .is_some_and(|f| p.n().angle(&f.n()) < 10f64.to_radians() && (p.d - f.d).abs() < 0.05);
+        if !is_floor {
+            planes.push((p, inl));
+        }
     }
     let (largest, most) = planes
         .iter()
@@ -206,7 +216,7 @@ pub fn perceive_table(
             total: w * h,
         });
     }
-    let (plane, inliers) = table_plane(&cloud, &s.plane)?;
+    let (plane, inliers) = table_plane(&cloud, &s.plane, s.floor.as_ref())?;
     // The table's extent in plane coordinates: a basis (e1, e2) in the plane.
     let n = plane.n();
     let (e1, e2) = plane_basis(&n);
