@@ -67,8 +67,12 @@ pub struct AttentionConfig {
     pub search_timeout_s: f64,
     /// Neck pitch when looking at the front (rad, positive down).
     pub front_pitch: f64,
-    /// Half-width of the look-around sweep of the neck yaw (rad).
+    /// Half-width of the look-around sweep of the gaze's yaw (rad): the neck's, and the waist's
+    /// beyond `neck_max_yaw` when the robot turns its upper body to look around.
     pub sweep_yaw: f64,
+    /// The neck yaw beyond which the waist turns too (rad).
+    #[serde(default = "default_neck_max_yaw")]
+    pub neck_max_yaw: f64,
     /// Period of the sweep (s).
     pub sweep_period_s: f64,
 }
@@ -91,8 +95,21 @@ impl AttentionConfig {
         if !(self.front_pitch.is_finite() && self.sweep_yaw.is_finite() && self.sweep_yaw >= 0.0) {
             return Err("front_pitch and sweep_yaw must be finite, sweep_yaw >= 0".into());
         }
+        if self.sweep_yaw > std::f64::consts::PI {
+            return Err(format!(
+                "sweep_yaw = {}: must be at most pi",
+                self.sweep_yaw
+            ));
+        }
+        if !(self.neck_max_yaw.is_finite() && self.neck_max_yaw > 0.0) {
+            return Err(format!("neck_max_yaw = {}: must be > 0", self.neck_max_yaw));
+        }
         Ok(())
     }
+}
+
+fn default_neck_max_yaw() -> f64 {
+    1.2
 }
 
 /// The gaze state machine.
@@ -189,13 +206,28 @@ impl Attention {
     }
 }
 
-/// Turns a gaze decision into neck yaw and pitch targets.
+/// Turns a gaze decision into neck yaw and pitch targets (and, with [`HeadControl::with_waist`],
+/// a waist yaw that turns the upper body when the neck alone cannot look far enough).
 #[derive(Debug, Clone)]
 pub struct HeadControl {
     yaw: DofId,
     pitch: DofId,
     camera: LinkId,
     config: AttentionConfig,
+    /// The waist's yaw DOF and the neck yaw beyond which the waist takes the rest (rad).
+    waist: Option<(DofId, f64)>,
+}
+
+/// Where the head control points the head: neck yaw and pitch, and the waist's yaw when it
+/// helps (rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadTargets {
+    /// The waist's yaw, when the head control turns the upper body.
+    pub waist: Option<f64>,
+    /// Neck yaw.
+    pub yaw: f64,
+    /// Neck pitch (positive looking down).
+    pub pitch: f64,
 }
 
 impl HeadControl {
@@ -207,6 +239,28 @@ impl HeadControl {
             pitch,
             camera,
             config,
+            waist: None,
+        }
+    }
+
+    /// Lets the waist's yaw `waist` turn the upper body for the part of a gaze direction beyond
+    /// `neck_max` (rad) of neck yaw: the look-around sweep then covers what is behind the
+    /// robot's shoulders, as a person turns their trunk to look around.
+    pub fn with_waist(mut self, waist: DofId, neck_max: f64) -> Self {
+        self.waist = Some((waist, neck_max.abs()));
+        self
+    }
+
+    /// Splits a yaw (rad, about the upper body's base) between the neck and the waist.
+    fn split(&self, model: &RobotModel, total: f64) -> (Option<f64>, f64) {
+        let ly = model.dof_joint(self.yaw).limit;
+        match self.waist {
+            None => (None, ly.clamp(total)),
+            Some((w, neck_max)) => {
+                let neck = total.clamp(-neck_max, neck_max);
+                let waist = model.dof_joint(w).limit.clamp(total - neck);
+                (Some(waist), ly.clamp(total - waist))
+            }
         }
     }
 
@@ -220,12 +274,22 @@ impl HeadControl {
         q: &[f64],
         target: &Point3<f64>,
     ) -> (f64, f64) {
+        let t = self.aim_with_waist(model, base, q, target);
+        (t.yaw, t.pitch)
+    }
+
+    /// As [`HeadControl::aim`], with the waist taking the yaw beyond the neck's share when
+    /// the head control has one.
+    pub fn aim_with_waist(
+        &self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        q: &[f64],
+        target: &Point3<f64>,
+    ) -> HeadTargets {
         let mut q = q.to_vec();
-        let (ly, lp) = (
-            model.dof_joint(self.yaw).limit,
-            model.dof_joint(self.pitch).limit,
-        );
-        for _ in 0..6 {
+        let lp = model.dof_joint(self.pitch).limit;
+        for _ in 0..8 {
             let cam = base * model.link_pose(&q, self.camera);
             let to = cam.inverse() * target;
             // Camera frame: z forward, x right, y down. Error angles about the head's yaw and
@@ -236,10 +300,19 @@ impl HeadControl {
             }
             let yaw_err = (-d.x).atan2(d.z);
             let pitch_err = d.y.atan2(Vector3::new(d.x, 0.0, d.z).norm());
-            q[self.yaw] = ly.clamp(q[self.yaw] + yaw_err);
+            let total = q[self.yaw] + self.waist.map_or(0.0, |(w, _)| q[w]) + yaw_err;
+            let (waist, neck) = self.split(model, total);
+            if let (Some(v), Some((w, _))) = (waist, self.waist) {
+                q[w] = v;
+            }
+            q[self.yaw] = neck;
             q[self.pitch] = lp.clamp(q[self.pitch] + pitch_err);
         }
-        (q[self.yaw], q[self.pitch])
+        HeadTargets {
+            waist: self.waist.map(|(w, _)| q[w]),
+            yaw: q[self.yaw],
+            pitch: q[self.pitch],
+        }
     }
 
     /// Neck (yaw, pitch) targets for `state`: the front, the look-around sweep, OM, OA.
@@ -253,16 +326,39 @@ impl HeadControl {
         om: Option<&Point3<f64>>,
         oa: Option<&Point3<f64>>,
     ) -> (f64, f64) {
-        let front = (0.0, self.config.front_pitch);
+        let t = self.head_targets(attention, model, base, q, om, oa);
+        (t.yaw, t.pitch)
+    }
+
+    /// Head targets for `state`: the front, the look-around sweep (the waist turning too when
+    /// the head control has it), OM, OA.
+    #[allow(clippy::too_many_arguments)]
+    pub fn head_targets(
+        &self,
+        attention: &Attention,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        q: &[f64],
+        om: Option<&Point3<f64>>,
+        oa: Option<&Point3<f64>>,
+    ) -> HeadTargets {
+        let at = |yaw: f64| {
+            let (waist, yaw) = self.split(model, yaw);
+            HeadTargets {
+                waist,
+                yaw,
+                pitch: self.config.front_pitch,
+            }
+        };
         match attention.state() {
-            GazeState::Front | GazeState::SearchFailed => front,
+            GazeState::Front | GazeState::SearchFailed => at(0.0),
             GazeState::LookAround => {
                 let phase =
                     std::f64::consts::TAU * attention.searching_for() / self.config.sweep_period_s;
-                (self.config.sweep_yaw * phase.sin(), self.config.front_pitch)
+                at(self.config.sweep_yaw * phase.sin())
             }
-            GazeState::GazeOm => om.map_or(front, |p| self.aim(model, base, q, p)),
-            GazeState::GazeOa => oa.map_or(front, |p| self.aim(model, base, q, p)),
+            GazeState::GazeOm => om.map_or(at(0.0), |p| self.aim_with_waist(model, base, q, p)),
+            GazeState::GazeOa => oa.map_or(at(0.0), |p| self.aim_with_waist(model, base, q, p)),
         }
     }
 }
@@ -276,6 +372,7 @@ mod tests {
             search_timeout_s: 3.0,
             front_pitch: 0.35,
             sweep_yaw: 0.8,
+            neck_max_yaw: 1.2,
             sweep_period_s: 4.0,
         }
     }
