@@ -63,7 +63,27 @@ fn json_report_is_the_last_line() {
 
 #[test]
 fn a_task_needing_unbuilt_parts_is_not_reported_done() {
+    // Without a learned memory the pour's loop cannot start, and says so.
+    let state = scratch("unbuilt");
+    let st = state.to_str().unwrap();
+    let (code, _, err) = run(&[
+        "--state",
+        st,
+        "run",
+        "--robot",
+        "mybot-ksr",
+        "--task",
+        "pour",
+        "--duration",
+        "1",
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("robotd learn"), "{err}");
+    let (code, _, err) = run(&["--state", st, "learn", "--task", "pour"]);
+    assert_eq!(code, 0, "{err}");
     let (code, out, _) = run(&[
+        "--state",
+        st,
         "run",
         "--robot",
         "mybot-ksr",

@@ -111,7 +111,7 @@ fn explain_names_the_winner_and_reports_clamping() {
         ],
     );
     assert_eq!(code, 2);
-    assert!(err.contains("known procedures: grasp"), "{err}");
+    assert!(err.contains("known procedures: search, grasp"), "{err}");
     let (code, _, err) = run(
         &d,
         &[

@@ -8,9 +8,13 @@ use robotd::run::{RunOptions, run_task};
 fn events(task: &str, robot: &str, seed: u64, sets: &[&str]) -> Vec<u8> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let config = Config::load(None, &sets).unwrap();
+    // The pour's task comes from memory: learn it first.
+    let state =
+        (task == "pour").then(|| common::learned_state(&format!("determinism-{seed}"), &["pour"]));
     let opts = RunOptions {
         seed,
         duration_s: Some(2.0),
+        state,
         ..RunOptions::new(robot, task)
     };
     run_task(&common::data(), &config, &opts)
@@ -40,6 +44,9 @@ fn same_seed_same_event_log() {
         count("joint_commands")
     );
     assert!(count("joint_states") >= 150, "{}", count("joint_states"));
+    // The iOA loop's messages too: what the camera saw, and the behaviour chosen.
+    assert!(count("table_scene") >= 50, "{}", count("table_scene"));
+    assert!(count("behaviour") >= 1, "{}", count("behaviour"));
     assert!(a == b, "two runs with seed 7 differ");
     let c = events("pour", "mybot-ksr", 8, &sets);
     assert!(a != c, "another seed gives another run");

@@ -230,7 +230,9 @@ fn a_procedure_unfolds_into_behaviours_as_the_situation_changes() {
 #[test]
 fn head_control_keeps_the_moving_object_in_view() {
     let spec = common::robot("mybot-ksr");
-    let config = Config::builtin();
+    // A faster sweep than the default 8 s, so that the 3 s of looking around show both sides.
+    let mut config = Config::builtin();
+    config.attention.sweep_period_s = 3.0;
     let yaw = spec.dof("neck_yaw").unwrap();
     let pitch = spec.dof("neck_pitch").unwrap();
     let head = HeadControl::new(yaw, pitch, spec.camera_link, config.attention.clone());

@@ -257,7 +257,7 @@ fn bad_pipelines_exit_2_from_the_command_line() {
             "--robot",
             "tx40",
             "--task",
-            "hold",
+            "tx40-sweep",
             "--duration",
             "0.1",
         ],
@@ -303,7 +303,7 @@ fn bad_pipelines_exit_2_from_the_command_line() {
     assert_eq!(code, 2);
     assert!(
         err.contains(
-            "no such pipeline 'nope'; the pipelines are controller, crr, ioa, joint-limits, reach"
+            "no such pipeline 'nope'; the pipelines are controller, crr, ioa, joint-limits, posture, reach"
         ),
         "{err}"
     );
@@ -318,7 +318,7 @@ fn robotd_graph_draws_text_dot_and_json() {
     );
     assert_eq!(code, 0, "{err}");
     assert!(
-        out.contains("posture (joint-script, rate can-cycle)"),
+        out.contains("perception (table-perception, rate camera)"),
         "{out}"
     );
     assert!(out.contains("-> states     joint_states"), "{out}");
@@ -583,7 +583,7 @@ fn the_realtime_executor_reports_each_nodes_lateness() {
     assert_eq!(r.stopped, Stop::Finished);
     let lateness = r.realtime.unwrap();
     let names: Vec<&str> = lateness.iter().map(|l| l.node.as_str()).collect();
-    assert_eq!(names, ["body", "script"]);
+    assert_eq!(names, ["body", "posture"]);
     // Every tick runs the body; every controller period wakes the script, which either ran or
     // is counted as missed.
     assert_eq!(lateness[0].activations, 801);

@@ -237,6 +237,7 @@ pub fn run_task(
     let pipeline = opts
         .pipeline
         .clone()
+        .or_else(|| task.pipeline.clone())
         .unwrap_or_else(|| spec.pipeline.clone());
     let mut graph = load_pipeline(data, &pipeline)?;
 
@@ -264,7 +265,9 @@ pub fn run_task(
         link: link_loop,
         script: script.clone(),
         dofs: n,
-        reasoning: config.reasoning.clone(),
+        spec: spec.clone(),
+        config: config.clone(),
+        data: data.clone(),
         state: opts.state.clone(),
     };
     let built = graph
@@ -392,10 +395,12 @@ pub fn run_task(
             "not done: task '{}' needs {}, which this build of robotd does not have yet; the robot {} for {:.1} s",
             task.name,
             missing.join(", "),
-            if task.script.is_some() {
-                "followed the task's script"
+            if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
+                format!("ran pipeline '{}'", graph.name)
+            } else if task.script.is_some() {
+                "followed the task's script".to_string()
             } else {
-                "held its home posture"
+                "held its home posture".to_string()
             },
             sim_time_s
         )

@@ -27,7 +27,12 @@ pub const KINDS: &[NodeSpec] = &[
     crate::crr::nodes::COLOR_FEATURES_SPEC,
     crate::crr::nodes::PROJECTED_FEATURES_SPEC,
     crate::crr::nodes::IBVS_SPEC,
+    crate::ioa::nodes::PERCEPTION_SPEC,
+    crate::ioa::nodes::TRACKER_SPEC,
+    crate::ioa::nodes::MEMORY_SPEC,
+    crate::ioa::nodes::SITUATION_SPEC,
     crate::ioa::nodes::DOC_MOT_SPEC,
+    crate::ioa::nodes::GAZE_SPEC,
 ];
 
 /// The spec of `kind`.
@@ -79,10 +84,23 @@ pub struct RunParts<H> {
     pub script: ResolvedScript,
     /// The robot's DOF count.
     pub dofs: usize,
-    /// iOA's behaviour selection settings.
-    pub reasoning: crate::reasoning::DocMotConfig,
+    /// The robot, as the brain knows it (its model, camera, hands; its base pose at the start).
+    pub spec: crate::robot::RobotSpec,
+    /// The brain's settings.
+    pub config: crate::config::Config,
+    /// Where the data (models, demonstrations) is found.
+    pub data: crate::paths::DataRoot,
     /// Where learned state is loaded from and saved to (`None`: learned in memory only).
     pub state: Option<std::path::PathBuf>,
+}
+
+fn dof(spec: &crate::robot::RobotSpec, name: &str, node: &str) -> Result<usize, String> {
+    spec.dof(name).ok_or_else(|| {
+        format!(
+            "node '{node}': robot '{}' has no joint '{name}', which it needs",
+            spec.name
+        )
+    })
 }
 
 /// Builds the node `def` from `parts`.
@@ -94,9 +112,87 @@ pub fn build<H: Hardware + Send + 'static>(
         "body" => Ok(Box::new(BodyNode::new(parts.body.clone(), parts.link))),
         "joint-script" => Ok(Box::new(ScriptNode::new(parts.script.clone(), parts.dofs))),
         "doc-mot" => Ok(Box::new(
-            crate::ioa::nodes::DocMotNode::new(&parts.reasoning, parts.state.as_deref())
+            crate::ioa::nodes::DocMotNode::new(&parts.config.reasoning, parts.state.as_deref())
                 .map_err(|e| format!("node '{}': {e}", def.name))?,
         )),
+        "table-perception" => {
+            let p = &parts.config.perception.cnn.model;
+            let path = if p.is_absolute() {
+                p.clone()
+            } else {
+                parts.data.path().join(p)
+            };
+            let classifier = crate::perception::cnn::Classifier::load(&path)
+                .map_err(|e| format!("node '{}': {e}", def.name))?;
+            Ok(Box::new(crate::ioa::nodes::PerceptionNode::new(
+                parts.spec.model.clone(),
+                parts.spec.camera_link,
+                parts.spec.base_pose,
+                classifier,
+                crate::perception::SegmentSettings::default(),
+            )))
+        }
+        "object-tracker" => Ok(Box::new(crate::ioa::nodes::TrackerNode::new(
+            parts.config.perception.tracking.clone(),
+        ))),
+        "procedural-memory" => {
+            let memory = match &parts.state {
+                Some(dir) => {
+                    crate::memory::store::load_procedural(dir, &parts.config.memory.procedural)
+                }
+                None => crate::memory::ProceduralMemory::new(&parts.config.memory.procedural)
+                    .map_err(|e| e.to_string()),
+            }
+            .map_err(|e| format!("node '{}': {e}", def.name))?;
+            if memory.tasks().is_empty() {
+                return Err(format!(
+                    "node '{}': the procedural memory holds no task, so nothing can be recalled; \
+                     teach it first with `robotd learn` (into the same --state directory)",
+                    def.name
+                ));
+            }
+            Ok(Box::new(crate::ioa::nodes::MemoryNode::new(memory)))
+        }
+        "situation" => {
+            let spec = &parts.spec;
+            let hands: Vec<&str> = spec
+                .hands
+                .iter()
+                .map(|h| spec.model.links[h.palm].name.as_str())
+                .collect();
+            // Table 1's s1 is measured from the upper body: the link the arms hang from.
+            let arm = spec
+                .arms
+                .first()
+                .ok_or_else(|| format!("node '{}': robot '{}' has no arm", def.name, spec.name))?;
+            let upper = spec.model.dof_joint(arm.dofs[0]).parent;
+            let frames = crate::reasoning::situation::SituationFrames::for_model(
+                &spec.model,
+                &spec.model.links[upper].name,
+                &hands,
+            )
+            .ok_or_else(|| format!("node '{}': the robot's hands are not links", def.name))?;
+            Ok(Box::new(crate::ioa::nodes::SituationNode::new(
+                spec.model.clone(),
+                frames,
+                spec.base_pose,
+            )))
+        }
+        "gaze" => {
+            let spec = &parts.spec;
+            let joints = crate::ioa::nodes::HeadJoints {
+                yaw: dof(spec, "neck_yaw", &def.name)?,
+                pitch: dof(spec, "neck_pitch", &def.name)?,
+                waist: spec.dof("waist_yaw"),
+            };
+            Ok(Box::new(crate::ioa::nodes::GazeNode::new(
+                spec.model.clone(),
+                joints,
+                spec.camera_link,
+                spec.base_pose,
+                &parts.config.attention,
+            )))
+        }
         other => Err(format!(
             "node '{}': `robotd run` cannot build a '{other}' node; the tools that drive one \
              build it (`robotd walk`, `robotd demo`, `robotd servo`)",

@@ -199,6 +199,8 @@ struct TaskFile {
     script: Option<Script>,
     #[serde(default)]
     demonstration: Option<String>,
+    #[serde(default)]
+    pipeline: Option<String>,
     success: Vec<Criterion>,
     #[serde(default)]
     diagnostics: Vec<Criterion>,
@@ -215,6 +217,9 @@ pub struct TaskSpec {
     pub robots: Vec<String>,
     /// Parts of the brain it needs beyond the hardware.
     pub needs: Vec<Part>,
+    /// The pipeline it runs on (`pipelines/<name>.toml`), when not the robot's: a scripted task
+    /// runs on a graph that plays its script.
+    pub pipeline: Option<String>,
     /// Default duration (s of simulated time).
     pub duration_s: f64,
     /// The world.
@@ -362,6 +367,7 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         description: file.description,
         robots: file.robots,
         needs: file.needs,
+        pipeline: file.pipeline,
         duration_s: file.duration_s,
         scene: file.scene,
         start: file.start,

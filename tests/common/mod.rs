@@ -88,3 +88,21 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
 pub fn repo() -> &'static std::path::Path {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
 }
+
+/// A state directory whose procedural memory has learned `tasks` from their demonstrations (as
+/// `robotd learn` does), for runs whose task comes from memory.
+#[allow(dead_code)]
+pub fn learned_state(name: &str, tasks: &[&str]) -> std::path::PathBuf {
+    use robotd::memory::demo::load_demonstration;
+    use robotd::memory::store::{load_procedural, save_procedural};
+    let dir = scratch(name);
+    let config = robotd::config::Config::builtin();
+    let mut memory = load_procedural(&dir, &config.memory.procedural).unwrap();
+    for t in tasks {
+        let task = robotd::task::load_task(&data().tasks(), t).unwrap();
+        let demo = load_demonstration(&task.demonstration.unwrap()).unwrap();
+        memory.learn(t, &demo).unwrap();
+    }
+    save_procedural(&dir, &memory).unwrap();
+    dir
+}

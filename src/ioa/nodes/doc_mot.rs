@@ -1,10 +1,8 @@
-//! iOA's modules as nodes (Fig. 1). They wire parts: the selection is `reasoning`'s.
-//!
-//! - `doc-mot`: behaviour selection (section 2.3.2). Each new situation s1..s4 gets every
-//!   candidate behaviour of its procedure evaluated by the Choquet integral over the lambda
-//!   fuzzy measure (eq. 4), and the winner published. A person's recommendations update the
-//!   link strengths (eq. 5) while the robot runs; they are saved atomically to the state
-//!   directory when the node stops, Ctrl-C included, where `robotd teach` keeps them too.
+//! `doc-mot`: behaviour selection (section 2.3.2). Each new situation s1..s4 gets every
+//! candidate behaviour of its procedure evaluated by the Choquet integral over the lambda fuzzy
+//! measure (eq. 4), and the winner published. A person's recommendations update the link
+//! strengths (eq. 5) while the robot runs; they are saved atomically to the state directory
+//! when the node stops, Ctrl-C included, where `robotd teach` keeps them too.
 
 use std::path::PathBuf;
 

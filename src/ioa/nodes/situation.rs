@@ -1,0 +1,128 @@
+//! `situation`: the procedure being served and its situation s1..s4 (iOA section 2.3.1,
+//! Table 1), computed from the tracked objects and the measured joint states and base pose,
+//! never from the simulator's truth. Each link cycle with news it publishes a [`Situation`]
+//! for DoC-MoT.
+//!
+//! Before memory has recalled a task there is no procedure to serve: the node serves `search`
+//! (`[[reasoning.procedures]]`), with no target (s1 = s2 = 5 m, the top of Table 1's range),
+//! and DoC-MoT chooses among its candidates. Once a task is recalled it serves the task's first
+//! procedure, with the procedure's target (OM for grasp, OA otherwise) where the tracker last
+//! saw it.
+//!
+//! Not yet wired: advancing to the next procedure. That needs the behaviours to report that the
+//! completing behaviour finished, and no behaviour beyond looking around is carried out yet.
+
+use nalgebra::{Isometry3, Vector3};
+
+use crate::model::RobotModel;
+use crate::msg::{BasePose, JointStates, MsgType, RecalledTask, Situation, TrackedObjects};
+use crate::reasoning::situation::{SituationFrames, SituationObjects, at, situation};
+use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
+
+/// The procedure served before a task is recalled.
+pub const SEARCH: &str = "search";
+
+/// The situation node's ports.
+pub const SITUATION_SPEC: NodeSpec = NodeSpec {
+    kind: "situation",
+    about: "iOA's sequencing: the procedure being served and its situation s1..s4 (Table 1) \
+            from the tracked objects and the measured joints",
+    inputs: &[
+        Port::new("task", MsgType::RecalledTask),
+        Port::new("objects", MsgType::TrackedObjects),
+        Port::new("states", MsgType::JointStates),
+        Port::new("base", MsgType::BasePose),
+    ],
+    outputs: &[Port::new("situation", MsgType::Situation)],
+};
+
+const IN_TASK: usize = 0;
+const IN_OBJECTS: usize = 1;
+const IN_STATES: usize = 2;
+const IN_BASE: usize = 3;
+
+/// The situation node.
+pub struct SituationNode {
+    model: RobotModel,
+    frames: SituationFrames,
+    base: Isometry3<f64>,
+    task: Option<RecalledTask>,
+    last: Option<(String, [f64; 4])>,
+}
+
+impl SituationNode {
+    /// For a robot `model` measured from `frames`, standing at `base` until the body reports
+    /// its base pose.
+    pub fn new(model: RobotModel, frames: SituationFrames, base: Isometry3<f64>) -> Self {
+        Self {
+            model,
+            frames,
+            base,
+            task: None,
+            last: None,
+        }
+    }
+}
+
+impl Node for SituationNode {
+    fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        if io.fresh(IN_TASK) {
+            self.task = io.latest::<RecalledTask>(IN_TASK).cloned();
+        }
+        if let Some(b) = io.latest::<BasePose>(IN_BASE) {
+            self.base = (&b.pose).into();
+        }
+        let Some(states) = io.latest::<JointStates>(IN_STATES) else {
+            return Ok(());
+        };
+        let step = self.task.as_ref().and_then(|t| t.procedures.first());
+        let procedure = step.map_or(SEARCH.to_string(), |p| p.procedure.clone());
+        let target_class = step.and_then(|p| {
+            if p.procedure == "grasp" {
+                p.moving_object.clone()
+            } else {
+                p.aimed_object.clone()
+            }
+        });
+        let target = target_class.and_then(|class| {
+            io.latest::<TrackedObjects>(IN_OBJECTS)?
+                .objects
+                .iter()
+                .filter(|o| o.class == class)
+                .max_by_key(|o| o.sightings)
+                .map(|o| at(Vector3::from(o.position)))
+        });
+        let s = situation(
+            &self.model,
+            &self.base,
+            &states.position,
+            &self.frames,
+            &SituationObjects {
+                target,
+                grasped: None,
+            },
+        );
+        // Situations are compared at a millimetre and a tenth of a degree: finer changes are
+        // the tracker's smoothing, not news for the selector.
+        let rounded = [
+            (s[0] * 1e3).round() / 1e3,
+            (s[1] * 1e3).round() / 1e3,
+            (s[2] * 1e3).round() / 1e3,
+            (s[3] * 10.0).round() / 10.0,
+        ];
+        let news = (procedure.clone(), rounded);
+        if self.last.as_ref() == Some(&news) {
+            return Ok(());
+        }
+        self.last = Some(news);
+        io.publish(
+            0,
+            Situation {
+                stamp_us: io.now().us(),
+                procedure,
+                s: rounded,
+            },
+        );
+        Ok(())
+    }
+}

@@ -1,0 +1,135 @@
+//! The iOA loop of Fig. 1 in `robotd run --task pour`, from the head camera on: the robot starts
+//! turned away from the table, looks around (the gaze sweep), perceives the objects through
+//! its camera, recalls the pour from memory with OM = the red bottle and OA = the bowl, and
+//! DoC-MoT chooses to approach from the perceived situation. Without the red bottle on the
+//! table, the search fails and the run says why.
+
+mod common;
+
+use robotd::config::Config;
+use robotd::run::{RunOptions, run_task};
+use robotd::runtime::Stop;
+
+/// The event log's messages on `topic`, as JSON.
+fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
+    let tag = format!("\"event\":\"{topic}\"");
+    String::from_utf8_lossy(log)
+        .lines()
+        .filter(|l| l.contains(&tag))
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn the_robot_looks_around_finds_the_objects_and_recalls_the_pour() {
+    let state = common::learned_state("ioa-loop", &["pour"]);
+    let config = Config::builtin();
+    let opts = RunOptions {
+        seed: 1,
+        duration_s: Some(6.5),
+        state: Some(state),
+        ..RunOptions::new("mybot-ksr", "pour")
+    };
+    let out = run_task(&common::data(), &config, &opts).unwrap();
+    let log = out.events.bytes();
+    // Nothing is in view at the start: the first scenes have no objects, and the selector's
+    // first choice, with nothing seen (s1 = s2 = 5 m), is to look around.
+    let scenes = messages(log, "table_scene");
+    assert!(scenes[0]["msg"]["objects"].as_array().unwrap().is_empty());
+    let behaviours = messages(log, "behaviour");
+    assert_eq!(behaviours[0]["msg"]["behaviour"], "look-around");
+    assert_eq!(behaviours[0]["msg"]["situation"][0], 5.0);
+    // Looking around brings the table into view; memory recalls the pour with the red bottle
+    // (not the yellow one, also seen) as OM and the bowl as OA.
+    let tasks = messages(log, "task");
+    let bound = tasks
+        .iter()
+        .find(|t| !t["msg"]["procedures"].as_array().unwrap().is_empty())
+        .unwrap_or_else(|| panic!("no task recalled with its objects bound: {tasks:?}"));
+    assert!(bound["t_us"].as_u64().unwrap() > 1_000_000, "{bound}");
+    assert_eq!(bound["msg"]["task"], "pour");
+    let procedures: Vec<&str> = bound["msg"]["procedures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["procedure"].as_str().unwrap())
+        .collect();
+    assert_eq!(procedures, ["grasp", "move", "pour", "put-down"]);
+    assert_eq!(bound["msg"]["procedures"][0]["moving_object"], "red bottle");
+    assert_eq!(bound["msg"]["procedures"][0]["aimed_object"], "bowl");
+    let seen: Vec<&str> = scenes
+        .iter()
+        .flat_map(|s| s["msg"]["objects"].as_array().unwrap())
+        .map(|o| o["class"].as_str().unwrap())
+        .collect();
+    assert!(seen.contains(&"yellow bottle"), "{seen:?}");
+    // Then DoC-MoT chooses to approach: the red bottle is seen 1.3 to 2 m from the upper body.
+    let after: Vec<&serde_json::Value> = behaviours
+        .iter()
+        .filter(|b| b["msg"]["procedure"] == "grasp")
+        .collect();
+    assert!(!after.is_empty(), "{behaviours:?}");
+    assert_eq!(after[0]["msg"]["behaviour"], "approach");
+    let s1 = after[0]["msg"]["situation"][0].as_f64().unwrap();
+    assert!((1.3..2.0).contains(&s1), "s1 = {s1}");
+    // The perceived bottle is where the simulation put it (the world-frame placement from the
+    // head's measured pose): within 3 cm of the truth, read from the log's state samples.
+    let states = messages(log, "state");
+    let truth = &states.last().unwrap()["objects"]["red_bottle"];
+    let tracked = scenes
+        .iter()
+        .rev()
+        .flat_map(|s| s["msg"]["objects"].as_array().unwrap())
+        .find(|o| o["class"] == "red bottle")
+        .unwrap();
+    let d: f64 = (0..2)
+        .map(|k| (tracked["position"][k].as_f64().unwrap() - truth[k].as_f64().unwrap()).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(d < 0.03, "seen {:.3} m from where it is", d);
+    assert!(!out.report.success);
+}
+
+#[test]
+fn without_the_red_bottle_the_search_fails_and_says_why() {
+    // The pour's scene with the red bottle (and its balls) taken away.
+    let dir = common::scratch("no-red-bottle");
+    let repo = common::repo();
+    for d in ["robots", "pipelines", "models", "config"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    std::fs::create_dir_all(dir.join("tasks")).unwrap();
+    std::os::unix::fs::symlink(repo.join("tasks/demos"), dir.join("tasks/demos")).unwrap();
+    let text = std::fs::read_to_string(repo.join("tasks/pour.toml")).unwrap();
+    let mut task: toml::Table = toml::from_str(&text).unwrap();
+    let scene = task["scene"].as_table_mut().unwrap();
+    scene["objects"]
+        .as_array_mut()
+        .unwrap()
+        .retain(|o| o["name"].as_str() != Some("red_bottle"));
+    scene.remove("particles");
+    task.insert(
+        "success".into(),
+        toml::Value::Array(vec![toml::Value::Table(
+            toml::from_str("kind = \"no-faults\"").unwrap(),
+        )]),
+    );
+    task.remove("diagnostics");
+    std::fs::write(dir.join("tasks/pour.toml"), toml::to_string(&task).unwrap()).unwrap();
+    let state = common::learned_state("no-red-bottle-state", &["pour"]);
+    let config = Config::load(None, &["attention.search_timeout_s=7".to_string()]).unwrap();
+    let opts = RunOptions {
+        seed: 1,
+        duration_s: Some(9.0),
+        state: Some(state),
+        ..RunOptions::new("mybot-ksr", "pour")
+    };
+    let out = run_task(&robotd::paths::DataRoot::at(&dir), &config, &opts).unwrap();
+    let Stop::Requested { node, why } = &out.report.stopped else {
+        panic!("{:?}", out.report.stopped);
+    };
+    assert_eq!(node, "gaze");
+    assert!(why.contains("no red bottle is seen"), "{why}");
+    assert!(why.contains("yellow bottle"), "{why}");
+    assert!(!out.report.success);
+}
