@@ -217,6 +217,16 @@ pub struct TrackedObjects {
     pub objects: Vec<TrackedObject>,
 }
 
+impl TrackedObjects {
+    /// The track of class `class` seen in the most frames, if any.
+    pub fn best(&self, class: &str) -> Option<&TrackedObject> {
+        self.objects
+            .iter()
+            .filter(|o| o.class == class)
+            .max_by_key(|o| o.sightings)
+    }
+}
+
 /// One procedure of a recalled task, with its objects (iOA Fig. 7: OM moves, OA is aimed at).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProcedureStep {

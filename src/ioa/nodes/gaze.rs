@@ -103,13 +103,7 @@ impl GazeNode {
 
     /// Where the task's object `class` was last seen.
     fn where_is(objects: Option<&TrackedObjects>, class: Option<&String>) -> Option<Point3<f64>> {
-        let class = class?;
-        objects?
-            .objects
-            .iter()
-            .filter(|o| &o.class == class)
-            .max_by_key(|o| o.sightings)
-            .map(|o| Point3::from(o.position))
+        objects?.best(class?).map(|o| Point3::from(o.position))
     }
 }
 

@@ -86,10 +86,7 @@ impl Node for SituationNode {
         });
         let target = target_class.and_then(|class| {
             io.latest::<TrackedObjects>(IN_OBJECTS)?
-                .objects
-                .iter()
-                .filter(|o| o.class == class)
-                .max_by_key(|o| o.sightings)
+                .best(&class)
                 .map(|o| at(Vector3::from(o.position)))
         });
         let s = situation(
