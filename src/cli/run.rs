@@ -117,8 +117,11 @@ fn print_report(r: &RunReport) {
         r.sim_time_s, r.wall_time_s, r.real_time_factor
     );
     println!(
-        "  tracking: largest error {:.4} rad ({}), rms {:.5} rad",
-        r.tracking.max_error_rad, r.tracking.worst_joint, r.tracking.rms_error_rad
+        "  tracking of {}: largest error {:.4} rad ({}), rms {:.5} rad",
+        r.tracking.reference,
+        r.tracking.max_error_rad,
+        r.tracking.worst_joint,
+        r.tracking.rms_error_rad
     );
     let l = &r.link;
     if l.kind == "can" {

@@ -160,6 +160,7 @@ impl<'a> Scorer<'a> {
                 0.0
             },
             worst_joint: self.names.get(self.worst).cloned().unwrap_or_default(),
+            reference: "the task's script",
         };
         let results = self
             .criteria

@@ -111,6 +111,10 @@ pub struct TrackingSummary {
     pub rms_error_rad: f64,
     /// The joint with the largest error.
     pub worst_joint: String,
+    /// What the joints were compared with: "the task's script", "the home posture" (held by a
+    /// posture pipeline), or "the home posture, not commanded" (a pipeline that plays no
+    /// script: then this is how far the robot moved from home, not a tracking error).
+    pub reference: &'static str,
 }
 
 /// The result of a run.
@@ -383,7 +387,14 @@ pub fn run_task(
     let hw = hw
         .lock()
         .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
-    let (results, tracking) = scorer.finish(&*hw, faults);
+    let (results, mut tracking) = scorer.finish(&*hw, faults);
+    tracking.reference = if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
+        "the home posture, not commanded"
+    } else if task.script.is_some() {
+        "the task's script"
+    } else {
+        "the home posture"
+    };
     let (diagnosed, _) = diagnostics.finish(&*hw, faults);
     let all_passed = results.iter().all(|r| r.passed);
     let finished = stopped == Stop::Finished;
