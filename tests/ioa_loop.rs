@@ -87,6 +87,19 @@ fn the_robot_looks_around_finds_the_objects_and_recalls_the_pour() {
         .sum::<f64>()
         .sqrt();
     assert!(d < 0.03, "seen {:.3} m from where it is", d);
+    // The report's timeline, read back from the log: look around, then approach.
+    let tl = &out.report.timeline;
+    let chosen: Vec<(&str, &str)> = tl
+        .behaviours
+        .iter()
+        .map(|b| (b.procedure.as_str(), b.behaviour.as_str()))
+        .collect();
+    assert_eq!(chosen, [("search", "look-around"), ("grasp", "approach")]);
+    let last = tl.recalls.last().unwrap();
+    assert!(
+        last.cannot.is_none() && last.procedures[0] == "grasp red bottle -> bowl",
+        "{last:?}"
+    );
     assert!(!out.report.success);
 }
 

@@ -123,6 +123,26 @@ fn print_report(r: &RunReport) {
         r.tracking.worst_joint,
         r.tracking.rms_error_rad
     );
+    for c in &r.timeline.recalls {
+        match &c.cannot {
+            Some(why) => println!("  memory at {:.2} s: {why}", c.t_s),
+            None => println!(
+                "  memory at {:.2} s recalled {}: {}",
+                c.t_s,
+                c.task,
+                c.procedures.join(", ")
+            ),
+        }
+    }
+    if !r.timeline.behaviours.is_empty() {
+        let spans: Vec<String> = r
+            .timeline
+            .behaviours
+            .iter()
+            .map(|b| format!("{} {:.2} s ({})", b.behaviour, b.t_s, b.procedure))
+            .collect();
+        println!("  behaviours chosen: {}", spans.join(", "));
+    }
     let l = &r.link;
     if l.kind == "can" {
         println!(

@@ -11,6 +11,7 @@
 pub mod criteria;
 mod events;
 pub mod nodes;
+pub mod timeline;
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -152,6 +153,9 @@ pub struct RunReport {
     pub pipeline: String,
     /// Why the run ended (finished, a signal, a node's failure or request).
     pub stopped: Stop,
+    /// The behaviours chosen and the tasks recalled, with times (from the event log).
+    #[serde(skip_serializing_if = "timeline::Timeline::is_empty")]
+    pub timeline: timeline::Timeline,
     /// Each node's lateness with `--realtime`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<Vec<NodeLateness>>,
@@ -434,6 +438,7 @@ pub fn run_task(
         "run-end",
         serde_json::json!({ "success": success, "faults": faults, "stopped": &stopped }),
     );
+    let timeline = timeline::timeline(&graph, &log);
     let report = RunReport {
         success,
         robot: spec.name.clone(),
@@ -455,6 +460,7 @@ pub fn run_task(
         tracking,
         pipeline: graph.name.clone(),
         stopped,
+        timeline,
         realtime,
         realtime_setup,
         summary,

@@ -1,0 +1,125 @@
+//! The timeline of a run, read back from its event log (as one reads a recorded bag): when the
+//! behaviour DoC-MoT chose changed, and what procedural memory recalled. Only logged topics of
+//! the message types [`ChosenBehaviour`] and [`RecalledTask`] are read.
+
+use serde::Serialize;
+
+use crate::msg::{ChosenBehaviour, MsgType, RecalledTask};
+use crate::runtime::Graph;
+
+use super::EventLog;
+
+/// A behaviour chosen from a time on.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BehaviourSpan {
+    /// From when (s).
+    pub t_s: f64,
+    /// The procedure served.
+    pub procedure: String,
+    /// The behaviour.
+    pub behaviour: String,
+}
+
+/// What memory recalled, and when.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecallEvent {
+    /// When (s).
+    pub t_s: f64,
+    /// The task.
+    pub task: String,
+    /// Its procedures, with OM and OA ("grasp red bottle -> bowl").
+    pub procedures: Vec<String>,
+    /// Why it cannot be done with what is seen, if it cannot.
+    pub cannot: Option<String>,
+}
+
+/// The run's timeline.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Timeline {
+    /// Each change of the chosen behaviour (or procedure), in order.
+    pub behaviours: Vec<BehaviourSpan>,
+    /// Each recall published.
+    pub recalls: Vec<RecallEvent>,
+}
+
+impl Timeline {
+    /// Whether nothing was chosen or recalled.
+    pub fn is_empty(&self) -> bool {
+        self.behaviours.is_empty() && self.recalls.is_empty()
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct Line<T> {
+    t_us: u64,
+    msg: T,
+}
+
+/// The timeline of `graph`'s logged behaviour and recall topics in `log`.
+pub fn timeline(graph: &Graph, log: &EventLog) -> Timeline {
+    let logged = |ty: MsgType| -> Vec<String> {
+        graph
+            .topics
+            .iter()
+            .filter(|t| t.ty == ty && t.log)
+            .map(|t| t.name.clone())
+            .collect()
+    };
+    let (behaviour_topics, task_topics) = (
+        logged(MsgType::ChosenBehaviour),
+        logged(MsgType::RecalledTask),
+    );
+    let mut out = Timeline::default();
+    if behaviour_topics.is_empty() && task_topics.is_empty() {
+        return out;
+    }
+    let text = String::from_utf8_lossy(log.bytes());
+    for line in text.lines() {
+        let Some(event) = line
+            .split("\"event\":\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+        else {
+            continue;
+        };
+        if behaviour_topics.iter().any(|t| t == event) {
+            let Ok(l) = serde_json::from_str::<Line<ChosenBehaviour>>(line) else {
+                continue;
+            };
+            let same = out
+                .behaviours
+                .last()
+                .is_some_and(|b| b.behaviour == l.msg.behaviour && b.procedure == l.msg.procedure);
+            if !same {
+                out.behaviours.push(BehaviourSpan {
+                    t_s: l.t_us as f64 * 1e-6,
+                    procedure: l.msg.procedure,
+                    behaviour: l.msg.behaviour,
+                });
+            }
+        } else if task_topics.iter().any(|t| t == event) {
+            let Ok(l) = serde_json::from_str::<Line<RecalledTask>>(line) else {
+                continue;
+            };
+            out.recalls.push(RecallEvent {
+                t_s: l.t_us as f64 * 1e-6,
+                task: l.msg.task,
+                procedures: l
+                    .msg
+                    .procedures
+                    .iter()
+                    .map(|p| {
+                        format!(
+                            "{} {} -> {}",
+                            p.procedure,
+                            p.moving_object.as_deref().unwrap_or("?"),
+                            p.aimed_object.as_deref().unwrap_or("?")
+                        )
+                    })
+                    .collect(),
+                cannot: l.msg.cannot,
+            });
+        }
+    }
+    out
+}
