@@ -196,12 +196,7 @@ fn perceive(
         .start(q.clone())
         .build();
     let frame = sim.render_camera(&Default::default(), seed);
-    let model = &config.perception.cnn.model;
-    let model = if model.is_absolute() {
-        model.clone()
-    } else {
-        data.path().join(model)
-    };
+    let model = config.perception.cnn.model_path(data.path());
     let mut classifier = Classifier::load(&model).map_err(bad_input)?;
     let found = recognize(
         &frame,

@@ -48,14 +48,8 @@ pub struct PerceiveArgs {
 
 /// The CNN model path: `--model`, else the config's, relative to the data root.
 fn model_path(data: &DataRoot, config: &Config, arg: &Option<PathBuf>) -> PathBuf {
-    arg.clone().unwrap_or_else(|| {
-        let p = &config.perception.cnn.model;
-        if p.is_absolute() {
-            p.clone()
-        } else {
-            data.path().join(p)
-        }
-    })
+    arg.clone()
+        .unwrap_or_else(|| config.perception.cnn.model_path(data.path()))
 }
 
 /// Runs `robotd perceive`.

@@ -24,6 +24,17 @@ pub struct CnnConfig {
     pub model: PathBuf,
 }
 
+impl CnnConfig {
+    /// The model's path: as given when absolute, else under the data root `data`.
+    pub fn model_path(&self, data: &Path) -> PathBuf {
+        if self.model.is_absolute() {
+            self.model.clone()
+        } else {
+            data.join(&self.model)
+        }
+    }
+}
+
 /// The crops' side (px).
 pub const CROP: usize = 32;
 /// The crops' channels: R, G, B, relative depth, mask.

@@ -116,12 +116,7 @@ pub fn build<H: Hardware + Send + 'static>(
                 .map_err(|e| format!("node '{}': {e}", def.name))?,
         )),
         "table-perception" => {
-            let p = &parts.config.perception.cnn.model;
-            let path = if p.is_absolute() {
-                p.clone()
-            } else {
-                parts.data.path().join(p)
-            };
+            let path = parts.config.perception.cnn.model_path(parts.data.path());
             let classifier = crate::perception::cnn::Classifier::load(&path)
                 .map_err(|e| format!("node '{}': {e}", def.name))?;
             Ok(Box::new(crate::ioa::nodes::PerceptionNode::new(
@@ -165,7 +160,11 @@ pub fn build<H: Hardware + Send + 'static>(
                 .arms
                 .first()
                 .ok_or_else(|| format!("node '{}': robot '{}' has no arm", def.name, spec.name))?;
-            let upper = spec.model.dof_joint(arm.dofs[0]).parent;
+            let first = arm
+                .dofs
+                .first()
+                .ok_or_else(|| format!("node '{}': arm '{}' has no joints", def.name, arm.name))?;
+            let upper = spec.model.dof_joint(*first).parent;
             let frames = crate::reasoning::situation::SituationFrames::for_model(
                 &spec.model,
                 &spec.model.links[upper].name,
