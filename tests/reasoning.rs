@@ -255,7 +255,7 @@ fn head_control_keeps_the_moving_object_in_view() {
                 attention.handle(GazeEvent::ObjectsLost);
             }
             attention.handle(GazeEvent::Elapsed(0.01));
-            let (y, p) = head.targets(
+            let h = head.head_targets(
                 &attention,
                 &spec.model,
                 &spec.base_pose,
@@ -263,6 +263,7 @@ fn head_control_keeps_the_moving_object_in_view() {
                 Some(&om),
                 None,
             );
+            let (y, p) = (h.yaw, h.pitch);
             let mut q: Vec<Option<JointTarget>> = vec![None; spec.dof_count()];
             q[yaw] = Some(JointTarget::Position(y));
             q[pitch] = Some(JointTarget::Position(p));

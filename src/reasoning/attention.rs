@@ -265,22 +265,10 @@ impl HeadControl {
     }
 
     /// The neck (yaw, pitch) that points the camera's optical axis at `target` (world frame),
-    /// given the robot's base pose and the other joints at `q`. Solved by fixed-point iteration
+    /// given the robot's base pose and the other joints at `q`, with the waist taking the yaw
+    /// beyond the neck's share when the head control has one. Solved by fixed-point iteration
     /// on the camera's forward kinematics (the camera sits off the neck axes).
     pub fn aim(
-        &self,
-        model: &RobotModel,
-        base: &Isometry3<f64>,
-        q: &[f64],
-        target: &Point3<f64>,
-    ) -> (f64, f64) {
-        let t = self.aim_with_waist(model, base, q, target);
-        (t.yaw, t.pitch)
-    }
-
-    /// As [`HeadControl::aim`], with the waist taking the yaw beyond the neck's share when
-    /// the head control has one.
-    pub fn aim_with_waist(
         &self,
         model: &RobotModel,
         base: &Isometry3<f64>,
@@ -315,21 +303,6 @@ impl HeadControl {
         }
     }
 
-    /// Neck (yaw, pitch) targets for `state`: the front, the look-around sweep, OM, OA.
-    #[allow(clippy::too_many_arguments)]
-    pub fn targets(
-        &self,
-        attention: &Attention,
-        model: &RobotModel,
-        base: &Isometry3<f64>,
-        q: &[f64],
-        om: Option<&Point3<f64>>,
-        oa: Option<&Point3<f64>>,
-    ) -> (f64, f64) {
-        let t = self.head_targets(attention, model, base, q, om, oa);
-        (t.yaw, t.pitch)
-    }
-
     /// Head targets for `state`: the front, the look-around sweep (the waist turning too when
     /// the head control has it), OM, OA.
     #[allow(clippy::too_many_arguments)]
@@ -357,8 +330,8 @@ impl HeadControl {
                     std::f64::consts::TAU * attention.searching_for() / self.config.sweep_period_s;
                 at(self.config.sweep_yaw * phase.sin())
             }
-            GazeState::GazeOm => om.map_or(at(0.0), |p| self.aim_with_waist(model, base, q, p)),
-            GazeState::GazeOa => oa.map_or(at(0.0), |p| self.aim_with_waist(model, base, q, p)),
+            GazeState::GazeOm => om.map_or(at(0.0), |p| self.aim(model, base, q, p)),
+            GazeState::GazeOa => oa.map_or(at(0.0), |p| self.aim(model, base, q, p)),
         }
     }
 }
