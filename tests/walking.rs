@@ -134,3 +134,63 @@ fn mybot_walks_to_a_target_in_the_simulation() {
     let pelvis = log.pelvis.last().unwrap();
     assert!(pelvis[0] > 1.4 && pelvis[0] < 1.65, "{pelvis:?}");
 }
+
+#[test]
+fn a_walk_that_turns_ends_at_the_goal_stance_with_the_zmp_in_the_support_polygon() {
+    use robotd::motion::walking::{Stance, wrap};
+    // Behind and to the left: turn about 120 degrees, walk, turn to face -x.
+    let goal = Stance::new(-0.8, 1.0, std::f64::consts::PI);
+    let g = Gait::default();
+    let mut w = WalkingPattern::to(goal, g, 0.78, 0.01).unwrap();
+    w.run();
+    let worst = check(&w);
+    assert!(
+        worst > 0.0,
+        "the ZMP left the support polygon by {}",
+        -worst
+    );
+    let last = w.samples.last().unwrap();
+    let mid = [
+        (last.feet[0][0] + last.feet[1][0]) / 2.0,
+        (last.feet[0][1] + last.feet[1][1]) / 2.0,
+    ];
+    assert!(
+        (mid[0] - goal.x).abs() < 1e-6 && (mid[1] - goal.y).abs() < 1e-6,
+        "{mid:?}"
+    );
+    for y in last.feet_yaw {
+        assert!(
+            wrap(y - goal.yaw).abs() < 1e-9,
+            "a foot ends at heading {y}"
+        );
+    }
+    // Each step turns at most max_turn and lands within a step length of the other foot's
+    // walking line; the feet alternate.
+    for p in w.steps.windows(2) {
+        assert_ne!(p[0].foot, p[1].foot);
+        assert!(wrap(p[1].yaw - p[0].yaw).abs() <= g.max_turn + 1e-9);
+    }
+    let turned: f64 = w
+        .steps
+        .windows(2)
+        .map(|p| wrap(p[1].yaw - p[0].yaw).abs())
+        .sum();
+    println!(
+        "{} steps, turned {turned:.2} rad in all, margin {worst:.4} m",
+        w.steps.len() - 2
+    );
+    assert!(
+        turned > 3.0,
+        "it should turn about 2 + 1.1 rad, turned {turned}"
+    );
+}
+
+#[test]
+fn a_short_goal_behind_is_walked_to_backwards() {
+    use robotd::motion::walking::Stance;
+    let mut w =
+        WalkingPattern::to(Stance::new(-0.4, 0.0, 0.0), Gait::default(), 0.78, 0.01).unwrap();
+    w.run();
+    assert!(w.steps.iter().all(|s| s.yaw.abs() < 1e-12), "it turned");
+    assert!(check(&w) > 0.0);
+}

@@ -4,11 +4,13 @@
 //! - [`collision`]: the planning scene and the checkers against it;
 //! - [`planning`]: RRT* and RRT-Connect in joint space, post-processing, anytime planning;
 //! - [`learned`]: demonstrated motions (GMM/GMR) morphed to new goals, and motion profiles;
-//! - [`walking`]: the walking pattern generator (ZMP preview control).
+//! - [`walking`]: the walking pattern generator (ZMP preview control), and [`legs`]: a biped's
+//!   legs following it.
 
 pub mod collision;
 pub mod kinematics;
 pub mod learned;
+pub mod legs;
 pub mod planning;
 pub mod walking;
 

@@ -5,6 +5,12 @@
 //! point", ICRA 2003; gains after Katayama et al. 1985), and swing-foot trajectories. Step length
 //! and period can be changed while walking: steps not yet begun are planned again.
 //!
+//! The footsteps go to a goal stance (x, y, heading) on the floor: turning in place to face the
+//! goal, walking to it, and turning to the goal's heading (each step turning at most
+//! [`Gait::max_turn`]); a goal within a short step is stepped to directly, and a goal a little
+//! behind (within [`BACKWARD_MAX_M`]) is walked to backwards. The preview control is per world
+//! axis, so a turn needs nothing of it but the turned soles' centres in the ZMP reference.
+//!
 //! The cart-table model, per horizontal axis, sampled every dt:
 //!   x(k+1) = A x(k) + B u(k),  x = (c, c', c''),  u = c''' (jerk),
 //!   p(k)   = C x(k) = c - (z_c / g) c''   (the ZMP).
@@ -13,6 +19,12 @@ use nalgebra::{Matrix3, Matrix4, RowVector4, Vector3, Vector4};
 
 /// A gait change applies to the steps whose weight shift begins at least this long after it (s).
 pub const CHANGE_DELAY_S: f64 = 1.0;
+
+/// A goal behind the robot closer than this is walked to backwards rather than turned to (m).
+pub const BACKWARD_MAX_M: f64 = 0.6;
+
+/// A goal closer than this is stepped to directly, sideways if need be (m).
+pub const SHORT_STEP_M: f64 = 0.06;
 
 /// Gravity (m/s^2).
 pub const G: f64 = 9.81;
@@ -139,6 +151,8 @@ pub struct Gait {
     pub half_width: f64,
     /// Swing-foot lift (m).
     pub step_height: f64,
+    /// The most one step turns the walking direction (rad).
+    pub max_turn: f64,
 }
 
 impl Default for Gait {
@@ -149,6 +163,7 @@ impl Default for Gait {
             double_support: 0.2,
             half_width: 0.09,
             step_height: 0.04,
+            max_turn: 0.3,
         }
     }
 }
@@ -163,7 +178,62 @@ pub enum Foot {
     Right,
 }
 
-/// A footprint: where a foot stands (x, y of the ankle), from when.
+impl Foot {
+    /// +1 for the left foot, -1 for the right: the side of the walking line it stands on.
+    pub fn side(self) -> f64 {
+        match self {
+            Foot::Left => 1.0,
+            Foot::Right => -1.0,
+        }
+    }
+
+    /// The other foot.
+    pub fn other(self) -> Self {
+        match self {
+            Foot::Left => Foot::Right,
+            Foot::Right => Foot::Left,
+        }
+    }
+}
+
+/// Where the robot stands on the floor: the point between its ankles and its heading.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Stance {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading about the vertical, from +x (rad).
+    pub yaw: f64,
+}
+
+impl Stance {
+    /// Standing at (x, y) facing `yaw`.
+    pub fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+
+    /// The ankle of `foot` in this stance, `half_width` off the walking line.
+    fn foot(&self, foot: Foot, half_width: f64) -> (f64, f64) {
+        let o = foot.side() * half_width;
+        (self.x - o * self.yaw.sin(), self.y + o * self.yaw.cos())
+    }
+
+    fn same(&self, o: &Stance) -> bool {
+        (self.x - o.x).abs() < 1e-9
+            && (self.y - o.y).abs() < 1e-9
+            && wrap(self.yaw - o.yaw).abs() < 1e-9
+    }
+}
+
+/// An angle wrapped into (-pi, pi].
+pub fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let w = a - t * (a / t).round();
+    if w <= -std::f64::consts::PI { w + t } else { w }
+}
+
+/// A footprint: where a foot stands (x, y of the ankle, its heading), from when.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Footprint {
     /// Which foot.
@@ -172,6 +242,8 @@ pub struct Footprint {
     pub x: f64,
     /// Lateral position (m).
     pub y: f64,
+    /// The foot's heading about the vertical (rad).
+    pub yaw: f64,
     /// When the foot lands (s).
     pub t_land: f64,
     /// The step's period (s): it lifts off `period` before landing, less its double support.
@@ -195,6 +267,8 @@ pub struct WalkSample {
     pub zmp_ref: [f64; 2],
     /// Left and right ankle positions (x, y, z).
     pub feet: [[f64; 3]; 2],
+    /// Left and right feet's headings (rad).
+    pub feet_yaw: [f64; 2],
     /// Which feet are on the floor.
     pub support: [bool; 2],
 }
@@ -228,13 +302,13 @@ impl Default for Sole {
     }
 }
 
-/// The walking pattern generator: footsteps planned towards a target along x, the ZMP
-/// reference through them, the CoM by preview control.
+/// The walking pattern generator: footsteps planned towards a goal stance, the ZMP reference
+/// through them, the CoM by preview control.
 pub struct WalkingPattern {
     gains: PreviewGains,
     gait: Gait,
     sole: Sole,
-    target_x: f64,
+    goal: Stance,
     /// Footprints so far and planned; the first two are the initial stance.
     pub steps: Vec<Footprint>,
     ax: [Axis; 2],
@@ -247,18 +321,26 @@ impl WalkingPattern {
     /// A walk from standing (feet side by side at x = 0) to stand at `target_x`, with the CoM
     /// at height `zc`, sampled every `dt`.
     pub fn new(target_x: f64, gait: Gait, zc: f64, dt: f64) -> Result<Self, WalkError> {
+        Self::to(Stance::new(target_x, 0.0, 0.0), gait, zc, dt)
+    }
+
+    /// A walk from standing at the origin facing +x to stand at `goal`, turning as it needs.
+    pub fn to(goal: Stance, gait: Gait, zc: f64, dt: f64) -> Result<Self, WalkError> {
         check_gait(&gait)?;
-        if !(target_x.is_finite() && target_x.abs() <= 20.0) {
+        let d = goal.x.hypot(goal.y);
+        if !(d.is_finite() && d <= 20.0 && goal.yaw.is_finite()) {
             return Err(WalkError::Parameter(format!(
-                "target {target_x} m: allowed within 20 m"
+                "goal ({}, {}) m, heading {} rad: allowed within 20 m, finite",
+                goal.x, goal.y, goal.yaw
             )));
         }
+        let goal = Stance::new(goal.x, goal.y, wrap(goal.yaw));
         let gains = PreviewGains::new(zc, dt, 1.6, 1.0, 1e-6);
         let mut w = Self {
             gains,
             gait,
             sole: Sole::default(),
-            target_x,
+            goal,
             steps: Vec::new(),
             ax: [Axis::default(); 2],
             t: 0.0,
@@ -276,6 +358,7 @@ impl WalkingPattern {
                 foot,
                 x: 0.0,
                 y,
+                yaw: 0.0,
                 t_land: -1.0,
                 period: gait.period,
                 double_support: ds,
@@ -307,51 +390,50 @@ impl WalkingPattern {
         Ok(())
     }
 
-    /// Plans footsteps from the last one to the target, the first landing one period after
-    /// `t0`, ending with both feet side by side at the target.
+    /// Plans footsteps from the last one to the goal, the first landing one period after
+    /// `t0`, ending with both feet side by side at the goal.
     fn plan_from(&mut self, t0: f64) {
         let g = self.gait;
         let mut t = t0;
-        loop {
+        // A walk within 20 m ends long before this many steps; the bound only guards the loop.
+        for _ in 0..10_000 {
             let n = self.steps.len();
             let (last, prev) = (self.steps[n - 1], self.steps[n - 2]);
-            let foot = if last.foot == Foot::Left {
-                Foot::Right
-            } else {
-                Foot::Left
-            };
-            let y = if foot == Foot::Left {
-                g.half_width
-            } else {
-                -g.half_width
-            };
-            let remaining = self.target_x - prev.x.max(last.x);
-            let x = if remaining.abs() < 1e-9 {
-                // Bring the trailing foot beside the leading one.
-                if (prev.x - last.x).abs() < 1e-9 {
-                    break;
-                }
-                last.x.max(prev.x)
-            } else {
-                // Each foot lands at most step_length ahead of the other foot.
-                last.x + (self.target_x - last.x).clamp(-g.step_length, g.step_length)
-            };
+            let here = self.line_of(&last);
+            if here.same(&self.goal) && self.line_of(&prev).same(&self.goal) {
+                break;
+            }
+            let next = next_stance(&here, &self.goal, &g);
+            let foot = last.foot.other();
+            let (x, y) = next.foot(foot, g.half_width);
             t += g.period;
             self.steps.push(Footprint {
                 foot,
                 x,
                 y,
+                yaw: next.yaw,
                 t_land: t,
                 period: g.period,
                 double_support: g.double_support * g.period,
             });
-            let n = self.steps.len();
-            if (self.steps[n - 1].x - self.target_x).abs() < 1e-9
-                && (self.steps[n - 2].x - self.target_x).abs() < 1e-9
-            {
-                break;
-            }
         }
+    }
+
+    /// The point of the walking line a footprint stands beside, with its heading.
+    fn line_of(&self, f: &Footprint) -> Stance {
+        let o = f.foot.side() * self.gait.half_width;
+        Stance::new(f.x + o * f.yaw.sin(), f.y - o * f.yaw.cos(), f.yaw)
+    }
+
+    /// The goal stance.
+    pub fn goal(&self) -> Stance {
+        self.goal
+    }
+
+    /// The centre of a footprint's sole on the floor.
+    fn sole_centre(&self, f: &Footprint) -> [f64; 2] {
+        let sx = self.sole.x_offset;
+        [f.x + sx * f.yaw.cos(), f.y + sx * f.yaw.sin()]
     }
 
     /// When the walk ends: the last landing plus time for the CoM to settle (s).
@@ -362,9 +444,11 @@ impl WalkingPattern {
     /// The ZMP reference at time t: the stance foot's sole centre in single support, moving
     /// linearly from the old to the new stance foot during double support.
     pub fn zmp_ref(&self, t: f64) -> [f64; 2] {
-        let sx = self.sole.x_offset;
-        let centre = |f: &Footprint| [f.x + sx, f.y];
-        let mid = |a: &Footprint, b: &Footprint| [(a.x + b.x) / 2.0 + sx, (a.y + b.y) / 2.0];
+        let centre = |f: &Footprint| self.sole_centre(f);
+        let mid = |a: &Footprint, b: &Footprint| {
+            let (ca, cb) = (centre(a), centre(b));
+            [(ca[0] + cb[0]) / 2.0, (ca[1] + cb[1]) / 2.0]
+        };
         // Steps from index 2 are the moving ones: step k shifts its weight during
         // (t_land - period, t_land - period + ds), swings until t_land, and shares the weight
         // with the next during that one's shift.
@@ -415,10 +499,11 @@ impl WalkingPattern {
         mid(&self.steps[n - 2], &self.steps[n - 1])
     }
 
-    /// Where each ankle is at time t (swing: a cycloid forward, a sine lift) and whether the
-    /// foot is on the floor.
-    pub fn feet_at(&self, t: f64) -> ([[f64; 3]; 2], [bool; 2]) {
+    /// Where each ankle is at time t (swing: a cycloid forward, a sine lift), each foot's
+    /// heading (turning along the same cycloid), and whether the foot is on the floor.
+    pub fn feet_at(&self, t: f64) -> ([[f64; 3]; 2], [f64; 2], [bool; 2]) {
         let mut out = [[0.0; 3]; 2];
+        let mut yaw = [0.0; 2];
         let mut support = [true; 2];
         for (fi, foot) in [Foot::Left, Foot::Right].into_iter().enumerate() {
             let prints: Vec<&Footprint> = self.steps.iter().filter(|s| s.foot == foot).collect();
@@ -426,6 +511,7 @@ impl WalkingPattern {
             let k = prints.iter().rposition(|s| s.t_land <= t).unwrap_or(0);
             let here = prints[k];
             out[fi] = [here.x, here.y, 0.0];
+            yaw[fi] = here.yaw;
             if let Some(next) = prints.get(k + 1) {
                 let lift = next.t_land - next.period + next.double_support;
                 if t > lift {
@@ -436,11 +522,12 @@ impl WalkingPattern {
                         here.y + (next.y - here.y) * s,
                         self.gait.step_height * (std::f64::consts::PI * u).sin(),
                     ];
+                    yaw[fi] = wrap(here.yaw + wrap(next.yaw - here.yaw) * s);
                     support[fi] = false;
                 }
             }
         }
-        (out, support)
+        (out, yaw, support)
     }
 
     /// Advances one sample; `None` once the walk has ended.
@@ -461,7 +548,7 @@ impl WalkingPattern {
             self.ax[0].step(&self.gains, &refs[0]),
             self.ax[1].step(&self.gains, &refs[1]),
         ];
-        let (feet, support) = self.feet_at(self.t);
+        let (feet, feet_yaw, support) = self.feet_at(self.t);
         let s = WalkSample {
             t: self.t,
             com: [before[0][0], before[1][0], self.gains.zc],
@@ -469,6 +556,7 @@ impl WalkingPattern {
             zmp,
             zmp_ref: [refs[0][0], refs[1][0]],
             feet,
+            feet_yaw,
             support,
         };
         self.samples.push(s);
@@ -488,17 +576,49 @@ impl WalkingPattern {
         let mut corners = Vec::new();
         for fi in 0..2 {
             if s.support[fi] {
-                let c = [s.feet[fi][0] + self.sole.x_offset, s.feet[fi][1]];
+                let (c, sn) = (s.feet_yaw[fi].cos(), s.feet_yaw[fi].sin());
+                let [fx, fy, _] = s.feet[fi];
                 for (dx, dy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)] {
-                    corners.push([
-                        c[0] + dx * self.sole.half_length,
-                        c[1] + dy * self.sole.half_width,
-                    ]);
+                    let lx = self.sole.x_offset + dx * self.sole.half_length;
+                    let ly = dy * self.sole.half_width;
+                    corners.push([fx + c * lx - sn * ly, fy + sn * lx + c * ly]);
                 }
             }
         }
         convex_margin(&corners, p)
     }
+}
+
+/// The walking line's next point and heading, from `here` towards `goal`: turn in place to face
+/// the goal (or, for a goal a little behind, to back towards it), then step along the heading
+/// at most a step length, and at the goal turn to its heading. Each step turns at most
+/// `max_turn`; arrivals snap to the goal exactly, so the plan ends.
+fn next_stance(here: &Stance, goal: &Stance, g: &Gait) -> Stance {
+    let (dx, dy) = (goal.x - here.x, goal.y - here.y);
+    let dist = dx.hypot(dy);
+    let turn_to = |yaw: f64| here.yaw + wrap(yaw - here.yaw).clamp(-g.max_turn, g.max_turn);
+    if dist < 1e-9 {
+        return Stance::new(goal.x, goal.y, turn_to(goal.yaw));
+    }
+    if dist <= SHORT_STEP_M {
+        return Stance::new(goal.x, goal.y, turn_to(goal.yaw));
+    }
+    let mut heading = dy.atan2(dx);
+    let mut sign = 1.0;
+    if wrap(heading - here.yaw).abs() > std::f64::consts::FRAC_PI_2 && dist <= BACKWARD_MAX_M {
+        heading = wrap(heading + std::f64::consts::PI);
+        sign = -1.0;
+    }
+    let turn = wrap(heading - here.yaw);
+    if turn.abs() > g.max_turn {
+        return Stance::new(here.x, here.y, turn_to(heading));
+    }
+    if dist <= g.step_length {
+        return Stance::new(goal.x, goal.y, heading);
+    }
+    let (c, s) = (heading.cos(), heading.sin());
+    let l = sign * g.step_length;
+    Stance::new(here.x + l * c, here.y + l * s, heading)
 }
 
 fn check_gait(g: &Gait) -> Result<(), WalkError> {
@@ -508,6 +628,12 @@ fn check_gait(g: &Gait) -> Result<(), WalkError> {
     }
     if !(g.period >= 0.4 && g.period <= 2.0) {
         return bad(format!("step period {} s: allowed [0.4, 2]", g.period));
+    }
+    if !(g.max_turn > 0.0 && g.max_turn <= 0.6) {
+        return bad(format!(
+            "turn per step {} rad: allowed (0, 0.6]",
+            g.max_turn
+        ));
     }
     if !(g.double_support > 0.05 && g.double_support < 0.6) {
         return bad(format!(
