@@ -210,6 +210,35 @@ pub struct PerceptionConfig {
 pub struct MotionConfig {
     /// The RRT* planner.
     pub rrt_star: crate::motion::planning::rrt_star::RrtStarSettings,
+    /// The approach behaviour: where to stand, and the gait that walks there.
+    pub approach: ApproachConfig,
+}
+
+/// `[motion.approach]`: the approach behaviour (iOA section 3.2).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ApproachConfig {
+    /// Where the target should be from the stance: ahead of the robot and to the side of the
+    /// arm that grasps (m).
+    pub reach: [f64; 2],
+    /// Longest step (m).
+    pub step_length: f64,
+    /// Step period (s).
+    pub period: f64,
+    /// The most one step turns (rad).
+    pub max_turn: f64,
+}
+
+impl ApproachConfig {
+    /// The gait that walks there.
+    pub fn gait(&self) -> crate::motion::walking::Gait {
+        crate::motion::walking::Gait {
+            step_length: self.step_length,
+            period: self.period,
+            max_turn: self.max_turn,
+            ..Default::default()
+        }
+    }
 }
 
 /// `[memory]`.
@@ -547,6 +576,31 @@ impl Config {
             "visuomotor.binning",
             v.binning,
             "allowed: 1 to 16",
+        )?;
+        let a = &self.motion.approach;
+        check(
+            (0.1..=0.6).contains(&a.reach[0]) && (0.0..=0.4).contains(&a.reach[1]),
+            "motion.approach.reach",
+            format!("{:?}", a.reach),
+            "allowed: ahead 0.1 to 0.6 m, to the side 0 to 0.4 m",
+        )?;
+        check(
+            a.step_length > 0.0 && a.step_length <= 0.4,
+            "motion.approach.step_length",
+            a.step_length,
+            "allowed: (0, 0.4] m",
+        )?;
+        check(
+            (0.4..=2.0).contains(&a.period),
+            "motion.approach.period",
+            a.period,
+            "allowed: 0.4 to 2 s",
+        )?;
+        check(
+            a.max_turn > 0.0 && a.max_turn <= 0.6,
+            "motion.approach.max_turn",
+            a.max_turn,
+            "allowed: (0, 0.6] rad",
         )?;
         let m = &self.motion.rrt_star;
         check(

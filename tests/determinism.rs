@@ -31,18 +31,15 @@ fn same_seed_same_event_log() {
     let a = events("pour", "mybot-ksr", 7, &sets);
     let b = events("pour", "mybot-ksr", 7, &sets);
     assert!(a.len() > 10_000, "the log has content");
-    // The pipeline's messages are in the log: the joint states and commands on every CAN cycle.
+    // The pipeline's messages are in the log: the joint states and the head's commands (the gaze
+    // looking around) on every CAN cycle.
     let text = String::from_utf8(a.clone()).unwrap();
     let count = |topic: &str| {
         text.lines()
             .filter(|l| l.contains(&format!("\"event\":\"{topic}\"")))
             .count()
     };
-    assert!(
-        count("joint_commands") >= 200,
-        "{}",
-        count("joint_commands")
-    );
+    assert!(count("head_commands") >= 200, "{}", count("head_commands"));
     assert!(count("joint_states") >= 150, "{}", count("joint_states"));
     // The iOA loop's messages too: what the camera saw, and the behaviour chosen.
     assert!(count("table_scene") >= 50, "{}", count("table_scene"));

@@ -1,8 +1,9 @@
 //! The iOA loop of Fig. 1 in `robotd run --task pour`, from the head camera on: the robot starts
 //! turned away from the table, looks around (the gaze sweep), perceives the objects through
-//! its camera, recalls the pour from memory with OM = the red bottle and OA = the bowl, and
-//! DoC-MoT chooses to approach from the perceived situation. Without the red bottle on the
-//! table, the search fails and the run says why.
+//! its camera, recalls the pour from memory with OM = the red bottle and OA = the bowl, DoC-MoT
+//! chooses to approach from the perceived situation, and the robot walks, turning, to a stance
+//! with the bottle within its right arm's reach. Without the red bottle on the table, the
+//! search fails and the run says why.
 
 mod common;
 
@@ -21,12 +22,12 @@ fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
 }
 
 #[test]
-fn the_robot_looks_around_finds_the_objects_and_recalls_the_pour() {
+fn the_robot_looks_around_recalls_the_pour_and_walks_to_the_bottle() {
     let state = common::learned_state("ioa-loop", &["pour"]);
     let config = Config::builtin();
     let opts = RunOptions {
         seed: 1,
-        duration_s: Some(6.5),
+        duration_s: Some(21.0),
         state: Some(state),
         ..RunOptions::new("mybot-ksr", "pour")
     };
@@ -87,14 +88,63 @@ fn the_robot_looks_around_finds_the_objects_and_recalls_the_pour() {
         .sum::<f64>()
         .sqrt();
     assert!(d < 0.03, "seen {:.3} m from where it is", d);
-    // The report's timeline, read back from the log: look around, then approach.
+    // The approach is carried out: a walk for the grasp, planned from the perceived bottle,
+    // that ends.
+    let status = messages(log, "behaviour_status");
+    let walk: Vec<&serde_json::Value> = status
+        .iter()
+        .filter(|s| s["msg"]["behaviour"] == "approach")
+        .collect();
+    assert_eq!(walk.len(), 2, "{walk:?}");
+    assert_eq!(walk[0]["msg"]["state"], "running");
+    assert_eq!(walk[0]["msg"]["procedure"], "grasp");
+    assert_eq!(walk[1]["msg"]["state"], "done");
+    // It turned (it started turned away, 100 to 140 degrees from the table), and stands with
+    // the bottle (where the simulation has it) ahead and on its right, within the arm's reach.
+    let base = |s: &serde_json::Value| -> Vec<f64> {
+        s["base"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let (b0, b1) = (base(&states[0]), base(states.last().unwrap()));
+    let turned = (b1[3] - b0[3] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    assert!(turned.abs() > 1.5, "turned only {turned:.2} rad");
+    let (dx, dy) = (
+        truth[0].as_f64().unwrap() - b1[0],
+        truth[1].as_f64().unwrap() - b1[1],
+    );
+    let (c, s) = (b1[3].cos(), b1[3].sin());
+    let local = [c * dx + s * dy, -s * dx + c * dy];
+    assert!(
+        (0.2..0.45).contains(&local[0]) && (-0.35..-0.05).contains(&local[1]),
+        "the bottle is at {local:?} from the pelvis"
+    );
+    // The perceived situation says so too: the upper body is within reach (s1 < 0.6 m).
+    let situations = messages(log, "situation");
+    let s1 = situations.last().unwrap()["msg"]["s"][0].as_f64().unwrap();
+    assert!(s1 < 0.6, "s1 = {s1}");
+    // The report's timeline, read back from the log: look around, approach, then the
+    // behaviours of the hand (bend body, grasp), which are not carried out yet.
     let tl = &out.report.timeline;
     let chosen: Vec<(&str, &str)> = tl
         .behaviours
         .iter()
         .map(|b| (b.procedure.as_str(), b.behaviour.as_str()))
         .collect();
-    assert_eq!(chosen, [("search", "look-around"), ("grasp", "approach")]);
+    assert_eq!(
+        chosen[..2],
+        [("search", "look-around"), ("grasp", "approach")]
+    );
+    assert!(
+        chosen[2..]
+            .iter()
+            .all(|c| *c == ("grasp", "bend-body") || *c == ("grasp", "grasp")),
+        "{chosen:?}"
+    );
     let last = tl.recalls.last().unwrap();
     assert!(
         last.cannot.is_none() && last.procedures[0] == "grasp red bottle -> bowl",

@@ -334,3 +334,116 @@ fn situational_information_from_the_world_drives_the_choice() {
     assert!(near[1] < 0.1, "{near:?}");
     assert_eq!(s.select(&near, grasp).unwrap(), Behaviour::Grasp);
 }
+
+/// The situation node serves the recalled task's procedures in order: it moves on when the
+/// behaviour generation reports the current procedure's completing behaviour done (not another
+/// behaviour, not a failure), and ends the run after the last.
+#[test]
+fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
+    use robotd::clock::Schedule;
+    use robotd::ioa::nodes::{SITUATION_SPEC, SituationNode};
+    use robotd::msg::{
+        BehaviourState, BehaviourStatus, JointStates, Msg, ProcedureStep, RecalledTask,
+        TrackedObject, TrackedObjects,
+    };
+    use robotd::reasoning::situation::SituationFrames;
+    use robotd::runtime::Harness;
+    let spec = common::robot("mybot-ksr");
+    let config = Config::builtin();
+    let frames = SituationFrames::for_model(&spec.model, "torso", &["l_hand", "r_hand"]).unwrap();
+    let node = SituationNode::new(
+        spec.model.clone(),
+        frames,
+        spec.base_pose,
+        config.reasoning.procedures.clone(),
+    );
+    let mut h = Harness::new(
+        Box::new(node),
+        SITUATION_SPEC,
+        Schedule::new(10_000, &[]),
+        &[false; 5],
+    );
+    h.start().unwrap();
+    let step = |p: &str| ProcedureStep {
+        procedure: p.into(),
+        moving_object: Some("red bottle".into()),
+        aimed_object: Some("bowl".into()),
+    };
+    h.feed(
+        "task",
+        Msg::RecalledTask(RecalledTask {
+            task: "pour".into(),
+            activation: 1.0,
+            procedures: vec![step("grasp"), step("move"), step("put down")],
+            cannot: None,
+        }),
+    )
+    .unwrap();
+    let q = spec.home.clone();
+    let served = |h: &mut Harness, status: Option<(&str, &str, BehaviourState)>| {
+        if let Some((p, b, state)) = status {
+            h.feed(
+                "status",
+                Msg::BehaviourStatus(BehaviourStatus {
+                    stamp_us: 0,
+                    procedure: p.into(),
+                    behaviour: b.into(),
+                    state,
+                    detail: String::new(),
+                }),
+            )
+            .unwrap();
+        }
+        // Both targets, a little farther each time, so that the node has news to publish.
+        let x = 1.0 + 1e-6 * h.next_us() as f64;
+        let track = |class: &str| TrackedObject {
+            id: 0,
+            class: class.into(),
+            score: 1.0,
+            color: [0.5; 3],
+            position: [x, 0.0, 0.8],
+            half_extents: [0.05; 3],
+            first_seen_us: 0,
+            last_seen_us: 0,
+            sightings: 9,
+            visible: true,
+        };
+        h.feed(
+            "objects",
+            Msg::TrackedObjects(TrackedObjects {
+                stamp_us: h.next_us(),
+                objects: vec![track("red bottle"), track("bowl")],
+            }),
+        )
+        .unwrap();
+        h.feed(
+            "states",
+            Msg::JointStates(JointStates {
+                stamp_us: h.next_us(),
+                position: q.clone(),
+                velocity: vec![0.0; q.len()],
+            }),
+        )
+        .unwrap();
+        let (_, out) = h.tick().unwrap();
+        out.into_iter().find_map(|(_, m)| match m {
+            Msg::Situation(s) => Some(s.procedure),
+            _ => None,
+        })
+    };
+    assert_eq!(served(&mut h, None).as_deref(), Some("grasp"));
+    // Approach done, or the grasp failed: still the grasp.
+    let s = served(&mut h, Some(("grasp", "approach", BehaviourState::Done)));
+    assert_eq!(s.as_deref(), Some("grasp"));
+    let s = served(&mut h, Some(("grasp", "grasp", BehaviourState::Failed)));
+    assert_eq!(s.as_deref(), Some("grasp"));
+    // The grasp done: the move; the move done: the put down ("put down" is `put-down`).
+    let s = served(&mut h, Some(("grasp", "grasp", BehaviourState::Done)));
+    assert_eq!(s.as_deref(), Some("move"));
+    let s = served(&mut h, Some(("move", "move", BehaviourState::Done)));
+    assert_eq!(s.as_deref(), Some("put down"));
+    assert_eq!(
+        served(&mut h, Some(("put down", "move", BehaviourState::Done))),
+        None
+    );
+}

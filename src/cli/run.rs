@@ -143,6 +143,17 @@ fn print_report(r: &RunReport) {
             .collect();
         println!("  behaviours chosen: {}", spans.join(", "));
     }
+    for e in &r.timeline.executed {
+        let state = match e.state {
+            robotd::msg::BehaviourState::Running => "began",
+            robotd::msg::BehaviourState::Done => "done",
+            robotd::msg::BehaviourState::Failed => "FAILED",
+        };
+        println!(
+            "  {:>6.2} s {} ({}) {state}: {}",
+            e.t_s, e.behaviour, e.procedure, e.detail
+        );
+    }
     let l = &r.link;
     if l.kind == "can" {
         println!(

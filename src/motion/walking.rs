@@ -226,6 +226,35 @@ impl Stance {
     }
 }
 
+impl Stance {
+    /// The stance from which a point `target` (x, y on the floor) lies `reach` ahead and to the
+    /// side (forward, left; m) of the robot, facing the target from `self` (where the robot
+    /// stands now): the approach behaviour's goal, "the area in which the target object is
+    /// close enough to grasp" (iOA section 3.2).
+    pub fn to_reach(&self, target: [f64; 2], reach: [f64; 2]) -> Stance {
+        let yaw = (target[1] - self.y).atan2(target[0] - self.x);
+        let (c, s) = (yaw.cos(), yaw.sin());
+        Stance::new(
+            target[0] - c * reach[0] + s * reach[1],
+            target[1] - s * reach[0] - c * reach[1],
+            yaw,
+        )
+    }
+
+    /// The point `p` (world x, y) in this stance's frame: ahead, to the left.
+    pub fn local(&self, p: [f64; 2]) -> [f64; 2] {
+        let (dx, dy) = (p[0] - self.x, p[1] - self.y);
+        let (c, s) = (self.yaw.cos(), self.yaw.sin());
+        [c * dx + s * dy, -s * dx + c * dy]
+    }
+
+    /// `other` (a stance in the world) in this stance's frame.
+    pub fn relative(&self, other: &Stance) -> Stance {
+        let [x, y] = self.local([other.x, other.y]);
+        Stance::new(x, y, wrap(other.yaw - self.yaw))
+    }
+}
+
 /// An angle wrapped into (-pi, pi].
 pub fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
@@ -683,6 +712,24 @@ pub fn convex_margin(pts: &[[f64; 2]], p: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stance_to_reach_puts_the_target_ahead_and_to_the_side() {
+        let here = Stance::new(-1.0, 0.5, 2.0);
+        let goal = here.to_reach([0.4, -0.1], [0.3, -0.2]);
+        let l = goal.local([0.4, -0.1]);
+        assert!(
+            (l[0] - 0.3).abs() < 1e-12 && (l[1] + 0.2).abs() < 1e-12,
+            "{l:?}"
+        );
+        let r = here.relative(&goal);
+        let back = Stance::new(
+            here.x + r.x * here.yaw.cos() - r.y * here.yaw.sin(),
+            here.y + r.x * here.yaw.sin() + r.y * here.yaw.cos(),
+            here.yaw + r.yaw,
+        );
+        assert!(back.same(&goal));
+    }
 
     #[test]
     fn convex_margin_of_a_square() {

@@ -238,6 +238,18 @@ pub struct ProcedureStep {
     pub aimed_object: Option<String>,
 }
 
+impl ProcedureStep {
+    /// The object the procedure's behaviours aim for: OM for a grasp (the object to take),
+    /// OA otherwise (where it goes).
+    pub fn target(&self) -> Option<&String> {
+        if self.procedure == "grasp" {
+            self.moving_object.as_ref()
+        } else {
+            self.aimed_object.as_ref()
+        }
+    }
+}
+
 /// A task recalled by procedural memory (F3), with its procedures (F2) in order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecalledTask {
@@ -263,6 +275,34 @@ pub struct ChosenBehaviour {
     pub situation: [f64; 4],
     /// E(b) of every candidate, in the candidates' order.
     pub evaluations: Vec<(String, f64)>,
+}
+
+/// Where a behaviour's execution stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BehaviourState {
+    /// It is being carried out.
+    Running,
+    /// It finished as it should.
+    Done,
+    /// It could not be carried out, or did not achieve what it should.
+    Failed,
+}
+
+/// What the behaviour generation module reports about the behaviour it carries out: the
+/// sequencing advances a procedure when its completing behaviour is done.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BehaviourStatus {
+    /// When (us).
+    pub stamp_us: u64,
+    /// The procedure it was carried out for.
+    pub procedure: String,
+    /// The behaviour.
+    pub behaviour: String,
+    /// Running, done or failed.
+    pub state: BehaviourState,
+    /// What happened, in words (where it walked to, why it failed).
+    pub detail: String,
 }
 
 /// The situation of iOA's Table 1, as the world is perceived: s1 (body to the object), s2 (hand
@@ -454,6 +494,7 @@ messages!(
     Situation,
     Recommendation,
     ChosenBehaviour,
+    BehaviourStatus,
     GazeTarget,
     ImageFeatures,
     Trajectory,

@@ -170,8 +170,9 @@ pub enum SelectError {
 }
 
 impl DocMotConfig {
-    /// The procedure for a memory action ("grasp", "pour", ...).
+    /// The procedure for a memory action ("grasp", "pour", ...; "put down" is `put-down`).
     pub fn procedure(&self, action: &str) -> Option<&super::sequencing::Procedure> {
+        let action = action.replace(' ', "-");
         self.procedures.iter().find(|p| p.action == action)
     }
 }

@@ -191,6 +191,9 @@ struct StateEvent<'a> {
     q: &'a [f64],
     /// Scene objects' positions (m), by name.
     objects: std::collections::BTreeMap<&'a str, [f64; 3]>,
+    /// The walking base's true pose, x, y, z (m) and heading (rad), for a body that walks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    base: Option<[f64; 4]>,
 }
 
 /// Loads the pipeline `name` and checks it against the node kinds of [`nodes`].
@@ -332,6 +335,10 @@ pub fn run_task(
                 StateEvent {
                     q: hw.true_positions(),
                     objects,
+                    base: hw.base_pose().map(|b| {
+                        let t = b.translation.vector;
+                        [t.x, t.y, t.z, b.rotation.euler_angles().2]
+                    }),
                 },
             );
         }

@@ -33,6 +33,7 @@ pub const KINDS: &[NodeSpec] = &[
     crate::ioa::nodes::SITUATION_SPEC,
     crate::ioa::nodes::DOC_MOT_SPEC,
     crate::ioa::nodes::GAZE_SPEC,
+    crate::ioa::nodes::BEHAVIOURS_SPEC,
 ];
 
 /// The spec of `kind`.
@@ -175,6 +176,18 @@ pub fn build<H: Hardware + Send + 'static>(
                 spec.model.clone(),
                 frames,
                 spec.base_pose,
+                parts.config.reasoning.procedures.clone(),
+            )))
+        }
+        "behaviour-generation" => {
+            let spec = &parts.spec;
+            let legs = crate::ioa::approach::legs(spec, &spec.home)
+                .map_err(|e| format!("node '{}': {e}", def.name))?;
+            Ok(Box::new(crate::ioa::nodes::BehavioursNode::new(
+                legs,
+                &parts.config.motion.approach,
+                parts.config.schedule.can_cycle_us as f64 * 1e-6,
+                parts.dofs,
             )))
         }
         "gaze" => {

@@ -1,10 +1,11 @@
 //! The timeline of a run, read back from its event log (as one reads a recorded bag): when the
-//! behaviour DoC-MoT chose changed, and what procedural memory recalled. Only logged topics of
-//! the message types [`ChosenBehaviour`] and [`RecalledTask`] are read.
+//! behaviour DoC-MoT chose changed, what procedural memory recalled, and how the behaviours
+//! carried out went. Only logged topics of the message types [`ChosenBehaviour`],
+//! [`RecalledTask`] and [`BehaviourStatus`] are read.
 
 use serde::Serialize;
 
-use crate::msg::{ChosenBehaviour, MsgType, RecalledTask};
+use crate::msg::{BehaviourState, BehaviourStatus, ChosenBehaviour, MsgType, RecalledTask};
 use crate::runtime::Graph;
 
 use super::EventLog;
@@ -33,6 +34,21 @@ pub struct RecallEvent {
     pub cannot: Option<String>,
 }
 
+/// A behaviour carried out: it began, finished or failed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExecutionEvent {
+    /// When (s).
+    pub t_s: f64,
+    /// The procedure served.
+    pub procedure: String,
+    /// The behaviour.
+    pub behaviour: String,
+    /// Running, done or failed.
+    pub state: BehaviourState,
+    /// What happened.
+    pub detail: String,
+}
+
 /// The run's timeline.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Timeline {
@@ -40,12 +56,14 @@ pub struct Timeline {
     pub behaviours: Vec<BehaviourSpan>,
     /// Each recall published.
     pub recalls: Vec<RecallEvent>,
+    /// Each report of the behaviour generation, in order.
+    pub executed: Vec<ExecutionEvent>,
 }
 
 impl Timeline {
     /// Whether nothing was chosen or recalled.
     pub fn is_empty(&self) -> bool {
-        self.behaviours.is_empty() && self.recalls.is_empty()
+        self.behaviours.is_empty() && self.recalls.is_empty() && self.executed.is_empty()
     }
 }
 
@@ -65,12 +83,13 @@ pub fn timeline(graph: &Graph, log: &EventLog) -> Timeline {
             .map(|t| t.name.clone())
             .collect()
     };
-    let (behaviour_topics, task_topics) = (
+    let (behaviour_topics, task_topics, status_topics) = (
         logged(MsgType::ChosenBehaviour),
         logged(MsgType::RecalledTask),
+        logged(MsgType::BehaviourStatus),
     );
     let mut out = Timeline::default();
-    if behaviour_topics.is_empty() && task_topics.is_empty() {
+    if behaviour_topics.is_empty() && task_topics.is_empty() && status_topics.is_empty() {
         return out;
     }
     let text = String::from_utf8_lossy(log.bytes());
@@ -97,6 +116,17 @@ pub fn timeline(graph: &Graph, log: &EventLog) -> Timeline {
                     behaviour: l.msg.behaviour,
                 });
             }
+        } else if status_topics.iter().any(|t| t == event) {
+            let Ok(l) = serde_json::from_str::<Line<BehaviourStatus>>(line) else {
+                continue;
+            };
+            out.executed.push(ExecutionEvent {
+                t_s: l.t_us as f64 * 1e-6,
+                procedure: l.msg.procedure,
+                behaviour: l.msg.behaviour,
+                state: l.msg.state,
+                detail: l.msg.detail,
+            });
         } else if task_topics.iter().any(|t| t == event) {
             let Ok(l) = serde_json::from_str::<Line<RecalledTask>>(line) else {
                 continue;

@@ -19,6 +19,7 @@ pub type SharedBody<H> = Arc<Mutex<H>>;
 const IN_COMMANDS: usize = 0;
 const IN_HANDS: usize = 1;
 const IN_BASE: usize = 2;
+const IN_HEAD: usize = 3;
 const OUT_STATES: usize = 0;
 const OUT_CAMERA: usize = 1;
 const OUT_AUDIO: usize = 2;
@@ -29,12 +30,14 @@ const OUT_FAULTS: usize = 5;
 /// The body node's ports.
 pub const BODY_SPEC: NodeSpec = NodeSpec {
     kind: "body",
-    about: "the robot: joint, hand and base commands in; joint states, camera, audio, grip, base pose \
+    about: "the robot: joint, hand and base commands in (and the head's joint commands, which \
+            set only the joints they name, after the others); joint states, camera, audio, grip, base pose \
             and faults out (every tick)",
     inputs: &[
         Port::new("commands", MsgType::JointCommand),
         Port::new("hands", MsgType::HandCommand),
         Port::new("base", MsgType::BasePose),
+        Port::new("head", MsgType::JointCommand),
     ],
     outputs: &[
         Port::new("states", MsgType::JointStates),
@@ -104,6 +107,11 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
         let t_us = hw.sensors().stamp.us();
         let mut refused = Vec::new();
         while let Some(c) = io.pop::<JointCommand>(IN_COMMANDS) {
+            if let Err(e) = hw.command(&c.targets) {
+                refused.push(e.to_string());
+            }
+        }
+        while let Some(c) = io.pop::<JointCommand>(IN_HEAD) {
             if let Err(e) = hw.command(&c.targets) {
                 refused.push(e.to_string());
             }

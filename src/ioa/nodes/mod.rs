@@ -10,13 +10,17 @@
 //!   tracked objects and the measured joints.
 //! - `doc-mot`: the behaviour chosen from s1..s4 (eq. 4).
 //! - `gaze`: the attention state machine (Fig. 5) and the head's joint targets.
+//! - `behaviour-generation`: the chosen behaviour carried out (approach: the walk), with its
+//!   status for the sequencing.
 
+mod behaviours;
 mod doc_mot;
 mod gaze;
 mod memory;
 mod perception;
 mod situation;
 
+pub use behaviours::{BEHAVIOURS_SPEC, BehavioursNode};
 pub use doc_mot::{DOC_MOT_SPEC, DocMotNode};
 pub use gaze::{GAZE_SPEC, GazeNode, HeadJoints};
 pub use memory::{MEMORY_SPEC, MemoryNode};

@@ -5,17 +5,19 @@
 //!
 //! Before memory has recalled a task there is no procedure to serve: the node serves `search`
 //! (`[[reasoning.procedures]]`), with no target (s1 = s2 = 5 m, the top of Table 1's range),
-//! and DoC-MoT chooses among its candidates. Once a task is recalled it serves the task's first
-//! procedure, with the procedure's target (OM for grasp, OA otherwise) where the tracker last
-//! saw it.
-//!
-//! Not yet wired: advancing to the next procedure. That needs the behaviours to report that the
-//! completing behaviour finished, and no behaviour beyond looking around is carried out yet.
+//! and DoC-MoT chooses among its candidates. Once a task is recalled it serves the task's
+//! procedures in order, each with its target (OM for grasp, OA otherwise) where the tracker last
+//! saw it. A procedure is complete when the behaviour generation reports its completing
+//! behaviour (`completes_with`) done; then the next is served, and after the last the run ends.
 
 use nalgebra::{Isometry3, Vector3};
 
 use crate::model::RobotModel;
-use crate::msg::{BasePose, JointStates, MsgType, RecalledTask, Situation, TrackedObjects};
+use crate::msg::{
+    BasePose, BehaviourState, BehaviourStatus, JointStates, MsgType, RecalledTask, Situation,
+    TrackedObjects,
+};
+use crate::reasoning::sequencing::Procedure;
 use crate::reasoning::situation::{SituationFrames, SituationObjects, at, situation};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 
@@ -32,6 +34,7 @@ pub const SITUATION_SPEC: NodeSpec = NodeSpec {
         Port::new("objects", MsgType::TrackedObjects),
         Port::new("states", MsgType::JointStates),
         Port::new("base", MsgType::BasePose),
+        Port::new("status", MsgType::BehaviourStatus),
     ],
     outputs: &[Port::new("situation", MsgType::Situation)],
 };
@@ -40,34 +43,84 @@ const IN_TASK: usize = 0;
 const IN_OBJECTS: usize = 1;
 const IN_STATES: usize = 2;
 const IN_BASE: usize = 3;
+const IN_STATUS: usize = 4;
 
 /// The situation node.
 pub struct SituationNode {
     model: RobotModel,
     frames: SituationFrames,
     base: Isometry3<f64>,
+    procedures: Vec<Procedure>,
     task: Option<RecalledTask>,
+    /// The task's procedure being served.
+    index: usize,
     last: Option<(String, [f64; 4])>,
 }
 
 impl SituationNode {
     /// For a robot `model` measured from `frames`, standing at `base` until the body reports
-    /// its base pose.
-    pub fn new(model: RobotModel, frames: SituationFrames, base: Isometry3<f64>) -> Self {
+    /// its base pose; `procedures` say which behaviour completes each procedure.
+    pub fn new(
+        model: RobotModel,
+        frames: SituationFrames,
+        base: Isometry3<f64>,
+        procedures: Vec<Procedure>,
+    ) -> Self {
         Self {
             model,
             frames,
             base,
+            procedures,
             task: None,
+            index: 0,
             last: None,
         }
+    }
+
+    /// Advances past the procedure being served if `status` completes it; `true` when it did.
+    fn complete(&mut self, status: &BehaviourStatus) -> bool {
+        let Some(step) = self
+            .task
+            .as_ref()
+            .and_then(|t| t.procedures.get(self.index))
+        else {
+            return false;
+        };
+        let action = step.procedure.replace(' ', "-");
+        let completes = self
+            .procedures
+            .iter()
+            .find(|p| p.action == action)
+            .is_some_and(|p| p.completes_with.name() == status.behaviour);
+        if status.state == BehaviourState::Done && status.procedure == step.procedure && completes {
+            self.index += 1;
+            return true;
+        }
+        false
     }
 }
 
 impl Node for SituationNode {
     fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         if io.fresh(IN_TASK) {
-            self.task = io.latest::<RecalledTask>(IN_TASK).cloned();
+            let task = io.latest::<RecalledTask>(IN_TASK).cloned();
+            // A different task starts from its first procedure.
+            if task.as_ref().map(|t| &t.task) != self.task.as_ref().map(|t| &t.task) {
+                self.index = 0;
+            }
+            self.task = task;
+        }
+        if io.fresh(IN_STATUS) {
+            if let Some(status) = io.latest::<BehaviourStatus>(IN_STATUS).cloned() {
+                if self.complete(&status) {
+                    let total = self.task.as_ref().map_or(0, |t| t.procedures.len());
+                    tracing::info!(procedure = %status.procedure, "procedure complete");
+                    if self.index >= total {
+                        io.request_stop("every procedure of the task is complete");
+                        return Ok(());
+                    }
+                }
+            }
         }
         if let Some(b) = io.latest::<BasePose>(IN_BASE) {
             self.base = (&b.pose).into();
@@ -75,18 +128,14 @@ impl Node for SituationNode {
         let Some(states) = io.latest::<JointStates>(IN_STATES) else {
             return Ok(());
         };
-        let step = self.task.as_ref().and_then(|t| t.procedures.first());
+        let step = self
+            .task
+            .as_ref()
+            .and_then(|t| t.procedures.get(self.index));
         let procedure = step.map_or(SEARCH.to_string(), |p| p.procedure.clone());
-        let target_class = step.and_then(|p| {
-            if p.procedure == "grasp" {
-                p.moving_object.clone()
-            } else {
-                p.aimed_object.clone()
-            }
-        });
-        let target = target_class.and_then(|class| {
+        let target = step.and_then(|p| p.target()).and_then(|class| {
             io.latest::<TrackedObjects>(IN_OBJECTS)?
-                .best(&class)
+                .best(class)
                 .map(|o| at(Vector3::from(o.position)))
         });
         let s = situation(
