@@ -212,6 +212,31 @@ pub struct MotionConfig {
     pub rrt_star: crate::motion::planning::rrt_star::RrtStarSettings,
     /// The approach behaviour: where to stand, and the gait that walks there.
     pub approach: ApproachConfig,
+    /// The grasp behaviour.
+    pub grasp: GraspConfig,
+}
+
+/// `[motion.grasp]`: the grasp behaviour (iOA section 3.2, Fig. 4).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspConfig {
+    /// How far back from the object the pre-grasp holds the open hand (m).
+    pub standoff: f64,
+    /// How far above the grasp the pre-grasp is (m).
+    pub lift: f64,
+    /// Where along the object's seen height the hand takes it (0 the table, 1 its top).
+    pub height_fraction: f64,
+    /// RRT* iterations to the pre-grasp (a count, not a time: a lockstep run stays
+    /// reproducible).
+    pub iterations: u64,
+    /// Fraction of the joints' speed limits the arm moves at.
+    pub speed_scale: f64,
+    /// How long the hand takes to move in from the pre-grasp (s).
+    pub move_in_s: f64,
+    /// How long the fingers may take to close before the grasp is judged failed (s).
+    pub close_timeout_s: f64,
+    /// The arm counts as arrived when every joint is this close to its goal (rad).
+    pub arrived_rad: f64,
 }
 
 /// `[motion.approach]`: the approach behaviour (iOA section 3.2).
@@ -227,6 +252,14 @@ pub struct ApproachConfig {
     pub period: f64,
     /// The most one step turns (rad).
     pub max_turn: f64,
+    /// How far ahead of the stance the table must stay, within `body_half_width` to either
+    /// side: the arms at the home posture reach this far (m).
+    pub table_clearance: f64,
+    /// Half the robot's width with its arms (m).
+    pub body_half_width: f64,
+    /// The grasping arm's posture while walking (joint name to rad), so that the hand comes to
+    /// the table above its top: Mybot-KSR's hands at the home posture are below it.
+    pub carry: std::collections::BTreeMap<String, f64>,
 }
 
 impl ApproachConfig {
@@ -597,10 +630,53 @@ impl Config {
             "allowed: 0.4 to 2 s",
         )?;
         check(
+            (0.0..=1.0).contains(&a.table_clearance) && (0.1..=1.0).contains(&a.body_half_width),
+            "motion.approach.table_clearance/body_half_width",
+            format!("{}/{}", a.table_clearance, a.body_half_width),
+            "allowed: clearance 0 to 1 m, half width 0.1 to 1 m",
+        )?;
+        check(
             a.max_turn > 0.0 && a.max_turn <= 0.6,
             "motion.approach.max_turn",
             a.max_turn,
             "allowed: (0, 0.6] rad",
+        )?;
+        let g = &self.motion.grasp;
+        check(
+            (0.02..=0.3).contains(&g.standoff) && (0.0..=0.2).contains(&g.lift),
+            "motion.grasp.standoff/lift",
+            format!("{}/{}", g.standoff, g.lift),
+            "allowed: standoff 0.02 to 0.3 m, lift 0 to 0.2 m",
+        )?;
+        check(
+            (0.2..=0.9).contains(&g.height_fraction),
+            "motion.grasp.height_fraction",
+            g.height_fraction,
+            "allowed: 0.2 to 0.9",
+        )?;
+        check(
+            (100..=1_000_000).contains(&g.iterations),
+            "motion.grasp.iterations",
+            g.iterations,
+            "allowed: 100 to 1000000",
+        )?;
+        check(
+            g.speed_scale > 0.0 && g.speed_scale <= 1.0,
+            "motion.grasp.speed_scale",
+            g.speed_scale,
+            "allowed: (0, 1]",
+        )?;
+        check(
+            (0.1..=10.0).contains(&g.move_in_s) && (0.1..=10.0).contains(&g.close_timeout_s),
+            "motion.grasp.move_in_s/close_timeout_s",
+            format!("{}/{}", g.move_in_s, g.close_timeout_s),
+            "allowed: 0.1 to 10 s",
+        )?;
+        check(
+            g.arrived_rad > 0.0 && g.arrived_rad <= 0.5,
+            "motion.grasp.arrived_rad",
+            g.arrived_rad,
+            "allowed: (0, 0.5] rad",
         )?;
         let m = &self.motion.rrt_star;
         check(

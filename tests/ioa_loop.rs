@@ -1,9 +1,10 @@
 //! The iOA loop of Fig. 1 in `robotd run --task pour`, from the head camera on: the robot starts
 //! turned away from the table, looks around (the gaze sweep), perceives the objects through
 //! its camera, recalls the pour from memory with OM = the red bottle and OA = the bowl, DoC-MoT
-//! chooses to approach from the perceived situation, and the robot walks, turning, to a stance
-//! with the bottle within its right arm's reach. Without the red bottle on the table, the
-//! search fails and the run says why.
+//! chooses to approach from the perceived situation, the robot walks, turning, to a stance
+//! with the bottle within its right arm's reach, grasps it (RRT* to a pre-grasp, in, fingers
+//! closed until they touch), and the sequencing moves on to the next procedure. Without the red
+//! bottle on the table, the search fails and the run says why.
 
 mod common;
 
@@ -22,12 +23,12 @@ fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
 }
 
 #[test]
-fn the_robot_looks_around_recalls_the_pour_and_walks_to_the_bottle() {
+fn the_robot_looks_around_recalls_the_pour_walks_to_the_bottle_and_grasps_it() {
     let state = common::learned_state("ioa-loop", &["pour"]);
     let config = Config::builtin();
     let opts = RunOptions {
         seed: 1,
-        duration_s: Some(21.0),
+        duration_s: Some(24.5),
         state: Some(state),
         ..RunOptions::new("mybot-ksr", "pour")
     };
@@ -75,11 +76,17 @@ fn the_robot_looks_around_recalls_the_pour_and_walks_to_the_bottle() {
     assert!((1.3..2.0).contains(&s1), "s1 = {s1}");
     // The perceived bottle is where the simulation put it (the world-frame placement from the
     // head's measured pose): within 3 cm of the truth, read from the log's state samples.
+    // Both before the hand comes near it (by 20 s the robot still walks).
     let states = messages(log, "state");
-    let truth = &states.last().unwrap()["objects"]["red_bottle"];
+    let before_us = 20_000_000;
+    let truth = &states
+        .iter()
+        .rfind(|s| s["t_us"].as_u64().unwrap() <= before_us)
+        .unwrap()["objects"]["red_bottle"];
     let tracked = scenes
         .iter()
         .rev()
+        .filter(|s| s["t_us"].as_u64().unwrap() <= before_us)
         .flat_map(|s| s["msg"]["objects"].as_array().unwrap())
         .find(|o| o["class"] == "red bottle")
         .unwrap();
@@ -109,7 +116,11 @@ fn the_robot_looks_around_recalls_the_pour_and_walks_to_the_bottle() {
             .map(|v| v.as_f64().unwrap())
             .collect()
     };
-    let (b0, b1) = (base(&states[0]), base(states.last().unwrap()));
+    let walked = states
+        .iter()
+        .rfind(|s| s["t_us"].as_u64() <= walk[1]["t_us"].as_u64())
+        .unwrap();
+    let (b0, b1) = (base(&states[0]), base(walked));
     let turned = (b1[3] - b0[3] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
     assert!(turned.abs() > 1.5, "turned only {turned:.2} rad");
@@ -125,10 +136,51 @@ fn the_robot_looks_around_recalls_the_pour_and_walks_to_the_bottle() {
     );
     // The perceived situation says so too: the upper body is within reach (s1 < 0.6 m).
     let situations = messages(log, "situation");
-    let s1 = situations.last().unwrap()["msg"]["s"][0].as_f64().unwrap();
+    let s1 = situations
+        .iter()
+        .rfind(|s| s["msg"]["procedure"] == "grasp")
+        .unwrap()["msg"]["s"][0]
+        .as_f64()
+        .unwrap();
     assert!(s1 < 0.6, "s1 = {s1}");
-    // The report's timeline, read back from the log: look around, approach, then the
-    // behaviours of the hand (bend body, grasp), which are not carried out yet.
+    // The grasp is carried out, and earned: it is done only once the body reports that the
+    // right hand holds the bottle, at least two of its fingers touching it.
+    let grasp: Vec<&serde_json::Value> = status
+        .iter()
+        .filter(|s| s["msg"]["behaviour"] == "grasp")
+        .collect();
+    assert_eq!(grasp.len(), 2, "{grasp:?}");
+    assert_eq!(grasp[0]["msg"]["state"], "running");
+    assert_eq!(grasp[1]["msg"]["state"], "done");
+    let done_us = grasp[1]["t_us"].as_u64().unwrap();
+    let grips = messages(log, "grip");
+    let first_held = grips
+        .iter()
+        .find(|g| !g["msg"]["holding"].as_array().unwrap().is_empty())
+        .unwrap_or_else(|| panic!("the hand never held anything"));
+    assert_eq!(first_held["msg"]["holding"][0][0], "right");
+    assert_eq!(first_held["msg"]["holding"][0][1], "red_bottle");
+    assert!(first_held["t_us"].as_u64().unwrap() <= done_us);
+    // Before it held the bottle (a held object reports no contacts), the fingers touched it.
+    let held_us = first_held["t_us"].as_u64().unwrap();
+    let before = grips
+        .iter()
+        .rfind(|g| g["t_us"].as_u64().unwrap() < held_us)
+        .unwrap();
+    let touching = before["msg"]["contacts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["object"] == "red_bottle" && c["link"].as_str().unwrap().starts_with("r_"))
+        .count();
+    assert!(touching >= 2, "{before}");
+    // Then the sequencing serves the next procedure, the move.
+    assert!(
+        situations.iter().any(|s| s["msg"]["procedure"] == "move"),
+        "the sequencing never moved on"
+    );
+    // The report's timeline, read back from the log: look around, approach, grasp, then the
+    // move's behaviours (not carried out yet).
     let tl = &out.report.timeline;
     let chosen: Vec<(&str, &str)> = tl
         .behaviours
@@ -136,15 +188,14 @@ fn the_robot_looks_around_recalls_the_pour_and_walks_to_the_bottle() {
         .map(|b| (b.procedure.as_str(), b.behaviour.as_str()))
         .collect();
     assert_eq!(
-        chosen[..2],
-        [("search", "look-around"), ("grasp", "approach")]
+        chosen[..3],
+        [
+            ("search", "look-around"),
+            ("grasp", "approach"),
+            ("grasp", "grasp")
+        ]
     );
-    assert!(
-        chosen[2..]
-            .iter()
-            .all(|c| *c == ("grasp", "bend-body") || *c == ("grasp", "grasp")),
-        "{chosen:?}"
-    );
+    assert!(chosen[3..].iter().all(|c| c.0 == "move"), "{chosen:?}");
     let last = tl.recalls.last().unwrap();
     assert!(
         last.cannot.is_none() && last.procedures[0] == "grasp red bottle -> bowl",

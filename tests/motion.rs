@@ -370,3 +370,83 @@ fn a_sequence_of_targets_is_reached_in_order_through_the_hardware_trait() {
         }
     }
 }
+
+/// The grasp's poses for Mybot-KSR's right arm, standing after an approach: the held object's
+/// centre lands on the target with its axis upright, the hand does not come from beyond it, the
+/// pre-grasp is the standoff back and the lift up; a bottle too low to hold upright is refused
+/// with where the hand would have to be; and the perceived table (the hull of points on it)
+/// blocks the arm as the true one would.
+#[test]
+fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+    use robotd::motion::grasp::{GraspError, GraspGeometry};
+    let mut spec = common::robot("mybot-ksr");
+    spec.base_pose = Isometry3::from_parts(
+        Translation3::new(0.09, 0.12, 0.72),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -0.08),
+    );
+    let arm = spec
+        .arms
+        .iter()
+        .find(|a| a.name == "right")
+        .unwrap()
+        .clone();
+    let p = ArmProblem::new(&spec, &arm, &spec.home, &PlanningScene::default()).unwrap();
+    let g = GraspGeometry {
+        centre_in_palm: Vector3::new(0.0, 0.0455, 0.0),
+        axis_in_palm: Vector3::new(1.0, 0.0, 0.0),
+        closing: Vector3::new(0.0, 1.0, 0.0),
+        standoff: 0.08,
+        lift: 0.03,
+    };
+    let q0 = p.arm_q(&spec.home);
+    let centre = Vector3::new(0.38, -0.13, 0.86);
+    let approach = Vector3::new(0.29, -0.25, 0.0).normalize();
+    let valid = |q: &[f64]| p.checker.is_valid(q);
+    let poses = g.poses(&p.chain, &centre, &q0, &approach, &valid).unwrap();
+    let held = g.held_chain(&p.chain).fk(&poses.grasp);
+    assert!((held.translation.vector - centre).norm() < 0.005);
+    let axis = held.rotation * g.axis_in_palm;
+    assert!(axis.z > 0.99, "the object's axis is not upright: {axis:?}");
+    // The fingers close horizontally, both poses are free of collisions (the arm's own links
+    // too), and the hand does not come from beyond the object: the pre-grasp is no farther
+    // ahead of the robot than the object (the right hand comes from the object's right side).
+    let closing = held.rotation * g.closing;
+    assert!(closing.z.abs() < 0.1, "{closing:?}");
+    assert!(valid(&poses.grasp) && valid(&poses.pregrasp));
+    let ahead = |v: &Vector3<f64>| {
+        let d = v - spec.base_pose.translation.vector;
+        let f = spec.base_pose.rotation * Vector3::x();
+        d.x * f.x + d.y * f.y
+    };
+    assert!(
+        ahead(&poses.pregrasp_centre) <= ahead(&centre) + 0.02,
+        "the hand comes from beyond the object: {closing:?}"
+    );
+    let back = centre - poses.pregrasp_centre;
+    assert!((back.z + 0.03).abs() < 1e-9);
+    assert!((Vector3::new(back.x, back.y, 0.0).norm() - 0.08).abs() < 1e-9);
+    assert!((g.centre_at(&p.chain, &poses.pregrasp) - poses.pregrasp_centre).norm() < 0.005);
+    // Too low: upright, the hand cannot go down to 0.10 m above the pelvis.
+    let low = Vector3::new(0.38, -0.13, 0.80);
+    match g.poses(&p.chain, &low, &q0, &approach, &valid) {
+        Err(GraspError::Unreachable { z, position_m, .. }) => {
+            assert_eq!(z, 0.80);
+            assert!(position_m > 0.005);
+        }
+        other => panic!("{other:?}"),
+    }
+    // The perceived table top: points on it, 0.70 m high, from x = 0.30 m.
+    let points: Vec<[f64; 3]> = (0..8)
+        .flat_map(|i| (0..8).map(move |j| [0.30 + 0.07 * i as f64, -0.45 + 0.13 * j as f64, 0.70]))
+        .collect();
+    let scene = PlanningScene::from_perceived(&points, 0.04, &[], 0.01);
+    let with_table = ArmProblem::new(&spec, &arm, &spec.home, &scene).unwrap();
+    assert!(
+        with_table.checker.is_valid(&poses.grasp),
+        "{:?}",
+        with_table.checker.explain(&poses.grasp)
+    );
+    // The arm at the home posture has its fingers in the table top from this stance.
+    assert!(!with_table.checker.is_valid(&q0));
+}

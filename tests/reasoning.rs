@@ -128,7 +128,7 @@ fn recommend(s: &Situation) -> Behaviour {
         Behaviour::LookAround
     } else if s[0] > 0.675 {
         Behaviour::Approach
-    } else if s[1] > 0.225 {
+    } else if s[1] > 0.525 {
         Behaviour::BendBody
     } else {
         Behaviour::Grasp
@@ -143,11 +143,11 @@ fn situation(rng: &mut ChaCha8Rng) -> Situation {
     loop {
         let s1: f64 = rng.random_range(0.05..3.5);
         let s2: f64 = if s1 < 0.675 {
-            rng.random_range(0.0..0.6)
+            rng.random_range(0.0..1.0)
         } else {
             s1 * rng.random_range(0.9..1.2)
         };
-        let clear = (s1 - 0.675).abs() > 0.05 && (s1 > 0.675 || (s2 - 0.225).abs() > 0.05);
+        let clear = (s1 - 0.675).abs() > 0.05 && (s1 > 0.675 || (s2 - 0.525).abs() > 0.05);
         if clear {
             return [
                 s1,
@@ -204,7 +204,7 @@ fn a_procedure_unfolds_into_behaviours_as_the_situation_changes() {
         [5.0, 5.0, 0.5, 90.0], // still not: no re-evaluation, same behaviour
         [2.0, 2.2, 0.5, 90.0], // seen, out of reach
         [1.0, 1.1, 0.5, 90.0],
-        [0.45, 0.5, 0.5, 90.0], // within reach of the body, but low for the hand
+        [0.45, 0.8, 0.5, 90.0], // within reach of the body, but beyond the arm's
         [0.45, 0.1, 0.5, 90.0], // within reach of the hand
     ];
     let chosen: Vec<Behaviour> = steps.iter().map(|x| seq.update(&s, x).unwrap()).collect();
@@ -323,8 +323,8 @@ fn situational_information_from_the_world_drives_the_choice() {
     assert_eq!(lost, [5.0, 5.0, 0.0, 0.0]);
     assert_eq!(s.select(&far, grasp).unwrap(), Behaviour::Approach);
     assert_eq!(s.select(&lost, grasp).unwrap(), Behaviour::LookAround);
-    // Within reach of the body but below the hands at home: bend, then grasp once a hand is there.
-    assert_eq!(s.select(&on_table, grasp).unwrap(), Behaviour::BendBody);
+    // Within reach of the body and of an arm: grasp (the arm reaches by RRT*).
+    assert_eq!(s.select(&on_table, grasp).unwrap(), Behaviour::Grasp);
     let hand = spec.model.link_by_name("r_hand").unwrap();
     let at_hand = (spec.base_pose * spec.model.link_poses(q)[hand])
         .translation

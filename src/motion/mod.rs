@@ -8,6 +8,7 @@
 //!   legs following it.
 
 pub mod collision;
+pub mod grasp;
 pub mod kinematics;
 pub mod learned;
 pub mod legs;

@@ -241,6 +241,26 @@ impl Stance {
         )
     }
 
+    /// This stance moved back along its heading until none of `obstacle` (world x, y: points on
+    /// a table top, say) within `half_width` to either side lies less than `clearance` ahead.
+    pub fn clear_of(&self, obstacle: &[[f64; 2]], half_width: f64, clearance: f64) -> Stance {
+        let nearest = obstacle
+            .iter()
+            .map(|&p| self.local(p))
+            .filter(|l| l[0] > -0.2 && l[1].abs() <= half_width)
+            .map(|l| l[0])
+            .fold(f64::INFINITY, f64::min);
+        if nearest >= clearance {
+            return *self;
+        }
+        let back = clearance - nearest;
+        Stance::new(
+            self.x - back * self.yaw.cos(),
+            self.y - back * self.yaw.sin(),
+            self.yaw,
+        )
+    }
+
     /// The point `p` (world x, y) in this stance's frame: ahead, to the left.
     pub fn local(&self, p: [f64; 2]) -> [f64; 2] {
         let (dx, dy) = (p[0] - self.x, p[1] - self.y);
@@ -729,6 +749,15 @@ mod tests {
             here.yaw + r.yaw,
         );
         assert!(back.same(&goal));
+    }
+
+    #[test]
+    fn a_stance_backs_off_from_a_table_edge() {
+        let s = Stance::new(0.0, 0.0, 0.0);
+        let table = [[0.2, 0.0], [0.2, 0.3], [0.5, 0.0], [0.1, 2.0]];
+        let c = s.clear_of(&table, 0.35, 0.3);
+        assert!((c.x + 0.1).abs() < 1e-12 && c.y == 0.0, "{c:?}");
+        assert_eq!(s.clear_of(&table, 0.35, 0.15), s);
     }
 
     #[test]

@@ -179,6 +179,9 @@ pub struct TableScene {
     pub frame_seq: u64,
     /// The table plane in the world frame, n . x = d (unit n), if one was found.
     pub plane: Option<([f64; 3], f64)>,
+    /// The table top seen: a sample of the plane's inlier points (m, world frame), empty if no
+    /// plane was found. Their convex hull is the part of the table in view.
+    pub table: Vec<[f64; 3]>,
     /// The objects, largest first.
     pub objects: Vec<SeenObject>,
 }

@@ -35,6 +35,8 @@ pub struct StageTimes {
 pub struct Perceived {
     /// The table plane.
     pub plane: Plane,
+    /// The table top seen: a sample of the plane's inliers (m, optical frame).
+    pub table_points: Vec<[f64; 3]>,
     /// The objects, largest first.
     pub objects: Vec<RecognizedObject>,
     /// Stage timings.
@@ -81,6 +83,7 @@ pub fn recognize(
         .collect();
     Ok(Perceived {
         plane: scene.plane,
+        table_points: scene.table_points,
         objects,
         timings: StageTimes {
             segment_ms: (t1 - t0).as_secs_f64() * 1e3,

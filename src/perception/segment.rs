@@ -68,6 +68,9 @@ pub struct TableScene {
     pub plane: Plane,
     /// Inlier points of the plane (on the quarter of the pixels the plane is fitted to).
     pub plane_inliers: usize,
+    /// The table top seen: at most [`TABLE_POINTS`] of the plane's inliers, spread over them
+    /// (m, optical frame). Their convex hull is the part of the table in view.
+    pub table_points: Vec<[f64; 3]>,
     /// The objects, largest first.
     pub objects: Vec<DetectedObject>,
 }
@@ -82,6 +85,9 @@ pub enum PerceptionError {
     #[error("no plane found in the depth cloud (an empty scene?)")]
     NoPlane,
 }
+
+/// How many of the table plane's inliers a scene reports as the table top seen.
+pub const TABLE_POINTS: usize = 64;
 
 /// Smallest surface taken for a table (m^2): smaller planes are the tops of objects.
 pub const MIN_TABLE_AREA_M2: f64 = 0.06;
@@ -276,9 +282,20 @@ pub fn perceive_table(
         .map(|g| describe(&g, &pts, w, &n, &e1, &e2))
         .collect();
     objects.sort_by_key(|o| std::cmp::Reverse(o.points));
+    // The table top seen: a sample of the plane's inliers, spread over them.
+    let every = inliers.len().div_ceil(TABLE_POINTS).max(1);
+    let table_points = inliers
+        .iter()
+        .step_by(every)
+        .map(|&i| {
+            let p = &cloud[i];
+            [p.x, p.y, p.z]
+        })
+        .collect();
     Ok(TableScene {
         plane,
         plane_inliers: inliers.len(),
+        table_points,
         objects,
     })
 }

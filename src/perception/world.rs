@@ -76,6 +76,7 @@ pub fn in_world(
         stamp_us,
         frame_seq,
         plane: Some(([n.x, n.y, n.z], d)),
+        table: perceived.table_points.iter().map(|&p| point(p)).collect(),
         objects,
     }
 }
@@ -102,6 +103,7 @@ mod tests {
                 normal: [0.0, 0.0, -1.0],
                 d: 1.0,
             },
+            table_points: vec![[0.0, 0.0, 1.0]],
             objects: Vec::new(),
             timings: StageTimes {
                 segment_ms: 0.0,

@@ -280,6 +280,7 @@ pub fn run_task(
         config: config.clone(),
         data: data.clone(),
         state: opts.state.clone(),
+        seed: opts.seed,
     };
     let built = graph
         .nodes

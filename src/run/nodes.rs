@@ -93,6 +93,8 @@ pub struct RunParts<H> {
     pub data: crate::paths::DataRoot,
     /// Where learned state is loaded from and saved to (`None`: learned in memory only).
     pub state: Option<std::path::PathBuf>,
+    /// The run's seed (for the nodes that sample: the planner).
+    pub seed: u64,
 }
 
 fn dof(spec: &crate::robot::RobotSpec, name: &str, node: &str) -> Result<usize, String> {
@@ -183,12 +185,17 @@ pub fn build<H: Hardware + Send + 'static>(
             let spec = &parts.spec;
             let legs = crate::ioa::approach::legs(spec, &spec.home)
                 .map_err(|e| format!("node '{}': {e}", def.name))?;
-            Ok(Box::new(crate::ioa::nodes::BehavioursNode::new(
-                legs,
-                &parts.config.motion.approach,
-                parts.config.schedule.can_cycle_us as f64 * 1e-6,
-                parts.dofs,
-            )))
+            Ok(Box::new(
+                crate::ioa::nodes::BehavioursNode::new(
+                    spec.clone(),
+                    legs,
+                    &parts.config.motion.approach,
+                    (&parts.config.motion.grasp, &parts.config.motion.rrt_star),
+                    parts.config.schedule.can_cycle_us as f64 * 1e-6,
+                    parts.seed,
+                )
+                .map_err(|e| format!("node '{}': {e}", def.name))?,
+            ))
         }
         "gaze" => {
             let spec = &parts.spec;

@@ -8,23 +8,30 @@
 //!   turning in place as it needs; the legs follow the pattern ([`Legs`]) and the pelvis is
 //!   placed under the planned centre of mass. A walk, once begun, is finished before another
 //!   behaviour is taken up: a biped cannot stop in mid-stride.
+//! - **grasp** (section 3.2, Fig. 4): the closer arm by RRT* around the perceived table and
+//!   objects to a pre-grasp, straight in, and the fingers closed until they touch; done when the
+//!   body reports the hand holds the object ([`super::grasping`]).
 //! - **look around** is the gaze's (the `gaze` node sweeps the head).
 //!
-//! The other behaviours of Table 2 (bend body, grasp, move, tilt, pour) are reported `failed`
-//! with "not carried out yet", once each time they are chosen: they are still to be wired.
+//! The other behaviours of Table 2 (bend body, move, tilt, pour) are reported `failed` with
+//! "not carried out yet", once each time they are chosen: they are still to be wired.
 //!
 //! The right arm grasps, so the stance puts the target on the robot's right: the pour was
 //! demonstrated with the right hand (see the README).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::config::ApproachConfig;
+use super::grasping::{Grasp, GraspInput, Step};
+use crate::config::{ApproachConfig, GraspConfig};
 use crate::motion::legs::Legs;
+use crate::motion::planning::rrt_star::RrtStarSettings;
 use crate::motion::walking::{Gait, Stance, WalkingPattern};
 use crate::msg::{
-    BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, JointCommand, JointTarget, MsgType,
-    Pose, RecalledTask, TrackedObjects,
+    BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, GripState, HandAction, HandCommand,
+    JointCommand, JointStates, JointTarget, MsgType, Pose, RecalledTask, TableScene,
+    TrackedObjects,
 };
+use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 
 /// The behaviour generation node's ports.
@@ -37,11 +44,15 @@ pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
         Port::new("task", MsgType::RecalledTask),
         Port::new("objects", MsgType::TrackedObjects),
         Port::new("base", MsgType::BasePose),
+        Port::new("states", MsgType::JointStates),
+        Port::new("grip", MsgType::GripState),
+        Port::new("scene", MsgType::TableScene),
     ],
     outputs: &[
         Port::new("commands", MsgType::JointCommand),
         Port::new("base", MsgType::BasePose),
         Port::new("status", MsgType::BehaviourStatus),
+        Port::new("hands", MsgType::HandCommand),
     ],
 };
 
@@ -49,9 +60,13 @@ const IN_BEHAVIOUR: usize = 0;
 const IN_TASK: usize = 1;
 const IN_OBJECTS: usize = 2;
 const IN_BASE: usize = 3;
+const IN_STATES: usize = 4;
+const IN_GRIP: usize = 5;
+const IN_SCENE: usize = 6;
 const OUT_COMMANDS: usize = 0;
 const OUT_BASE: usize = 1;
 const OUT_STATUS: usize = 2;
+const OUT_HANDS: usize = 3;
 
 /// A stance closer than this to the goal (m, and a tenth of it in rad) is already there.
 const ARRIVED_M: f64 = 0.02;
@@ -66,14 +81,32 @@ struct Walk {
     floor: Isometry3<f64>,
     goal: Stance,
     procedure: String,
+    /// When it began, and the carried arm's joints then.
+    t0: f64,
+    arm_from: Vec<f64>,
 }
+
+/// How long the arm takes to reach its carrying posture (s).
+const CARRY_S: f64 = 1.0;
 
 /// The behaviour generation node.
 pub struct BehavioursNode {
+    spec: RobotSpec,
+    grasp_config: GraspConfig,
+    rrt: RrtStarSettings,
+    seed: u64,
+    grasp: Option<(String, Grasp)>,
+    /// The table top last perceived (points on it, world).
+    table: Option<Vec<[f64; 3]>>,
     legs: Legs,
     gait: Gait,
     /// Where the target should be from the stance (ahead, left; m).
     reach: [f64; 2],
+    /// The table's clearance ahead of the stance, and the body's half width (m).
+    table_clearance: f64,
+    body_half_width: f64,
+    /// The grasping arm's posture while walking.
+    carry: Vec<(usize, f64)>,
     dt: f64,
     dofs: usize,
     /// Where the robot stands (world): from the measured base pose until it first walks, then
@@ -85,17 +118,59 @@ pub struct BehavioursNode {
     reported: Option<(String, String)>,
     /// Where the target was when the robot last set out to approach it.
     approached: Option<[f64; 3]>,
+    /// Grasps begun for the procedure being served.
+    grasps: usize,
+    /// The (procedure, behaviour) last done: not begun again (the sequencing moves on).
+    done: Option<(String, String)>,
 }
 
+/// The most grasps tried for one procedure before the behaviour generation gives up on it.
+const MAX_GRASPS: usize = 3;
+
 impl BehavioursNode {
-    /// Behaviours for a robot of `dofs` joints walking on `legs`, every `dt` seconds (the link
-    /// cycle), with the approach's `config`.
-    pub fn new(legs: Legs, config: &ApproachConfig, dt: f64, dofs: usize) -> Self {
-        Self {
+    /// Behaviours for the robot `spec` walking on `legs`, every `dt` seconds (the link cycle),
+    /// with the approach's and the grasp's settings; `seed` seeds the planner.
+    /// An error names a `carry` joint the robot does not have, or a value beyond its limits.
+    pub fn new(
+        spec: RobotSpec,
+        legs: Legs,
+        config: &ApproachConfig,
+        grasp: (&GraspConfig, &RrtStarSettings),
+        dt: f64,
+        seed: u64,
+    ) -> Result<Self, String> {
+        let dofs = spec.dof_count();
+        let carry = config
+            .carry
+            .iter()
+            .map(|(name, &v)| {
+                let d = spec.dof(name).ok_or_else(|| {
+                    format!("[motion.approach] carry: the robot has no joint '{name}'")
+                })?;
+                let l = spec.model.dof_joint(d).limit;
+                if !(v.is_finite() && v >= l.lower && v <= l.upper) {
+                    return Err(format!(
+                        "[motion.approach] carry: {name} = {v} is outside its limits [{}, {}]",
+                        l.lower, l.upper
+                    ));
+                }
+                Ok((d, v))
+            })
+            .collect::<Result<_, String>>()?;
+        Ok(Self {
+            spec,
+            grasp_config: grasp.0.clone(),
+            rrt: *grasp.1,
+            seed,
+            grasp: None,
+            table: None,
             legs,
             gait: config.gait(),
             // The right arm grasps: the target on the right.
             reach: [config.reach[0], -config.reach[1]],
+            table_clearance: config.table_clearance,
+            body_half_width: config.body_half_width,
+            carry,
             dt,
             dofs,
             stance: None,
@@ -103,6 +178,146 @@ impl BehavioursNode {
             task: None,
             reported: None,
             approached: None,
+            grasps: 0,
+            done: None,
+        })
+    }
+
+    fn hand(io: &mut Io<'_>, hand: &str, action: HandAction) {
+        io.publish(
+            OUT_HANDS,
+            HandCommand {
+                hand: hand.to_string(),
+                action,
+            },
+        );
+    }
+
+    /// Begins a grasp of `procedure`'s target, or reports why it cannot.
+    fn begin_grasp(&mut self, io: &mut Io<'_>, procedure: &str) {
+        self.grasps += 1;
+        let fail = |io: &mut Io<'_>, why: String| {
+            Self::status(io, procedure, "grasp", BehaviourState::Failed, why);
+        };
+        let class = self
+            .task
+            .as_ref()
+            .and_then(|t| t.procedures.iter().find(|p| p.procedure == procedure))
+            .and_then(|s| s.target().cloned());
+        let Some(objects) = io.latest::<TrackedObjects>(IN_OBJECTS).cloned() else {
+            return fail(io, "nothing is tracked".into());
+        };
+        let Some(target) = class.as_deref().and_then(|c| objects.best(c)) else {
+            return fail(
+                io,
+                format!("no {} is tracked", class.as_deref().unwrap_or("target")),
+            );
+        };
+        let (Some(table), Some(states), Some(base)) = (
+            self.table.clone(),
+            io.latest::<JointStates>(IN_STATES).cloned(),
+            io.latest::<BasePose>(IN_BASE).cloned(),
+        ) else {
+            return fail(
+                io,
+                "no table, joint states or base pose perceived yet".into(),
+            );
+        };
+        let mut spec = self.spec.clone();
+        spec.base_pose = (&base.pose).into();
+        let others = objects
+            .objects
+            .iter()
+            .filter(|o| o.id != target.id)
+            .collect();
+        let input = GraspInput {
+            spec: &spec,
+            q: &states.position,
+            target,
+            others,
+            table: &table,
+        };
+        let t = io.now().secs();
+        let seed = self.seed.wrapping_add(self.grasps as u64);
+        match Grasp::begin(&input, &self.grasp_config, &self.rrt, t, seed) {
+            Ok(g) => {
+                let p = target.position;
+                Self::hand(io, &g.hand, HandAction::Open);
+                Self::status(
+                    io,
+                    procedure,
+                    "grasp",
+                    BehaviourState::Running,
+                    format!(
+                        "the {} arm to the {} at ({:.2}, {:.2}, {:.2}), by RRT* around the table \
+                         and {} other objects",
+                        g.hand,
+                        target.class,
+                        p[0],
+                        p[1],
+                        p[2],
+                        objects.objects.len() - 1
+                    ),
+                );
+                self.grasp = Some((procedure.to_string(), g));
+            }
+            Err(e) => fail(io, e),
+        }
+    }
+
+    /// One link cycle of a grasp; `true` while it goes on, or when it ended this cycle (its
+    /// status is then the cycle's news: the sequencing must hear it before anything else).
+    fn grasp_on(&mut self, io: &mut Io<'_>) -> bool {
+        let Some((procedure, g)) = self.grasp.as_mut() else {
+            return false;
+        };
+        let Some(states) = io.latest::<JointStates>(IN_STATES) else {
+            return true;
+        };
+        let q_arm: Vec<f64> = g.dofs.iter().map(|&d| states.position[d]).collect();
+        let grip = io.latest::<GripState>(IN_GRIP).cloned();
+        let t = io.now().secs();
+        let step = g.step(
+            t,
+            &q_arm,
+            grip.as_ref(),
+            &self.grasp_config,
+            &self.rrt,
+            self.seed,
+        );
+        let (procedure, hand, dofs) = (procedure.clone(), g.hand.clone(), g.dofs.clone());
+        match step {
+            Step::Arm(q) => {
+                let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
+                for (&d, &v) in dofs.iter().zip(&q) {
+                    targets[d] = Some(JointTarget::Position(v));
+                }
+                io.publish(OUT_COMMANDS, JointCommand { targets });
+                true
+            }
+            Step::Close => {
+                Self::hand(io, &hand, HandAction::Close);
+                true
+            }
+            Step::Held => {
+                self.grasp = None;
+                self.grasps = 0;
+                self.done = Some((procedure.clone(), "grasp".into()));
+                Self::status(
+                    io,
+                    &procedure,
+                    "grasp",
+                    BehaviourState::Done,
+                    format!("the {hand} hand holds what it closed on"),
+                );
+                true
+            }
+            Step::Failed(why) => {
+                self.grasp = None;
+                Self::hand(io, &hand, HandAction::Open);
+                Self::status(io, &procedure, "grasp", BehaviourState::Failed, why);
+                true
+            }
         }
     }
 
@@ -167,7 +382,12 @@ impl BehavioursNode {
             return Ok(());
         };
         let p = target.position;
-        let goal = here.to_reach([p[0], p[1]], self.reach);
+        let table: Vec<[f64; 2]> = self.table.iter().flatten().map(|q| [q[0], q[1]]).collect();
+        let goal = here.to_reach([p[0], p[1]], self.reach).clear_of(
+            &table,
+            self.body_half_width,
+            self.table_clearance,
+        );
         let rel = here.relative(&goal);
         if rel.x.hypot(rel.y) < ARRIVED_M && rel.yaw.abs() < ARRIVED_M * 0.1 {
             Self::status(
@@ -206,11 +426,21 @@ impl BehavioursNode {
             ),
             goal,
             procedure: procedure.to_string(),
+            t0: io.now().secs(),
+            arm_from: {
+                let q = io
+                    .latest::<JointStates>(IN_STATES)
+                    .map(|s| s.position.clone());
+                self.carry
+                    .iter()
+                    .map(|&(d, v)| q.as_ref().map_or(v, |q| q[d]))
+                    .collect()
+            },
         });
         Ok(())
     }
 
-    /// One link cycle of the walk; `true` while it goes on.
+    /// One link cycle of the walk; `true` while it goes on, or when it ended this cycle.
     fn walk_on(&mut self, io: &mut Io<'_>) -> bool {
         let Some(walk) = self.walk.as_mut() else {
             return false;
@@ -231,7 +461,7 @@ impl BehavioursNode {
                     goal.yaw.to_degrees()
                 ),
             );
-            return false;
+            return true;
         };
         let pose = self.legs.pose(&s);
         io.publish(
@@ -244,6 +474,11 @@ impl BehavioursNode {
         let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
         for &(d, v) in &pose.joints {
             targets[d] = Some(JointTarget::Position(v));
+        }
+        // The grasping arm to its carrying posture, smoothly.
+        let u = crate::motion::learned::profile::min_jerk((io.now().secs() - walk.t0) / CARRY_S);
+        for (&(d, to), &from) in self.carry.iter().zip(&walk.arm_from) {
+            targets[d] = Some(JointTarget::Position(from + (to - from) * u));
         }
         io.publish(OUT_COMMANDS, JointCommand { targets });
         true
@@ -262,12 +497,22 @@ impl Node for BehavioursNode {
                 self.stance = Some(Stance::new(iso.translation.x, iso.translation.y, yaw));
             }
         }
-        if self.walk_on(io) {
+        if io.fresh(IN_SCENE) {
+            if let Some(s) = io.latest::<TableScene>(IN_SCENE) {
+                if !s.table.is_empty() {
+                    self.table = Some(s.table.clone());
+                }
+            }
+        }
+        if self.walk_on(io) || self.grasp_on(io) {
             return Ok(());
         }
         let Some(chosen) = io.latest::<ChosenBehaviour>(IN_BEHAVIOUR).cloned() else {
             return Ok(());
         };
+        if self.done.as_ref() == Some(&(chosen.procedure.clone(), chosen.behaviour.clone())) {
+            return Ok(());
+        }
         match chosen.behaviour.as_str() {
             // The gaze node carries it out.
             "look-around" => {}
@@ -285,6 +530,16 @@ impl Node for BehavioursNode {
                         self.begin_approach(io, &chosen.procedure, here)?;
                         self.walk_on(io);
                     }
+                }
+            }
+            "grasp" => {
+                let key = (chosen.procedure.clone(), chosen.behaviour.clone());
+                if self.reported.as_ref() != Some(&key) {
+                    self.grasps = 0;
+                }
+                if self.grasps < MAX_GRASPS {
+                    self.begin_grasp(io, &chosen.procedure);
+                    self.grasp_on(io);
                 }
             }
             other => {

@@ -16,6 +16,7 @@
 mod behaviours;
 mod doc_mot;
 mod gaze;
+mod grasping;
 mod memory;
 mod perception;
 mod situation;

@@ -103,6 +103,7 @@ impl Node for PerceptionNode {
                 stamp_us: frame.stamp_us,
                 frame_seq: frame.seq,
                 plane: None,
+                table: Vec::new(),
                 objects: Vec::new(),
             },
             Err(e) => return Err(NodeError(format!("table-perception: {e}"))),

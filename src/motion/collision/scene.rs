@@ -17,6 +17,8 @@ pub enum ObstacleShape {
     Sphere { radius: f64 },
     /// A cylinder along its local z axis.
     Cylinder { radius: f64, height: f64 },
+    /// The convex hull of points (m, obstacle frame).
+    ConvexHull { points: Vec<[f64; 3]> },
     /// A triangle mesh: vertices (m, obstacle frame) and triangles as vertex indices.
     Mesh {
         vertices: Vec<[f64; 3]>,
@@ -132,6 +134,49 @@ impl PlanningScene {
             o.validate()?;
         }
         Ok(Self { obstacles })
+    }
+
+    /// The scene as perception sees it: the table top (points on it, world frame) as the
+    /// convex hull of those points and the same points `thickness` lower, and each perceived
+    /// object as an upright cylinder standing on the table, `margin` wider than its seen half
+    /// extents (the table's normal first) and reaching its seen top. `objects` are (name,
+    /// centroid, half extents).
+    pub fn from_perceived(
+        table: &[[f64; 3]],
+        thickness: f64,
+        objects: &[(String, [f64; 3], [f64; 3])],
+        margin: f64,
+    ) -> Self {
+        let mut obstacles = Vec::new();
+        let top = if table.is_empty() {
+            None
+        } else {
+            Some(table.iter().map(|p| p[2]).sum::<f64>() / table.len() as f64)
+        };
+        if !table.is_empty() {
+            let mut points = table.to_vec();
+            points.extend(table.iter().map(|p| [p[0], p[1], p[2] - thickness]));
+            obstacles.push(Obstacle {
+                name: "table".into(),
+                position: [0.0; 3],
+                rpy: [0.0; 3],
+                shape: ObstacleShape::ConvexHull { points },
+            });
+        }
+        for (name, position, he) in objects {
+            let base = top.unwrap_or(position[2] - he[0]);
+            let height = (position[2] + he[0] - base).max(2.0 * he[0]).max(0.01);
+            obstacles.push(Obstacle {
+                name: name.clone(),
+                position: [position[0], position[1], base + height / 2.0],
+                rpy: [0.0; 3],
+                shape: ObstacleShape::Cylinder {
+                    radius: he[1].max(he[2]) + margin,
+                    height,
+                },
+            });
+        }
+        Self { obstacles }
     }
 
     /// A task's table and objects as obstacles.

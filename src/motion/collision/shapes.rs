@@ -137,6 +137,16 @@ impl ShapeChecker {
                     SharedShape::cylinder((*height / 2.0) as f32, *radius as f32),
                     z_up(),
                 ),
+                ObstacleShape::ConvexHull { points } => {
+                    let v: Vec<_> = points
+                        .iter()
+                        .map(|p| Vector::new(p[0] as f32, p[1] as f32, p[2] as f32))
+                        .collect();
+                    let hull = SharedShape::convex_hull(&v).ok_or_else(|| {
+                        format!("obstacle '{}': its points span no volume", o.name)
+                    })?;
+                    (hull, Isometry3::identity())
+                }
                 ObstacleShape::Mesh {
                     vertices,
                     triangles,
