@@ -6,8 +6,10 @@
 //!   stance from which the procedure's target, where the tracker sees it, lies
 //!   `[motion.approach] reach` ahead and to the grasping arm's side ([`Stance::to_reach`]),
 //!   turning in place as it needs; the legs follow the pattern ([`Legs`]) and the pelvis is
-//!   placed under the planned centre of mass. A walk, once begun, is finished before another
-//!   behaviour is taken up: a biped cannot stop in mid-stride.
+//!   placed under the planned centre of mass. The stance backs off to keep the perceived table
+//!   clear of the body ([`Stance::clear_of`]), and the grasping arm is carried raised
+//!   (`[motion.approach] carry`). A walk, once begun, is finished before another behaviour is
+//!   taken up: a biped cannot stop in mid-stride.
 //! - **grasp** (section 3.2, Fig. 4): the closer arm by RRT* around the perceived table and
 //!   objects to a pre-grasp, straight in, and the fingers closed until they touch; done when the
 //!   body reports the hand holds the object ([`super::grasping`]).
@@ -38,7 +40,8 @@ use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
     kind: "behaviour-generation",
     about: "iOA's behaviour generation: carries out the chosen primitive behaviour (approach: \
-            the walking pattern to a stance within reach of the target) and reports its status",
+            the walking pattern to a stance within reach of the target; grasp: RRT* to a \
+            pre-grasp, in, the hand closed until it holds) and reports its status",
     inputs: &[
         Port::new("behaviour", MsgType::ChosenBehaviour),
         Port::new("task", MsgType::RecalledTask),

@@ -18,7 +18,7 @@ use crate::motion::planning::arm::{ArmProblem, closer_arm};
 use crate::motion::planning::planner::{Budget, PlannerKind, plan};
 use crate::motion::planning::post::{Trajectory, shortcut};
 use crate::motion::planning::rrt_star::RrtStarSettings;
-use crate::motion::{Chain, Space, Validity};
+use crate::motion::{Chain, Validity};
 use crate::msg::{GripState, TrackedObject};
 use crate::robot::RobotSpec;
 
@@ -192,7 +192,7 @@ impl Grasp {
             )
         })?;
         let path = shortcut(&p.space, &p.checker, &path, 50, seed);
-        let traj = timed(&p.space, &self.palm, &path, config.speed_scale)?;
+        let traj = timed(&self.palm, &path, config.speed_scale)?;
         self.phase = Phase::ToPregrasp { traj, t0: t };
         Ok(())
     }
@@ -275,12 +275,7 @@ impl Grasp {
 }
 
 /// `path` timed within `speed_scale` of the joints' speed limits.
-fn timed(
-    _space: &Space,
-    chain: &Chain,
-    path: &[Vec<f64>],
-    speed_scale: f64,
-) -> Result<Trajectory, String> {
+fn timed(chain: &Chain, path: &[Vec<f64>], speed_scale: f64) -> Result<Trajectory, String> {
     let vmax: Vec<f64> = chain
         .joints
         .iter()
