@@ -139,13 +139,13 @@ impl Grasp {
             lift: config.lift,
             ..MYBOT_GRASP
         };
-        // The hand comes from the robot: the fingers close away from the pelvis.
+        // Where the hand comes from: the robot, towards the object.
         let b = spec.base_pose.translation.vector;
         let approach = Vector3::new(centre.x - b.x, centre.y - b.y, 0.0).normalize();
         let valid = |q: &[f64]| problem.checker.is_valid(q);
         let poses = geometry
             .poses(&problem.chain, &centre, &q0, &approach, &valid)
-            .map_err(|e| format!("{} {}: {e}", arm.name, "arm"))?;
+            .map_err(|e| format!("{} arm: {e}", arm.name))?;
         let mut g = Self {
             dofs: arm.dofs.clone(),
             hand,
