@@ -646,9 +646,6 @@ fn next_stance(here: &Stance, goal: &Stance, g: &Gait) -> Stance {
     let (dx, dy) = (goal.x - here.x, goal.y - here.y);
     let dist = dx.hypot(dy);
     let turn_to = |yaw: f64| here.yaw + wrap(yaw - here.yaw).clamp(-g.max_turn, g.max_turn);
-    if dist < 1e-9 {
-        return Stance::new(goal.x, goal.y, turn_to(goal.yaw));
-    }
     if dist <= SHORT_STEP_M {
         return Stance::new(goal.x, goal.y, turn_to(goal.yaw));
     }

@@ -172,8 +172,7 @@ pub enum SelectError {
 impl DocMotConfig {
     /// The procedure for a memory action ("grasp", "pour", ...; "put down" is `put-down`).
     pub fn procedure(&self, action: &str) -> Option<&super::sequencing::Procedure> {
-        let action = action.replace(' ', "-");
-        self.procedures.iter().find(|p| p.action == action)
+        super::sequencing::find_procedure(&self.procedures, action)
     }
 }
 

@@ -18,6 +18,13 @@ pub struct Procedure {
     pub completes_with: Behaviour,
 }
 
+/// The procedure among `procedures` for a memory action ("grasp", "pour"; "put down" is
+/// `put-down`).
+pub fn find_procedure<'a>(procedures: &'a [Procedure], action: &str) -> Option<&'a Procedure> {
+    let action = action.replace(' ', "-");
+    procedures.iter().find(|p| p.action == action)
+}
+
 /// Steps one procedure through its behaviours.
 #[derive(Debug, Clone)]
 pub struct Sequencer {

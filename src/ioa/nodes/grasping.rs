@@ -38,9 +38,6 @@ pub const MYBOT_GRASP: GraspGeometry = GraspGeometry {
 const TABLE_THICKNESS: f64 = 0.04;
 /// How much wider than seen the other objects are kept clear of (m).
 const OBJECT_MARGIN: f64 = 0.015;
-/// Perception keeps an object's points from this high above the table (m): its seen height
-/// starts there ([`crate::perception::SegmentSettings`]'s `above_m`).
-const ABOVE_TABLE: f64 = 0.012;
 /// The most plans one grasp makes to its pre-grasp (Fig. 4's loop) before it fails.
 const MAX_PLANS: usize = 3;
 
@@ -61,6 +58,7 @@ pub struct Grasp {
     /// The hand that closes.
     pub hand: String,
     palm: Chain,
+    geometry: GraspGeometry,
     poses: GraspPoses,
     centre: Vector3<f64>,
     problem: ArmProblem,
@@ -115,7 +113,10 @@ impl Grasp {
         } else {
             input.table.iter().map(|q| q[2]).sum::<f64>() / input.table.len() as f64
         };
-        let height = 2.0 * input.target.half_extents[0] + ABOVE_TABLE;
+        // Perception keeps an object's points from `above_m` over the table (the run's
+        // perception node uses the default settings): its seen height starts there.
+        let above = crate::perception::SegmentSettings::default().above_m;
+        let height = 2.0 * input.target.half_extents[0] + above;
         let centre = Vector3::new(p[0], p[1], top + config.height_fraction * height);
         let arm = closer_arm(spec, input.q, &centre.into()).ok_or("the robot has no arm")?;
         let hand = spec
@@ -150,6 +151,7 @@ impl Grasp {
             dofs: arm.dofs.clone(),
             hand,
             palm: problem.chain.clone(),
+            geometry,
             poses,
             centre,
             problem,
@@ -239,7 +241,7 @@ impl Grasp {
             Phase::MoveIn { t0 } => {
                 let u = min_jerk((t - t0) / config.move_in_s);
                 let c = self.poses.pregrasp_centre + (self.centre - self.poses.pregrasp_centre) * u;
-                let geometry = MYBOT_GRASP;
+                let geometry = self.geometry;
                 let chain = geometry.held_chain(&self.palm);
                 let (q, _, _) = chain.ik_point_axis(
                     &c,

@@ -17,7 +17,7 @@ use crate::msg::{
     BasePose, BehaviourState, BehaviourStatus, JointStates, MsgType, RecalledTask, Situation,
     TrackedObjects,
 };
-use crate::reasoning::sequencing::Procedure;
+use crate::reasoning::sequencing::{Procedure, find_procedure};
 use crate::reasoning::situation::{SituationFrames, SituationObjects, at, situation};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 
@@ -86,11 +86,7 @@ impl SituationNode {
         else {
             return false;
         };
-        let action = step.procedure.replace(' ', "-");
-        let completes = self
-            .procedures
-            .iter()
-            .find(|p| p.action == action)
+        let completes = find_procedure(&self.procedures, &step.procedure)
             .is_some_and(|p| p.completes_with.name() == status.behaviour);
         if status.state == BehaviourState::Done && status.procedure == step.procedure && completes {
             self.index += 1;
