@@ -4,9 +4,11 @@
 //! - [`collision`]: the planning scene and the checkers against it;
 //! - [`planning`]: RRT* and RRT-Connect in joint space, post-processing, anytime planning;
 //! - [`learned`]: demonstrated motions (GMM/GMR) morphed to new goals, and motion profiles;
+//! - [`grasp`] and [`carry`]: where a hand takes an upright object, and carrying it upright;
 //! - [`walking`]: the walking pattern generator (ZMP preview control), and [`legs`]: a biped's
 //!   legs following it.
 
+pub mod carry;
 pub mod collision;
 pub mod grasp;
 pub mod kinematics;

@@ -227,4 +227,22 @@ impl LearnedMotion {
             .dmp
             .rollout(start, goal, self.dt, self.duration() + settle)?)
     }
+
+    /// The part of the mean motion from row `from` to row `to` (inclusive), learned as its own
+    /// primitive and morphed to start at `start` and end at `goal`, lasting as long as that
+    /// part plus `settle` seconds. A skill carried out in phases (a pour's tipping, then its
+    /// holding and righting) plays its phases so, each from where the last one left off.
+    pub fn morph_part(
+        &self,
+        from: usize,
+        to: usize,
+        start: &[f64],
+        goal: &[f64],
+        settle: f64,
+    ) -> Result<Vec<Vec<f64>>, LearnError> {
+        let to = to.min(self.mean.len() - 1);
+        let part = self.mean.get(from..=to).unwrap_or(&[]);
+        let dmp = Dmp::learn(part, self.dt, DmpSettings::default())?;
+        Ok(dmp.rollout(start, goal, self.dt, dmp.tau + settle)?)
+    }
 }

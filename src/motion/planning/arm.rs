@@ -14,6 +14,24 @@ use crate::robot::{ArmSpec, RobotSpec};
 /// Motion checks every this fraction of the joint space's diagonal (as the benchmark).
 pub const EDGE_RESOLUTION_FRACTION: f64 = 0.005;
 
+/// The chain of `arm` of `spec` with its other joints at `q_full`: its base placed at the
+/// robot's pose in the world, its tip at the arm's reaching point.
+pub fn arm_chain(spec: &RobotSpec, arm: &ArmSpec, q_full: &[f64]) -> Result<Chain, String> {
+    let m = &spec.model;
+    let mut chain = Chain::from_model(m, m.root, arm.tip, Some(&arm.dofs), q_full)
+        .ok_or_else(|| format!("arm '{}': its tip is not below the root", arm.name))?;
+    if chain.dofs != arm.dofs {
+        return Err(format!(
+            "arm '{}': its joints must be listed base to tip along one chain",
+            arm.name
+        ));
+    }
+    chain.base = spec.base_pose * chain.base;
+    let o = arm.tip_offset;
+    chain.tip *= Translation3::new(o[0], o[1], o[2]);
+    Ok(chain)
+}
+
 /// An arm ready to plan for: chain (in the world frame), space and checker.
 pub struct ArmProblem {
     /// The arm.
@@ -35,17 +53,7 @@ impl ArmProblem {
         scene: &PlanningScene,
     ) -> Result<Self, String> {
         let m = &spec.model;
-        let mut chain = Chain::from_model(m, m.root, arm.tip, Some(&arm.dofs), q_full)
-            .ok_or_else(|| format!("arm '{}': its tip is not below the root", arm.name))?;
-        if chain.dofs != arm.dofs {
-            return Err(format!(
-                "arm '{}': its joints must be listed base to tip along one chain",
-                arm.name
-            ));
-        }
-        chain.base = spec.base_pose * chain.base;
-        let o = arm.tip_offset;
-        chain.tip *= Translation3::new(o[0], o[1], o[2]);
+        let chain = arm_chain(spec, arm, q_full)?;
         let (lower, upper) = chain.limits();
         // Continuous joints: plan within one turn each way.
         let lower = lower
