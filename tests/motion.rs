@@ -371,15 +371,14 @@ fn a_sequence_of_targets_is_reached_in_order_through_the_hardware_trait() {
     }
 }
 
-/// The grasp's poses for Mybot-KSR's right arm, standing after an approach: the held object's
-/// centre lands on the target with its axis upright, the hand does not come from beyond it, the
-/// pre-grasp is the standoff back and the lift up; a bottle too low to hold upright is refused
-/// with where the hand would have to be; and the perceived table (the hull of points on it)
-/// blocks the arm as the true one would.
-#[test]
-fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
+/// Mybot-KSR standing where the pour's approach leaves it (seed 1), its right arm as a planning
+/// problem in an empty scene, and how its hand holds a bottle.
+fn right_arm_after_the_approach() -> (
+    robotd::robot::RobotSpec,
+    ArmProblem,
+    robotd::motion::grasp::GraspGeometry,
+) {
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
-    use robotd::motion::grasp::{GraspError, GraspGeometry};
     let mut spec = common::robot("mybot-ksr");
     spec.base_pose = Isometry3::from_parts(
         Translation3::new(0.09, 0.12, 0.72),
@@ -392,18 +391,33 @@ fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
         .unwrap()
         .clone();
     let p = ArmProblem::new(&spec, &arm, &spec.home, &PlanningScene::default()).unwrap();
-    let g = GraspGeometry {
+    let g = robotd::motion::grasp::GraspGeometry {
         centre_in_palm: Vector3::new(0.0, 0.0455, 0.0),
         axis_in_palm: Vector3::new(1.0, 0.0, 0.0),
         closing: Vector3::new(0.0, 1.0, 0.0),
         standoff: 0.08,
         lift: 0.03,
     };
+    (spec, p, g)
+}
+
+/// The grasp's poses for Mybot-KSR's right arm, standing after an approach: the held object's
+/// centre lands on the target with its axis upright, the hand does not come from beyond it, the
+/// pre-grasp is the standoff back and the lift up; a bottle too low to hold upright is refused
+/// with where the hand would have to be; and the perceived table (the hull of points on it)
+/// blocks the arm as the true one would.
+#[test]
+fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
+    use nalgebra::Vector3;
+    use robotd::motion::grasp::GraspError;
+    let (spec, p, g) = right_arm_after_the_approach();
     let q0 = p.arm_q(&spec.home);
     let centre = Vector3::new(0.38, -0.13, 0.86);
     let approach = Vector3::new(0.29, -0.25, 0.0).normalize();
     let valid = |q: &[f64]| p.checker.is_valid(q);
-    let poses = g.poses(&p.chain, &centre, &q0, &approach, &valid).unwrap();
+    let poses = g
+        .poses(&p.chain, &centre, &q0, &approach, (&valid, &valid))
+        .unwrap();
     let held = g.held_chain(&p.chain).fk(&poses.grasp);
     assert!((held.translation.vector - centre).norm() < 0.005);
     let axis = held.rotation * g.axis_in_palm;
@@ -429,7 +443,7 @@ fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
     assert!((g.centre_at(&p.chain, &poses.pregrasp) - poses.pregrasp_centre).norm() < 0.005);
     // Too low: upright, the hand cannot go down to 0.10 m above the pelvis.
     let low = Vector3::new(0.38, -0.13, 0.80);
-    match g.poses(&p.chain, &low, &q0, &approach, &valid) {
+    match g.poses(&p.chain, &low, &q0, &approach, (&valid, &valid)) {
         Err(GraspError::Unreachable { z, position_m, .. }) => {
             assert_eq!(z, 0.80);
             assert!(position_m > 0.005);
@@ -441,7 +455,7 @@ fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
         .flat_map(|i| (0..8).map(move |j| [0.30 + 0.07 * i as f64, -0.45 + 0.13 * j as f64, 0.70]))
         .collect();
     let scene = PlanningScene::from_perceived(&points, 0.04, &[], 0.01);
-    let with_table = ArmProblem::new(&spec, &arm, &spec.home, &scene).unwrap();
+    let with_table = ArmProblem::new(&spec, &p.arm, &spec.home, &scene).unwrap();
     assert!(
         with_table.checker.is_valid(&poses.grasp),
         "{:?}",
@@ -449,4 +463,88 @@ fn the_grasp_holds_the_object_upright_and_comes_from_the_robots_side_of_it() {
     );
     // The arm at the home posture has its fingers in the table top from this stance.
     assert!(!with_table.checker.is_valid(&q0));
+}
+
+/// Carrying a held bottle upright (the move and the put down): from the grasp of the test
+/// above, the path rises, crosses and comes down to a goal over the bowl with the bottle's axis
+/// vertical at every sample and the joints moving by small steps; a goal beyond the arm's reach
+/// is refused with where the top would have to be, and a path through another object with what
+/// it would hit.
+#[test]
+fn the_carry_keeps_the_bottle_upright_and_refuses_what_it_cannot_do() {
+    use nalgebra::Vector3;
+    use robotd::motion::carry::{self, CarryError, Held};
+    let (spec, p, g) = right_arm_after_the_approach();
+    let valid = |q: &[f64]| p.checker.is_valid(q);
+    let centre = Vector3::new(0.38, -0.13, 0.86);
+    let approach = Vector3::new(0.29, -0.25, 0.0).normalize();
+    let poses = g
+        .poses(
+            &p.chain,
+            &centre,
+            &p.arm_q(&spec.home),
+            &approach,
+            (&valid, &valid),
+        )
+        .unwrap();
+    let held = Held {
+        geometry: g,
+        below: 0.154,
+        above: 0.066,
+    };
+    let top = held.top_chain(&p.chain);
+    let from = top.fk(&poses.grasp).translation.vector;
+    assert!((from - (centre + Vector3::z() * 0.066)).norm() < 0.005);
+    let plan = |points: &[Vector3<f64>], clear: &carry::Clearance<'_>| {
+        carry::plan(
+            &top,
+            &g.axis_in_palm,
+            &poses.grasp,
+            points,
+            0.15,
+            0.01,
+            clear,
+        )
+    };
+    let goal = Vector3::new(0.44, 0.04, 1.05);
+    let points = carry::waypoints(&from, &goal, goal.z + 0.05);
+    let free = |_: &[f64], _: &Vector3<f64>| None;
+    let path = plan(&points, &free).unwrap();
+    let mut highest = f64::MIN;
+    for w in path.q.windows(2) {
+        let tip = top.fk(&w[1]);
+        let axis = tip.rotation * g.axis_in_palm;
+        assert!(axis.z > 0.999, "the bottle tilts on the way: {axis:?}");
+        highest = highest.max(tip.translation.z);
+        let step = w[0]
+            .iter()
+            .zip(&w[1])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(step < 0.1, "a joint jumps {step} rad in one cycle");
+    }
+    assert!(highest > goal.z + 0.045, "the path did not rise: {highest}");
+    let end = top.fk(path.q.last().unwrap()).translation.vector;
+    assert!(
+        (end - goal).norm() < 0.01,
+        "ends {:.3} m from the goal",
+        (end - goal).norm()
+    );
+    // Out of reach: 0.8 m ahead.
+    let far = Vector3::new(0.9, -0.1, 1.0);
+    let points = carry::waypoints(&from, &far, far.z);
+    match plan(&points, &free) {
+        Err(CarryError::Unreachable { miss_m, .. }) => assert!(miss_m > 0.01),
+        other => panic!("{other:?}"),
+    }
+    // Something in the way: the clearance check names it.
+    let blocked = |_: &[f64], t: &Vector3<f64>| (t.y > 0.0).then(|| "the bowl".to_string());
+    let points = carry::waypoints(&from, &goal, goal.z + 0.05);
+    match plan(&points, &blocked) {
+        Err(CarryError::Collides { y, what, .. }) => {
+            assert!(y > 0.0);
+            assert_eq!(what, "the bowl");
+        }
+        other => panic!("{other:?}"),
+    }
 }

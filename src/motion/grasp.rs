@@ -13,6 +13,9 @@ use nalgebra::{Translation3, Vector3};
 
 use super::kinematics::chain::Chain;
 
+/// A test a configuration passes (collision-free, say).
+pub type Accepts<'a> = dyn Fn(&[f64]) -> bool + 'a;
+
 /// How a hand holds an upright object.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspGeometry {
@@ -188,15 +191,15 @@ impl GraspGeometry {
 
     /// The grasp and pre-grasp for an upright object centred at `centre` (world), solved from
     /// the arm's configuration `q0`, the fingers closing as nearly along `approach` (world, the
-    /// direction the hand comes from the robot in) as the arm allows; both poses are ones
-    /// `valid` accepts.
+    /// direction the hand comes from the robot in) as the arm allows; the grasp is one `valid`
+    /// accepts, the pre-grasp one `clear` accepts (clear of the object too, say).
     pub fn poses(
         &self,
         palm: &Chain,
         centre: &Vector3<f64>,
         q0: &[f64],
         approach: &Vector3<f64>,
-        valid: &dyn Fn(&[f64]) -> bool,
+        (valid, clear): (&Accepts<'_>, &Accepts<'_>),
     ) -> Result<GraspPoses, GraspError> {
         let grasp = self.hold_at_facing(palm, centre, q0, 500, Some(approach), valid)?;
         // Back, halfway between against the closing direction (as the grasp holds the hand:
@@ -211,7 +214,7 @@ impl GraspGeometry {
             *approach
         };
         let pregrasp_centre = centre - back * self.standoff + Vector3::z() * self.lift;
-        let pregrasp = self.hold_at_facing(palm, &pregrasp_centre, &grasp, 500, None, valid)?;
+        let pregrasp = self.hold_at_facing(palm, &pregrasp_centre, &grasp, 500, None, clear)?;
         Ok(GraspPoses {
             pregrasp,
             pregrasp_centre,

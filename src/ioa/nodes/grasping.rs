@@ -11,6 +11,7 @@
 use nalgebra::Vector3;
 
 use crate::config::GraspConfig;
+use crate::motion::carry::Held;
 use crate::motion::collision::scene::PlanningScene;
 use crate::motion::grasp::{GraspGeometry, GraspPoses};
 use crate::motion::learned::profile::min_jerk;
@@ -38,6 +39,8 @@ pub const MYBOT_GRASP: GraspGeometry = GraspGeometry {
 const TABLE_THICKNESS: f64 = 0.04;
 /// How much wider than seen the other objects are kept clear of (m).
 const OBJECT_MARGIN: f64 = 0.015;
+/// How far the hand is tried lifted out of the target's seen extent before planning (m).
+const ESCAPE_LIFTS_M: [f64; 4] = [0.03, 0.06, 0.09, 0.12];
 /// The most plans one grasp makes to its pre-grasp (Fig. 4's loop) before it fails.
 const MAX_PLANS: usize = 3;
 
@@ -57,11 +60,19 @@ pub struct Grasp {
     pub dofs: Vec<usize>,
     /// The hand that closes.
     pub hand: String,
+    /// The object's class and radius, as seen (m).
+    pub class: String,
+    pub radius: f64,
     palm: Chain,
     geometry: GraspGeometry,
     poses: GraspPoses,
     centre: Vector3<f64>,
+    /// The object's seen height below and above where the hand takes it (m).
+    below: f64,
+    above: f64,
     problem: ArmProblem,
+    /// The arm among the table, the other objects and the target: the way to the pre-grasp.
+    around: ArmProblem,
     phase: Phase,
     plans: usize,
     /// The arm's last command.
@@ -126,14 +137,17 @@ impl Grasp {
             .ok_or_else(|| format!("arm '{}' has no hand at its tip", arm.name))?
             .name
             .clone();
-        let others: Vec<(String, [f64; 3], [f64; 3])> = input
-            .others
-            .iter()
-            .map(|o| (o.class.clone(), o.position, o.half_extents))
-            .collect();
-        let scene =
-            PlanningScene::from_perceived(input.table, TABLE_THICKNESS, &others, OBJECT_MARGIN);
+        let scene = perceived_scene(input.table, &input.others);
         let problem = ArmProblem::new(spec, arm, input.q, &scene)?;
+        // The way to the pre-grasp goes around the target too: only the move in may touch it.
+        // (The target as seen, without the others' margin: the open hand's pre-grasp is near.)
+        let mut target = input.target.clone();
+        for h in &mut target.half_extents[1..] {
+            *h = (*h - OBJECT_MARGIN).max(0.005);
+        }
+        let mut all = input.others.clone();
+        all.push(&target);
+        let around = ArmProblem::new(spec, arm, input.q, &perceived_scene(input.table, &all))?;
         let q0 = problem.arm_q(input.q);
         let geometry = GraspGeometry {
             standoff: config.standoff,
@@ -144,23 +158,45 @@ impl Grasp {
         let b = spec.base_pose.translation.vector;
         let approach = Vector3::new(centre.x - b.x, centre.y - b.y, 0.0).normalize();
         let valid = |q: &[f64]| problem.checker.is_valid(q);
+        let clear = |q: &[f64]| around.checker.is_valid(q);
         let poses = geometry
-            .poses(&problem.chain, &centre, &q0, &approach, &valid)
+            .poses(&problem.chain, &centre, &q0, &approach, (&valid, &clear))
             .map_err(|e| format!("{} arm: {e}", arm.name))?;
         let mut g = Self {
             dofs: arm.dofs.clone(),
             hand,
+            class: input.target.class.clone(),
+            radius: input.target.half_extents[1].max(input.target.half_extents[2]),
             palm: problem.chain.clone(),
             geometry,
             poses,
             centre,
+            below: config.height_fraction * height,
+            above: (1.0 - config.height_fraction) * height,
             problem,
+            around,
             phase: Phase::MoveIn { t0: t },
             plans: 0,
             q: q0.clone(),
         };
         g.plan_to_pregrasp(&q0, config, rrt, t, seed)?;
         Ok(g)
+    }
+
+    /// How the hand holds the object once it has closed on it, and where the object's top was
+    /// seen before it was taken (world): where it is put back.
+    pub fn held(&self) -> (Held, Vector3<f64>) {
+        let held = Held {
+            geometry: self.geometry,
+            below: self.below,
+            above: self.above,
+        };
+        (held, self.centre + Vector3::z() * self.above)
+    }
+
+    /// The arm that grasps.
+    pub fn arm(&self) -> &crate::robot::ArmSpec {
+        &self.problem.arm
     }
 
     fn plan_to_pregrasp(
@@ -172,11 +208,40 @@ impl Grasp {
         seed: u64,
     ) -> Result<(), String> {
         self.plans += 1;
-        let p = &self.problem;
+        // Around the target too. An arm that starts within the target's seen extent (the hand
+        // carried just over it) is first lifted straight up out of it; if no lift clears it,
+        // the path keeps off the rest of the scene only.
+        let mut start = from.to_vec();
+        let mut lifted = None;
+        if !self.around.checker.is_valid(from) {
+            let tip = self.palm.fk(from);
+            let axis = tip.rotation * self.geometry.axis_in_palm;
+            for up in ESCAPE_LIFTS_M {
+                let p = tip.translation.vector + Vector3::z() * up;
+                let (q, miss, _) =
+                    self.palm
+                        .ik_point_axis(&p, &self.geometry.axis_in_palm, &axis, from, 60, 0.02);
+                if miss < 0.005
+                    && self.around.checker.is_valid(&q)
+                    && self.problem.checker.is_valid(&q)
+                {
+                    lifted = Some(q);
+                    break;
+                }
+            }
+        }
+        let p = match &lifted {
+            Some(q) => {
+                start = q.clone();
+                &self.around
+            }
+            None if self.around.checker.is_valid(from) => &self.around,
+            None => &self.problem,
+        };
         let report = plan(
             &p.space,
             &p.checker,
-            from,
+            &start,
             &self.poses.pregrasp,
             PlannerKind::RrtStar,
             rrt,
@@ -193,7 +258,10 @@ impl Grasp {
                 report.iterations, report.closest_to_goal
             )
         })?;
-        let path = shortcut(&p.space, &p.checker, &path, 50, seed);
+        let mut path = shortcut(&p.space, &p.checker, &path, 50, seed);
+        if lifted.is_some() {
+            path.insert(0, from.to_vec());
+        }
         let traj = timed(&self.palm, &path, config.speed_scale)?;
         self.phase = Phase::ToPregrasp { traj, t0: t };
         Ok(())
@@ -274,6 +342,16 @@ impl Grasp {
             }
         }
     }
+}
+
+/// The planning scene as perception sees it: the table top (`table`, points on it) and the
+/// `objects` as upright cylinders a little wider than seen.
+pub fn perceived_scene(table: &[[f64; 3]], objects: &[&TrackedObject]) -> PlanningScene {
+    let objects: Vec<(String, [f64; 3], [f64; 3])> = objects
+        .iter()
+        .map(|o| (o.class.clone(), o.position, o.half_extents))
+        .collect();
+    PlanningScene::from_perceived(table, TABLE_THICKNESS, &objects, OBJECT_MARGIN)
 }
 
 /// `path` timed within `speed_scale` of the joints' speed limits.
