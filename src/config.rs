@@ -214,6 +214,43 @@ pub struct MotionConfig {
     pub approach: ApproachConfig,
     /// The grasp behaviour.
     pub grasp: GraspConfig,
+    /// The move and put-down behaviours: carrying a held object upright.
+    pub carry: CarryConfig,
+    /// The tilt and pour behaviours: the learned pour.
+    pub pour: PourConfig,
+}
+
+/// `[motion.carry]`: moving a held object upright (iOA Table 2's move, and the put down).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CarryConfig {
+    /// How fast the held object's top moves along the path (m/s).
+    pub speed: f64,
+    /// How far the path rises above the higher of its start and goal before it goes across (m).
+    pub lift: f64,
+    /// How high above the aimed object's centre the move brings the held object's top (m).
+    pub above_m: f64,
+    /// How far above where it was taken the put down sets the object's top (m): it settles the
+    /// rest of the way when the hand opens.
+    pub set_down_m: f64,
+    /// How long the hand may take to let go when it opens (s).
+    pub release_timeout_s: f64,
+    /// How far the open hand draws back from the object it set down, and how long it takes (m, s).
+    pub withdraw_m: f64,
+    pub withdraw_s: f64,
+}
+
+/// `[motion.pour]`: the learned pour (iOA section 2.3.3).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PourConfig {
+    /// The held object's tilt the pour procedure aims at (Table 1's s4 is measured from it), deg.
+    pub tilt_deg: f64,
+    /// Time each morphed phase is given beyond its learned length, to converge (s).
+    pub settle_s: f64,
+    /// How fast the pour is played, as a fraction of the demonstrations' pace (DMP temporal
+    /// scaling: the same path, in 1/pace the time).
+    pub pace: f64,
 }
 
 /// `[motion.grasp]`: the grasp behaviour (iOA section 3.2, Fig. 4).
@@ -677,6 +714,38 @@ impl Config {
             "motion.grasp.arrived_rad",
             g.arrived_rad,
             "allowed: (0, 0.5] rad",
+        )?;
+        let c = &self.motion.carry;
+        check(
+            c.speed > 0.0 && c.speed <= 1.0,
+            "motion.carry.speed",
+            c.speed,
+            "allowed: (0, 1] m/s",
+        )?;
+        check(
+            (0.0..=0.3).contains(&c.lift)
+                && (0.0..=0.6).contains(&c.above_m)
+                && (0.0..=0.05).contains(&c.set_down_m)
+                && (0.0..=0.3).contains(&c.withdraw_m),
+            "motion.carry.lift/above_m/set_down_m/withdraw_m",
+            format!("{}/{}/{}/{}", c.lift, c.above_m, c.set_down_m, c.withdraw_m),
+            "allowed: lift 0 to 0.3 m, above_m 0 to 0.6 m, set_down_m 0 to 0.05 m, \
+             withdraw_m 0 to 0.3 m",
+        )?;
+        check(
+            (0.1..=10.0).contains(&c.release_timeout_s) && (0.1..=10.0).contains(&c.withdraw_s),
+            "motion.carry.release_timeout_s/withdraw_s",
+            format!("{}/{}", c.release_timeout_s, c.withdraw_s),
+            "allowed: 0.1 to 10 s",
+        )?;
+        let p = &self.motion.pour;
+        check(
+            (10.0..=180.0).contains(&p.tilt_deg)
+                && (0.0..=5.0).contains(&p.settle_s)
+                && (0.1..=2.0).contains(&p.pace),
+            "motion.pour.tilt_deg/settle_s/pace",
+            format!("{}/{}/{}", p.tilt_deg, p.settle_s, p.pace),
+            "allowed: tilt 10 to 180 deg, settle 0 to 5 s, pace 0.1 to 2",
         )?;
         let m = &self.motion.rrt_star;
         check(

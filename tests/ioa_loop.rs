@@ -3,8 +3,9 @@
 //! its camera, recalls the pour from memory with OM = the red bottle and OA = the bowl, DoC-MoT
 //! chooses to approach from the perceived situation, the robot walks, turning, to a stance
 //! with the bottle within its right arm's reach, grasps it (RRT* to a pre-grasp, in, fingers
-//! closed until they touch), and the sequencing moves on to the next procedure. Without the red
-//! bottle on the table, the search fails and the run says why.
+//! closed until they touch), moves it upright over the bowl, tilts and pours it (the learned
+//! pour), and puts it back where it stood; then every procedure is complete and the run ends.
+//! Without the red bottle on the table, the search fails and the run says why.
 
 mod common;
 
@@ -23,12 +24,12 @@ fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
 }
 
 #[test]
-fn the_robot_looks_around_recalls_the_pour_walks_to_the_bottle_and_grasps_it() {
+fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottle_back() {
     let state = common::learned_state("ioa-loop", &["pour"]);
     let config = Config::builtin();
     let opts = RunOptions {
         seed: 1,
-        duration_s: Some(24.5),
+        duration_s: Some(45.0),
         state: Some(state),
         ..RunOptions::new("mybot-ksr", "pour")
     };
@@ -174,14 +175,26 @@ fn the_robot_looks_around_recalls_the_pour_walks_to_the_bottle_and_grasps_it() {
         .filter(|c| c["object"] == "red_bottle" && c["link"].as_str().unwrap().starts_with("r_"))
         .count();
     assert!(touching >= 2, "{before}");
-    // Then the sequencing serves the next procedure, the move.
-    assert!(
-        situations.iter().any(|s| s["msg"]["procedure"] == "move"),
-        "the sequencing never moved on"
-    );
-    // The report's timeline, read back from the log: look around, approach, grasp, then the
-    // move's behaviours (not carried out yet).
+    // Then the sequencing serves the next procedures, each carried out to done, in Fig. 7's
+    // order: move, then pour's tilt and pour, then the put down's move.
     let tl = &out.report.timeline;
+    let done: Vec<(&str, &str)> = tl
+        .executed
+        .iter()
+        .filter(|e| e.state == robotd::msg::BehaviourState::Done)
+        .map(|e| (e.procedure.as_str(), e.behaviour.as_str()))
+        .collect();
+    assert_eq!(
+        done,
+        [
+            ("grasp", "approach"),
+            ("grasp", "grasp"),
+            ("move", "move"),
+            ("pour", "tilt"),
+            ("pour", "pour"),
+            ("put-down", "move")
+        ]
+    );
     let chosen: Vec<(&str, &str)> = tl
         .behaviours
         .iter()
@@ -195,13 +208,44 @@ fn the_robot_looks_around_recalls_the_pour_walks_to_the_bottle_and_grasps_it() {
             ("grasp", "grasp")
         ]
     );
-    assert!(chosen[3..].iter().all(|c| c.0 == "move"), "{chosen:?}");
+    // s3 and s4 come from the held bottle, as the arm's measured joints put it: the move starts
+    // far from above the bowl and ends there; the pour starts far from the pour's tilt.
+    let s_of = |procedure: &str| -> Vec<[f64; 4]> {
+        situations
+            .iter()
+            .filter(|s| s["msg"]["procedure"] == procedure)
+            .map(|s| std::array::from_fn(|k| s["msg"]["s"][k].as_f64().unwrap()))
+            .collect()
+    };
+    let moving = s_of("move");
+    assert!(moving.iter().any(|s| s[2] > 0.2), "{moving:?}");
+    // (The perceived bowl shifts by a few centimetres as the camera turns to the hand.)
+    assert!(moving.last().unwrap()[2] < 0.08, "{moving:?}");
+    let pouring = s_of("pour");
+    assert!(pouring[0][3] > 100.0, "{pouring:?}");
+    // The run ends when the last procedure is complete, the bottle back upright where it stood,
+    // nothing else knocked.
+    assert!(
+        matches!(&out.report.stopped, Stop::Requested { node, .. } if node == "situation"),
+        "{:?}",
+        out.report.stopped
+    );
+    let passed = |kind: &str| {
+        out.report
+            .criteria
+            .iter()
+            .find(|c| c.kind == kind)
+            .unwrap_or_else(|| panic!("no {kind}"))
+            .passed
+    };
+    assert!(passed("object-back-in-place"), "{:?}", out.report.criteria);
+    assert!(passed("others-undisturbed"), "{:?}", out.report.criteria);
+    assert!(passed("no-faults"));
     let last = tl.recalls.last().unwrap();
     assert!(
         last.cannot.is_none() && last.procedures[0] == "grasp red bottle -> bowl",
         "{last:?}"
     );
-    assert!(!out.report.success);
 }
 
 #[test]
@@ -213,7 +257,9 @@ fn without_the_red_bottle_the_search_fails_and_says_why() {
         std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
     }
     std::fs::create_dir_all(dir.join("tasks")).unwrap();
-    std::os::unix::fs::symlink(repo.join("tasks/demos"), dir.join("tasks/demos")).unwrap();
+    for d in ["tasks/demos", "tasks/motions"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
     let text = std::fs::read_to_string(repo.join("tasks/pour.toml")).unwrap();
     let mut task: toml::Table = toml::from_str(&text).unwrap();
     let scene = task["scene"].as_table_mut().unwrap();

@@ -356,12 +356,16 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
         frames,
         spec.base_pose,
         config.reasoning.procedures.clone(),
+        robotd::ioa::nodes::CarryGoals {
+            above_m: config.motion.carry.above_m,
+            pour_tilt: config.motion.pour.tilt_deg.to_radians(),
+        },
     );
     let mut h = Harness::new(
         Box::new(node),
         SITUATION_SPEC,
         Schedule::new(10_000, &[]),
-        &[false; 5],
+        &[false; 6],
     );
     h.start().unwrap();
     let step = |p: &str| ProcedureStep {

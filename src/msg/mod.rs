@@ -308,6 +308,25 @@ pub struct BehaviourStatus {
     pub detail: String,
 }
 
+/// The object a hand holds, where the arm's measured joints put it: the behaviour generation's
+/// estimate from the grasp it made (the object's seen height and where the hand took it), for
+/// Table 1's s3 and s4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeldObject {
+    /// When (us).
+    pub stamp_us: u64,
+    /// The hand that holds it.
+    pub hand: String,
+    /// Its class, as perceived when it was grasped.
+    pub class: String,
+    /// Its top (a bottle's mouth), in the world (m).
+    pub top: [f64; 3],
+    /// Its axis, base to top, in the world (a unit vector).
+    pub axis: [f64; 3],
+    /// Where its top was when it was grasped (world, m): where it is put back.
+    pub origin: [f64; 3],
+}
+
 /// The situation of iOA's Table 1, as the world is perceived: s1 (body to the object), s2 (hand
 /// to the object), s3 (the object to its target) in metres, s4 (the object's orientation
 /// difference to its goal) in degrees, for the procedure being served.
@@ -498,6 +517,7 @@ messages!(
     Recommendation,
     ChosenBehaviour,
     BehaviourStatus,
+    HeldObject,
     GazeTarget,
     ImageFeatures,
     Trajectory,

@@ -34,13 +34,27 @@ impl SituationFrames {
 pub struct SituationObjects {
     /// The target object's pose, if it is perceived.
     pub target: Option<Isometry3<f64>>,
-    /// The grasped object's pose and where it should go (position and orientation), if a
-    /// procedure moves one.
-    pub grasped: Option<(Isometry3<f64>, Isometry3<f64>)>,
+    /// The held object and where it should go, if a procedure moves one.
+    pub grasped: Option<Carried>,
+}
+
+/// A held object against its goal. Its orientation is its tilt from upright: the objects iOA
+/// carries (bottles) are symmetric about their axes, so the tilt is all of the orientation a
+/// goal can ask for.
+#[derive(Debug, Clone, Copy)]
+pub struct Carried {
+    /// Where its reference point (a bottle's mouth) is (world, m).
+    pub position: Vector3<f64>,
+    /// Its tilt from upright (rad).
+    pub tilt: f64,
+    /// Where the reference point should go (world, m).
+    pub goal: Vector3<f64>,
+    /// The tilt it should have (rad).
+    pub goal_tilt: f64,
 }
 
 /// s1..s4 (Table 1's units: m, m, m, degrees). A target that is not perceived is "as far as can
-/// be": s1 = s2 = 5 m, the top of Table 1's range; with no grasped object s3 = s4 = 0.
+/// be": s1 = s2 = 5 m, the top of Table 1's range; with no held object s3 = s4 = 0.
 pub fn situation(
     model: &RobotModel,
     base: &Isometry3<f64>,
@@ -66,11 +80,10 @@ pub fn situation(
     };
     let (s3, s4) = match objects.grasped {
         None => (0.0, 0.0),
-        Some((now, goal)) => {
-            let d = (now.translation.vector - goal.translation.vector).norm();
-            let angle = now.rotation.angle_to(&goal.rotation).to_degrees();
-            (d, angle)
-        }
+        Some(c) => (
+            (c.position - c.goal).norm(),
+            (c.tilt - c.goal_tilt).abs().to_degrees(),
+        ),
     };
     [s1, s2, s3, s4]
 }

@@ -179,18 +179,34 @@ pub fn build<H: Hardware + Send + 'static>(
                 frames,
                 spec.base_pose,
                 parts.config.reasoning.procedures.clone(),
+                crate::ioa::nodes::CarryGoals {
+                    above_m: parts.config.motion.carry.above_m,
+                    pour_tilt: parts.config.motion.pour.tilt_deg.to_radians(),
+                },
             )))
         }
         "behaviour-generation" => {
             let spec = &parts.spec;
             let legs = crate::ioa::approach::legs(spec, &spec.home)
                 .map_err(|e| format!("node '{}': {e}", def.name))?;
+            // The pour, learned from the shipped demonstrations (as `robotd demo run` learns it).
+            let demos =
+                crate::ioa::skill::load_demos(&parts.data.tasks(), crate::ioa::skill::Skill::Pour)
+                    .map_err(|e| format!("node '{}': the pour's demonstrations: {e}", def.name))?;
+            let motion = crate::motion::learned::LearnedMotion::learn(&demos, None, 200, 0)
+                .map_err(|e| format!("node '{}': the pour cannot be learned: {e}", def.name))?;
+            let manipulation = crate::ioa::nodes::Manipulation {
+                carry: parts.config.motion.carry.clone(),
+                pour: parts.config.motion.pour.clone(),
+                motion,
+            };
             Ok(Box::new(
                 crate::ioa::nodes::BehavioursNode::new(
                     spec.clone(),
                     legs,
                     &parts.config.motion.approach,
                     (&parts.config.motion.grasp, &parts.config.motion.rrt_star),
+                    manipulation,
                     parts.config.schedule.can_cycle_us as f64 * 1e-6,
                     parts.seed,
                 )

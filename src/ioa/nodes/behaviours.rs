@@ -15,8 +15,11 @@
 //!   body reports the hand holds the object ([`super::grasping`]).
 //! - **look around** is the gaze's (the `gaze` node sweeps the head).
 //!
-//! The other behaviours of Table 2 (bend body, move, tilt, pour) are reported `failed` with
-//! "not carried out yet", once each time they are chosen: they are still to be wired.
+//! - **move**, **tilt** and **pour** with the held object, and the put-down procedure's move
+//!   (back where it was taken, set down, let go; [`super::manipulating`]). While a hand holds
+//!   something, where the measured joints put it is published each cycle ([`HeldObject`]).
+//!
+//! Bend body is reported `failed` with "not carried out yet", once each time it is chosen.
 //!
 //! The right arm grasps, so the stance puts the target on the robot's right: the pour was
 //! demonstrated with the right hand (see the README).
@@ -24,13 +27,15 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::grasping::{Grasp, GraspInput, Step};
-use crate::config::{ApproachConfig, GraspConfig};
+use super::manipulating::{Act, Carry, Holding, Pour, PourPhases};
+use crate::config::{ApproachConfig, CarryConfig, GraspConfig, PourConfig};
+use crate::motion::learned::LearnedMotion;
 use crate::motion::legs::Legs;
 use crate::motion::planning::rrt_star::RrtStarSettings;
 use crate::motion::walking::{Gait, Stance, WalkingPattern};
 use crate::msg::{
     BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, GripState, HandAction, HandCommand,
-    JointCommand, JointStates, JointTarget, MsgType, Pose, RecalledTask, TableScene,
+    HeldObject, JointCommand, JointStates, JointTarget, MsgType, Pose, RecalledTask, TableScene,
     TrackedObjects,
 };
 use crate::robot::RobotSpec;
@@ -41,7 +46,8 @@ pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
     kind: "behaviour-generation",
     about: "iOA's behaviour generation: carries out the chosen primitive behaviour (approach: \
             the walking pattern to a stance within reach of the target; grasp: RRT* to a \
-            pre-grasp, in, the hand closed until it holds) and reports its status",
+            pre-grasp, in, the hand closed until it holds; move and put down: the held object \
+            carried upright; tilt and pour: the learned pour, morphed) and reports its status",
     inputs: &[
         Port::new("behaviour", MsgType::ChosenBehaviour),
         Port::new("task", MsgType::RecalledTask),
@@ -56,6 +62,7 @@ pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
         Port::new("base", MsgType::BasePose),
         Port::new("status", MsgType::BehaviourStatus),
         Port::new("hands", MsgType::HandCommand),
+        Port::new("held", MsgType::HeldObject),
     ],
 };
 
@@ -70,6 +77,24 @@ const OUT_COMMANDS: usize = 0;
 const OUT_BASE: usize = 1;
 const OUT_STATUS: usize = 2;
 const OUT_HANDS: usize = 3;
+const OUT_HELD: usize = 4;
+
+/// The settings of the behaviours with an object in the hand, and the learned pour.
+pub struct Manipulation {
+    /// Move and put down.
+    pub carry: CarryConfig,
+    /// Tilt and pour.
+    pub pour: PourConfig,
+    /// The pour learned from the demonstrations (columns x, y, z, tilt: the bottle's mouth
+    /// relative to the bowl, and its tilt).
+    pub motion: LearnedMotion,
+}
+
+/// A manipulation being carried out.
+enum Manip {
+    Carry(Carry),
+    Pour(Pour),
+}
 
 /// A stance closer than this to the goal (m, and a tenth of it in rad) is already there.
 const ARRIVED_M: f64 = 0.02;
@@ -125,6 +150,14 @@ pub struct BehavioursNode {
     grasps: usize,
     /// The (procedure, behaviour) last done: not begun again (the sequencing moves on).
     done: Option<(String, String)>,
+    manipulation: Manipulation,
+    phases: PourPhases,
+    /// What the hand holds, since the grasp.
+    holding: Option<Holding>,
+    /// The manipulation being carried out, for (procedure, behaviour).
+    manip: Option<(String, String, Manip)>,
+    /// The axis the held bottle tips about, once it has tipped.
+    tip_about: Option<nalgebra::Unit<Vector3<f64>>>,
 }
 
 /// The most grasps tried for one procedure before the behaviour generation gives up on it.
@@ -132,16 +165,21 @@ const MAX_GRASPS: usize = 3;
 
 impl BehavioursNode {
     /// Behaviours for the robot `spec` walking on `legs`, every `dt` seconds (the link cycle),
-    /// with the approach's and the grasp's settings; `seed` seeds the planner.
-    /// An error names a `carry` joint the robot does not have, or a value beyond its limits.
+    /// with the approach's, the grasp's and the manipulations' settings; `seed` seeds the
+    /// planner. An error names a `carry` joint the robot does not have, or a value beyond its
+    /// limits, or a learned pour that never tips.
     pub fn new(
         spec: RobotSpec,
         legs: Legs,
         config: &ApproachConfig,
         grasp: (&GraspConfig, &RrtStarSettings),
+        manipulation: Manipulation,
         dt: f64,
         seed: u64,
     ) -> Result<Self, String> {
+        let phases = PourPhases::of(&manipulation.motion).ok_or(
+            "the learned pour never tips the bottle (its tilt column does not rise and fall)",
+        )?;
         let dofs = spec.dof_count();
         let carry = config
             .carry
@@ -183,6 +221,11 @@ impl BehavioursNode {
             approached: None,
             grasps: 0,
             done: None,
+            manipulation,
+            phases,
+            holding: None,
+            manip: None,
+            tip_about: None,
         })
     }
 
@@ -303,6 +346,10 @@ impl BehavioursNode {
                 true
             }
             Step::Held => {
+                if let Some((_, g)) = self.grasp.as_ref() {
+                    self.holding = Some(Holding::from_grasp(g));
+                }
+                self.tip_about = None;
                 self.grasp = None;
                 self.grasps = 0;
                 self.done = Some((procedure.clone(), "grasp".into()));
@@ -322,6 +369,178 @@ impl BehavioursNode {
                 true
             }
         }
+    }
+
+    /// Publishes where the held object is, while a hand holds one.
+    fn report_held(&self, io: &mut Io<'_>) {
+        let (Some(h), Some(states)) = (&self.holding, io.latest::<JointStates>(IN_STATES)) else {
+            return;
+        };
+        let Ok((top, axis)) = h.estimate(&self.spec, &states.position) else {
+            return;
+        };
+        let msg = HeldObject {
+            stamp_us: io.now().us(),
+            hand: h.hand.clone(),
+            class: h.class.clone(),
+            top: top.into(),
+            axis: axis.into(),
+            origin: h.origin.into(),
+        };
+        io.publish(OUT_HELD, msg);
+    }
+
+    /// Begins `behaviour` (move, tilt or pour) with the held object for `procedure`, or
+    /// reports why it cannot.
+    fn begin_manip(&mut self, io: &mut Io<'_>, procedure: &str, behaviour: &str) {
+        let fail = |io: &mut Io<'_>, why: String| {
+            Self::status(io, procedure, behaviour, BehaviourState::Failed, why);
+        };
+        let Some(holding) = self.holding.clone() else {
+            return fail(
+                io,
+                format!("{behaviour} needs an object in the hand; none is held"),
+            );
+        };
+        let Some(states) = io.latest::<JointStates>(IN_STATES).cloned() else {
+            return fail(io, "no joint states yet".into());
+        };
+        let objects = io.latest::<TrackedObjects>(IN_OBJECTS).cloned();
+        let aimed = self.target_of(io, procedure).map(Vector3::from);
+        let t = io.now().secs();
+        let m = &self.manipulation;
+        let begun = match behaviour {
+            "move" => {
+                let goal = if procedure == "put-down" {
+                    Some(holding.origin + Vector3::z() * m.carry.set_down_m)
+                } else {
+                    aimed.map(|a| a + Vector3::z() * m.carry.above_m)
+                };
+                let Some(goal) = goal else {
+                    return fail(io, "the aimed object is not tracked".into());
+                };
+                // Obstacles: what is seen, but the held object.
+                let others: Vec<&crate::msg::TrackedObject> = objects
+                    .iter()
+                    .flat_map(|o| &o.objects)
+                    .filter(|o| o.class != holding.class)
+                    .collect();
+                let table = self.table.clone().unwrap_or_default();
+                Carry::begin(
+                    &holding,
+                    &self.spec,
+                    &states.position,
+                    goal,
+                    &m.carry,
+                    (&table, &others),
+                    procedure == "put-down",
+                    (t, self.dt),
+                )
+                .map(|c| {
+                    let what = format!(
+                        "carrying the {} upright, its top to ({:.2}, {:.2}, {:.2}), {:.1} s",
+                        holding.class,
+                        goal.x,
+                        goal.y,
+                        goal.z,
+                        c.duration()
+                    );
+                    (Manip::Carry(c), what)
+                })
+            }
+            _ => {
+                let Some(bowl) = aimed else {
+                    return fail(io, "the aimed object is not tracked".into());
+                };
+                let ph = self.phases;
+                let (part, about) = if behaviour == "tilt" {
+                    ((ph.tip, ph.steepest), None)
+                } else {
+                    ((ph.steepest, ph.end), self.tip_about)
+                };
+                let yaw = self.spec.base_pose.rotation.euler_angles().2;
+                Pour::begin(
+                    &holding,
+                    &self.spec,
+                    &states.position,
+                    &m.motion,
+                    part,
+                    (bowl, yaw),
+                    about,
+                    (t, m.pour.settle_s, m.pour.pace),
+                )
+                .map(|p| {
+                    self.tip_about = Some(p.about);
+                    let what = format!(
+                        "the learned pour's {} phase of the {}, morphed over the aimed object at \
+                         ({:.2}, {:.2}, {:.2}), {:.1} s",
+                        if behaviour == "tilt" {
+                            "tipping"
+                        } else {
+                            "holding and righting"
+                        },
+                        holding.class,
+                        bowl.x,
+                        bowl.y,
+                        bowl.z,
+                        p.duration()
+                    );
+                    (Manip::Pour(p), what)
+                })
+            }
+        };
+        match begun {
+            Ok((m, what)) => {
+                Self::status(io, procedure, behaviour, BehaviourState::Running, what);
+                self.manip = Some((procedure.to_string(), behaviour.to_string(), m));
+            }
+            Err(why) => fail(io, why),
+        }
+    }
+
+    /// One link cycle of a manipulation; `true` while it goes on, or when it ended this cycle.
+    fn manip_on(&mut self, io: &mut Io<'_>) -> bool {
+        let (Some((procedure, behaviour, m)), Some(holding)) =
+            (self.manip.as_mut(), self.holding.as_ref())
+        else {
+            return false;
+        };
+        let t = io.now().secs();
+        let grip = io.latest::<GripState>(IN_GRIP).cloned();
+        let (act, release) = match m {
+            Manip::Carry(c) => (
+                c.step(t, holding, grip.as_ref(), &self.manipulation.carry),
+                c.releases(),
+            ),
+            Manip::Pour(p) => (p.step(t), false),
+        };
+        let (procedure, behaviour) = (procedure.clone(), behaviour.clone());
+        match act {
+            Act::Arm(q) => {
+                let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
+                for (&d, &v) in holding.arm.dofs.iter().zip(&q) {
+                    targets[d] = Some(JointTarget::Position(v));
+                }
+                io.publish(OUT_COMMANDS, JointCommand { targets });
+            }
+            Act::Open => {
+                let hand = holding.hand.clone();
+                Self::hand(io, &hand, HandAction::Open);
+            }
+            Act::Done(what) => {
+                self.manip = None;
+                if release {
+                    self.holding = None;
+                }
+                self.done = Some((procedure.clone(), behaviour.clone()));
+                Self::status(io, &procedure, &behaviour, BehaviourState::Done, what);
+            }
+            Act::Failed(why) => {
+                self.manip = None;
+                Self::status(io, &procedure, &behaviour, BehaviourState::Failed, why);
+            }
+        }
+        true
     }
 
     /// Where the tracker sees `procedure`'s target, and its class.
@@ -507,7 +726,11 @@ impl Node for BehavioursNode {
                 }
             }
         }
-        if self.walk_on(io) || self.grasp_on(io) {
+        if let Some(b) = io.latest::<BasePose>(IN_BASE) {
+            self.spec.base_pose = (&b.pose).into();
+        }
+        self.report_held(io);
+        if self.walk_on(io) || self.grasp_on(io) || self.manip_on(io) {
             return Ok(());
         }
         let Some(chosen) = io.latest::<ChosenBehaviour>(IN_BEHAVIOUR).cloned() else {
@@ -543,6 +766,13 @@ impl Node for BehavioursNode {
                 if self.grasps < MAX_GRASPS {
                     self.begin_grasp(io, &chosen.procedure);
                     self.grasp_on(io);
+                }
+            }
+            "move" | "tilt" | "pour" => {
+                let key = (chosen.procedure.clone(), chosen.behaviour.clone());
+                if self.reported.as_ref() != Some(&key) {
+                    self.begin_manip(io, &chosen.procedure, &chosen.behaviour);
+                    self.manip_on(io);
                 }
             }
             other => {

@@ -4,6 +4,10 @@
 //! targets each link cycle: the look-around sweep, or the camera aimed at OM or OA where the
 //! tracker last saw them.
 //!
+//! While a hand holds an object (the behaviour generation reports it, [`HeldObject`]) the gaze
+//! looks at it, in the hand, with the neck alone: the waist carries the arm, so it is not turned
+//! while the arm manipulates.
+//!
 //! When searching fails (nothing that fits a task was seen for `[attention] search_timeout_s`
 //! of looking around), the node ends the run, saying what was and was not seen: the task cannot
 //! be done from here.
@@ -12,8 +16,8 @@ use nalgebra::{Isometry3, Point3};
 
 use crate::model::{DofId, RobotModel};
 use crate::msg::{
-    BasePose, ChosenBehaviour, GazeTarget, JointCommand, JointStates, JointTarget, MsgType,
-    RecalledTask, TrackedObjects,
+    BasePose, ChosenBehaviour, GazeTarget, HeldObject, JointCommand, JointStates, JointTarget,
+    MsgType, RecalledTask, TrackedObjects,
 };
 use crate::reasoning::{Attention, AttentionConfig, GazeEvent, GazeState, HeadControl};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
@@ -30,6 +34,7 @@ pub const GAZE_SPEC: NodeSpec = NodeSpec {
         Port::new("objects", MsgType::TrackedObjects),
         Port::new("states", MsgType::JointStates),
         Port::new("base", MsgType::BasePose),
+        Port::new("held", MsgType::HeldObject),
     ],
     outputs: &[
         Port::new("commands", MsgType::JointCommand),
@@ -42,6 +47,7 @@ const IN_TASK: usize = 1;
 const IN_OBJECTS: usize = 2;
 const IN_STATES: usize = 3;
 const IN_BASE: usize = 4;
+const IN_HELD: usize = 5;
 const OUT_COMMANDS: usize = 0;
 const OUT_GAZE: usize = 1;
 
@@ -61,6 +67,8 @@ pub struct GazeNode {
     model: RobotModel,
     joints: HeadJoints,
     head: HeadControl,
+    /// The head control with the neck alone (while the arm holds something).
+    neck: HeadControl,
     attention: Attention,
     base: Isometry3<f64>,
     dofs: usize,
@@ -81,7 +89,8 @@ impl GazeNode {
         base: Isometry3<f64>,
         config: &AttentionConfig,
     ) -> Self {
-        let mut head = HeadControl::new(joints.yaw, joints.pitch, camera, config.clone());
+        let neck = HeadControl::new(joints.yaw, joints.pitch, camera, config.clone());
+        let mut head = neck.clone();
         if let Some(w) = joints.waist {
             head = head.with_waist(w, config.neck_max_yaw);
         }
@@ -90,6 +99,7 @@ impl GazeNode {
             model,
             joints,
             head,
+            neck,
             attention: Attention::new(config),
             base,
             dofs,
@@ -182,6 +192,29 @@ impl Node for GazeNode {
         let Some(states) = io.latest::<JointStates>(IN_STATES) else {
             return Ok(());
         };
+        if let Some(h) = io
+            .fresh(IN_HELD)
+            .then(|| io.latest::<HeldObject>(IN_HELD).cloned())
+            .flatten()
+        {
+            let states = states.clone();
+            let top = Point3::from(h.top);
+            let n = self
+                .neck
+                .aim(&self.model, &self.base, &states.position, &top);
+            let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
+            targets[self.joints.yaw] = Some(JointTarget::Position(n.yaw));
+            targets[self.joints.pitch] = Some(JointTarget::Position(n.pitch));
+            io.publish(OUT_COMMANDS, JointCommand { targets });
+            io.publish(
+                OUT_GAZE,
+                GazeTarget {
+                    point: h.top,
+                    state: "GazeHand".into(),
+                },
+            );
+            return Ok(());
+        }
         let om = Self::where_is(
             objects,
             step.as_ref().and_then(|p| p.moving_object.as_ref()),

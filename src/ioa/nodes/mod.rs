@@ -10,20 +10,21 @@
 //!   tracked objects and the measured joints.
 //! - `doc-mot`: the behaviour chosen from s1..s4 (eq. 4).
 //! - `gaze`: the attention state machine (Fig. 5) and the head's joint targets.
-//! - `behaviour-generation`: the chosen behaviour carried out (approach: the walk), with its
-//!   status for the sequencing.
+//! - `behaviour-generation`: the chosen behaviour carried out (approach: the walk; grasp;
+//!   move, tilt, pour and put down with the held object), with its status for the sequencing.
 
 mod behaviours;
 mod doc_mot;
 mod gaze;
 mod grasping;
+mod manipulating;
 mod memory;
 mod perception;
 mod situation;
 
-pub use behaviours::{BEHAVIOURS_SPEC, BehavioursNode};
+pub use behaviours::{BEHAVIOURS_SPEC, BehavioursNode, Manipulation};
 pub use doc_mot::{DOC_MOT_SPEC, DocMotNode};
 pub use gaze::{GAZE_SPEC, GazeNode, HeadJoints};
 pub use memory::{MEMORY_SPEC, MemoryNode};
 pub use perception::{PERCEPTION_SPEC, PerceptionNode, TRACKER_SPEC, TrackerNode};
-pub use situation::{SITUATION_SPEC, SituationNode};
+pub use situation::{CarryGoals, SITUATION_SPEC, SituationNode};

@@ -14,11 +14,11 @@ use nalgebra::{Isometry3, Vector3};
 
 use crate::model::RobotModel;
 use crate::msg::{
-    BasePose, BehaviourState, BehaviourStatus, JointStates, MsgType, RecalledTask, Situation,
-    TrackedObjects,
+    BasePose, BehaviourState, BehaviourStatus, HeldObject, JointStates, MsgType, RecalledTask,
+    Situation, TrackedObjects,
 };
 use crate::reasoning::sequencing::{Procedure, find_procedure};
-use crate::reasoning::situation::{SituationFrames, SituationObjects, at, situation};
+use crate::reasoning::situation::{Carried, SituationFrames, SituationObjects, at, situation};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 
 /// The procedure served before a task is recalled.
@@ -35,6 +35,7 @@ pub const SITUATION_SPEC: NodeSpec = NodeSpec {
         Port::new("states", MsgType::JointStates),
         Port::new("base", MsgType::BasePose),
         Port::new("status", MsgType::BehaviourStatus),
+        Port::new("held", MsgType::HeldObject),
     ],
     outputs: &[Port::new("situation", MsgType::Situation)],
 };
@@ -44,6 +45,17 @@ const IN_OBJECTS: usize = 1;
 const IN_STATES: usize = 2;
 const IN_BASE: usize = 3;
 const IN_STATUS: usize = 4;
+const IN_HELD: usize = 5;
+
+/// Where a procedure wants the held object: how high over the aimed object's centre its top
+/// goes (m), and the tilt the pour aims at (rad).
+#[derive(Debug, Clone, Copy)]
+pub struct CarryGoals {
+    /// Over the aimed object (m).
+    pub above_m: f64,
+    /// The pour's tilt (rad).
+    pub pour_tilt: f64,
+}
 
 /// The situation node.
 pub struct SituationNode {
@@ -51,6 +63,7 @@ pub struct SituationNode {
     frames: SituationFrames,
     base: Isometry3<f64>,
     procedures: Vec<Procedure>,
+    goals: CarryGoals,
     task: Option<RecalledTask>,
     /// The task's procedure being served.
     index: usize,
@@ -59,18 +72,21 @@ pub struct SituationNode {
 
 impl SituationNode {
     /// For a robot `model` measured from `frames`, standing at `base` until the body reports
-    /// its base pose; `procedures` say which behaviour completes each procedure.
+    /// its base pose; `procedures` say which behaviour completes each procedure, and `goals`
+    /// where the held object should go.
     pub fn new(
         model: RobotModel,
         frames: SituationFrames,
         base: Isometry3<f64>,
         procedures: Vec<Procedure>,
+        goals: CarryGoals,
     ) -> Self {
         Self {
             model,
             frames,
             base,
             procedures,
+            goals,
             task: None,
             index: 0,
             last: None,
@@ -129,20 +145,42 @@ impl Node for SituationNode {
             .as_ref()
             .and_then(|t| t.procedures.get(self.index));
         let procedure = step.map_or(SEARCH.to_string(), |p| p.procedure.clone());
-        let target = step.and_then(|p| p.target()).and_then(|class| {
+        let target_at = step.and_then(|p| p.target()).and_then(|class| {
             io.latest::<TrackedObjects>(IN_OBJECTS)?
                 .best(class)
-                .map(|o| at(Vector3::from(o.position)))
+                .map(|o| Vector3::from(o.position))
         });
+        let target = target_at.map(at);
+        // The held object, when the behaviour generation reported it this cycle.
+        let held = io
+            .fresh(IN_HELD)
+            .then(|| io.latest::<HeldObject>(IN_HELD))
+            .flatten();
+        let grasped = match (held, step) {
+            (Some(h), Some(step)) if step.procedure != "grasp" => {
+                let top = Vector3::from(h.top);
+                let tilt = crate::motion::carry::tilt_of(&Vector3::from(h.axis));
+                let over = |t: Vector3<f64>| t + Vector3::z() * self.goals.above_m;
+                match step.procedure.as_str() {
+                    "put-down" => Some((Vector3::from(h.origin), 0.0)),
+                    "pour" | "tilt" => target_at.map(|t| (over(t), self.goals.pour_tilt)),
+                    _ => target_at.map(|t| (over(t), 0.0)),
+                }
+                .map(|(goal, goal_tilt)| Carried {
+                    position: top,
+                    tilt,
+                    goal,
+                    goal_tilt,
+                })
+            }
+            _ => None,
+        };
         let s = situation(
             &self.model,
             &self.base,
             &states.position,
             &self.frames,
-            &SituationObjects {
-                target,
-                grasped: None,
-            },
+            &SituationObjects { target, grasped },
         );
         // Situations are compared at a millimetre and a tenth of a degree: finer changes are
         // the tracker's smoothing, not news for the selector.

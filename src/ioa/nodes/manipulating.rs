@@ -1,0 +1,546 @@
+//! The behaviours with an object in the hand, as the behaviour generation carries them out
+//! (iOA Table 2, section 3.2):
+//!
+//! - **move**: the held object carried upright, its top to `[motion.carry] above_m` over the
+//!   perceived aimed object, along a path checked against the perceived scene
+//!   ([`crate::motion::carry`]);
+//! - **put down** (the put-down procedure's move): carried back to where it was taken, set down,
+//!   the hand opened until it lets go, and drawn back;
+//! - **tilt** and **pour**: the demonstrated pour (the GMR mean of `tasks/motions/pour`) in two
+//!   phases, each morphed from where the bottle is over the perceived bowl by the learned
+//!   displacement to the learned tilt: tilt tips the bottle to the pour's steepest, pour holds
+//!   it there and rights it ([`LearnedMotion::morph_part`]).
+//!
+//! The held object is where the arm's measured joints put it, given how the grasp took it
+//! ([`Holding`]); nothing here reads the simulator. The arm's base is taken where it stands
+//! when a behaviour begins: the waist is not turned while the hand holds something.
+
+use nalgebra::{Rotation3, Unit, Vector3};
+
+use super::grasping::{Grasp, perceived_scene};
+use crate::config::CarryConfig;
+use crate::motion::Chain;
+use crate::motion::Validity;
+use crate::motion::carry::{self, CarryPath, Held, tilt_of, tipped};
+use crate::motion::learned::LearnedMotion;
+use crate::motion::learned::profile::min_jerk;
+use crate::motion::planning::arm::{ArmProblem, arm_chain};
+use crate::msg::{GripState, TrackedObject};
+use crate::robot::{ArmSpec, RobotSpec};
+
+/// An object in a hand, since the grasp that took it.
+#[derive(Debug, Clone)]
+pub struct Holding {
+    /// The hand.
+    pub hand: String,
+    /// Its arm.
+    pub arm: ArmSpec,
+    /// How it holds the object.
+    pub held: Held,
+    /// The object's class, as perceived.
+    pub class: String,
+    /// Its radius, as seen (m).
+    pub radius: f64,
+    /// Where its top was seen before it was taken (world, m).
+    pub origin: Vector3<f64>,
+}
+
+impl Holding {
+    /// What the hand of `grasp` holds once it has closed.
+    pub fn from_grasp(grasp: &Grasp) -> Self {
+        let (held, origin) = grasp.held();
+        Self {
+            hand: grasp.hand.clone(),
+            arm: grasp.arm().clone(),
+            held,
+            class: grasp.class.clone(),
+            radius: grasp.radius,
+            origin,
+        }
+    }
+
+    /// The arm's joints out of a full configuration.
+    pub fn arm_q(&self, q_full: &[f64]) -> Vec<f64> {
+        self.arm.dofs.iter().map(|&d| q_full[d]).collect()
+    }
+
+    /// The chain to the held object's top, the robot at `spec`'s base pose with its joints at
+    /// `q_full`.
+    pub fn top_chain(&self, spec: &RobotSpec, q_full: &[f64]) -> Result<Chain, String> {
+        Ok(self.held.top_chain(&arm_chain(spec, &self.arm, q_full)?))
+    }
+
+    /// Where the joints `q_full` put the held object's top, and its axis (world).
+    pub fn estimate(
+        &self,
+        spec: &RobotSpec,
+        q_full: &[f64],
+    ) -> Result<(Vector3<f64>, Vector3<f64>), String> {
+        let tip = self.top_chain(spec, q_full)?.fk(&self.arm_q(q_full));
+        Ok((
+            tip.translation.vector,
+            tip.rotation * self.held.geometry.axis_in_palm,
+        ))
+    }
+}
+
+/// What a manipulation does this cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Act {
+    /// Command the arm to these joint positions.
+    Arm(Vec<f64>),
+    /// Open the hand (and hold the arm).
+    Open,
+    /// It is done, with what it did.
+    Done(String),
+    /// It failed, and why.
+    Failed(String),
+}
+
+/// Where a carry is.
+enum CarryPhase {
+    /// Following the path.
+    Carrying,
+    /// The hand opening, since `t0`.
+    Opening { t0: f64 },
+    /// The open hand drawing back, since `t0`, from the palm point `from`.
+    Withdrawing { t0: f64, from: Vector3<f64> },
+}
+
+/// A move or a put down being carried out.
+pub struct Carry {
+    path: CarryPath,
+    t0: f64,
+    phase: CarryPhase,
+    /// Put the object down at the end (and let go, and draw the hand back).
+    release: bool,
+    palm: Chain,
+    /// The way the open hand draws back (world).
+    back: Vector3<f64>,
+    q: Vec<f64>,
+    goal: Vector3<f64>,
+}
+
+/// How much wider than seen the other objects are kept clear of by the held one (m).
+const CLEARANCE_M: f64 = 0.01;
+
+impl Carry {
+    /// Plans the carry of `holding`'s object, its top to `goal` (world), from the measured
+    /// joints `q_full`, around the perceived `table` and `others`; with `release` it is put
+    /// down there. `dt` is the link cycle.
+    #[allow(clippy::too_many_arguments)]
+    pub fn begin(
+        holding: &Holding,
+        spec: &RobotSpec,
+        q_full: &[f64],
+        goal: Vector3<f64>,
+        config: &CarryConfig,
+        scene: (&[[f64; 3]], &[&TrackedObject]),
+        release: bool,
+        (t, dt): (f64, f64),
+    ) -> Result<Self, String> {
+        let (table, others) = scene;
+        let planning = perceived_scene(table, others);
+        let problem = ArmProblem::new(spec, &holding.arm, q_full, &planning)?;
+        let top = holding.held.top_chain(&problem.chain);
+        let q0 = holding.arm_q(q_full);
+        let from = top.fk(&q0).translation.vector;
+        let height = from.z.max(goal.z) + config.lift;
+        let points = carry::waypoints(&from, &goal, height);
+        let h = holding.held.height();
+        let clear = |q: &[f64], p: &Vector3<f64>| -> Option<String> {
+            if !problem.checker.is_valid(q) {
+                return Some(format!(
+                    "the arm would collide: {}",
+                    problem.checker.explain(q).join(", ")
+                ));
+            }
+            // The held object, upright below its top: its base and middle against what it is
+            // carried over.
+            for p in [p - Vector3::z() * h, p - Vector3::z() * (h / 2.0)] {
+                for o in others {
+                    let r = o.half_extents[1].max(o.half_extents[2]) + holding.radius;
+                    let top = o.position[2] + o.half_extents[0];
+                    let d = (p.xy() - Vector3::from(o.position).xy()).norm();
+                    if d < r + CLEARANCE_M && p.z < top + CLEARANCE_M {
+                        return Some(format!(
+                            "the held {} would hit the {}",
+                            holding.class, o.class
+                        ));
+                    }
+                }
+            }
+            None
+        };
+        let path = carry::plan(
+            &top,
+            &holding.held.geometry.axis_in_palm,
+            &q0,
+            &points,
+            config.speed,
+            dt,
+            &clear,
+        )
+        .map_err(|e| e.to_string())?;
+        let palm = problem.chain.clone();
+        let closing = palm.fk(&q0).rotation * holding.held.geometry.closing;
+        Ok(Self {
+            path,
+            t0: t,
+            phase: CarryPhase::Carrying,
+            release,
+            palm,
+            back: -Vector3::new(closing.x, closing.y, 0.0).normalize() * config.withdraw_m,
+            q: q0,
+            goal,
+        })
+    }
+
+    /// How long the path takes (s).
+    pub fn duration(&self) -> f64 {
+        self.path.duration()
+    }
+
+    /// Whether it puts the object down (and lets go).
+    pub fn releases(&self) -> bool {
+        self.release
+    }
+
+    /// The next step at time `t`; `holding` is the hand, `grip` what the body reports it holds.
+    pub fn step(
+        &mut self,
+        t: f64,
+        holding: &Holding,
+        grip: Option<&GripState>,
+        config: &CarryConfig,
+    ) -> Act {
+        match self.phase {
+            CarryPhase::Carrying => {
+                if t - self.t0 <= self.path.duration() {
+                    self.q = self.path.at(t - self.t0).to_vec();
+                    return Act::Arm(self.q.clone());
+                }
+                let g = self.goal;
+                if !self.release {
+                    return Act::Done(format!(
+                        "the {} held upright with its top at ({:.2}, {:.2}, {:.2})",
+                        holding.class, g.x, g.y, g.z
+                    ));
+                }
+                self.phase = CarryPhase::Opening { t0: t };
+                Act::Open
+            }
+            CarryPhase::Opening { t0 } => {
+                let holds = grip.is_some_and(|g| g.holding.iter().any(|(h, _)| *h == holding.hand));
+                if !holds {
+                    let from = self.palm.fk(&self.q).translation.vector;
+                    self.phase = CarryPhase::Withdrawing { t0: t, from };
+                    return Act::Arm(self.q.clone());
+                }
+                if t - t0 > config.release_timeout_s {
+                    return Act::Failed(format!(
+                        "the {} hand opened and still holds the {}",
+                        holding.hand, holding.class
+                    ));
+                }
+                Act::Arm(self.q.clone())
+            }
+            CarryPhase::Withdrawing { t0, from } => {
+                let u = min_jerk((t - t0) / config.withdraw_s);
+                let p = from + self.back * u;
+                let axis = holding.held.geometry.axis_in_palm;
+                let (q, _, _) =
+                    self.palm
+                        .ik_point_axis(&p, &axis, &Vector3::z(), &self.q, 30, 0.02);
+                self.q = q;
+                if u >= 1.0 {
+                    let o = holding.origin;
+                    return Act::Done(format!(
+                        "the {} set down where it was taken, at ({:.2}, {:.2}), and let go",
+                        holding.class, o.x, o.y
+                    ));
+                }
+                Act::Arm(self.q.clone())
+            }
+        }
+    }
+}
+
+/// The phases of the learned pour, as rows of its GMR mean: where the bottle begins to tip,
+/// where it is steepest, and the end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PourPhases {
+    /// The last row before the tipping, upright.
+    pub tip: usize,
+    /// The steepest row.
+    pub steepest: usize,
+    /// The last row.
+    pub end: usize,
+}
+
+/// The tilt (rad) below which the learned bottle counts as upright, for finding where it
+/// begins to tip.
+const UPRIGHT_RAD: f64 = 0.05;
+
+impl PourPhases {
+    /// The phases of `motion`, whose columns are (x, y, z, tilt); `None` if it never tips.
+    pub fn of(motion: &LearnedMotion) -> Option<Self> {
+        let tilt: Vec<f64> = motion
+            .mean
+            .iter()
+            .map(|r| r.get(3).copied())
+            .collect::<Option<_>>()?;
+        let steepest = (0..tilt.len()).max_by(|&a, &b| tilt[a].total_cmp(&tilt[b]))?;
+        let tip = (0..steepest).rev().find(|&i| tilt[i] < UPRIGHT_RAD)?;
+        let end = tilt.len() - 1;
+        (steepest >= tip + 2 && end >= steepest + 2).then_some(Self { tip, steepest, end })
+    }
+}
+
+/// One phase of the learned pour being played.
+pub struct Pour {
+    rows: Vec<Vec<f64>>,
+    dt: f64,
+    t0: f64,
+    /// The perceived bowl, and the stance's turn: the demonstrations' frame faces +x.
+    bowl: Vector3<f64>,
+    turn: Rotation3<f64>,
+    /// The axis the bottle tips about (the forearm when it began to tip).
+    pub about: Unit<Vector3<f64>>,
+    top: Chain,
+    axis: Vector3<f64>,
+    q: Vec<f64>,
+}
+
+/// Largest miss of the tracking inverse kinematics along a morphed pour that is still played
+/// (m): tipped near the wrist's limit, tracking from the measured joints, it misses by up to 3 cm.
+const POUR_MISS_M: f64 = 0.035;
+
+impl Pour {
+    /// Morphs rows `from..=to` of `motion` from where the held bottle is (joints `q_full`),
+    /// relative to `bowl` (world) for a robot facing `yaw`, by the learned displacement to the
+    /// learned tilt at row `to`, and
+    /// checks that the arm can follow it; `about` is the axis a tipped bottle tips about (the
+    /// forearm's, if it is not tipped yet).
+    #[allow(clippy::too_many_arguments)]
+    pub fn begin(
+        holding: &Holding,
+        spec: &RobotSpec,
+        q_full: &[f64],
+        motion: &LearnedMotion,
+        (from, to): (usize, usize),
+        (bowl, yaw): (Vector3<f64>, f64),
+        about: Option<Unit<Vector3<f64>>>,
+        (t, settle, pace): (f64, f64, f64),
+    ) -> Result<Self, String> {
+        let top = holding.top_chain(spec, q_full)?;
+        let q = holding.arm_q(q_full);
+        let tip = top.fk(&q);
+        let axis = holding.held.geometry.axis_in_palm;
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let here = turn.inverse() * (tip.translation.vector - bowl);
+        let start = [here.x, here.y, here.z, tilt_of(&(tip.rotation * axis))];
+        // The goal: the learned displacement over the phase from where the bottle is (the move
+        // brought it over the perceived bowl), and the learned tilt. (A goal at the learned
+        // place itself would scale the phase's few millimetres of drift across into
+        // centimetres: DMP spatial scaling multiplies a dimension by the ratio of the new
+        // displacement to the learned one.)
+        let (Some(a), Some(b)) = (motion.mean.get(from), motion.mean.get(to)) else {
+            return Err("the learned pour is too short".into());
+        };
+        let goal = [
+            start[0] + b[0] - a[0],
+            start[1] + b[1] - a[1],
+            start[2] + b[2] - a[2],
+            b[3],
+        ];
+        let mut pour = Self {
+            rows: Vec::new(),
+            // DMP temporal scaling: the same path, `pace` times as fast.
+            dt: motion.dt / pace,
+            t0: t,
+            bowl,
+            turn,
+            about: Vector3::x_axis(),
+            top,
+            axis,
+            q,
+        };
+        // The axis to tip about: the one given (the tipping phase chose it), else of the
+        // horizontal directions along and across the forearm, either way, the one the arm
+        // follows most smoothly (the smallest largest joint step), within reach throughout.
+        let candidates = match about {
+            Some(a) => vec![a],
+            None => {
+                let f = tip.rotation * Vector3::z();
+                let f = Vector3::new(f.x, f.y, 0.0);
+                let f = if f.norm() > 1e-6 {
+                    f.normalize()
+                } else {
+                    Vector3::x()
+                };
+                let across = Vector3::z().cross(&f);
+                [f, -f, across, -across]
+                    .into_iter()
+                    .map(Unit::new_unchecked)
+                    .collect()
+            }
+        };
+        // (axis, rows, largest joint step)
+        type Followed = (Unit<Vector3<f64>>, Vec<Vec<f64>>, f64);
+        let mut best: Option<Followed> = None;
+        let mut worst_miss: Option<(f64, usize, Vector3<f64>)> = None;
+        for c in candidates {
+            pour.rows = motion
+                .morph_part(from, to, &start, &goal, settle)
+                .map_err(|e| format!("the learned pour cannot be morphed: {e}"))?;
+            pour.about = c;
+            match pour.follow() {
+                Ok(step) => {
+                    if best.as_ref().is_none_or(|b| step < b.2) {
+                        best = Some((c, std::mem::take(&mut pour.rows), step));
+                    }
+                }
+                Err(m) => {
+                    if worst_miss.is_none_or(|w| m.0 < w.0) {
+                        worst_miss = Some(m);
+                    }
+                }
+            }
+        }
+        let Some((a, rows, _)) = best else {
+            let (miss, i, p) = worst_miss.expect("a candidate was tried");
+            return Err(format!(
+                "the morphed pour is out of the {} arm's reach: at {:.2} s the bottle's top \
+                 should be at ({:.3}, {:.3}, {:.3}) and stops {miss:.3} m from it",
+                holding.arm.name,
+                i as f64 * pour.dt,
+                p.x,
+                p.y,
+                p.z
+            ));
+        };
+        pour.rows = rows;
+        pour.about = a;
+        Ok(pour)
+    }
+
+    /// Follows the whole phase kinematically (the tracking IK, from the arm where it is): the
+    /// largest joint step between rows (rad), or the first miss beyond [`POUR_MISS_M`] (m),
+    /// its row and where the top should have been.
+    fn follow(&self) -> Result<f64, (f64, usize, Vector3<f64>)> {
+        let mut q = self.q.clone();
+        let mut largest: f64 = 0.0;
+        for (i, r) in self.rows.iter().enumerate() {
+            let (p, d) = self.place(r);
+            let (qn, miss, _) = self.top.ik_point_axis(&p, &self.axis, &d, &q, 60, 0.02);
+            if miss > POUR_MISS_M {
+                return Err((miss, i, p));
+            }
+            let step = qn
+                .iter()
+                .zip(&q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            largest = largest.max(step);
+            q = qn;
+        }
+        Ok(largest)
+    }
+
+    /// A row's top position (world) and bottle axis.
+    fn place(&self, row: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
+        let p = self.bowl + self.turn * Vector3::new(row[0], row[1], row[2]);
+        (p, tipped(row[3], &self.about))
+    }
+
+    /// How long the phase takes (s).
+    pub fn duration(&self) -> f64 {
+        self.dt * (self.rows.len() - 1) as f64
+    }
+
+    /// The next step at time `t`.
+    pub fn step(&mut self, t: f64) -> Act {
+        let s = (t - self.t0) / self.dt;
+        if s > (self.rows.len() - 1) as f64 {
+            let last = &self.rows[self.rows.len() - 1];
+            return Act::Done(format!(
+                "the bottle's top at ({:.2}, {:.2}, {:.2}) from the bowl, tilted {:.0} deg",
+                last[0],
+                last[1],
+                last[2],
+                last[3].to_degrees()
+            ));
+        }
+        let i = (s.floor() as usize).min(self.rows.len() - 1);
+        let j = (i + 1).min(self.rows.len() - 1);
+        let u = s - i as f64;
+        let row: Vec<f64> = (0..4)
+            .map(|k| self.rows[i][k] + (self.rows[j][k] - self.rows[i][k]) * u)
+            .collect();
+        let (p, d) = self.place(&row);
+        let (q, _, _) = self
+            .top
+            .ik_point_axis(&p, &self.axis, &d, &self.q, 30, 0.02);
+        self.q = q;
+        Act::Arm(self.q.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ioa::skill::{Skill, load_demos};
+
+    fn learned_pour() -> LearnedMotion {
+        let tasks = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let demos = load_demos(&tasks, Skill::Pour).unwrap();
+        LearnedMotion::learn(&demos, None, 200, 0).unwrap()
+    }
+
+    /// The learned pour's phases: upright, then tipping to its steepest (past 120 degrees),
+    /// then righted; a motion that never tips has none.
+    #[test]
+    fn the_pour_has_a_tipping_and_a_righting_phase() {
+        let motion = learned_pour();
+        let ph = PourPhases::of(&motion).unwrap();
+        assert!(ph.tip < ph.steepest && ph.steepest < ph.end);
+        assert!(motion.mean[ph.tip][3] < UPRIGHT_RAD);
+        assert!(motion.mean[ph.steepest][3] > 120f64.to_radians());
+        assert!(motion.mean[ph.end][3] < 0.2);
+        let mut flat = motion.clone();
+        for r in &mut flat.mean {
+            r[3] = 0.0;
+        }
+        assert_eq!(PourPhases::of(&flat), None);
+    }
+
+    /// A phase morphed from elsewhere keeps the learned displacement and reaches the learned
+    /// tilt: from 3 cm off, the tipping phase ends 3 cm off the learned place, tipped as
+    /// learned. (A goal at the learned place from there is what DMP spatial scaling would blow
+    /// up: see `Pour::begin`.)
+    #[test]
+    fn a_morphed_phase_keeps_the_learned_displacement_and_tilt() {
+        let motion = learned_pour();
+        let ph = PourPhases::of(&motion).unwrap();
+        let (a, b) = (&motion.mean[ph.tip], &motion.mean[ph.steepest]);
+        let start = [a[0] + 0.03, a[1] - 0.02, a[2], a[3]];
+        let goal = [start[0] + b[0] - a[0], start[1] + b[1] - a[1], b[2], b[3]];
+        let rows = motion
+            .morph_part(ph.tip, ph.steepest, &start, &goal, 0.3)
+            .unwrap();
+        let end = rows.last().unwrap();
+        // Within a centimetre, and two degrees of tilt (the primitive is still converging).
+        for (k, tol) in [0.01, 0.01, 0.01, 0.035].into_iter().enumerate() {
+            assert!(
+                (end[k] - goal[k]).abs() < tol,
+                "{k}: {} vs {}",
+                end[k],
+                goal[k]
+            );
+        }
+        // On the way the tilt rises as learned, not beyond it.
+        let peak = rows.iter().map(|r| r[3]).fold(f64::MIN, f64::max);
+        assert!(peak < b[3] + 0.1, "{peak}");
+    }
+}
