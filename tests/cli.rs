@@ -301,3 +301,41 @@ fn listings_have_json() {
             .any(|t| t["name"] == "pour" && t["runnable_to_success"] == false)
     );
 }
+
+/// A scene with two objects placed into each other is bad input (exit 2), and the message names
+/// both and where they stand.
+#[test]
+fn overlapping_scene_objects_are_bad_input() {
+    let data = scratch("overlap");
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for d in ["robots", "pipelines", "models", "config"] {
+        std::os::unix::fs::symlink(repo.join(d), data.join(d)).unwrap();
+    }
+    std::fs::create_dir_all(data.join("tasks")).unwrap();
+    let pour = std::fs::read_to_string(repo.join("tasks/pour.toml")).unwrap();
+    let moved = pour.replace(
+        "position = [0.50, 0.22, 0.81]",
+        "position = [0.42, -0.12, 0.81]",
+    );
+    assert_ne!(
+        moved, pour,
+        "the yellow bottle's line moved in tasks/pour.toml"
+    );
+    std::fs::write(data.join("tasks/pour.toml"), moved).unwrap();
+    let (code, _, err) = run(&[
+        "--data",
+        data.to_str().unwrap(),
+        "--state",
+        scratch("overlap-state").to_str().unwrap(),
+        "run",
+        "--robot",
+        "mybot-ksr",
+        "--task",
+        "pour",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("'red_bottle' and 'yellow_bottle' overlap") && err.contains("(0.420, -0.120"),
+        "{err}"
+    );
+}

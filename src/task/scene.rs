@@ -216,6 +216,7 @@ impl Scene {
                 ));
             }
         }
+        self.check_overlaps()?;
         for f in &self.particles {
             if f.count == 0
                 || !(f.radius.is_finite() && f.radius > 0.0)
@@ -232,9 +233,122 @@ impl Scene {
     }
 }
 
+/// An object's footprint for the overlap check: a circle (cylinders, containers, spheres, and
+/// anything turned out of axis) or an axis-aligned rectangle (an unturned box), with its
+/// vertical extent.
+enum Footprint {
+    Circle { r: f64 },
+    Rect { hx: f64, hy: f64 },
+}
+
+impl SceneObject {
+    /// Its footprint and its vertical extent (bottom, top), where it is placed (before jitter).
+    fn footprint(&self) -> (Footprint, f64, f64) {
+        let z = self.position[2];
+        let turned = self.rpy.iter().any(|a| a.abs() > 1e-9);
+        let (f, h) = match self.shape {
+            ShapeSpec::Box {
+                half_extents: [x, y, hz],
+            } if !turned => (Footprint::Rect { hx: x, hy: y }, hz),
+            ShapeSpec::Box { half_extents } => {
+                let r = half_extents.iter().map(|v| v * v).sum::<f64>().sqrt();
+                (Footprint::Circle { r }, r)
+            }
+            ShapeSpec::Cylinder { radius, height }
+            | ShapeSpec::Container { radius, height, .. } => {
+                if turned {
+                    let r = radius.hypot(height / 2.0);
+                    (Footprint::Circle { r }, r)
+                } else {
+                    (Footprint::Circle { r: radius }, height / 2.0)
+                }
+            }
+            ShapeSpec::Sphere { radius } => (Footprint::Circle { r: radius }, radius),
+        };
+        (f, z - h, z + h)
+    }
+}
+
+/// Objects closer than this count as overlapping (m): a millimetre of contact is a placement,
+/// not an overlap.
+const OVERLAP_M: f64 = 1e-3;
+
+impl Scene {
+    /// Refuses two objects placed into each other (at their stated positions, before jitter).
+    fn check_overlaps(&self) -> Result<(), String> {
+        for (i, a) in self.objects.iter().enumerate() {
+            for b in &self.objects[..i] {
+                let (fa, a0, a1) = a.footprint();
+                let (fb, b0, b1) = b.footprint();
+                if a0.max(b0) >= a1.min(b1) - OVERLAP_M {
+                    continue;
+                }
+                let dx = a.position[0] - b.position[0];
+                let dy = a.position[1] - b.position[1];
+                // How far the footprints reach into each other (> 0: they overlap).
+                let depth = match (fa, fb) {
+                    (Footprint::Circle { r: ra }, Footprint::Circle { r: rb }) => {
+                        ra + rb - dx.hypot(dy)
+                    }
+                    (Footprint::Rect { hx: ax, hy: ay }, Footprint::Rect { hx: bx, hy: by }) => {
+                        (ax + bx - dx.abs()).min(ay + by - dy.abs())
+                    }
+                    (Footprint::Circle { r }, Footprint::Rect { hx, hy })
+                    | (Footprint::Rect { hx, hy }, Footprint::Circle { r }) => {
+                        let ex = (dx.abs() - hx).max(0.0);
+                        let ey = (dy.abs() - hy).max(0.0);
+                        r - ex.hypot(ey)
+                    }
+                };
+                if depth > OVERLAP_M {
+                    return Err(format!(
+                        "scene objects '{}' and '{}' overlap: placed at ({:.3}, {:.3}, {:.3}) and \
+                         ({:.3}, {:.3}, {:.3}), they reach {:.1} cm into each other",
+                        b.name,
+                        a.name,
+                        b.position[0],
+                        b.position[1],
+                        b.position[2],
+                        a.position[0],
+                        a.position[1],
+                        a.position[2],
+                        depth * 100.0
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Objects placed into each other are refused, naming both; side by side, or one on top of
+    /// the other, they are not.
+    #[test]
+    fn overlapping_objects_are_refused() {
+        let mut s = scene(BOTTLE, 30);
+        let mut other = s.objects[0].clone();
+        other.name = "mustard".into();
+        other.shape = ShapeSpec::Box {
+            half_extents: [0.03, 0.045, 0.09],
+        };
+        other.position = [0.45, 0.0, 0.8];
+        s.objects.push(other);
+        let e = s.validate().unwrap_err();
+        assert!(
+            e.contains("'bottle' and 'mustard' overlap") && e.contains("1.3 cm"),
+            "{e}"
+        );
+        // Side by side: 0.033 + 0.03 apart and more.
+        s.objects[1].position = [0.4 + 0.033 + 0.03 + 0.002, 0.0, 0.8];
+        s.validate().unwrap();
+        // On top of it.
+        s.objects[1].position = [0.4, 0.0, 0.8 + 0.11 + 0.09 + 0.002];
+        s.validate().unwrap();
+    }
 
     fn scene(shape: ShapeSpec, count: u32) -> Scene {
         Scene {
