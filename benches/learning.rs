@@ -1,6 +1,8 @@
 //! Motions learned from demonstration: fitting a GMM with K = 5 by EM on 1,000 samples of 7
 //! dimensions (5 demonstrations of 200 steps: time plus 6 joints), Gaussian mixture regression
-//! over 200 steps, morphing the pour, and one walking-pattern sample.
+//! over 200 steps, morphing the pour (whole, and its tipping phase learned and morphed on its
+//! own, as `robotd run` plays it), one walking-pattern sample, and planning the move's upright
+//! carry of a held bottle for Mybot-KSR's right arm.
 //!
 //! cargo bench --bench learning
 
@@ -73,12 +75,95 @@ fn bench(c: &mut Criterion) {
                 .len()
         })
     });
+    let ph = pour_phases(&m);
+    c.bench_function("pour_tipping_phase_learn_and_morph", |b| {
+        b.iter(|| {
+            let (a, z) = (&m.mean[ph.0], &m.mean[ph.1]);
+            let start = [a[0] + 0.03, a[1], a[2], a[3]];
+            let goal = [start[0] + z[0] - a[0], start[1] + z[1] - a[1], z[2], z[3]];
+            m.morph_part(ph.0, ph.1, &start, &goal, 0.3).unwrap().len()
+        })
+    });
+    let (top, axis, q0, points) = carry_problem();
+    let free = |_: &[f64], _: &nalgebra::Vector3<f64>| None;
+    c.bench_function("carry_plan_move_over_the_bowl", |b| {
+        b.iter(|| {
+            robotd::motion::carry::plan(&top, &axis, &q0, &points, 0.15, 0.01, &free)
+                .unwrap()
+                .q
+                .len()
+        })
+    });
     c.bench_function("walking_pattern_1_5m", |b| {
         b.iter(|| {
             let mut w = WalkingPattern::new(1.5, Gait::default(), 0.78, 0.01).unwrap();
             w.run().len()
         })
     });
+}
+
+/// The learned pour's tipping phase: the last upright row before its steepest, and the steepest.
+fn pour_phases(m: &LearnedMotion) -> (usize, usize) {
+    let tilt: Vec<f64> = m.mean.iter().map(|r| r[3]).collect();
+    let steepest = (0..tilt.len())
+        .max_by(|&a, &b| tilt[a].total_cmp(&tilt[b]))
+        .unwrap();
+    let tip = (0..steepest).rev().find(|&i| tilt[i] < 0.05).unwrap();
+    (tip, steepest)
+}
+
+/// Mybot-KSR standing where the pour's approach leaves it (seed 1), its right hand holding a
+/// bottle where the grasp takes it: the chain to the bottle's top, its axis in the palm, the
+/// arm's joints, and the move's waypoints to 0.29 m over the bowl.
+fn carry_problem() -> (
+    robotd::motion::Chain,
+    nalgebra::Vector3<f64>,
+    Vec<f64>,
+    Vec<nalgebra::Vector3<f64>>,
+) {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    use robotd::motion::carry::{Held, waypoints};
+    use robotd::motion::collision::scene::PlanningScene;
+    use robotd::motion::grasp::GraspGeometry;
+    use robotd::motion::planning::arm::ArmProblem;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut spec = robotd::robot::load_robot(&root.join("robots"), "mybot-ksr").unwrap();
+    spec.base_pose = Isometry3::from_parts(
+        Translation3::new(0.09, 0.12, 0.72),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -0.08),
+    );
+    let arm = spec
+        .arms
+        .iter()
+        .find(|a| a.name == "right")
+        .unwrap()
+        .clone();
+    let p = ArmProblem::new(&spec, &arm, &spec.home, &PlanningScene::default()).unwrap();
+    let g = GraspGeometry {
+        centre_in_palm: Vector3::new(0.0, 0.0455, 0.0),
+        axis_in_palm: Vector3::new(1.0, 0.0, 0.0),
+        closing: Vector3::new(0.0, 1.0, 0.0),
+        standoff: 0.08,
+        lift: 0.03,
+    };
+    let centre = Vector3::new(0.38, -0.13, 0.86);
+    let q = g
+        .hold_at(&p.chain, &centre, &p.arm_q(&spec.home), 500)
+        .unwrap();
+    let held = Held {
+        geometry: g,
+        below: 0.154,
+        above: 0.066,
+    };
+    let top = held.top_chain(&p.chain);
+    let from = top.fk(&q).translation.vector;
+    let goal = Vector3::new(0.44, 0.04, 1.05);
+    (
+        top,
+        g.axis_in_palm,
+        q,
+        waypoints(&from, &goal, goal.z + 0.05),
+    )
 }
 
 criterion_group!(benches, bench);
