@@ -13,11 +13,10 @@
 //! - **grasp** (section 3.2, Fig. 4): the closer arm by RRT* around the perceived table and
 //!   objects to a pre-grasp, straight in, and the fingers closed until they touch; done when the
 //!   body reports the hand holds the object ([`super::grasping`]).
-//! - **look around** is the gaze's (the `gaze` node sweeps the head).
-//!
 //! - **move**, **tilt** and **pour** with the held object, and the put-down procedure's move
 //!   (back where it was taken, set down, let go; [`super::manipulating`]). While a hand holds
 //!   something, where the measured joints put it is published each cycle ([`HeldObject`]).
+//! - **look around** is the gaze's (the `gaze` node sweeps the head).
 //!
 //! Bend body is reported `failed` with "not carried out yet", once each time it is chosen.
 //!
