@@ -409,7 +409,9 @@ impl Pour {
             }
         }
         let Some((a, rows, _)) = best else {
-            let (miss, i, p) = worst_miss.expect("a candidate was tried");
+            let Some((miss, i, p)) = worst_miss else {
+                return Err("no axis to tip the bottle about".into());
+            };
             return Err(format!(
                 "the morphed pour is out of the {} arm's reach: at {:.2} s the bottle's top \
                  should be at ({:.3}, {:.3}, {:.3}) and stops {miss:.3} m from it",
