@@ -1,6 +1,6 @@
 //! The body's face on the Hardware trait beyond the joints: hands that close until they touch
-//! and hold only what enough fingers touch, and the microphone hearing what is played into the
-//! room.
+//! and hold only what enough fingers touch, the microphone hearing what is played into the
+//! room, and the experimenter moving an object during a run.
 
 mod common;
 
@@ -26,6 +26,7 @@ fn hand_and_box(offset: [f64; 3]) -> (Rig, RobotSpec) {
     let t = pose.translation.vector;
     let scene = Scene {
         particles: Vec::new(),
+        moves: Vec::new(),
         table: None,
         objects: vec![SceneObject {
             name: "box".into(),
@@ -182,4 +183,61 @@ fn the_microphone_hears_what_is_played_when_it_is_played() {
         assert_eq!(&heard[k..k + 3200], &tone[..], "{robot}");
         assert!(heard[k + 3200..].iter().all(|&s| s == 0));
     }
+}
+
+/// The experimenter's move (`[[scene.moves]]`): the pour's bowl and bottle, the bottle moved
+/// 10 cm at 0.5 s with its balls, the bowl not at all; nothing moves before its time. A move of
+/// an object the scene lacks is refused.
+#[test]
+fn the_experimenter_moves_an_object_and_what_is_inside_it_at_its_time() {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let task = robotd::task::load_task(&repo.join("tasks"), "pour").unwrap();
+    let mut scene = task.scene.clone();
+    scene.moves = vec![robotd::task::SceneMove {
+        object: "red_bottle".into(),
+        at_s: 0.5,
+        by: [0.0, 0.1, 0.0],
+    }];
+    scene.validate().unwrap();
+    let spec = common::robot("mybot-ksr");
+    let config = Config::load(None, &[]).unwrap();
+    let sim = SimBuilder::new(spec, &config).scene(&scene).build();
+    let mut rig = Rig::new(sim);
+    rig.run(0.3);
+    let bottle = |rig: &Rig| {
+        rig.sim
+            .object_pose("red_bottle")
+            .unwrap()
+            .translation
+            .vector
+    };
+    let before = bottle(&rig);
+    let balls_before = rig.sim.particle_positions();
+    rig.run(0.15);
+    assert!((bottle(&rig) - before).norm() < 0.005, "moved early");
+    rig.run(0.35);
+    let moved = bottle(&rig) - before;
+    assert!(
+        (moved.y - 0.1).abs() < 0.01 && moved.x.abs() < 0.01,
+        "{moved:?}"
+    );
+    // The balls went with it: each is within the bottle's radius of its axis.
+    let b = bottle(&rig);
+    let balls = rig.sim.particle_positions();
+    assert_eq!(balls.len(), balls_before.len());
+    for p in &balls {
+        assert!((p.x - b.x).hypot(p.y - b.y) < 0.033, "{p:?} left behind");
+    }
+    let bowl = rig.sim.object_pose("bowl").unwrap().translation.vector;
+    let bowl0 = task
+        .scene
+        .objects
+        .iter()
+        .find(|o| o.name == "bowl")
+        .unwrap()
+        .position;
+    assert!((bowl.xy() - nalgebra::Vector3::from(bowl0).xy()).norm() < 0.03);
+    scene.moves[0].object = "jug".into();
+    let e = scene.validate().unwrap_err();
+    assert!(e.contains("no scene object 'jug'"), "{e}");
 }

@@ -149,6 +149,7 @@ fn the_hsv_centroid_is_within_a_pixel_of_the_objects_projected_centre() {
         );
         let scene = Scene {
             particles: Vec::new(),
+            moves: Vec::new(),
             table: Some(Table {
                 center: [0.5, 0.0, -0.02],
                 half_extents: [0.4, 0.4, 0.02],

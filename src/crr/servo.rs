@@ -325,6 +325,7 @@ pub fn reach_setup(
         );
     let scene = Scene {
         particles: Vec::new(),
+        moves: Vec::new(),
         table: None,
         objects: vec![SceneObject {
             name: "ball".into(),

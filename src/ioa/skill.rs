@@ -519,6 +519,7 @@ pub fn run_learned(
     let duration = dt * (morphed.len() - 1) as f64;
     let scene = Scene {
         particles: Vec::new(),
+        moves: Vec::new(),
         table: Some(crate::task::Table {
             center: [0.45, 0.0, bowl[2] - 0.05],
             half_extents: [0.30, 0.45, 0.02],

@@ -168,6 +168,7 @@ pub fn random_scene(n: usize, seed: u64) -> Scene {
     }
     Scene {
         particles: Vec::new(),
+        moves: Vec::new(),
         table: Some(t),
         objects,
     }

@@ -168,6 +168,24 @@ pub struct Scene {
     /// Particles filling containers.
     #[serde(default)]
     pub particles: Vec<ParticleFill>,
+    /// The experimenter's moves during the run (robustness scenarios: the bowl moved while the
+    /// robot walks).
+    #[serde(default)]
+    pub moves: Vec<SceneMove>,
+}
+
+/// An object the experimenter moves during a run: at `at_s` it is shifted by `by`, with the
+/// particles inside it. (A teleport, not a push: see the README's "What is simulated".) An
+/// object a hand holds then is not moved.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneMove {
+    /// The object's name.
+    pub object: String,
+    /// When (s of simulated time).
+    pub at_s: f64,
+    /// By how much (m, world frame).
+    pub by: [f64; 3],
 }
 
 impl Scene {
@@ -217,6 +235,22 @@ impl Scene {
             }
         }
         self.check_overlaps()?;
+        for m in &self.moves {
+            if !self.objects.iter().any(|o| o.name == m.object) {
+                return Err(format!(
+                    "[[scene.moves]]: there is no scene object '{}' to move",
+                    m.object
+                ));
+            }
+            let far = m.by.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(m.at_s.is_finite() && m.at_s >= 0.0 && finite(&m.by) && far <= 2.0) {
+                return Err(format!(
+                    "[[scene.moves]] of '{}': at_s must be finite and >= 0, by finite and at \
+                     most 2 m",
+                    m.object
+                ));
+            }
+        }
         for f in &self.particles {
             if f.count == 0
                 || !(f.radius.is_finite() && f.radius > 0.0)
@@ -230,6 +264,20 @@ impl Scene {
             f.start_in(self)?;
         }
         Ok(())
+    }
+}
+
+impl ShapeSpec {
+    /// The radius and height of the upright cylinder around the shape.
+    pub fn extent(&self) -> (f64, f64) {
+        match *self {
+            ShapeSpec::Box {
+                half_extents: [x, y, z],
+            } => (x.hypot(y), 2.0 * z),
+            ShapeSpec::Cylinder { radius, height }
+            | ShapeSpec::Container { radius, height, .. } => (radius, height),
+            ShapeSpec::Sphere { radius } => (radius, 2.0 * radius),
+        }
     }
 }
 
@@ -369,6 +417,7 @@ mod tests {
                 radius: 0.006,
                 mass: 0.002,
             }],
+            moves: Vec::new(),
         }
     }
 

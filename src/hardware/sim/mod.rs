@@ -62,6 +62,8 @@ enum Plant {
 pub struct SimHardware {
     /// The scene the world was built from (for the camera's renderer).
     scene: Scene,
+    /// The experimenter's moves still to come, soonest first.
+    moves: Vec<crate::task::SceneMove>,
     /// Objects held: (object, link, pose of the object in the link frame, holder: the hand's
     /// name, or the link's for a scripted grasp).
     held: Vec<(String, LinkId, Isometry3<f64>, String)>,
@@ -246,8 +248,11 @@ impl SimBuilder {
         };
         let n = spec.dof_count();
         let spec_camera = spec.camera.clone();
+        let mut moves = self.scene.moves.clone();
+        moves.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
         SimHardware {
             scene: self.scene,
+            moves,
             held: Vec::new(),
             hands: spec
                 .hands
@@ -447,6 +452,30 @@ impl SimHardware {
 
     /// Where the held objects go next (from the joint positions before this tick's step: at
     /// most one DSP tick, 0.5 ms, behind).
+    /// Carries out the scene's moves (`[[scene.moves]]`) that fall due by `now`, each once: an
+    /// object a hand holds is not moved (and the fault log says so).
+    fn experimenter_moves(&mut self, now: f64) {
+        while let Some(m) = self.moves.first() {
+            if m.at_s > now {
+                break;
+            }
+            let m = self.moves.remove(0);
+            if self.held.iter().any(|(o, ..)| *o == m.object) {
+                tracing::warn!(object = %m.object, "the scene's move is skipped: the object is held");
+                continue;
+            }
+            let extent = self
+                .scene
+                .objects
+                .iter()
+                .find(|o| o.name == m.object)
+                .map_or((0.0, 0.0), |o| o.shape.extent());
+            tracing::info!(object = %m.object, by = ?m.by, t_s = now, "the experimenter moves an object");
+            self.world
+                .shift_object(&m.object, &nalgebra::Vector3::from(m.by), extent);
+        }
+    }
+
     fn held_poses(&self) -> Vec<(String, Isometry3<f64>)> {
         self.held
             .iter()
@@ -521,6 +550,7 @@ impl Hardware for SimHardware {
     }
 
     fn step(&mut self, tick: &Tick) {
+        self.experimenter_moves(tick.now.secs());
         let fingers = if tick.fires(LoopKind::Dsp) {
             self.step_hands()
         } else {

@@ -369,6 +369,38 @@ impl SimWorld {
         self.physics.bodies.get(*h).map(|b| from_pose(b.position()))
     }
 
+    /// Shifts the scene object `name` by `by` (world frame), with the particles inside the
+    /// upright cylinder of `radius` and `height` around it, and wakes them: the experimenter's
+    /// move. `None` if there is no such object.
+    pub fn shift_object(
+        &mut self,
+        name: &str,
+        by: &Vector3<f64>,
+        (radius, height): (f64, f64),
+    ) -> Option<()> {
+        let (_, h) = self.objects.iter().find(|(n, _)| n == name)?;
+        let pose = from_pose(self.physics.bodies.get(*h)?.position());
+        let inv = pose.inverse();
+        let inside: Vec<RigidBodyHandle> = self
+            .particles
+            .iter()
+            .copied()
+            .filter(|p| {
+                let at = from_pose(self.physics.bodies[*p].position())
+                    .translation
+                    .vector;
+                let l = inv * nalgebra::Point3::from(at);
+                l.x.hypot(l.y) <= radius && l.z.abs() <= height / 2.0 + 0.01
+            })
+            .collect();
+        for b in std::iter::once(*h).chain(inside) {
+            let body = self.physics.bodies.get_mut(b)?;
+            let t = from_pose(body.position()).translation.vector + by;
+            body.set_translation(to_vector(&t), true);
+        }
+        Some(())
+    }
+
     /// Makes a scene object kinematic (held: posed from outside) or dynamic again (released,
     /// at rest). `None` if there is no such object.
     pub fn set_object_held(&mut self, name: &str, held: bool) -> Option<()> {
