@@ -5,7 +5,9 @@
 //! with the bottle within its right arm's reach, grasps it (RRT* to a pre-grasp, in, fingers
 //! closed until they touch), moves it upright over the bowl, tilts and pours it (the learned
 //! pour), and puts it back where it stood; then every procedure is complete and the run ends.
-//! Without the red bottle on the table, the search fails and the run says why.
+//! Without the red bottle on the table, the search fails and the run says why. With the bowl
+//! moved 10 cm while the robot walks, it notices through perception and pours into the bowl
+//! where it now stands.
 
 mod common;
 
@@ -292,4 +294,94 @@ fn without_the_red_bottle_the_search_fails_and_says_why() {
     assert!(why.contains("no red bottle is seen"), "{why}");
     assert!(why.contains("yellow bottle"), "{why}");
     assert!(!out.report.success);
+}
+
+/// The pour task in a data directory of its own, changed by `edit`.
+fn pour_task_with(name: &str, edit: impl FnOnce(&mut toml::Table)) -> std::path::PathBuf {
+    let dir = common::scratch(name);
+    let repo = common::repo();
+    for d in ["robots", "pipelines", "models", "config"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    std::fs::create_dir_all(dir.join("tasks")).unwrap();
+    for d in ["tasks/demos", "tasks/motions"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    let text = std::fs::read_to_string(repo.join("tasks/pour.toml")).unwrap();
+    let mut task: toml::Table = toml::from_str(&text).unwrap();
+    edit(&mut task);
+    std::fs::write(dir.join("tasks/pour.toml"), toml::to_string(&task).unwrap()).unwrap();
+    dir
+}
+
+#[test]
+fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
+    // The experimenter moves the bowl 10 cm to the robot's left at 10 s, while it walks.
+    let dir = pour_task_with("bowl-moved", |task| {
+        let scene = task["scene"].as_table_mut().unwrap();
+        scene.insert(
+            "moves".into(),
+            toml::from_str::<toml::Table>(
+                "m = [{ object = \"bowl\", at_s = 10.0, by = [0.0, 0.1, 0.0] }]",
+            )
+            .unwrap()["m"]
+                .clone(),
+        );
+    });
+    let state = common::learned_state("bowl-moved-state", &["pour"]);
+    let opts = RunOptions {
+        seed: 1,
+        duration_s: Some(45.0),
+        state: Some(state),
+        ..RunOptions::new("mybot-ksr", "pour")
+    };
+    let out = run_task(
+        &robotd::paths::DataRoot::at(&dir),
+        &Config::builtin(),
+        &opts,
+    )
+    .unwrap();
+    let log = out.events.bytes();
+    // Perception saw it move: the bowl as perceived before 10 s and at the move's start.
+    let bowl_at = |before_us: u64| -> [f64; 3] {
+        let scenes = messages(log, "table_scene");
+        let s = scenes
+            .iter()
+            .rfind(|s| {
+                s["t_us"].as_u64().unwrap() < before_us
+                    && s["msg"]["objects"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .any(|o| o["class"] == "bowl")
+            })
+            .unwrap();
+        let o = s["msg"]["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|o| o["class"] == "bowl")
+            .unwrap();
+        std::array::from_fn(|k| o["position"][k].as_f64().unwrap())
+    };
+    // (Seen from 1.5 m away and then from beside the table, the bowl's centroid also shifts
+    // by a few centimetres with the view.)
+    let (before, after) = (bowl_at(10_000_000), bowl_at(25_000_000));
+    let shift = [after[0] - before[0], after[1] - before[1]];
+    assert!(
+        (0.05..0.15).contains(&shift[1]) && shift[0].abs() < 0.05,
+        "perceived at {before:?}, then {after:?}"
+    );
+    // The pour is done, in the physics: every criterion passes (the bowl judged where the
+    // experimenter put it), and the run ended itself with every procedure complete.
+    assert!(
+        out.report.criteria.iter().all(|c| c.passed),
+        "{:?}",
+        out.report.criteria
+    );
+    assert!(
+        matches!(&out.report.stopped, Stop::Requested { node, .. } if node == "situation"),
+        "{:?}",
+        out.report.stopped
+    );
 }

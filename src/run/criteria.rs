@@ -264,7 +264,15 @@ impl<'a> Scorer<'a> {
                                 continue;
                             }
                             let Some(b) = hw.object_pose(name) else { continue };
-                            let d = (b.translation.vector - a.translation.vector).norm();
+                            // Where the experimenter moved it is where it should be.
+                            let by: nalgebra::Vector3<f64> = self
+                                .scene
+                                .moves
+                                .iter()
+                                .filter(|m| &m.object == name)
+                                .map(|m| nalgebra::Vector3::from(m.by))
+                                .sum();
+                            let d = (b.translation.vector - a.translation.vector - by).norm();
                             let tilt = tilt_deg(&b) - tilt_deg(a);
                             if d > *max_move_m || tilt > *max_tilt_deg {
                                 moved.push(format!("{name} moved {:.1} cm, tilted {tilt:.0} degrees", d * 100.0));

@@ -98,6 +98,10 @@ enum Manip {
 /// A stance closer than this to the goal (m, and a tenth of it in rad) is already there.
 const ARRIVED_M: f64 = 0.02;
 
+/// How far from the held object's axis what the camera sees is taken for the hand holding it
+/// (m): the palm and fingers around a bottle.
+const HAND_REACH_M: f64 = 0.08;
+
 /// A target that moved farther than this since the robot walked to it is walked to again (m).
 const REPLAN_M: f64 = 0.05;
 
@@ -418,11 +422,21 @@ impl BehavioursNode {
                 let Some(goal) = goal else {
                     return fail(io, "the aimed object is not tracked".into());
                 };
-                // Obstacles: what is seen, but the held object.
+                // Obstacles: what is seen, but the held object, and whatever is seen where the
+                // hand holds it (the camera looking at the hand sees the hand and the bottle as
+                // an object of some class).
+                let in_hand = holding.estimate(&self.spec, &states.position).ok();
+                let by_the_hand = |o: &crate::msg::TrackedObject| {
+                    in_hand.is_some_and(|(top, axis)| {
+                        let p = Vector3::from(o.position) - top;
+                        let along = (-p.dot(&axis)).clamp(0.0, holding.held.height());
+                        (p + axis * along).norm() < holding.radius + HAND_REACH_M
+                    })
+                };
                 let others: Vec<&crate::msg::TrackedObject> = objects
                     .iter()
                     .flat_map(|o| &o.objects)
-                    .filter(|o| o.class != holding.class)
+                    .filter(|o| o.class != holding.class && !by_the_hand(o))
                     .collect();
                 let table = self.table.clone().unwrap_or_default();
                 Carry::begin(

@@ -140,10 +140,25 @@ impl Carry {
         (t, dt): (f64, f64),
     ) -> Result<Self, String> {
         let (table, others) = scene;
+        let q0 = holding.arm_q(q_full);
+        // An object the arm already touches as perceived (its seen extent is generous) cannot
+        // be kept clear of: the path is checked against the rest, and leads away from it.
+        let mut clear_of = Vec::new();
+        for o in others {
+            let alone = perceived_scene(&[], &[*o]);
+            if ArmProblem::new(spec, &holding.arm, q_full, &alone)?
+                .checker
+                .is_valid(&q0)
+            {
+                clear_of.push(*o);
+            } else {
+                tracing::info!(object = %o.class, "the carry starts touching it as perceived");
+            }
+        }
+        let others = &clear_of[..];
         let planning = perceived_scene(table, others);
         let problem = ArmProblem::new(spec, &holding.arm, q_full, &planning)?;
         let top = holding.held.top_chain(&problem.chain);
-        let q0 = holding.arm_q(q_full);
         let from = top.fk(&q0).translation.vector;
         let height = from.z.max(goal.z) + config.lift;
         let points = carry::waypoints(&from, &goal, height);
