@@ -253,31 +253,21 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
 #[test]
 fn without_the_red_bottle_the_search_fails_and_says_why() {
     // The pour's scene with the red bottle (and its balls) taken away.
-    let dir = common::scratch("no-red-bottle");
-    let repo = common::repo();
-    for d in ["robots", "pipelines", "models", "config"] {
-        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
-    }
-    std::fs::create_dir_all(dir.join("tasks")).unwrap();
-    for d in ["tasks/demos", "tasks/motions"] {
-        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
-    }
-    let text = std::fs::read_to_string(repo.join("tasks/pour.toml")).unwrap();
-    let mut task: toml::Table = toml::from_str(&text).unwrap();
-    let scene = task["scene"].as_table_mut().unwrap();
-    scene["objects"]
-        .as_array_mut()
-        .unwrap()
-        .retain(|o| o["name"].as_str() != Some("red_bottle"));
-    scene.remove("particles");
-    task.insert(
-        "success".into(),
-        toml::Value::Array(vec![toml::Value::Table(
-            toml::from_str("kind = \"no-faults\"").unwrap(),
-        )]),
-    );
-    task.remove("diagnostics");
-    std::fs::write(dir.join("tasks/pour.toml"), toml::to_string(&task).unwrap()).unwrap();
+    let dir = pour_task_with("no-red-bottle", |task| {
+        let scene = task["scene"].as_table_mut().unwrap();
+        scene["objects"]
+            .as_array_mut()
+            .unwrap()
+            .retain(|o| o["name"].as_str() != Some("red_bottle"));
+        scene.remove("particles");
+        task.insert(
+            "success".into(),
+            toml::Value::Array(vec![toml::Value::Table(
+                toml::from_str("kind = \"no-faults\"").unwrap(),
+            )]),
+        );
+        task.remove("diagnostics");
+    });
     let state = common::learned_state("no-red-bottle-state", &["pour"]);
     let config = Config::load(None, &["attention.search_timeout_s=7".to_string()]).unwrap();
     let opts = RunOptions {
