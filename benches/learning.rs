@@ -75,7 +75,8 @@ fn bench(c: &mut Criterion) {
                 .len()
         })
     });
-    let ph = pour_phases(&m);
+    let ph = robotd::ioa::nodes::PourPhases::of(&m).unwrap();
+    let ph = (ph.tip, ph.steepest);
     c.bench_function("pour_tipping_phase_learn_and_morph", |b| {
         b.iter(|| {
             let (a, z) = (&m.mean[ph.0], &m.mean[ph.1]);
@@ -102,16 +103,6 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-/// The learned pour's tipping phase: the last upright row before its steepest, and the steepest.
-fn pour_phases(m: &LearnedMotion) -> (usize, usize) {
-    let tilt: Vec<f64> = m.mean.iter().map(|r| r[3]).collect();
-    let steepest = (0..tilt.len())
-        .max_by(|&a, &b| tilt[a].total_cmp(&tilt[b]))
-        .unwrap();
-    let tip = (0..steepest).rev().find(|&i| tilt[i] < 0.05).unwrap();
-    (tip, steepest)
-}
-
 /// Mybot-KSR standing where the pour's approach leaves it (seed 1), its right hand holding a
 /// bottle where the grasp takes it: the chain to the bottle's top, its axis in the palm, the
 /// arm's joints, and the move's waypoints to 0.29 m over the bowl.
@@ -124,7 +115,6 @@ fn carry_problem() -> (
     use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
     use robotd::motion::carry::{Held, waypoints};
     use robotd::motion::collision::scene::PlanningScene;
-    use robotd::motion::grasp::GraspGeometry;
     use robotd::motion::planning::arm::ArmProblem;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut spec = robotd::robot::load_robot(&root.join("robots"), "mybot-ksr").unwrap();
@@ -139,13 +129,7 @@ fn carry_problem() -> (
         .unwrap()
         .clone();
     let p = ArmProblem::new(&spec, &arm, &spec.home, &PlanningScene::default()).unwrap();
-    let g = GraspGeometry {
-        centre_in_palm: Vector3::new(0.0, 0.0455, 0.0),
-        axis_in_palm: Vector3::new(1.0, 0.0, 0.0),
-        closing: Vector3::new(0.0, 1.0, 0.0),
-        standoff: 0.08,
-        lift: 0.03,
-    };
+    let g = robotd::ioa::nodes::MYBOT_GRASP;
     let centre = Vector3::new(0.38, -0.13, 0.86);
     let q = g
         .hold_at(&p.chain, &centre, &p.arm_q(&spec.home), 500)

@@ -391,14 +391,7 @@ fn right_arm_after_the_approach() -> (
         .unwrap()
         .clone();
     let p = ArmProblem::new(&spec, &arm, &spec.home, &PlanningScene::default()).unwrap();
-    let g = robotd::motion::grasp::GraspGeometry {
-        centre_in_palm: Vector3::new(0.0, 0.0455, 0.0),
-        axis_in_palm: Vector3::new(1.0, 0.0, 0.0),
-        closing: Vector3::new(0.0, 1.0, 0.0),
-        standoff: 0.08,
-        lift: 0.03,
-    };
-    (spec, p, g)
+    (spec, p, robotd::ioa::nodes::MYBOT_GRASP)
 }
 
 /// The grasp's poses for Mybot-KSR's right arm, standing after an approach: the held object's

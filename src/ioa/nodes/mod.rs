@@ -25,6 +25,8 @@ mod situation;
 pub use behaviours::{BEHAVIOURS_SPEC, BehavioursNode, Manipulation};
 pub use doc_mot::{DOC_MOT_SPEC, DocMotNode};
 pub use gaze::{GAZE_SPEC, GazeNode, HeadJoints};
+pub use grasping::MYBOT_GRASP;
+pub use manipulating::PourPhases;
 pub use memory::{MEMORY_SPEC, MemoryNode};
 pub use perception::{PERCEPTION_SPEC, PerceptionNode, TRACKER_SPEC, TrackerNode};
 pub use situation::{CarryGoals, SITUATION_SPEC, SituationNode};
