@@ -258,3 +258,55 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
     }
     assert_ne!(frames[2].frame.rgb, frames.last().unwrap().frame.rgb);
 }
+
+#[test]
+fn a_round_objects_centre_is_found_behind_the_side_the_camera_sees() {
+    // The camera sees a bottle's front: the centroid of its points lies in front of its axis.
+    // The completed centre (its back as deep as it is wide) is where the axis is. Measured on
+    // every upright cylinder seen by at least 300 pixels in 100 rendered scenes, horizontally,
+    // against where the scene put it.
+    let (cam, k) = head_camera();
+    let (mut centroid_err, mut centre_err) = (Vec::new(), Vec::new());
+    for seed in 0..100u64 {
+        let scene = random_scene(1 + (seed % 6) as usize, seed);
+        let rs = RenderScene::from_scene(&scene, &|_| None);
+        let (frame, labels) = rs.render_labelled(&cam, &k, &CameraNoise::default(), seed);
+        let r = perceive_table(&frame, &SegmentSettings::default()).unwrap();
+        for (i, it) in rs.items.iter().enumerate() {
+            let Some(obj) = scene.objects.iter().find(|o| o.name == it.name) else {
+                continue;
+            };
+            if !matches!(obj.shape, robotd::task::ShapeSpec::Cylinder { .. }) {
+                continue;
+            }
+            let Some(o) = r.objects.iter().find(|o| {
+                let hits = o
+                    .pixels
+                    .iter()
+                    .filter(|&&p| labels[p] as usize == i)
+                    .count();
+                hits * 2 > o.pixels.len() && hits >= 300
+            }) else {
+                continue;
+            };
+            let truth = Vector3::from(obj.position).xy();
+            let horizontal = |p: [f64; 3]| (cam * Point3::from(p)).coords.xy();
+            centroid_err.push((horizontal(o.centroid) - truth).norm());
+            centre_err.push((horizontal(o.centre) - truth).norm());
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let n = centre_err.len();
+    let (a, b) = (median(&mut centroid_err), median(&mut centre_err));
+    println!(
+        "{n} cylinders: median horizontal error {:.1} mm for the centroid, {:.1} mm for the centre",
+        a * 1e3,
+        b * 1e3
+    );
+    assert!(n >= 50, "{n} cylinders seen");
+    assert!(b < 0.003, "centre {b}");
+    assert!(b < a / 4.0, "centre {b} vs centroid {a}");
+}

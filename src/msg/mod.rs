@@ -158,7 +158,8 @@ pub struct SeenObject {
     pub score: f64,
     /// Mean colour of its pixels (RGB, 0 to 1).
     pub color: [f64; 3],
-    /// Centroid in the world frame (m).
+    /// Its centre in the world frame (m): the centroid of its points, completed behind what
+    /// the camera sees ([`crate::perception::segment`]'s note).
     pub position: [f64; 3],
     /// Oriented box in the world frame: centre (m).
     pub box_center: [f64; 3],
@@ -197,7 +198,7 @@ pub struct TrackedObject {
     pub score: f64,
     /// Mean colour (RGB, 0 to 1), smoothed.
     pub color: [f64; 3],
-    /// Centroid in the world frame (m), smoothed.
+    /// Centre in the world frame (m, as [`SeenObject::position`]), smoothed.
     pub position: [f64; 3],
     /// The latest sighting's box half extents (m), the table's normal first.
     pub half_extents: [f64; 3],

@@ -1,8 +1,14 @@
 //! Objects on the table: the points in and under the table plane removed, the rest above the
 //! table's extent clustered by Euclidean distance between neighbouring pixels (the organised
 //! cloud's grid gives the neighbours), each cluster described by its 3D centroid, an oriented
-//! bounding box (one axis the plane's normal, the others the principal axes of its footprint)
-//! and its image region.
+//! bounding box (one axis the plane's normal, the others the principal axes of its footprint),
+//! the centre its hidden back implies, and its image region.
+//!
+//! Open choice, stated: the camera sees an object's front only, so the centroid of its points
+//! lies in front of its middle (for an upright cylinder of radius r seen from the side, by up
+//! to r pi / 4). The centre completes the footprint: seen from the camera, an object is taken
+//! to be at least as deep as it is wide (true of bottles, bowls and cans; a box seen edge on
+//! is deeper than that, and one seen face on shallower, by its proportions).
 
 use nalgebra::{Matrix2, Point3, Vector2, Vector3};
 
@@ -46,6 +52,10 @@ impl Default for SegmentSettings {
 pub struct DetectedObject {
     /// Centroid of its points (m, optical frame).
     pub centroid: [f64; 3],
+    /// Its centre, with its hidden back completed (m, optical frame; see the module's note):
+    /// the footprint's middle across the line of sight, its nearest point plus half the larger
+    /// of its seen depth and width along it, the centroid's height above the table.
+    pub centre: [f64; 3],
     /// Oriented bounding box: centre, axes (unit, rows) and half extents along them.
     pub box_center: [f64; 3],
     /// Box axes: the plane's normal first, then the footprint's principal axes.
@@ -300,6 +310,35 @@ pub fn perceive_table(
     })
 }
 
+/// The centre of the object whose points are `pixels` of `pts` (camera at the origin), centroid
+/// `c`, on a plane of normal `n`: the footprint completed behind what the camera sees, as deep
+/// as it is wide (see the module's note).
+fn completed_centre(
+    pixels: &[usize],
+    pts: &[Point3<f64>],
+    n: &Vector3<f64>,
+    c: &Vector3<f64>,
+) -> Vector3<f64> {
+    // The line of sight to the centroid, along the plane.
+    let along = c - n * n.dot(c);
+    if along.norm() < 1e-9 {
+        return *c;
+    }
+    let along = along.normalize();
+    let across = n.cross(&along);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &i in pixels {
+        let d = pts[i].coords - c;
+        for (k, ax) in [along, across].iter().enumerate() {
+            let x = d.dot(ax);
+            lo[k] = lo[k].min(x);
+            hi[k] = hi[k].max(x);
+        }
+    }
+    let depth = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    c + along * (lo[0] + depth / 2.0) + across * ((lo[1] + hi[1]) / 2.0)
+}
+
 fn describe(
     pixels: &[usize],
     pts: &[Point3<f64>],
@@ -347,8 +386,10 @@ fn describe(
         .fold(Vector3::zeros(), |acc, (k, ax)| {
             acc + ax * ((lo[k] + hi[k]) / 2.0)
         });
+    let completed = completed_centre(pixels, pts, n, &c);
     DetectedObject {
         centroid: [c.x, c.y, c.z],
+        centre: [completed.x, completed.y, completed.z],
         box_center: [centre.x, centre.y, centre.z],
         box_axes: axes.map(|a| [a.x, a.y, a.z]),
         box_half_extents: std::array::from_fn(|k| (hi[k] - lo[k]) / 2.0),

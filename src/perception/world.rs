@@ -65,7 +65,7 @@ pub fn in_world(
             class: o.class.clone(),
             score: f64::from(o.score),
             color: mean_color(frame, &o.object.pixels),
-            position: point(o.object.centroid),
+            position: point(o.object.centre),
             box_center: point(o.object.box_center),
             box_axes: o.object.box_axes.map(vector),
             box_half_extents: o.object.box_half_extents,
