@@ -221,3 +221,44 @@ fn mybot_hands_close_around_a_bottle() {
         }
     }
 }
+
+#[test]
+fn the_open_right_hand_is_clear_of_the_bottle_it_moves_in_on() {
+    // The grasp holds a bottle at MYBOT_GRASP's centre (palm-point frame), its axis along the
+    // palm's x. The open hand moving in must not touch it before the palm is there: every
+    // finger and the thumb clear of the bottle's surface. (Held against the palm, the open
+    // thumb was inside the bottle, and the move in pushed it away and tipped it.)
+    let spec = common::robot("mybot-ksr");
+    let m = &spec.model;
+    let geometry = robotd::ioa::nodes::MYBOT_GRASP;
+    let arm = spec.arms.iter().find(|a| a.name == "right").unwrap();
+    let poses = m.link_poses(&vec![0.0; m.dof_count()]);
+    let o = arm.tip_offset;
+    let palm = poses[arm.tip] * nalgebra::Translation3::new(o[0], o[1], o[2]);
+    let axis = geometry.axis_in_palm.normalize();
+    let centre = geometry.centre_in_palm;
+    let r_bottle = 0.033;
+    // Distance from a point (palm-point frame) to the bottle's axis.
+    let from_axis = |p: &Vector3<f64>| {
+        let d = p - centre;
+        (d - axis * d.dot(&axis)).norm()
+    };
+    for finger in ["thumb", "index", "middle", "ring", "little"] {
+        let link = m.link_by_name(&format!("r_{finger}_link")).unwrap();
+        for c in &m.links[link].collisions {
+            let robotd::model::Geometry::Capsule { radius, length } = c.geometry else {
+                panic!("r_{finger}_link: a capsule expected");
+            };
+            let at = palm.inverse() * poses[link] * c.origin;
+            let closest = (0..=40)
+                .map(|i| at * Point3::new(0.0, 0.0, length * (i as f64 / 40.0 - 0.5)))
+                .map(|p| from_axis(&p.coords) - radius)
+                .fold(f64::MAX, f64::min);
+            assert!(
+                closest > r_bottle + 0.002,
+                "r_{finger}_link is {:.1} mm from the bottle's axis, inside its {r_bottle} m",
+                closest * 1000.0
+            );
+        }
+    }
+}

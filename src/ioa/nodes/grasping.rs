@@ -26,9 +26,12 @@ use crate::robot::RobotSpec;
 /// The held object's centre in the palm-point frame, its axis, and the side the fingers close
 /// to: Mybot-KSR's hands close their fingers towards the palm's +y about axes along x
 /// (`robots/mybot-ksr.urdf`; `tests/robots.rs` checks that they close around a 6.6 cm bottle
-/// held so).
+/// held so). The centre is 5.8 cm before the palm point: a 3.3 cm bottle then clears the open
+/// thumb, whose link stands 2.2 cm proud of it, by 3 mm. (Held against the palm, at 4.55 cm,
+/// the open thumb is inside the bottle: the hand moving in pushed it 6 cm and tipped it 16
+/// degrees before the fingers closed, and the robot carried a bottle it thought upright.)
 pub const MYBOT_GRASP: GraspGeometry = GraspGeometry {
-    centre_in_palm: Vector3::new(0.0, 0.0455, 0.0),
+    centre_in_palm: Vector3::new(0.0, 0.058, 0.0),
     axis_in_palm: Vector3::new(1.0, 0.0, 0.0),
     closing: Vector3::new(0.0, 1.0, 0.0),
     standoff: 0.08,
