@@ -42,10 +42,16 @@ pub struct Scorer<'a> {
     sq_sum: f64,
     samples: u64,
     tilted_in_region: Vec<bool>,
+    /// When each object first moved from where it started (or where the experimenter put it)
+    /// by more than [`FIRST_MOVED_M`], to say when it was knocked.
+    first_moved: Vec<(String, f64)>,
     scene: &'a Scene,
     /// Every object's pose at the first observation.
     start: Vec<(String, nalgebra::Isometry3<f64>)>,
 }
+
+/// How far an object must move for the scorer to note when it was first moved (m).
+const FIRST_MOVED_M: f64 = 0.005;
 
 /// How many of `particles` lie inside the container `shape` standing at `pose`: within its
 /// inner radius, between its base and its rim (a particle's radius above it allowed).
@@ -97,6 +103,7 @@ impl<'a> Scorer<'a> {
             sq_sum: 0.0,
             samples: 0,
             tilted_in_region: vec![false; criteria.len()],
+            first_moved: Vec::new(),
             scene,
             start: Vec::new(),
         }
@@ -128,6 +135,18 @@ impl<'a> Scorer<'a> {
                 self.samples += 1;
             }
         }
+        for (name, a) in &self.start {
+            if self.first_moved.iter().any(|(n, _)| n == name) {
+                continue;
+            }
+            let Some(b) = hw.object_pose(name) else {
+                continue;
+            };
+            let d = (b.translation.vector - a.translation.vector - self.moved_by(name, t)).norm();
+            if d > FIRST_MOVED_M {
+                self.first_moved.push((name.clone(), t));
+            }
+        }
         for (i, c) in self.criteria.iter().enumerate() {
             if let Criterion::ObjectTiltedInRegion {
                 object,
@@ -144,6 +163,16 @@ impl<'a> Scorer<'a> {
                 }
             }
         }
+    }
+
+    /// How far the experimenter has moved object `name` by time `t` (`[[scene.moves]]`).
+    fn moved_by(&self, name: &str, t: f64) -> nalgebra::Vector3<f64> {
+        self.scene
+            .moves
+            .iter()
+            .filter(|m| m.object == name && m.at_s <= t)
+            .map(|m| nalgebra::Vector3::from(m.by))
+            .sum()
     }
 
     /// The verdicts and the tracking summary at the end of the run.
@@ -265,17 +294,17 @@ impl<'a> Scorer<'a> {
                             }
                             let Some(b) = hw.object_pose(name) else { continue };
                             // Where the experimenter moved it is where it should be.
-                            let by: nalgebra::Vector3<f64> = self
-                                .scene
-                                .moves
-                                .iter()
-                                .filter(|m| &m.object == name)
-                                .map(|m| nalgebra::Vector3::from(m.by))
-                                .sum();
+                            let by = self.moved_by(name, f64::INFINITY);
                             let d = (b.translation.vector - a.translation.vector - by).norm();
                             let tilt = tilt_deg(&b) - tilt_deg(a);
                             if d > *max_move_m || tilt > *max_tilt_deg {
-                                moved.push(format!("{name} moved {:.1} cm, tilted {tilt:.0} degrees", d * 100.0));
+                                let when = self
+                                    .first_moved
+                                    .iter()
+                                    .find(|(n, _)| n == name)
+                                    .map(|(_, t)| format!(" (first moved at {t:.2} s)"))
+                                    .unwrap_or_default();
+                                moved.push(format!("{name} moved {:.1} cm, tilted {tilt:.0} degrees{when}", d * 100.0));
                             }
                         }
                         (
