@@ -251,6 +251,10 @@ pub struct PourConfig {
     /// How fast the pour is played, as a fraction of the demonstrations' pace (DMP temporal
     /// scaling: the same path, in 1/pace the time).
     pub pace: f64,
+    /// How far beyond the mouth, the way the bottle tips, what it pours lands (m): the pour
+    /// holds the mouth this far short of the bowl's centre, so that the stream, not the mouth,
+    /// is aimed. `robotd demo run --skill pour` measures it on the demonstrations' pour.
+    pub lead_m: f64,
 }
 
 /// `[motion.grasp]`: the grasp behaviour (iOA section 3.2, Fig. 4).
@@ -742,10 +746,11 @@ impl Config {
         check(
             (10.0..=180.0).contains(&p.tilt_deg)
                 && (0.0..=5.0).contains(&p.settle_s)
-                && (0.1..=2.0).contains(&p.pace),
-            "motion.pour.tilt_deg/settle_s/pace",
-            format!("{}/{}/{}", p.tilt_deg, p.settle_s, p.pace),
-            "allowed: tilt 10 to 180 deg, settle 0 to 5 s, pace 0.1 to 2",
+                && (0.1..=2.0).contains(&p.pace)
+                && (0.0..=0.3).contains(&p.lead_m),
+            "motion.pour.tilt_deg/settle_s/pace/lead_m",
+            format!("{}/{}/{}/{}", p.tilt_deg, p.settle_s, p.pace, p.lead_m),
+            "allowed: tilt 10 to 180 deg, settle 0 to 5 s, pace 0.1 to 2, lead 0 to 0.3 m",
         )?;
         let m = &self.motion.rrt_star;
         check(
@@ -928,6 +933,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("multiple of"), "{msg}");
+        let msg = Config::load(None, &["motion.pour.lead_m=0.5".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("lead_m") && msg.contains("lead 0 to 0.3 m"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -47,6 +47,10 @@ fn demo_record_learn_and_run() {
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert!(v["balls_in_bowl"].as_u64().unwrap() >= 27, "{v}");
     assert_eq!(v["balls"], 30);
+    // The stream lands beyond the mouth, the way the bottle tipped: what `[motion.pour]
+    // lead_m` allows for (0.055 m).
+    let lead = v["stream_lead_m"].as_f64().unwrap();
+    assert!((0.03..0.09).contains(&lead), "{v}");
     assert!(v["max_bottle_tilt_deg"].as_f64().unwrap() > 70.0, "{v}");
     assert!(v["final_bottle_tilt_deg"].as_f64().unwrap() < 10.0, "{v}");
     assert!(v["goal_error_m"].as_f64().unwrap() < 0.01, "{v}");

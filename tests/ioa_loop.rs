@@ -240,6 +240,7 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
             .unwrap_or_else(|| panic!("no {kind}"))
             .passed
     };
+    assert!(passed("particles-in"), "{:?}", out.report.criteria);
     assert!(passed("object-back-in-place"), "{:?}", out.report.criteria);
     assert!(passed("others-undisturbed"), "{:?}", out.report.criteria);
     assert!(passed("no-faults"));
@@ -374,4 +375,51 @@ fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
         "{:?}",
         out.report.stopped
     );
+}
+
+#[test]
+fn a_pour_aimed_where_the_bowl_no_longer_is_spills_and_the_run_fails() {
+    // The experimenter pulls the bowl 20 cm away just as the bottle tips (28.5 s): the pour was
+    // aimed where the bowl stood, 20 cm beside where it now is. The balls land on the table,
+    // and the physics says so: particles-in fails, and so does the run.
+    let dir = pour_task_with("bowl-pulled-away", |task| {
+        let scene = task["scene"].as_table_mut().unwrap();
+        scene.insert(
+            "moves".into(),
+            toml::from_str::<toml::Table>(
+                "m = [{ object = \"bowl\", at_s = 28.5, by = [0.2, 0.0, 0.0] }]",
+            )
+            .unwrap()["m"]
+                .clone(),
+        );
+    });
+    let state = common::learned_state("bowl-pulled-away-state", &["pour"]);
+    let opts = RunOptions {
+        seed: 1,
+        duration_s: Some(45.0),
+        state: Some(state),
+        ..RunOptions::new("mybot-ksr", "pour")
+    };
+    let out = run_task(
+        &robotd::paths::DataRoot::at(&dir),
+        &Config::builtin(),
+        &opts,
+    )
+    .unwrap();
+    // The tilt had begun before the bowl went.
+    let tl = &out.report.timeline;
+    let tilt = tl
+        .executed
+        .iter()
+        .find(|e| e.behaviour == "tilt")
+        .unwrap_or_else(|| panic!("no tilt: {:?}", tl.executed));
+    assert!(tilt.t_s < 28.5, "{tilt:?}");
+    let poured = out
+        .report
+        .criteria
+        .iter()
+        .find(|c| c.kind == "particles-in")
+        .unwrap();
+    assert!(!poured.passed, "{poured:?}");
+    assert!(!out.report.success);
 }

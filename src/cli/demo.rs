@@ -238,6 +238,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                         "worst_ik_error_m": log.worst_ik_m,
                         "balls_in_bowl": log.in_bowl.map(|b| b.0),
                         "balls": log.in_bowl.map(|b| b.1),
+                        "stream_lead_m": log.stream_lead_m,
                     })
                 );
             } else {
@@ -251,6 +252,11 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                 );
                 if let Some((n, of)) = log.in_bowl {
                     println!("  balls in the bowl          {n} of {of}");
+                }
+                if let Some(lead) = log.stream_lead_m {
+                    println!(
+                        "  stream landed              {lead:.3} m beyond the mouth, the way it tipped"
+                    );
                 }
             }
             // A pour is judged in the physics: the balls it put in the bowl.

@@ -204,6 +204,10 @@ pub struct SkillLog {
     /// At the end, the bottle's balls that lie in the bowl, and how many there are (when the
     /// scene has a bowl).
     pub in_bowl: Option<(usize, usize)>,
+    /// Where the balls poured out landed, beyond the bottle's mouth along the way it was
+    /// tipped (m): for each ball, its first sample below the bowl's rim (plus a ball's width),
+    /// measured from the mouth then; the mean over the balls that came down there.
+    pub stream_lead_m: Option<f64>,
 }
 
 /// The balls the demonstrator's bottle holds: what a pour pours.
@@ -338,6 +342,13 @@ pub fn run_skill(
         log: log.clone(),
     };
     let (body, bottle_log) = (hw.clone(), log.clone());
+    // The height below which a ball poured out has landed: the bowl's rim, and a ball's width.
+    let landing_z = scene
+        .objects
+        .iter()
+        .find(|o| o.name == "bowl")
+        .map(|b| b.position[2] + b.shape.extent().1 / 2.0 + 0.012);
+    let mut landed: Vec<Option<f64>> = vec![None; BALLS as usize];
     let mut observe = |tick: &crate::clock::Tick, _: &mut crate::run::EventLog| {
         if !tick.fires(link) {
             return;
@@ -350,6 +361,19 @@ pub fn run_skill(
             let bp = b.translation.vector;
             log.bottle
                 .push(([bp.x, bp.y, bp.z], ax.z.clamp(-1.0, 1.0).acos()));
+            // The stream: how far beyond the mouth, along the tipped axis, each ball lands.
+            let along = Vector3::new(ax.x, ax.y, 0.0);
+            if let (Some(z), Some(along)) = (landing_z, along.try_normalize(1e-3)) {
+                let mouth = bp + ax * HALF_HEIGHT;
+                for (l, p) in landed.iter_mut().zip(hw.particle_positions()) {
+                    if l.is_none() && p.z < z {
+                        *l = Some((p.coords - mouth).dot(&along));
+                    }
+                }
+            }
+            let leads: Vec<f64> = landed.iter().flatten().copied().collect();
+            log.stream_lead_m =
+                (!leads.is_empty()).then(|| leads.iter().sum::<f64>() / leads.len() as f64);
         }
     };
     let (stop, _) = drive(

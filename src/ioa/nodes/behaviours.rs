@@ -26,7 +26,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::grasping::{Grasp, GraspInput, Step};
-use super::manipulating::{Act, Carry, Holding, Pour, PourPhases};
+use super::manipulating::{Act, Carry, Holding, Pour, PourPhases, Tipping};
 use crate::config::{ApproachConfig, CarryConfig, GraspConfig, PourConfig};
 use crate::motion::learned::LearnedMotion;
 use crate::motion::legs::Legs;
@@ -159,8 +159,8 @@ pub struct BehavioursNode {
     holding: Option<Holding>,
     /// The manipulation being carried out, for (procedure, behaviour).
     manip: Option<(String, String, Manip)>,
-    /// The axis the held bottle tips about, once it has tipped.
-    tip_about: Option<nalgebra::Unit<Vector3<f64>>>,
+    /// How the held bottle tips, once it has tipped.
+    tipping: Option<Tipping>,
 }
 
 /// The most grasps tried for one procedure before the behaviour generation gives up on it.
@@ -228,7 +228,7 @@ impl BehavioursNode {
             phases,
             holding: None,
             manip: None,
-            tip_about: None,
+            tipping: None,
         })
     }
 
@@ -352,7 +352,7 @@ impl BehavioursNode {
                 if let Some((_, g)) = self.grasp.as_ref() {
                     self.holding = Some(Holding::from_grasp(g));
                 }
-                self.tip_about = None;
+                self.tipping = None;
                 self.grasp = None;
                 self.grasps = 0;
                 self.done = Some((procedure.clone(), "grasp".into()));
@@ -466,10 +466,11 @@ impl BehavioursNode {
                     return fail(io, "the aimed object is not tracked".into());
                 };
                 let ph = self.phases;
-                let (part, about) = if behaviour == "tilt" {
-                    ((ph.tip, ph.steepest), None)
+                // The tipping chooses how to tip so that the righting can follow it.
+                let (part, about, then) = if behaviour == "tilt" {
+                    ((ph.tip, ph.steepest), None, Some((ph.steepest, ph.end)))
                 } else {
-                    ((ph.steepest, ph.end), self.tip_about)
+                    ((ph.steepest, ph.end), self.tipping, None)
                 };
                 let yaw = self.spec.base_pose.rotation.euler_angles().2;
                 Pour::begin(
@@ -480,13 +481,15 @@ impl BehavioursNode {
                     part,
                     (bowl, yaw),
                     about,
-                    (t, m.pour.settle_s, m.pour.pace),
+                    then,
+                    (t, &m.pour),
                 )
                 .map(|p| {
-                    self.tip_about = Some(p.about);
+                    self.tipping = Some(p.tipping());
                     let what = format!(
                         "the learned pour's {} phase of the {}, morphed over the aimed object at \
-                         ({:.2}, {:.2}, {:.2}), {:.1} s",
+                         ({:.2}, {:.2}, {:.2}), the mouth held {:.1} cm short of it the way it \
+                         tips, {:.1} s",
                         if behaviour == "tilt" {
                             "tipping"
                         } else {
@@ -496,6 +499,7 @@ impl BehavioursNode {
                         bowl.x,
                         bowl.y,
                         bowl.z,
+                        p.tipping().lead * 100.0,
                         p.duration()
                     );
                     (Manip::Pour(p), what)

@@ -18,7 +18,7 @@
 use nalgebra::{Rotation3, Unit, Vector3};
 
 use super::grasping::{Grasp, perceived_scene};
-use crate::config::CarryConfig;
+use crate::config::{CarryConfig, PourConfig};
 use crate::motion::Chain;
 use crate::motion::Validity;
 use crate::motion::carry::{self, CarryPath, Held, tilt_of, tipped};
@@ -141,14 +141,35 @@ impl Carry {
     ) -> Result<Self, String> {
         let (table, others) = scene;
         let q0 = holding.arm_q(q_full);
-        // An object the arm already touches as perceived (its seen extent is generous) cannot
-        // be kept clear of: the path is checked against the rest, and leads away from it.
+        let h = holding.held.height();
+        // The held object, upright below its top at `p`: its base or middle within the seen
+        // extent of `o` (and a clearance).
+        let held_hits = |p: &Vector3<f64>, o: &TrackedObject| {
+            [p - Vector3::z() * h, p - Vector3::z() * (h / 2.0)]
+                .iter()
+                .any(|p| {
+                    let r = o.half_extents[1].max(o.half_extents[2]) + holding.radius;
+                    let top = o.position[2] + o.half_extents[0];
+                    let d = (p.xy() - Vector3::from(o.position).xy()).norm();
+                    d < r + CLEARANCE_M && p.z < top + CLEARANCE_M
+                })
+        };
+        // An object the arm or the held object already touches as perceived (its seen extent
+        // is generous) cannot be kept clear of: the path is checked against the rest, and
+        // leads away from it.
+        let start_top = holding
+            .held
+            .top_chain(&arm_chain(spec, &holding.arm, q_full)?)
+            .fk(&q0)
+            .translation
+            .vector;
         let mut clear_of = Vec::new();
         for o in others {
             let alone = perceived_scene(&[], &[*o]);
             if ArmProblem::new(spec, &holding.arm, q_full, &alone)?
                 .checker
                 .is_valid(&q0)
+                && !held_hits(&start_top, o)
             {
                 clear_of.push(*o);
             } else {
@@ -162,7 +183,6 @@ impl Carry {
         let from = top.fk(&q0).translation.vector;
         let height = from.z.max(goal.z) + config.lift;
         let points = carry::waypoints(&from, &goal, height);
-        let h = holding.held.height();
         let clear = |q: &[f64], p: &Vector3<f64>| -> Option<String> {
             if !problem.checker.is_valid(q) {
                 return Some(format!(
@@ -170,22 +190,11 @@ impl Carry {
                     problem.checker.explain(q).join(", ")
                 ));
             }
-            // The held object, upright below its top: its base and middle against what it is
-            // carried over.
-            for p in [p - Vector3::z() * h, p - Vector3::z() * (h / 2.0)] {
-                for o in others {
-                    let r = o.half_extents[1].max(o.half_extents[2]) + holding.radius;
-                    let top = o.position[2] + o.half_extents[0];
-                    let d = (p.xy() - Vector3::from(o.position).xy()).norm();
-                    if d < r + CLEARANCE_M && p.z < top + CLEARANCE_M {
-                        return Some(format!(
-                            "the held {} would hit the {}",
-                            holding.class, o.class
-                        ));
-                    }
-                }
-            }
-            None
+            // The held object against what it is carried over.
+            others
+                .iter()
+                .find(|o| held_hits(p, o))
+                .map(|o| format!("the held {} would hit the {}", holding.class, o.class))
         };
         let path = carry::plan(
             &top,
@@ -198,14 +207,19 @@ impl Carry {
         )
         .map_err(|e| e.to_string())?;
         let palm = problem.chain.clone();
-        let closing = palm.fk(&q0).rotation * holding.held.geometry.closing;
+        let back = if release {
+            let end = path.q.last().cloned().unwrap_or_else(|| q0.clone());
+            withdrawal(spec, holding, q_full, &end, &planning, config.withdraw_m)?
+        } else {
+            Vector3::zeros()
+        };
         Ok(Self {
             path,
             t0: t,
             phase: CarryPhase::Carrying,
             release,
             palm,
-            back: -Vector3::new(closing.x, closing.y, 0.0).normalize() * config.withdraw_m,
+            back,
             q: q0,
             goal,
         })
@@ -281,6 +295,52 @@ impl Carry {
     }
 }
 
+/// The way the open hand draws back `by` (m) from an object it has set down, with the arm at
+/// `q_end` (its other joints as in `q_full`): straight back from the object, else back and up,
+/// else up, the first of them along which the open hand stays clear of the perceived `scene`
+/// (checked at five points, by IK for the palm); straight back if none is.
+fn withdrawal(
+    spec: &RobotSpec,
+    holding: &Holding,
+    q_full: &[f64],
+    q_end: &[f64],
+    scene: &crate::motion::collision::scene::PlanningScene,
+    by: f64,
+) -> Result<Vector3<f64>, String> {
+    let mut q_open = q_full.to_vec();
+    for (&d, &v) in holding.arm.dofs.iter().zip(q_end) {
+        q_open[d] = v;
+    }
+    if let Some(hand) = spec.hands.iter().find(|h| h.name == holding.hand) {
+        for &d in &hand.dofs {
+            q_open[d] = spec.model.dof_joint(d).limit.lower;
+        }
+    }
+    let open = ArmProblem::new(spec, &holding.arm, &q_open, scene)?;
+    let palm = &open.chain;
+    let closing = palm.fk(q_end).rotation * holding.held.geometry.closing;
+    let back = -Vector3::new(closing.x, closing.y, 0.0)
+        .try_normalize(1e-6)
+        .unwrap_or_else(Vector3::x);
+    let ways = [back, (back + Vector3::z()).normalize(), Vector3::z()];
+    let from = palm.fk(q_end).translation.vector;
+    let axis = holding.held.geometry.axis_in_palm;
+    let clear = |way: &Vector3<f64>| {
+        let mut q = q_end.to_vec();
+        (1..=5).all(|k| {
+            let p = from + way * (by * k as f64 / 5.0);
+            let (qn, miss, _) = palm.ik_point_axis(&p, &axis, &Vector3::z(), &q, 30, 0.02);
+            q = qn;
+            miss < 0.01 && open.checker.is_valid(&q)
+        })
+    };
+    let way = ways.iter().find(|w| clear(w)).copied().unwrap_or_else(|| {
+        tracing::warn!(hand = %holding.hand, "no way back is clear of the scene as perceived");
+        back
+    });
+    Ok(way * by)
+}
+
 /// The phases of the learned pour, as rows of its GMR mean: where the bottle begins to tip,
 /// where it is steepest, and the end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -320,12 +380,60 @@ pub struct Pour {
     /// The perceived bowl, and the stance's turn: the demonstrations' frame faces +x.
     bowl: Vector3<f64>,
     turn: Rotation3<f64>,
-    /// The axis the bottle tips about (the forearm when it began to tip).
-    pub about: Unit<Vector3<f64>>,
+    /// The axis the bottle tips about.
+    about: Unit<Vector3<f64>>,
     top: Chain,
     axis: Vector3<f64>,
     q: Vec<f64>,
+    /// How far short of the bowl's centre the tipped mouth is held (m), and the tilt by which
+    /// it is (rad): see [`Pour::aim`].
+    lead: f64,
+    lead_tilt: f64,
 }
+
+/// How a pour tips the bottle: chosen as its tipping phase begins, kept to its end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tipping {
+    /// The axis the bottle tips about (world, horizontal).
+    pub about: Unit<Vector3<f64>>,
+    /// How far short of the learned place the tipped mouth is held, the way it tips (m).
+    pub lead: f64,
+}
+
+/// Where a phase learned from row `a` to row `b` ends when it starts at `start`: the learned
+/// displacement from there (the move brought the bottle over the perceived bowl), and the
+/// learned tilt. (A goal at the learned place itself would scale the phase's few millimetres of
+/// drift across into centimetres: DMP spatial scaling multiplies a dimension by the ratio of
+/// the new displacement to the learned one.)
+fn learned_goal(start: &[f64], a: &[f64], b: &[f64]) -> [f64; 4] {
+    [
+        start[0] + b[0] - a[0],
+        start[1] + b[1] - a[1],
+        start[2] + b[2] - a[2],
+        b[3],
+    ]
+}
+
+/// [`Pour::aim`]: the mouth held `lead` short, the way a bottle tipping about `about` tips,
+/// blended in up to `lead_tilt` (whole if it is 0).
+fn aim(tilt: f64, lead: f64, lead_tilt: f64, about: &Unit<Vector3<f64>>) -> Vector3<f64> {
+    let d = tipped(std::f64::consts::FRAC_PI_2, about);
+    let Some(h) = Vector3::new(d.x, d.y, 0.0).try_normalize(1e-6) else {
+        return Vector3::zeros();
+    };
+    let blend = if lead_tilt > 0.0 {
+        (tilt / lead_tilt).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    -h * lead * blend
+}
+
+/// A miss following a pour: by how much (m), at which row, and where the top should have been.
+type Miss = (f64, usize, Vector3<f64>);
+
+/// The fractions of the stream's lead a pour tries, most first, until the arm can follow one.
+const LEAD_FRACTIONS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
 
 /// Largest miss of the tracking inverse kinematics along a morphed pour that is still played
 /// (m): tipped near the wrist's limit, tracking from the measured joints, it misses by up to 3 cm.
@@ -334,9 +442,11 @@ const POUR_MISS_M: f64 = 0.035;
 impl Pour {
     /// Morphs rows `from..=to` of `motion` from where the held bottle is (joints `q_full`),
     /// relative to `bowl` (world) for a robot facing `yaw`, by the learned displacement to the
-    /// learned tilt at row `to`, and
-    /// checks that the arm can follow it; `about` is the axis a tipped bottle tips about (the
-    /// forearm's, if it is not tipped yet).
+    /// learned tilt at row `to`, its mouth aimed so that the stream lands at the bowl
+    /// ([`Pour::aim`], `config.lead_m`), and checks that the arm can follow it; `tipping` is
+    /// how a tipped bottle tips (chosen here, if it is not tipped yet), so that the arm can
+    /// follow this phase and then rows `then` (the righting after the tipping). It starts at
+    /// `t`, paced and settled as `config` says.
     #[allow(clippy::too_many_arguments)]
     pub fn begin(
         holding: &Holding,
@@ -345,30 +455,19 @@ impl Pour {
         motion: &LearnedMotion,
         (from, to): (usize, usize),
         (bowl, yaw): (Vector3<f64>, f64),
-        about: Option<Unit<Vector3<f64>>>,
-        (t, settle, pace): (f64, f64, f64),
+        tipping: Option<Tipping>,
+        then: Option<(usize, usize)>,
+        (t, config): (f64, &PourConfig),
     ) -> Result<Self, String> {
+        let (settle, pace) = (config.settle_s, config.pace);
         let top = holding.top_chain(spec, q_full)?;
         let q = holding.arm_q(q_full);
         let tip = top.fk(&q);
         let axis = holding.held.geometry.axis_in_palm;
         let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-        let here = turn.inverse() * (tip.translation.vector - bowl);
-        let start = [here.x, here.y, here.z, tilt_of(&(tip.rotation * axis))];
-        // The goal: the learned displacement over the phase from where the bottle is (the move
-        // brought it over the perceived bowl), and the learned tilt. (A goal at the learned
-        // place itself would scale the phase's few millimetres of drift across into
-        // centimetres: DMP spatial scaling multiplies a dimension by the ratio of the new
-        // displacement to the learned one.)
         let (Some(a), Some(b)) = (motion.mean.get(from), motion.mean.get(to)) else {
             return Err("the learned pour is too short".into());
         };
-        let goal = [
-            start[0] + b[0] - a[0],
-            start[1] + b[1] - a[1],
-            start[2] + b[2] - a[2],
-            b[3],
-        ];
         let mut pour = Self {
             rows: Vec::new(),
             // DMP temporal scaling: the same path, `pace` times as fast.
@@ -380,12 +479,23 @@ impl Pour {
             top,
             axis,
             q,
+            lead: config.lead_m,
+            // Tipping, the lead comes in as the mouth goes down to horizontal (where the stream
+            // begins), or to the phase's steepest tilt if it stays above; righting, it stays.
+            lead_tilt: if b[3] >= a[3] {
+                b[3].min(std::f64::consts::FRAC_PI_2)
+            } else {
+                0.0
+            },
         };
         // The axis to tip about: the one given (the tipping phase chose it), else of the
-        // horizontal directions along and across the forearm, either way, the one the arm
-        // follows most smoothly (the smallest largest joint step), within reach throughout.
-        let candidates = match about {
-            Some(a) => vec![a],
+        // horizontal directions along and across the forearm, either way. The lead: the one
+        // given, else the stream's whole lead if the arm can follow it, or as much of it as
+        // it can (the stream then lands that much nearer the bowl's near rim). Of these, the
+        // most lead, then the axis the arm follows most smoothly (the smallest largest joint
+        // step), within reach throughout.
+        let candidates: Vec<Tipping> = match tipping {
+            Some(t) => vec![t],
             None => {
                 let f = tip.rotation * Vector3::z();
                 let f = Vector3::new(f.x, f.y, 0.0);
@@ -395,22 +505,42 @@ impl Pour {
                     Vector3::x()
                 };
                 let across = Vector3::z().cross(&f);
-                [f, -f, across, -across]
-                    .into_iter()
-                    .map(Unit::new_unchecked)
+                LEAD_FRACTIONS
+                    .iter()
+                    .flat_map(|&k| {
+                        [f, -f, across, -across].map(|a| Tipping {
+                            about: Unit::new_unchecked(a),
+                            lead: k * config.lead_m,
+                        })
+                    })
                     .collect()
             }
         };
-        // (axis, rows, largest joint step)
-        type Followed = (Unit<Vector3<f64>>, Vec<Vec<f64>>, f64);
+        // (tipping, rows, largest joint step)
+        type Followed = (Tipping, Vec<Vec<f64>>, f64);
         let mut best: Option<Followed> = None;
         let mut worst_miss: Option<(f64, usize, Vector3<f64>)> = None;
         for c in candidates {
+            if best.as_ref().is_some_and(|b| b.0.lead > c.lead) {
+                break;
+            }
+            pour.about = c.about;
+            pour.lead = c.lead;
+            // Where the bottle is, in the learned place's terms (its aim taken out).
+            let tilt = tilt_of(&(tip.rotation * axis));
+            let here = turn.inverse() * (tip.translation.vector - bowl - pour.aim(tilt));
+            let start = [here.x, here.y, here.z, tilt];
+            let goal = learned_goal(&start, a, b);
             pour.rows = motion
                 .morph_part(from, to, &start, &goal, settle)
                 .map_err(|e| format!("the learned pour cannot be morphed: {e}"))?;
-            pour.about = c;
-            match pour.follow() {
+            let followed = pour.follow().and_then(|(step, q_end)| match then {
+                None => Ok(step),
+                Some(next) => pour
+                    .next_follows(motion, next, settle, q_end)
+                    .map(|s| s.max(step)),
+            });
+            match followed {
                 Ok(step) => {
                     if best.as_ref().is_none_or(|b| step < b.2) {
                         best = Some((c, std::mem::take(&mut pour.rows), step));
@@ -423,7 +553,7 @@ impl Pour {
                 }
             }
         }
-        let Some((a, rows, _)) = best else {
+        let Some((c, rows, _)) = best else {
             let Some((miss, i, p)) = worst_miss else {
                 return Err("no axis to tip the bottle about".into());
             };
@@ -438,14 +568,15 @@ impl Pour {
             ));
         };
         pour.rows = rows;
-        pour.about = a;
+        pour.about = c.about;
+        pour.lead = c.lead;
         Ok(pour)
     }
 
     /// Follows the whole phase kinematically (the tracking IK, from the arm where it is): the
-    /// largest joint step between rows (rad), or the first miss beyond [`POUR_MISS_M`] (m),
-    /// its row and where the top should have been.
-    fn follow(&self) -> Result<f64, (f64, usize, Vector3<f64>)> {
+    /// largest joint step between rows (rad) and the arm at the end, or the first miss beyond
+    /// [`POUR_MISS_M`] (m), its row and where the top should have been.
+    fn follow(&self) -> Result<(f64, Vec<f64>), Miss> {
         let mut q = self.q.clone();
         let mut largest: f64 = 0.0;
         for (i, r) in self.rows.iter().enumerate() {
@@ -462,13 +593,61 @@ impl Pour {
             largest = largest.max(step);
             q = qn;
         }
-        Ok(largest)
+        Ok((largest, q))
+    }
+
+    /// Follows rows `from..=to` of `motion`, morphed on from where this phase ends, with the
+    /// arm at `q_end` there (as [`Pour::follow`]): the largest joint step.
+    fn next_follows(
+        &mut self,
+        motion: &LearnedMotion,
+        (from, to): (usize, usize),
+        settle: f64,
+        q_end: Vec<f64>,
+    ) -> Result<f64, Miss> {
+        let unreachable = || (f64::INFINITY, 0, Vector3::zeros());
+        let (Some(last), Some(a), Some(b)) =
+            (self.rows.last(), motion.mean.get(from), motion.mean.get(to))
+        else {
+            return Err(unreachable());
+        };
+        let goal = learned_goal(last, a, b);
+        let rows = motion
+            .morph_part(from, to, last, &goal, settle)
+            .map_err(|_| unreachable())?;
+        let saved = (
+            std::mem::replace(&mut self.rows, rows),
+            std::mem::replace(&mut self.q, q_end),
+            std::mem::replace(&mut self.lead_tilt, 0.0),
+        );
+        let followed = self.follow().map(|(step, _)| step);
+        (self.rows, self.q, self.lead_tilt) = saved;
+        followed
     }
 
     /// A row's top position (world) and bottle axis.
     fn place(&self, row: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
         let p = self.bowl + self.turn * Vector3::new(row[0], row[1], row[2]);
-        (p, tipped(row[3], &self.about))
+        (p + self.aim(row[3]), tipped(row[3], &self.about))
+    }
+
+    /// How this pour tips the bottle.
+    pub fn tipping(&self) -> Tipping {
+        Tipping {
+            about: self.about,
+            lead: self.lead,
+        }
+    }
+
+    /// Where the mouth is held from the learned place at `tilt` (world, m): short of it by the
+    /// stream's lead, the way the bottle tips, blended in as it tips up to `lead_tilt` (kept
+    /// whole while it rights, `lead_tilt` 0). What
+    /// pours out of a tipped bottle leaves it moving, and lands beyond the mouth; the
+    /// demonstrator held the mouth over the bowl's centre, and the stream landed 5.7 cm past
+    /// it. (Open choice, stated: the lead is a measured setting, `[motion.pour] lead_m`, not
+    /// learned from where the demonstrations' balls fell.)
+    fn aim(&self, tilt: f64) -> Vector3<f64> {
+        aim(tilt, self.lead, self.lead_tilt, &self.about)
     }
 
     /// How long the phase takes (s).
@@ -481,11 +660,13 @@ impl Pour {
         let s = (t - self.t0) / self.dt;
         if s > (self.rows.len() - 1) as f64 {
             let last = &self.rows[self.rows.len() - 1];
+            let (p, _) = self.place(last);
+            let here = self.turn.inverse() * (p - self.bowl);
             return Act::Done(format!(
                 "the bottle's top at ({:.2}, {:.2}, {:.2}) from the bowl, tilted {:.0} deg",
-                last[0],
-                last[1],
-                last[2],
+                here.x,
+                here.y,
+                here.z,
                 last[3].to_degrees()
             ));
         }
@@ -559,5 +740,27 @@ mod tests {
         // On the way the tilt rises as learned, not beyond it.
         let peak = rows.iter().map(|r| r[3]).fold(f64::MIN, f64::max);
         assert!(peak < b[3] + 0.1, "{peak}");
+    }
+
+    /// The mouth is held short of the learned place the way the bottle tips, by the lead once
+    /// the mouth is down to horizontal, not at all upright, and by all of it while righting.
+    #[test]
+    fn the_mouth_is_held_short_of_the_bowl_the_way_the_bottle_tips() {
+        let about = Vector3::y_axis();
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        // Tipping about +y takes the top towards +x: the stream goes +x, the mouth is held -x.
+        let tipping_way = tipped(half_pi, &about);
+        assert!(tipping_way.x > 0.99, "{tipping_way}");
+        let full = aim(half_pi, 0.05, half_pi, &about);
+        assert!(
+            (full - Vector3::new(-0.05, 0.0, 0.0)).norm() < 1e-9,
+            "{full}"
+        );
+        assert!(aim(0.0, 0.05, half_pi, &about).norm() < 1e-12);
+        let half = aim(half_pi / 2.0, 0.05, half_pi, &about);
+        assert!((half.norm() - 0.025).abs() < 1e-9, "{half}");
+        assert!((aim(2.2, 0.05, half_pi, &about) - full).norm() < 1e-9);
+        // Righting (lead_tilt 0): all of it, whatever the tilt.
+        assert!((aim(0.1, 0.05, 0.0, &about) - full).norm() < 1e-9);
     }
 }

@@ -7,7 +7,7 @@
 //! (`[[reasoning.procedures]]`), with no target (s1 = s2 = 5 m, the top of Table 1's range),
 //! and DoC-MoT chooses among its candidates. Once a task is recalled it serves the task's
 //! procedures in order, each with its target (OM for grasp, OA otherwise) where the tracker last
-//! saw it. A procedure is complete when the behaviour generation reports its completing
+//! saw it; a put down's target, once the object is in the hand, is where it was taken. A procedure is complete when the behaviour generation reports its completing
 //! behaviour (`completes_with`) done; then the next is served, and after the last the run ends.
 
 use nalgebra::{Isometry3, Vector3};
@@ -145,17 +145,23 @@ impl Node for SituationNode {
             .as_ref()
             .and_then(|t| t.procedures.get(self.index));
         let procedure = step.map_or(SEARCH.to_string(), |p| p.procedure.clone());
-        let target_at = step.and_then(|p| p.target()).and_then(|class| {
-            io.latest::<TrackedObjects>(IN_OBJECTS)?
-                .best(class)
-                .map(|o| Vector3::from(o.position))
-        });
-        let target = target_at.map(at);
         // The held object, when the behaviour generation reported it this cycle.
         let held = io
             .fresh(IN_HELD)
             .then(|| io.latest::<HeldObject>(IN_HELD))
             .flatten();
+        // A put down's target is the place the held object goes back to, where it was taken:
+        // it needs nothing else in view.
+        let putting_down = step.is_some_and(|p| p.procedure == "put-down");
+        let target_at = match held {
+            Some(h) if putting_down => Some(Vector3::from(h.origin)),
+            _ => step.and_then(|p| p.target()).and_then(|class| {
+                io.latest::<TrackedObjects>(IN_OBJECTS)?
+                    .best(class)
+                    .map(|o| Vector3::from(o.position))
+            }),
+        };
+        let target = target_at.map(at);
         let grasped = match (held, step) {
             (Some(h), Some(step)) if step.procedure != "grasp" => {
                 let top = Vector3::from(h.top);
