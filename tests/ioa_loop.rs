@@ -423,3 +423,42 @@ fn a_pour_aimed_where_the_bowl_no_longer_is_spills_and_the_run_fails() {
     assert!(!poured.passed, "{poured:?}");
     assert!(!out.report.success);
 }
+
+#[test]
+fn a_bowl_out_of_reach_ends_the_run_saying_where_the_bottle_would_have_to_be() {
+    // The bowl at the table's far edge: from the stance the grasp walked to, over it is beyond
+    // the right arm's reach. The move says where the bottle's top would have to be and how far
+    // that is, and the run ends there (it cannot be done from here), failed.
+    let dir = pour_task_with("bowl-out-of-reach", |task| {
+        let objects = task["scene"]["objects"].as_array_mut().unwrap();
+        let bowl = objects
+            .iter_mut()
+            .find(|o| o["name"].as_str() == Some("bowl"))
+            .unwrap();
+        bowl["position"] = toml::Value::try_from([0.74, 0.10, 0.73]).unwrap();
+    });
+    let state = common::learned_state("bowl-out-of-reach-state", &["pour"]);
+    let opts = RunOptions {
+        seed: 1,
+        duration_s: Some(45.0),
+        state: Some(state),
+        ..RunOptions::new("mybot-ksr", "pour")
+    };
+    let out = run_task(
+        &robotd::paths::DataRoot::at(&dir),
+        &Config::builtin(),
+        &opts,
+    )
+    .unwrap();
+    let Stop::Requested { node, why } = &out.report.stopped else {
+        panic!("{:?}", out.report.stopped);
+    };
+    assert_eq!(node, "behaviours");
+    assert!(
+        why.contains("cannot be done from where the robot stands")
+            && why.contains("top would have to be at")
+            && why.contains("from the right shoulder"),
+        "{why}"
+    );
+    assert!(!out.report.success);
+}

@@ -511,7 +511,17 @@ impl BehavioursNode {
                 Self::status(io, procedure, behaviour, BehaviourState::Running, what);
                 self.manip = Some((procedure.to_string(), behaviour.to_string(), m));
             }
-            Err(why) => fail(io, why),
+            Err(e) => {
+                // Out of reach from where the robot stands: no choice of behaviour helps (the
+                // approach walks only for a grasp), and the run ends saying where.
+                if e.out_of_reach {
+                    io.request_stop(format!(
+                        "the task cannot be done from where the robot stands: {} ({}): {}",
+                        behaviour, procedure, e.why
+                    ));
+                }
+                fail(io, e.why)
+            }
         }
     }
 

@@ -84,6 +84,31 @@ impl Holding {
     }
 }
 
+/// Why a manipulation could not begin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CannotBegin {
+    /// What the behaviour reports.
+    pub why: String,
+    /// The goal lies beyond the arm's reach from where the robot stands: trying again from
+    /// here cannot help.
+    pub out_of_reach: bool,
+}
+
+impl From<String> for CannotBegin {
+    fn from(why: String) -> Self {
+        Self {
+            why,
+            out_of_reach: false,
+        }
+    }
+}
+
+impl From<&str> for CannotBegin {
+    fn from(why: &str) -> Self {
+        why.to_string().into()
+    }
+}
+
 /// What a manipulation does this cycle.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Act {
@@ -138,9 +163,25 @@ impl Carry {
         scene: (&[[f64; 3]], &[&TrackedObject]),
         release: bool,
         (t, dt): (f64, f64),
-    ) -> Result<Self, String> {
+    ) -> Result<Self, CannotBegin> {
         let (table, others) = scene;
         let q0 = holding.arm_q(q_full);
+        // A goal beyond the arm's reach, held object and all, is refused with where it is.
+        let top_chain = holding
+            .held
+            .top_chain(&arm_chain(spec, &holding.arm, q_full)?);
+        let (shoulder, reach) = (top_chain.root_point(), top_chain.reach());
+        let far = (goal - shoulder).norm();
+        if far > reach {
+            return Err(CannotBegin {
+                why: format!(
+                    "the {}'s top would have to be at ({:.2}, {:.2}, {:.2}), {far:.2} m from \
+                     the {} shoulder, and the arm holding it reaches {reach:.2} m",
+                    holding.class, goal.x, goal.y, goal.z, holding.arm.name
+                ),
+                out_of_reach: true,
+            });
+        }
         let h = holding.held.height();
         // The held object, upright below its top at `p`: its base or middle within the seen
         // extent of `o` (and a clearance).
@@ -157,12 +198,7 @@ impl Carry {
         // An object the arm or the held object already touches as perceived (its seen extent
         // is generous) cannot be kept clear of: the path is checked against the rest, and
         // leads away from it.
-        let start_top = holding
-            .held
-            .top_chain(&arm_chain(spec, &holding.arm, q_full)?)
-            .fk(&q0)
-            .translation
-            .vector;
+        let start_top = top_chain.fk(&q0).translation.vector;
         let mut clear_of = Vec::new();
         for o in others {
             let alone = perceived_scene(&[], &[*o]);
@@ -205,7 +241,10 @@ impl Carry {
             dt,
             &clear,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| CannotBegin {
+            out_of_reach: matches!(e, carry::CarryError::Unreachable { .. }),
+            why: e.to_string(),
+        })?;
         let palm = problem.chain.clone();
         let back = if release {
             let end = path.q.last().cloned().unwrap_or_else(|| q0.clone());
@@ -458,7 +497,7 @@ impl Pour {
         tipping: Option<Tipping>,
         then: Option<(usize, usize)>,
         (t, config): (f64, &PourConfig),
-    ) -> Result<Self, String> {
+    ) -> Result<Self, CannotBegin> {
         let (settle, pace) = (config.settle_s, config.pace);
         let top = holding.top_chain(spec, q_full)?;
         let q = holding.arm_q(q_full);
@@ -557,15 +596,18 @@ impl Pour {
             let Some((miss, i, p)) = worst_miss else {
                 return Err("no axis to tip the bottle about".into());
             };
-            return Err(format!(
-                "the morphed pour is out of the {} arm's reach: at {:.2} s the bottle's top \
-                 should be at ({:.3}, {:.3}, {:.3}) and stops {miss:.3} m from it",
-                holding.arm.name,
-                i as f64 * pour.dt,
-                p.x,
-                p.y,
-                p.z
-            ));
+            return Err(CannotBegin {
+                why: format!(
+                    "the morphed pour is out of the {} arm's reach: at {:.2} s the bottle's \
+                     top should be at ({:.3}, {:.3}, {:.3}) and stops {miss:.3} m from it",
+                    holding.arm.name,
+                    i as f64 * pour.dt,
+                    p.x,
+                    p.y,
+                    p.z
+                ),
+                out_of_reach: true,
+            });
         };
         pour.rows = rows;
         pour.about = c.about;

@@ -206,6 +206,27 @@ impl Chain {
         self.joints.len()
     }
 
+    /// Where the first joint is (the shoulder of an arm), in the frame of `base`: it does not
+    /// move with the chain's joints.
+    pub fn root_point(&self) -> Vector3<f64> {
+        let first = self
+            .joints
+            .first()
+            .map_or(Vector3::zeros(), |j| j.origin_pos);
+        (self.base * nalgebra::Point3::from(first)).coords
+    }
+
+    /// The farthest the tip can be from [`Chain::root_point`] (m): the links' lengths end to
+    /// end, an upper bound of the reach.
+    pub fn reach(&self) -> f64 {
+        self.joints
+            .iter()
+            .skip(1)
+            .map(|j| j.origin_pos.norm())
+            .sum::<f64>()
+            + self.tip.translation.vector.norm()
+    }
+
     /// Lower and upper limits per joint.
     pub fn limits(&self) -> (Vec<f64>, Vec<f64>) {
         (
@@ -481,6 +502,31 @@ mod tests {
         let b = m.link_pose(&q, tip);
         assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
         assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+    }
+
+    /// No configuration puts the tip farther from the first joint than the reach, and some
+    /// come near it.
+    #[test]
+    fn the_tip_stays_within_the_reach_of_the_first_joint() {
+        use rand::{RngExt, SeedableRng};
+        let m = tx40();
+        let tip = m.link_by_name("tool_tip").unwrap();
+        let chain = Chain::from_model(&m, m.root, tip, None, &[0.0; 6]).unwrap();
+        let (root, reach) = (chain.root_point(), chain.reach());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (lo, hi) = chain.limits();
+        let mut farthest: f64 = 0.0;
+        for _ in 0..2000 {
+            let q: Vec<f64> = lo
+                .iter()
+                .zip(&hi)
+                .map(|(l, h)| rng.random_range(*l..=*h))
+                .collect();
+            let d = (chain.fk(&q).translation.vector - root).norm();
+            assert!(d <= reach + 1e-9, "{d} > {reach}");
+            farthest = farthest.max(d);
+        }
+        assert!(farthest > 0.8 * reach, "{farthest} of {reach}");
     }
 
     #[test]
