@@ -462,3 +462,53 @@ fn a_bowl_out_of_reach_ends_the_run_saying_where_the_bottle_would_have_to_be() {
     );
     assert!(!out.report.success);
 }
+
+#[test]
+fn the_pour_succeeds_in_at_least_19_of_20_seeded_placements() {
+    // Seeds 1 to 20: each draws the robot's start pose and the objects' placements within the
+    // task's ranges. A pour succeeds when every criterion passes: the balls in the bowl, the
+    // bottle back upright where it stood, nothing else knocked, no faults. (Two workers: each
+    // run takes about 40 s.)
+    let seeds: Vec<u64> = (1..=20).collect();
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for part in seeds.chunks(10) {
+            let results = &results;
+            s.spawn(move || {
+                for &seed in part {
+                    let state = common::learned_state(&format!("placements-{seed}"), &["pour"]);
+                    let opts = RunOptions {
+                        seed,
+                        duration_s: Some(50.0),
+                        state: Some(state),
+                        ..RunOptions::new("mybot-ksr", "pour")
+                    };
+                    let out = run_task(&common::data(), &Config::builtin(), &opts).unwrap();
+                    let failed: Vec<String> = out
+                        .report
+                        .criteria
+                        .iter()
+                        .filter(|c| !c.passed)
+                        .map(|c| format!("{}: {}", c.kind, c.detail))
+                        .collect();
+                    results.lock().unwrap().push((seed, failed));
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap();
+    results.sort();
+    for (seed, failed) in &results {
+        println!(
+            "seed {seed:2}: {}",
+            if failed.is_empty() {
+                "pass".to_string()
+            } else {
+                failed.join("; ")
+            }
+        );
+    }
+    let passed = results.iter().filter(|(_, f)| f.is_empty()).count();
+    assert_eq!(results.len(), 20);
+    assert!(passed >= 19, "{passed} of 20 passed: {results:?}");
+}
