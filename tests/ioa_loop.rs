@@ -7,7 +7,9 @@
 //! pour), and puts it back where it stood; then every procedure is complete and the run ends.
 //! Without the red bottle on the table, the search fails and the run says why. With the bowl
 //! moved 10 cm while the robot walks, it notices through perception and pours into the bowl
-//! where it now stands.
+//! where it now stands; pulled away as the bottle tips, the balls spill and particles-in fails;
+//! out of reach, the run ends saying where the bottle would have to be. Over 20 seeded
+//! placements, at least 19 pass every criterion.
 
 mod common;
 
@@ -305,33 +307,42 @@ fn pour_task_with(name: &str, edit: impl FnOnce(&mut toml::Table)) -> std::path:
     dir
 }
 
-#[test]
-fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
-    // The experimenter moves the bowl 10 cm to the robot's left at 10 s, while it walks.
-    let dir = pour_task_with("bowl-moved", |task| {
-        let scene = task["scene"].as_table_mut().unwrap();
-        scene.insert(
-            "moves".into(),
-            toml::from_str::<toml::Table>(
-                "m = [{ object = \"bowl\", at_s = 10.0, by = [0.0, 0.1, 0.0] }]",
-            )
-            .unwrap()["m"]
-                .clone(),
+/// The experimenter's move of the bowl `by` (m) at `at_s`, for [`pour_task_with`].
+fn bowl_moved(at_s: f64, by: [f64; 3]) -> impl FnOnce(&mut toml::Table) {
+    move |task| {
+        let m = format!(
+            "m = [{{ object = \"bowl\", at_s = {at_s:?}, by = [{:?}, {:?}, {:?}] }}]",
+            by[0], by[1], by[2]
         );
-    });
-    let state = common::learned_state("bowl-moved-state", &["pour"]);
+        task["scene"].as_table_mut().unwrap().insert(
+            "moves".into(),
+            toml::from_str::<toml::Table>(&m).unwrap()["m"].clone(),
+        );
+    }
+}
+
+/// The pour task changed by `edit`, run with seed 1 for up to 45 s on a state that learned it.
+fn run_changed_pour(name: &str, edit: impl FnOnce(&mut toml::Table)) -> robotd::run::RunOutput {
+    let dir = pour_task_with(name, edit);
+    let state = common::learned_state(&format!("{name}-state"), &["pour"]);
     let opts = RunOptions {
         seed: 1,
         duration_s: Some(45.0),
         state: Some(state),
         ..RunOptions::new("mybot-ksr", "pour")
     };
-    let out = run_task(
+    run_task(
         &robotd::paths::DataRoot::at(&dir),
         &Config::builtin(),
         &opts,
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
+    // The experimenter moves the bowl 10 cm to the robot's left at 10 s, while it walks.
+    let out = run_changed_pour("bowl-moved", bowl_moved(10.0, [0.0, 0.1, 0.0]));
     let log = out.events.bytes();
     // Perception saw it move: the bowl as perceived before 10 s and at the move's start.
     let bowl_at = |before_us: u64| -> [f64; 3] {
@@ -382,30 +393,7 @@ fn a_pour_aimed_where_the_bowl_no_longer_is_spills_and_the_run_fails() {
     // The experimenter pulls the bowl 20 cm away just as the bottle tips (28.5 s): the pour was
     // aimed where the bowl stood, 20 cm beside where it now is. The balls land on the table,
     // and the physics says so: particles-in fails, and so does the run.
-    let dir = pour_task_with("bowl-pulled-away", |task| {
-        let scene = task["scene"].as_table_mut().unwrap();
-        scene.insert(
-            "moves".into(),
-            toml::from_str::<toml::Table>(
-                "m = [{ object = \"bowl\", at_s = 28.5, by = [0.2, 0.0, 0.0] }]",
-            )
-            .unwrap()["m"]
-                .clone(),
-        );
-    });
-    let state = common::learned_state("bowl-pulled-away-state", &["pour"]);
-    let opts = RunOptions {
-        seed: 1,
-        duration_s: Some(45.0),
-        state: Some(state),
-        ..RunOptions::new("mybot-ksr", "pour")
-    };
-    let out = run_task(
-        &robotd::paths::DataRoot::at(&dir),
-        &Config::builtin(),
-        &opts,
-    )
-    .unwrap();
+    let out = run_changed_pour("bowl-pulled-away", bowl_moved(28.5, [0.2, 0.0, 0.0]));
     // The tilt had begun before the bowl went.
     let tl = &out.report.timeline;
     let tilt = tl
@@ -429,7 +417,7 @@ fn a_bowl_out_of_reach_ends_the_run_saying_where_the_bottle_would_have_to_be() {
     // The bowl at the table's far edge: from the stance the grasp walked to, over it is beyond
     // the right arm's reach. The move says where the bottle's top would have to be and how far
     // that is, and the run ends there (it cannot be done from here), failed.
-    let dir = pour_task_with("bowl-out-of-reach", |task| {
+    let out = run_changed_pour("bowl-out-of-reach", |task| {
         let objects = task["scene"]["objects"].as_array_mut().unwrap();
         let bowl = objects
             .iter_mut()
@@ -437,19 +425,6 @@ fn a_bowl_out_of_reach_ends_the_run_saying_where_the_bottle_would_have_to_be() {
             .unwrap();
         bowl["position"] = toml::Value::try_from([0.74, 0.10, 0.73]).unwrap();
     });
-    let state = common::learned_state("bowl-out-of-reach-state", &["pour"]);
-    let opts = RunOptions {
-        seed: 1,
-        duration_s: Some(45.0),
-        state: Some(state),
-        ..RunOptions::new("mybot-ksr", "pour")
-    };
-    let out = run_task(
-        &robotd::paths::DataRoot::at(&dir),
-        &Config::builtin(),
-        &opts,
-    )
-    .unwrap();
     let Stop::Requested { node, why } = &out.report.stopped else {
         panic!("{:?}", out.report.stopped);
     };
