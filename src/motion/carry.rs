@@ -60,6 +60,23 @@ pub fn tipped(tilt: f64, about: &Unit<Vector3<f64>>) -> Vector3<f64> {
     UnitQuaternion::from_axis_angle(about, tilt) * Vector3::z()
 }
 
+/// Where a pour holds the bottle's mouth from the place it learned, tipped `tilt` (rad) about
+/// `about`: `lead` (m) short of it the way the bottle tips, so that the stream, which lands
+/// beyond the mouth, lands there; blended in as the bottle tips up to `lead_tilt`, whole if
+/// `lead_tilt` is 0 (righting, it stays).
+pub fn pour_aim(tilt: f64, lead: f64, lead_tilt: f64, about: &Unit<Vector3<f64>>) -> Vector3<f64> {
+    let d = tipped(std::f64::consts::FRAC_PI_2, about);
+    let Some(h) = Vector3::new(d.x, d.y, 0.0).try_normalize(1e-6) else {
+        return Vector3::zeros();
+    };
+    let blend = if lead_tilt > 0.0 {
+        (tilt / lead_tilt).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    -h * lead * blend
+}
+
 /// Why no carrying path was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CarryError {
@@ -207,5 +224,27 @@ mod tests {
         for t in [0.0, 0.4, 1.5, 2.2] {
             assert!((tilt_of(&tipped(t, &about)) - t).abs() < 1e-9);
         }
+    }
+
+    /// The mouth is held short of the learned place the way the bottle tips, by the lead once
+    /// the mouth is down to horizontal, not at all upright, and by all of it while righting.
+    #[test]
+    fn the_mouth_is_held_short_of_the_bowl_the_way_the_bottle_tips() {
+        let about = Vector3::y_axis();
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        // Tipping about +y takes the top towards +x: the stream goes +x, the mouth is held -x.
+        let tipping_way = tipped(half_pi, &about);
+        assert!(tipping_way.x > 0.99, "{tipping_way}");
+        let full = pour_aim(half_pi, 0.05, half_pi, &about);
+        assert!(
+            (full - Vector3::new(-0.05, 0.0, 0.0)).norm() < 1e-9,
+            "{full}"
+        );
+        assert!(pour_aim(0.0, 0.05, half_pi, &about).norm() < 1e-12);
+        let half = pour_aim(half_pi / 2.0, 0.05, half_pi, &about);
+        assert!((half.norm() - 0.025).abs() < 1e-9, "{half}");
+        assert!((pour_aim(2.2, 0.05, half_pi, &about) - full).norm() < 1e-9);
+        // Righting (lead_tilt 0): all of it, whatever the tilt.
+        assert!((pour_aim(0.1, 0.05, 0.0, &about) - full).norm() < 1e-9);
     }
 }

@@ -453,21 +453,6 @@ fn learned_goal(start: &[f64], a: &[f64], b: &[f64]) -> [f64; 4] {
     ]
 }
 
-/// [`Pour::aim`]: the mouth held `lead` short, the way a bottle tipping about `about` tips,
-/// blended in up to `lead_tilt` (whole if it is 0).
-fn aim(tilt: f64, lead: f64, lead_tilt: f64, about: &Unit<Vector3<f64>>) -> Vector3<f64> {
-    let d = tipped(std::f64::consts::FRAC_PI_2, about);
-    let Some(h) = Vector3::new(d.x, d.y, 0.0).try_normalize(1e-6) else {
-        return Vector3::zeros();
-    };
-    let blend = if lead_tilt > 0.0 {
-        (tilt / lead_tilt).clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
-    -h * lead * blend
-}
-
 /// A miss following a pour: by how much (m), at which row, and where the top should have been.
 type Miss = (f64, usize, Vector3<f64>);
 
@@ -689,7 +674,7 @@ impl Pour {
     /// it. (Open choice, stated: the lead is a measured setting, `[motion.pour] lead_m`, not
     /// learned from where the demonstrations' balls fell.)
     fn aim(&self, tilt: f64) -> Vector3<f64> {
-        aim(tilt, self.lead, self.lead_tilt, &self.about)
+        carry::pour_aim(tilt, self.lead, self.lead_tilt, &self.about)
     }
 
     /// How long the phase takes (s).
@@ -782,27 +767,5 @@ mod tests {
         // On the way the tilt rises as learned, not beyond it.
         let peak = rows.iter().map(|r| r[3]).fold(f64::MIN, f64::max);
         assert!(peak < b[3] + 0.1, "{peak}");
-    }
-
-    /// The mouth is held short of the learned place the way the bottle tips, by the lead once
-    /// the mouth is down to horizontal, not at all upright, and by all of it while righting.
-    #[test]
-    fn the_mouth_is_held_short_of_the_bowl_the_way_the_bottle_tips() {
-        let about = Vector3::y_axis();
-        let half_pi = std::f64::consts::FRAC_PI_2;
-        // Tipping about +y takes the top towards +x: the stream goes +x, the mouth is held -x.
-        let tipping_way = tipped(half_pi, &about);
-        assert!(tipping_way.x > 0.99, "{tipping_way}");
-        let full = aim(half_pi, 0.05, half_pi, &about);
-        assert!(
-            (full - Vector3::new(-0.05, 0.0, 0.0)).norm() < 1e-9,
-            "{full}"
-        );
-        assert!(aim(0.0, 0.05, half_pi, &about).norm() < 1e-12);
-        let half = aim(half_pi / 2.0, 0.05, half_pi, &about);
-        assert!((half.norm() - 0.025).abs() < 1e-9, "{half}");
-        assert!((aim(2.2, 0.05, half_pi, &about) - full).norm() < 1e-9);
-        // Righting (lead_tilt 0): all of it, whatever the tilt.
-        assert!((aim(0.1, 0.05, 0.0, &about) - full).norm() < 1e-9);
     }
 }
