@@ -3,13 +3,12 @@
 
 mod common;
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
 use robotd::config::Config;
 use robotd::memory::demo::load_demonstration;
 use robotd::memory::store::{load_procedural, procedural_path, save_procedural};
 use robotd::memory::{ProceduralMemory, SemanticMemory, Valence};
+use robotd::perception::cnn::Classifier;
+use robotd::run::glance::glance;
 use robotd::task::load_task;
 
 const FIVE: [&str; 5] = [
@@ -34,22 +33,28 @@ fn learn(memory: &mut ProceduralMemory, task: &str) -> Vec<String> {
     actions
 }
 
-/// The object classes of a task's scene, as perception reports them; the order is shuffled by
-/// the seed (as is the placement, which the recall does not depend on).
-fn perceived(task: &str, seed: u64) -> Vec<String> {
+/// The object classes of a task's scene, placed with `seed` (within the task's jitter), as
+/// the head camera sees them from in front of the table and perception classifies them
+/// (`robotd memory recall`'s glance).
+fn perceived(task: &str, seed: u64, classifier: &mut Classifier) -> Vec<String> {
     let t = load_task(&common::data().tasks(), task).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut classes: Vec<String> = t.scene.objects.iter().map(|o| o.class.clone()).collect();
-    for i in (1..classes.len()).rev() {
-        let j = rng.random_range(0..=i);
-        classes.swap(i, j);
-    }
+    let config = Config::builtin();
+    let mut classes: Vec<String> = glance(&config, &common::data(), &t, seed, classifier)
+        .unwrap()
+        .into_iter()
+        .map(|(c, _)| c)
+        .collect();
+    classes.sort_unstable();
+    classes.dedup();
     classes
 }
 
 fn check_recall(memory: &ProceduralMemory, task: &str, actions: &[String]) {
+    let config = Config::builtin();
+    let model = config.perception.cnn.model_path(common::data().path());
+    let mut classifier = Classifier::load(&model).unwrap();
     for seed in 0..50 {
-        let p = perceived(task, seed);
+        let p = perceived(task, seed, &mut classifier);
         let classes: Vec<&str> = p.iter().map(String::as_str).collect();
         let r = memory
             .recall(&classes)

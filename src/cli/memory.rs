@@ -158,58 +158,18 @@ fn recall(
     })
 }
 
-/// The classes and world positions Mybot-KSR's head camera perceives of `task`'s scene (placed
-/// with `seed`), standing 0.35 m before the table's near edge, facing it, looking down at it.
+/// [`robotd::run::glance::glance`], with the configured CNN.
 fn perceive(
     config: &Config,
     data: &DataRoot,
     task: &robotd::task::TaskSpec,
     seed: u64,
 ) -> Result<Vec<(String, [f64; 3])>, Failure> {
-    use robotd::hardware::SimBuilder;
-    use robotd::perception::cnn::Classifier;
-    use robotd::perception::recognize::recognize;
-    use robotd::perception::world::{camera_pose, in_world};
-    let robot = task
-        .robots
-        .first()
-        .ok_or_else(|| bad_input(format!("task '{}' names no robot", task.name)))?;
-    let mut spec = robotd::robot::load_robot(&data.robots(), robot).map_err(bad_input)?;
-    let table = task.scene.table.as_ref().ok_or_else(|| {
-        bad_input(format!(
-            "task '{}' has no table to look at; its scene cannot be perceived",
-            task.name
-        ))
-    })?;
-    let (x, y) = (
-        table.center[0] - table.half_extents[0] - 0.35,
-        table.center[1],
-    );
-    spec.base_pose = nalgebra::Isometry3::translation(x, y, spec.base_pose.translation.z);
-    let mut q = spec.home.clone();
-    if let Some(d) = spec.dof("neck_pitch") {
-        q[d] = 0.8;
-    }
-    let sim = SimBuilder::new(spec.clone(), config)
-        .scene(&task.scene)
-        .seed(seed)
-        .start(q.clone())
-        .build();
-    let frame = sim.render_camera(&Default::default(), seed);
+    use robotd::run::glance::{GlanceError, glance};
     let model = config.perception.cnn.model_path(data.path());
-    let mut classifier = Classifier::load(&model).map_err(bad_input)?;
-    let found = recognize(
-        &frame,
-        &robotd::perception::SegmentSettings::default(),
-        &mut classifier,
-    )
-    .map_err(|e| super::task_failed(format!("the head camera sees no table: {e}")))?;
-    let camera = camera_pose(&spec.model, &spec.base_pose, &q, spec.camera_link);
-    let scene = in_world(&found, &frame, &camera, 0, 0);
-    Ok(scene
-        .objects
-        .into_iter()
-        .filter(|o| o.class != "unknown")
-        .map(|o| (o.class, o.position))
-        .collect())
+    let mut classifier = robotd::perception::cnn::Classifier::load(&model).map_err(bad_input)?;
+    glance(config, data, task, seed, &mut classifier).map_err(|e| match e {
+        GlanceError::Input(why) => bad_input(why),
+        e @ GlanceError::NoTable(_) => super::task_failed(e.to_string()),
+    })
 }

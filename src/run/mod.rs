@@ -10,6 +10,7 @@
 
 pub mod criteria;
 mod events;
+pub mod glance;
 pub mod nodes;
 pub mod timeline;
 
