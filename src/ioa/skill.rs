@@ -371,9 +371,6 @@ pub fn run_skill(
                     }
                 }
             }
-            let leads: Vec<f64> = landed.iter().flatten().copied().collect();
-            log.stream_lead_m =
-                (!leads.is_empty()).then(|| leads.iter().sum::<f64>() / leads.len() as f64);
         }
     };
     let (stop, _) = drive(
@@ -392,6 +389,8 @@ pub fn run_skill(
         .lock()
         .map_err(|_| "the skill's log was poisoned")?
         .clone();
+    let leads: Vec<f64> = landed.iter().flatten().copied().collect();
+    log.stream_lead_m = (!leads.is_empty()).then(|| leads.iter().sum::<f64>() / leads.len() as f64);
     let hw = body.lock().map_err(|_| "the body's lock was poisoned")?;
     if let (Some(bowl), Some(pose)) = (
         scene.objects.iter().find(|o| o.name == "bowl"),

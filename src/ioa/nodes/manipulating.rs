@@ -215,8 +215,7 @@ impl Carry {
         let others = &clear_of[..];
         let planning = perceived_scene(table, others);
         let problem = ArmProblem::new(spec, &holding.arm, q_full, &planning)?;
-        let top = holding.held.top_chain(&problem.chain);
-        let from = top.fk(&q0).translation.vector;
+        let from = start_top;
         let height = from.z.max(goal.z) + config.lift;
         let points = carry::waypoints(&from, &goal, height);
         let clear = |q: &[f64], p: &Vector3<f64>| -> Option<String> {
@@ -233,7 +232,7 @@ impl Carry {
                 .map(|o| format!("the held {} would hit the {}", holding.class, o.class))
         };
         let path = carry::plan(
-            &top,
+            &top_chain,
             &holding.held.geometry.axis_in_palm,
             &q0,
             &points,
