@@ -8,7 +8,9 @@
 //! Without the red bottle on the table, the search fails and the run says why. With the bowl
 //! moved 10 cm while the robot walks, it notices through perception and pours into the bowl
 //! where it now stands; pulled away as the bottle tips, the balls spill and particles-in fails;
-//! out of reach, the run ends saying where the bottle would have to be. Over 20 seeded
+//! out of reach, the run ends saying where the bottle would have to be. With the bowl taken out
+//! of view and put back, the robot looks around with the bottle in its hand until it sees it
+//! again; with a CAN node dropping out, the run ends in a safe hold naming it. Over 20 seeded
 //! placements, at least 19 pass every criterion.
 
 mod common;
@@ -309,11 +311,22 @@ fn pour_task_with(name: &str, edit: impl FnOnce(&mut toml::Table)) -> std::path:
 
 /// The experimenter's move of the bowl `by` (m) at `at_s`, for [`pour_task_with`].
 fn bowl_moved(at_s: f64, by: [f64; 3]) -> impl FnOnce(&mut toml::Table) {
+    bowl_moves(vec![(at_s, by)])
+}
+
+/// The experimenter's moves of the bowl, each `by` (m) at its time (s).
+fn bowl_moves(moves: Vec<(f64, [f64; 3])>) -> impl FnOnce(&mut toml::Table) {
     move |task| {
-        let m = format!(
-            "m = [{{ object = \"bowl\", at_s = {at_s:?}, by = [{:?}, {:?}, {:?}] }}]",
-            by[0], by[1], by[2]
-        );
+        let m: Vec<String> = moves
+            .iter()
+            .map(|(at_s, by)| {
+                format!(
+                    "{{ object = \"bowl\", at_s = {at_s:?}, by = [{:?}, {:?}, {:?}] }}",
+                    by[0], by[1], by[2]
+                )
+            })
+            .collect();
+        let m = format!("m = [{}]", m.join(", "));
         task["scene"].as_table_mut().unwrap().insert(
             "moves".into(),
             toml::from_str::<toml::Table>(&m).unwrap()["m"].clone(),
@@ -385,6 +398,115 @@ fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
         matches!(&out.report.stopped, Stop::Requested { node, .. } if node == "situation"),
         "{:?}",
         out.report.stopped
+    );
+}
+
+#[test]
+fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_back() {
+    // The experimenter takes the bowl off the table, out of every view (onto the floor 1.5 m
+    // to the robot's left), while the robot grasps (22 s), and puts it back 5 cm to the left of
+    // where it stood at 30 s. The bottle is in the hand by then; the bowl, unseen, is dropped
+    // by the tracker, so the selector looks around and the gaze sweeps, the neck alone (the
+    // waist carries the arm), along the table, until it sees the bowl again.
+    let out = run_changed_pour(
+        "bowl-out-of-view",
+        bowl_moves(vec![(22.0, [0.0, 1.5, -0.7]), (30.0, [0.0, -1.45, 0.7])]),
+    );
+    let log = out.events.bytes();
+    let chosen: Vec<(u64, String, String)> = messages(log, "behaviour")
+        .iter()
+        .map(|b| {
+            (
+                b["t_us"].as_u64().unwrap(),
+                b["msg"]["procedure"].as_str().unwrap().to_string(),
+                b["msg"]["behaviour"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    // The choice in force from 26 s, and every choice made until 30 s, is to look around.
+    let gone: Vec<&(u64, String, String)> = chosen
+        .iter()
+        .filter(|(t, _, _)| *t < 30_000_000)
+        .skip_while(|(t, _, _)| *t < 26_000_000)
+        .chain(chosen.iter().rfind(|(t, _, _)| *t < 26_000_000))
+        .collect();
+    assert!(
+        gone.iter()
+            .all(|(_, p, b)| p == "move" && b == "look-around"),
+        "{gone:?}"
+    );
+    // The gaze swept: the neck yaw covered more than a radian, and the waist was not turned.
+    let spec = common::robot("mybot-ksr");
+    let (yaw, waist) = (
+        spec.dof("neck_yaw").unwrap(),
+        spec.dof("waist_yaw").unwrap(),
+    );
+    let heads: Vec<serde_json::Value> = messages(log, "head_commands")
+        .into_iter()
+        .filter(|h| (26_000_000..30_000_000).contains(&h["t_us"].as_u64().unwrap()))
+        .collect();
+    let yaws: Vec<f64> = heads
+        .iter()
+        .filter_map(|h| h["msg"]["targets"][yaw]["value"].as_f64())
+        .collect();
+    let span = yaws.iter().cloned().fold(f64::MIN, f64::max)
+        - yaws.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(span > 1.0, "neck yaw spanned {span} rad");
+    assert!(
+        heads.iter().all(|h| h["msg"]["targets"][waist].is_null()),
+        "the waist was turned while the hand held the bottle"
+    );
+    // Seen again, the bowl is carried over and poured into, in its new place.
+    assert!(
+        chosen
+            .iter()
+            .any(|(t, p, b)| *t >= 30_000_000 && p == "pour" && b == "tilt"),
+        "{chosen:?}"
+    );
+    for c in &out.report.criteria {
+        assert!(c.passed, "{c:?}");
+    }
+}
+
+#[test]
+fn a_can_node_dropping_out_mid_task_ends_the_run_in_a_safe_hold_naming_it() {
+    // The right elbow and wrist's DSP (CAN node 9) stops answering at 27 s, as the bottle is
+    // carried over the bowl: the body holds every joint, and the behaviour generation, which
+    // can no longer carry anything out, ends the run, naming the node.
+    let dir = pour_task_with("can-node-drop", |_| {});
+    let state = common::learned_state("can-node-drop-state", &["pour"]);
+    let config = Config::load(
+        None,
+        &[
+            "faults.dead_nodes=[9]".into(),
+            "faults.dead_after_s=27.0".into(),
+        ],
+    )
+    .unwrap();
+    let opts = RunOptions {
+        seed: 1,
+        duration_s: Some(45.0),
+        state: Some(state),
+        ..RunOptions::new("mybot-ksr", "pour")
+    };
+    let out = run_task(&robotd::paths::DataRoot::at(&dir), &config, &opts).unwrap();
+    let Stop::Requested { node, why } = &out.report.stopped else {
+        panic!("{:?}", out.report.stopped);
+    };
+    assert_eq!(node, "behaviours");
+    assert!(why.contains("safe hold"), "{why}");
+    assert!(why.contains("CAN node 9 (dsp09-r-elbow-wrist)"), "{why}");
+    // Within the deadline (3 cycles of 10 ms) of the node going quiet.
+    assert!(
+        (27.0..27.1).contains(&out.report.sim_time_s),
+        "{}",
+        out.report.sim_time_s
+    );
+    assert!(!out.report.success);
+    let faults = messages(out.events.bytes(), "faults");
+    assert!(
+        faults.iter().any(|f| f["msg"]["kind"] == "safe-hold"),
+        "{faults:?}"
     );
 }
 

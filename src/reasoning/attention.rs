@@ -334,6 +334,24 @@ impl HeadControl {
             GazeState::GazeOa => oa.map_or(at(0.0), |p| self.aim(model, base, q, p)),
         }
     }
+
+    /// The look-around sweep for an object lost close by: the sweep's yaw, with the camera
+    /// pitched down to where the object was last seen (`near`, world) instead of to the front.
+    /// Beside the table the front pitch looks over it; this sweep looks along its top.
+    pub fn sweep_near(
+        &self,
+        attention: &Attention,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        q: &[f64],
+        near: &Point3<f64>,
+    ) -> HeadTargets {
+        let mut h = self.head_targets(attention, model, base, q, None, None);
+        if attention.state() == GazeState::LookAround {
+            h.pitch = self.aim(model, base, q, near).pitch;
+        }
+        h
+    }
 }
 
 #[cfg(test)]

@@ -20,6 +20,10 @@
 //!
 //! Bend body is reported `failed` with "not carried out yet", once each time it is chosen.
 //!
+//! When the body reports a safe hold (a CAN node stopped answering, [`Fault::SafeHold`]), no
+//! behaviour can be carried out any more: the node ends the run, naming the node the body
+//! gave as the reason.
+//!
 //! The right arm grasps, so the stance puts the target on the robot's right: the pour was
 //! demonstrated with the right hand (see the README).
 
@@ -33,9 +37,9 @@ use crate::motion::legs::Legs;
 use crate::motion::planning::rrt_star::RrtStarSettings;
 use crate::motion::walking::{Gait, Stance, WalkingPattern};
 use crate::msg::{
-    BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, GripState, HandAction, HandCommand,
-    HeldObject, JointCommand, JointStates, JointTarget, MsgType, Pose, RecalledTask, TableScene,
-    TrackedObjects,
+    BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, Fault, FaultEvent, GripState,
+    HandAction, HandCommand, HeldObject, JointCommand, JointStates, JointTarget, MsgType, Pose,
+    RecalledTask, TableScene, TrackedObjects,
 };
 use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
@@ -55,6 +59,7 @@ pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
         Port::new("states", MsgType::JointStates),
         Port::new("grip", MsgType::GripState),
         Port::new("scene", MsgType::TableScene),
+        Port::new("faults", MsgType::FaultEvent),
     ],
     outputs: &[
         Port::new("commands", MsgType::JointCommand),
@@ -72,6 +77,7 @@ const IN_BASE: usize = 3;
 const IN_STATES: usize = 4;
 const IN_GRIP: usize = 5;
 const IN_SCENE: usize = 6;
+const IN_FAULTS: usize = 7;
 const OUT_COMMANDS: usize = 0;
 const OUT_BASE: usize = 1;
 const OUT_STATUS: usize = 2;
@@ -736,6 +742,16 @@ impl BehavioursNode {
 
 impl Node for BehavioursNode {
     fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
+        while let Some(f) = io.pop::<FaultEvent>(IN_FAULTS) {
+            if let Fault::SafeHold { reason } = f.fault {
+                io.request_stop(format!(
+                    "the body went to a safe hold at {:.2} s ({reason}): no behaviour can be \
+                     carried out",
+                    f.t_us as f64 * 1e-6
+                ));
+                return Ok(());
+            }
+        }
         if io.fresh(IN_TASK) {
             self.task = io.latest::<RecalledTask>(IN_TASK).cloned();
         }

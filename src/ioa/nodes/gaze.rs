@@ -6,7 +6,10 @@
 //!
 //! While a hand holds an object (the behaviour generation reports it, [`HeldObject`]) the gaze
 //! looks at it, in the hand, with the neck alone: the waist carries the arm, so it is not turned
-//! while the arm manipulates.
+//! while the arm manipulates. What must stay found then is OA: when the tracker loses it (unseen
+//! for `[perception.tracking] forget_s`), the gaze looks around, the neck alone sweeping, until
+//! OA is seen again, or the search times out; the sweep looks along the table where OA was last
+//! seen ([`HeadControl::sweep_near`]).
 //!
 //! When searching fails (nothing that fits a task was seen for `[attention] search_timeout_s`
 //! of looking around), the node ends the run, saying what was and was not seen: the task cannot
@@ -75,6 +78,8 @@ pub struct GazeNode {
     task: Option<RecalledTask>,
     behaviour: Option<String>,
     found: bool,
+    /// Where OA was last tracked (world): where the gaze looks around for it once it is lost.
+    oa_last: Option<Point3<f64>>,
     last_t: Option<f64>,
     last_state: GazeState,
 }
@@ -106,6 +111,7 @@ impl GazeNode {
             task: None,
             behaviour: None,
             found: false,
+            oa_last: None,
             last_t: None,
             last_state: GazeState::Front,
         }
@@ -152,7 +158,11 @@ impl Node for GazeNode {
                     .any(|x| x.visible && class.is_none_or(|c| &x.class == c))
             })
         };
+        // While a hand holds OM, OM is always in view: what must be found is OA, tracked
+        // (the selector's s1 and s2 are from the tracked objects too).
+        let holding = io.fresh(IN_HELD) && io.latest::<HeldObject>(IN_HELD).is_some();
         let found = match &step {
+            Some(p) if holding => Self::where_is(objects, p.aimed_object.as_ref()).is_some(),
             Some(p) => visible(p.moving_object.as_ref()) || visible(p.aimed_object.as_ref()),
             None => visible(None),
         };
@@ -171,8 +181,19 @@ impl Node for GazeNode {
             self.last_state = state;
         }
         if state == GazeState::SearchFailed {
+            let lost_oa = step
+                .as_ref()
+                .and_then(|p| p.aimed_object.as_ref())
+                .filter(|_| holding);
             let why = match self.task.as_ref().and_then(|t| t.cannot.clone()) {
                 Some(c) => c,
+                None if lost_oa.is_some() => format!(
+                    "the {} was lost from view while the hand held the {}, and not seen again",
+                    lost_oa.map_or("", |c| c.as_str()),
+                    step.as_ref()
+                        .and_then(|p| p.moving_object.as_deref())
+                        .unwrap_or("object")
+                ),
                 None if objects.is_some_and(|o| !o.objects.is_empty()) => {
                     let mut seen: Vec<&str> = objects
                         .map(|o| o.objects.iter().map(|x| x.class.as_str()).collect())
@@ -196,6 +217,7 @@ impl Node for GazeNode {
             .fresh(IN_HELD)
             .then(|| io.latest::<HeldObject>(IN_HELD).cloned())
             .flatten()
+            .filter(|_| state != GazeState::LookAround)
         {
             let states = states.clone();
             let top = Point3::from(h.top);
@@ -220,14 +242,28 @@ impl Node for GazeNode {
             step.as_ref().and_then(|p| p.moving_object.as_ref()),
         );
         let oa = Self::where_is(objects, step.as_ref().and_then(|p| p.aimed_object.as_ref()));
-        let h = self.head.head_targets(
-            &self.attention,
-            &self.model,
-            &self.base,
-            &states.position,
-            om.as_ref(),
-            oa.as_ref(),
-        );
+        if oa.is_some() {
+            self.oa_last = oa;
+        }
+        // Looking around with an object in the hand: the neck alone sweeps, along the table
+        // where OA was last seen.
+        let h = match (holding, self.oa_last.as_ref()) {
+            (true, Some(near)) => self.neck.sweep_near(
+                &self.attention,
+                &self.model,
+                &self.base,
+                &states.position,
+                near,
+            ),
+            _ => self.head.head_targets(
+                &self.attention,
+                &self.model,
+                &self.base,
+                &states.position,
+                om.as_ref(),
+                oa.as_ref(),
+            ),
+        };
         let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
         targets[self.joints.yaw] = Some(JointTarget::Position(h.yaw));
         targets[self.joints.pitch] = Some(JointTarget::Position(h.pitch));
