@@ -99,6 +99,94 @@ pub fn line_chart(
     Ok(())
 }
 
+/// One box of a [`layered_figure`]: its label and the boxes of the level above it hangs from.
+pub struct FigureBox {
+    /// Text in the box.
+    pub label: String,
+    /// Indices into the level above.
+    pub parents: Vec<usize>,
+}
+
+/// Draws a layered diagram into a PNG at `path`: one row of boxes per level, top to bottom,
+/// each row named on the left by `names`, with a line from each box up to each of its parents
+/// (the iOA paper's Fig. 7: retrieved task, procedures, behaviours, objects).
+pub fn layered_figure(
+    path: &Path,
+    title: &str,
+    names: &[&str],
+    levels: &[Vec<FigureBox>],
+) -> Result<(), String> {
+    font()?;
+    const BOX_W: i32 = 126;
+    const BOX_H: i32 = 36;
+    const GAP: i32 = 14;
+    const ROW: i32 = 110;
+    const LEFT: i32 = 150;
+    let widest = levels.iter().map(Vec::len).max().unwrap_or(0).max(1) as i32;
+    let w = LEFT + widest * (BOX_W + GAP) + GAP;
+    let h = 60 + levels.len() as i32 * ROW;
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let root = BitMapBackend::new(path, (w as u32, h as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.draw(&Text::new(
+        title.to_string(),
+        (12, 12),
+        ("sans-serif", 20).into_font().color(&BLACK),
+    ))
+    .map_err(|e| err(&e))?;
+    // Each box's top-left corner: the row's boxes centred in the space right of the names.
+    let corner = |level: usize, i: usize| -> (i32, i32) {
+        let n = levels[level].len() as i32;
+        let span = w - LEFT;
+        let row_w = n * (BOX_W + GAP) - GAP;
+        let x0 = LEFT + (span - row_w) / 2;
+        (x0 + i as i32 * (BOX_W + GAP), 50 + level as i32 * ROW + 20)
+    };
+    for (l, level) in levels.iter().enumerate() {
+        if let Some(name) = names.get(l) {
+            root.draw(&Text::new(
+                name.to_string(),
+                (12, corner(l, 0).1 + BOX_H / 2 - 8),
+                ("sans-serif", 15).into_font().color(&RGBColor(90, 90, 90)),
+            ))
+            .map_err(|e| err(&e))?;
+        }
+        for (i, b) in level.iter().enumerate() {
+            let (x, y) = corner(l, i);
+            if l > 0 {
+                for &p in &b.parents {
+                    if p < levels[l - 1].len() {
+                        let (px, py) = corner(l - 1, p);
+                        root.draw(&PathElement::new(
+                            vec![(px + BOX_W / 2, py + BOX_H), (x + BOX_W / 2, y)],
+                            RGBColor(120, 120, 120).stroke_width(1),
+                        ))
+                        .map_err(|e| err(&e))?;
+                    }
+                }
+            }
+            root.draw(&Rectangle::new(
+                [(x, y), (x + BOX_W, y + BOX_H)],
+                RGBColor(225, 236, 250).filled(),
+            ))
+            .map_err(|e| err(&e))?;
+            root.draw(&Rectangle::new(
+                [(x, y), (x + BOX_W, y + BOX_H)],
+                RGBColor(40, 70, 120).stroke_width(1),
+            ))
+            .map_err(|e| err(&e))?;
+            root.draw(&Text::new(
+                b.label.clone(),
+                (x + 6, y + BOX_H / 2 - 8),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            ))
+            .map_err(|e| err(&e))?;
+        }
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
 /// A camera frame with the current (red) and desired (green) point features drawn, at half the
 /// camera's resolution (CRR's VSI mode). The scene itself is not drawn: image rendering comes
 /// with the perception part.

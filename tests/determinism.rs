@@ -6,6 +6,10 @@ use robotd::config::Config;
 use robotd::run::{RunOptions, run_task};
 
 fn events(task: &str, robot: &str, seed: u64, sets: &[&str]) -> Vec<u8> {
+    events_with(task, robot, seed, sets, false)
+}
+
+fn events_with(task: &str, robot: &str, seed: u64, sets: &[&str], frames: bool) -> Vec<u8> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let config = Config::load(None, &sets).unwrap();
     // The pour's task comes from memory: learn it first.
@@ -15,6 +19,7 @@ fn events(task: &str, robot: &str, seed: u64, sets: &[&str]) -> Vec<u8> {
         seed,
         duration_s: Some(2.0),
         state,
+        frames,
         ..RunOptions::new(robot, task)
     };
     run_task(&common::data(), &config, &opts)
@@ -26,8 +31,10 @@ fn events(task: &str, robot: &str, seed: u64, sets: &[&str]) -> Vec<u8> {
 
 #[test]
 fn same_seed_same_event_log() {
-    // Frame losses and object placement both draw from the seed.
-    let sets = ["faults.drop_rate=0.02"];
+    // Frame losses and object placement both draw from the seed. (With 2 % of frames lost a
+    // node misses 3 cycles in a row within 2 s, and the safe hold ends the run: a node is
+    // declared dead here only after 20.)
+    let sets = ["faults.drop_rate=0.02", "can.deadline_cycles=20"];
     let a = events("pour", "mybot-ksr", 7, &sets);
     let b = events("pour", "mybot-ksr", 7, &sets);
     assert!(a.len() > 10_000, "the log has content");
@@ -45,6 +52,9 @@ fn same_seed_same_event_log() {
     assert!(count("table_scene") >= 50, "{}", count("table_scene"));
     assert!(count("behaviour") >= 1, "{}", count("behaviour"));
     assert!(a == b, "two runs with seed 7 differ");
+    // The report's frames only read: the log is the same with them taken.
+    let f = events_with("pour", "mybot-ksr", 7, &sets, true);
+    assert!(a == f, "taking the report's frames changed the run");
     let c = events("pour", "mybot-ksr", 8, &sets);
     assert!(a != c, "another seed gives another run");
 }

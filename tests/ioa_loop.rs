@@ -37,6 +37,7 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
         seed: 1,
         duration_s: Some(45.0),
         state: Some(state),
+        frames: true,
         ..RunOptions::new("mybot-ksr", "pour")
     };
     let out = run_task(&common::data(), &config, &opts).unwrap();
@@ -253,6 +254,73 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
         last.cannot.is_none() && last.procedures[0] == "grasp red bottle -> bowl",
         "{last:?}"
     );
+    report_figures(&out);
+}
+
+/// The report's figures of a whole pour: Fig. 7 from the timeline, and the camera's view at
+/// the six moments of Fig. 8, each when the behaviour marking it was reported done.
+fn report_figures(out: &robotd::run::RunOutput) {
+    use robotd::run::frames::{Moment, write_frames};
+    let moments: Vec<Moment> = out.snapshots.iter().map(|s| s.moment).collect();
+    assert_eq!(moments, Moment::ALL);
+    let tl = &out.report.timeline;
+    let done = |procedure: &str, behaviour: &str| {
+        tl.executed
+            .iter()
+            .find(|e| {
+                e.procedure == procedure
+                    && e.behaviour == behaviour
+                    && e.state == robotd::msg::BehaviourState::Done
+            })
+            .unwrap_or_else(|| panic!("{procedure}/{behaviour} never done"))
+            .t_s
+    };
+    let marks = [
+        tl.recalls.iter().find(|r| !r.steps.is_empty()).unwrap().t_s,
+        done("grasp", "approach"),
+        done("grasp", "grasp"),
+        done("move", "move"),
+        done("pour", "pour"),
+        done("put-down", "move"),
+    ];
+    for (s, t) in out.snapshots.iter().zip(marks) {
+        // Taken the tick the status arrives (one tick after it was published), of a frame
+        // perceived within the camera's period and perception's latency before.
+        assert!(
+            (s.t_s - t).abs() < 0.01,
+            "{:?} at {} s, marked {t} s",
+            s.moment,
+            s.t_s
+        );
+        assert!(
+            s.frame_t_s <= s.t_s && s.t_s - s.frame_t_s < 0.2,
+            "{:?}",
+            s.moment
+        );
+        assert!(!s.scene.objects.is_empty(), "{:?}: nothing seen", s.moment);
+    }
+    // Found: memory recalled the task from the red bottle and the bowl, both in the frame.
+    let found: Vec<&str> = out.snapshots[0]
+        .scene
+        .objects
+        .iter()
+        .map(|o| o.class.as_str())
+        .collect();
+    assert!(found.contains(&"red bottle"), "{found:?}");
+    let dir = common::scratch("ioa-loop-figures");
+    let files = write_frames(&dir, &out.snapshots).unwrap();
+    assert_eq!(files.len(), 6);
+    assert!(files[5].ends_with("fig8-6-put-back.png"), "{files:?}");
+    for f in &files {
+        let img = opencv::imgcodecs::imread(f.to_str().unwrap(), opencv::imgcodecs::IMREAD_COLOR)
+            .unwrap();
+        use opencv::core::MatTraitConst;
+        // Colour and depth side by side, each the camera's 640x480.
+        assert_eq!((img.cols(), img.rows()), (1280, 480), "{}", f.display());
+    }
+    let fig7 = dir.join("fig7.png");
+    assert!(robotd::run::task_figure::write_task_figure(&fig7, tl).unwrap());
+    assert!(std::fs::metadata(&fig7).unwrap().len() > 10_000);
 }
 
 #[test]

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use robotd::robot::Fidelity;
-use robotd::run::{RunOptions, RunReport, run_task};
+use robotd::run::{RunOptions, RunReport, frames, run_task, task_figure};
 use robotd::runtime::Stop;
 use robotd::runtime::signal::{self, Interrupt};
 
@@ -81,10 +81,12 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         pipeline: a.pipeline.clone(),
         interrupt,
         state: Some(ctx.state.clone()),
+        frames: a.report.is_some(),
         ..RunOptions::new(&a.robot, &a.task)
     };
     tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
     let out = run_task(data, &config, &opts).map_err(|e| bad_input(format!("run: {e}")))?;
+    let mut drawn = Vec::new();
     if let Some(dir) = &a.report {
         let write = |name: &str, bytes: &[u8]| {
             robotd::persist::write_atomic(&dir.join(name), bytes).map_err(|e| Failure {
@@ -95,8 +97,23 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         write("events.jsonl", out.events.bytes())?;
         let json = serde_json::to_vec_pretty(&out.report).map_err(bad_input)?;
         write("report.json", &json)?;
+        let figures = |e: String| Failure {
+            code: EXIT_BAD_INPUT,
+            message: format!("--report {}: cannot draw the figures: {e}", dir.display()),
+        };
+        if task_figure::write_task_figure(&dir.join("fig7.png"), &out.report.timeline)
+            .map_err(figures)?
+        {
+            drawn.push("fig7.png".to_string());
+        }
+        for f in frames::write_frames(dir, &out.snapshots).map_err(figures)? {
+            drawn.extend(f.file_name().map(|n| n.to_string_lossy().into_owned()));
+        }
     }
     print_report(&out.report);
+    if let (Some(dir), false) = (&a.report, drawn.is_empty()) {
+        println!("  figures in {}: {}", dir.display(), drawn.join(", "));
+    }
     if a.json {
         println!("{}", serde_json::to_string(&out.report).map_err(bad_input)?);
     }

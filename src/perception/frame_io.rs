@@ -219,3 +219,136 @@ pub fn save_features(
     )?;
     write(out, &img)
 }
+
+/// A frame as perception saw it, to draw like the iOA paper's Fig. 8.
+pub struct PerceivedFrame<'a> {
+    /// The RGB-D frame.
+    pub frame: &'a RgbdFrame,
+    /// Each detected object's region (px, inclusive) and label.
+    pub boxes: &'a [([u32; 4], String)],
+    /// The region of the object the gaze tracks: an ellipse is drawn in it.
+    pub tracked: Option<[u32; 4]>,
+    /// The gaze point in the image (px): a circle is drawn at it.
+    pub gaze: Option<[f64; 2]>,
+    /// The table plane (optical frame): its inliers are removed from the depth image.
+    pub plane: Option<super::Plane>,
+    /// Drawn along the top.
+    pub caption: &'a str,
+}
+
+/// How near the table plane a depth pixel is removed as one of its inliers (m): the RANSAC
+/// inlier distance.
+const PLANE_REMOVED_M: f64 = 0.01;
+
+/// Writes `p` to `out` as one PNG: on the left the colour image with each detected object's box
+/// and label (green), an ellipse in the tracked one's box (yellow) and a circle at the gaze point
+/// (red); on the right the depth image, near bright and far dark, with the table plane's
+/// inliers and pixels without depth black; the caption along the top.
+pub fn save_perceived(p: &PerceivedFrame, out: &Path) -> Result<(), FrameError> {
+    let k = &p.frame.intrinsics;
+    let (w, h) = (k.width as i32, k.height as i32);
+    let mut rgb = rgb_to_bgr_mat(&p.frame.rgb, k.width, k.height)?;
+    let (green, yellow, red) = (
+        Scalar::new(40.0, 220.0, 40.0, 0.0),
+        Scalar::new(0.0, 230.0, 255.0, 0.0),
+        Scalar::new(40.0, 40.0, 255.0, 0.0),
+    );
+    let text = |img: &mut Mat, s: &str, at: Point, color: Scalar| -> Result<(), FrameError> {
+        for (c, thick) in [(Scalar::all(0.0), 3), (color, 1)] {
+            imgproc::put_text(
+                img,
+                s,
+                at,
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                0.5,
+                c,
+                thick,
+                imgproc::LINE_AA,
+                false,
+            )?;
+        }
+        Ok(())
+    };
+    for (region, label) in p.boxes {
+        let [u0, v0, u1, v1] = region.map(|x| x as i32);
+        imgproc::rectangle(
+            &mut rgb,
+            Rect::new(u0, v0, u1 - u0 + 1, v1 - v0 + 1),
+            green,
+            2,
+            imgproc::LINE_8,
+            0,
+        )?;
+        text(&mut rgb, label, Point::new(u0, (v0 - 6).max(12)), green)?;
+    }
+    if let Some([u0, v0, u1, v1]) = p.tracked.map(|r| r.map(|x| x as i32)) {
+        imgproc::ellipse(
+            &mut rgb,
+            Point::new((u0 + u1) / 2, (v0 + v1) / 2),
+            opencv::core::Size::new(((u1 - u0) / 2).max(1), ((v1 - v0) / 2).max(1)),
+            0.0,
+            0.0,
+            360.0,
+            yellow,
+            2,
+            imgproc::LINE_AA,
+            0,
+        )?;
+    }
+    if let Some([u, v]) = p.gaze {
+        if u.is_finite() && v.is_finite() && u.abs() < 1e5 && v.abs() < 1e5 {
+            imgproc::circle(
+                &mut rgb,
+                Point::new(u.round() as i32, v.round() as i32),
+                10,
+                red,
+                2,
+                imgproc::LINE_AA,
+                0,
+            )?;
+        }
+    }
+    // Depth: the nearest pixel kept bright, the farthest dark; the plane's inliers removed.
+    let kept: Vec<Option<f64>> = p
+        .frame
+        .depth_mm
+        .iter()
+        .enumerate()
+        .map(|(i, &z)| {
+            let zm = z as f64 * 1e-3;
+            let (u, v) = ((i as i32 % w) as f64, (i as i32 / w) as f64);
+            let pt = nalgebra::Point3::new((u - k.cx) / k.fx * zm, (v - k.cy) / k.fy * zm, zm);
+            let on_plane = p
+                .plane
+                .is_some_and(|pl| pl.distance(&pt).abs() < PLANE_REMOVED_M);
+            (z != 0 && !on_plane).then_some(zm)
+        })
+        .collect();
+    let (near, far) = kept
+        .iter()
+        .flatten()
+        .fold((f64::MAX, f64::MIN), |(a, b), &z| (a.min(z), b.max(z)));
+    let span = (far - near).max(0.1);
+    let grey: Vec<u8> = kept
+        .iter()
+        .map(|z| {
+            z.map_or(0, |z| {
+                (255.0 - 200.0 * ((z - near) / span).clamp(0.0, 1.0)) as u8
+            })
+        })
+        .collect();
+    let grey = Mat::new_rows_cols_with_data(h, w, &grey)?;
+    let mut depth = Mat::default();
+    imgproc::cvt_color(&grey, &mut depth, imgproc::COLOR_GRAY2BGR, 0)?;
+    let mut pair = Mat::default();
+    let both: Vector<Mat> = Vector::from_iter([rgb, depth]);
+    opencv::core::hconcat(&both, &mut pair)?;
+    text(&mut pair, p.caption, Point::new(8, 20), Scalar::all(255.0))?;
+    text(
+        &mut pair,
+        "depth, table plane removed",
+        Point::new(w + 8, h - 10),
+        Scalar::all(255.0),
+    )?;
+    write(out, &pair)
+}

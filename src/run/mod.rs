@@ -10,8 +10,10 @@
 
 pub mod criteria;
 mod events;
+pub mod frames;
 pub mod glance;
 pub mod nodes;
+pub mod task_figure;
 pub mod timeline;
 
 use std::path::PathBuf;
@@ -55,6 +57,9 @@ pub struct RunOptions {
     /// The state directory learned state is loaded from and saved to when the run stops
     /// (`None`: nothing learned is kept).
     pub state: Option<std::path::PathBuf>,
+    /// Keep the head camera's view at the six moments of Fig. 8 ([`frames`]), when the
+    /// pipeline has the iOA's perception.
+    pub frames: bool,
 }
 
 impl RunOptions {
@@ -70,6 +75,7 @@ impl RunOptions {
             pipeline: None,
             interrupt: Interrupt::never(),
             state: None,
+            frames: false,
         }
     }
 }
@@ -174,6 +180,8 @@ pub struct RunOutput {
     pub report: RunReport,
     /// The event log (JSON lines).
     pub events: EventLog,
+    /// The head camera's view at the moments of Fig. 8, with [`RunOptions::frames`].
+    pub snapshots: Vec<frames::Snapshot>,
 }
 
 #[derive(Serialize)]
@@ -283,12 +291,21 @@ pub fn run_task(
         state: opts.state.clone(),
         seed: opts.seed,
     };
-    let built = graph
+    let mut built = graph
         .nodes
         .iter()
         .map(|d| nodes::build(d, &parts))
         .collect::<Result<Vec<_>, _>>()
         .map_err(RunError::Setup)?;
+    let snapshots = frames::Snapshots::default();
+    if opts.frames && frames::attach(&mut graph).is_some() {
+        built.push(Box::new(frames::FramesNode::new(
+            spec.model.clone(),
+            spec.camera_link,
+            spec.base_pose,
+            snapshots.clone(),
+        )));
+    }
     let faults_topic = graph
         .nodes
         .iter()
@@ -474,8 +491,13 @@ pub fn run_task(
         realtime_setup,
         summary,
     };
+    let snapshots = snapshots
+        .lock()
+        .map(|mut v| std::mem::take(&mut *v))
+        .unwrap_or_default();
     Ok(RunOutput {
         report,
         events: log,
+        snapshots,
     })
 }

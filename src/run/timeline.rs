@@ -32,6 +32,9 @@ pub struct RecallEvent {
     pub procedures: Vec<String>,
     /// Why it cannot be done with what is seen, if it cannot.
     pub cannot: Option<String>,
+    /// Its procedures as recalled (for the report's Fig. 7).
+    #[serde(skip)]
+    pub steps: Vec<crate::msg::ProcedureStep>,
 }
 
 /// A behaviour carried out: it began, finished or failed.
@@ -148,6 +151,7 @@ pub fn timeline(graph: &Graph, log: &EventLog) -> Timeline {
                     })
                     .collect(),
                 cannot: l.msg.cannot,
+                steps: l.msg.procedures,
             });
         }
     }
