@@ -10,7 +10,8 @@
 //! where it now stands; pulled away as the bottle tips, the balls spill and particles-in fails;
 //! out of reach, the run ends saying where the bottle would have to be. With the bowl taken out
 //! of view and put back, the robot looks around with the bottle in its hand until it sees it
-//! again; with a CAN node dropping out, the run ends in a safe hold naming it. Over 20 seeded
+//! again; a grasp that misses the bottle by 5 cm draws back and grasps it where it now
+//! stands; with a CAN node dropping out, the run ends in a safe hold naming it. Over 20 seeded
 //! placements, at least 19 pass every criterion.
 
 mod common;
@@ -531,6 +532,77 @@ fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_ba
             .any(|(t, p, b)| *t >= 30_000_000 && p == "pour" && b == "tilt"),
         "{chosen:?}"
     );
+    for c in &out.report.criteria {
+        assert!(c.passed, "{c:?}");
+    }
+}
+
+/// The point in a status detail's "at (x, y, z)".
+fn point_in(detail: &str) -> [f64; 3] {
+    let inner = detail
+        .split(" at (")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .unwrap_or_else(|| panic!("no point in {detail:?}"));
+    let v: Vec<f64> = inner.split(", ").map(|x| x.parse().unwrap()).collect();
+    [v[0], v[1], v[2]]
+}
+
+#[test]
+fn a_grasp_that_misses_by_5_cm_draws_back_and_grasps_the_bottle_where_it_now_stands() {
+    // The experimenter moves the red bottle (and its balls) 5 cm to the robot's left at 23 s,
+    // after the grasp was planned to where it stood: the hand closes 5 cm off, on nothing.
+    let out = run_changed_pour("grasp-missed", |task| {
+        let m = "m = [{ object = \"red_bottle\", at_s = 23.0, by = [0.0, 0.05, 0.0] }]";
+        task["scene"].as_table_mut().unwrap().insert(
+            "moves".into(),
+            toml::from_str::<toml::Table>(m).unwrap()["m"].clone(),
+        );
+    });
+    let grasps: Vec<&robotd::run::timeline::ExecutionEvent> = out
+        .report
+        .timeline
+        .executed
+        .iter()
+        .filter(|e| e.behaviour == "grasp")
+        .collect();
+    use robotd::msg::BehaviourState as S;
+    let states: Vec<S> = grasps.iter().map(|e| e.state).collect();
+    // Begun, failed (the fingers met nothing; the hand opened and drew back), begun again
+    // from what perception then saw, done.
+    assert_eq!(
+        states,
+        [S::Running, S::Failed, S::Running, S::Done],
+        "{grasps:#?}"
+    );
+    assert!(
+        grasps[1].detail.contains("holds nothing"),
+        "{}",
+        grasps[1].detail
+    );
+    assert!(
+        grasps[1].detail.contains("drawn back"),
+        "{}",
+        grasps[1].detail
+    );
+    let (first, second) = (point_in(&grasps[0].detail), point_in(&grasps[2].detail));
+    assert!(
+        (second[1] - first[1] - 0.05).abs() < 0.015 && (second[0] - first[0]).abs() < 0.015,
+        "aimed at {first:?}, then at {second:?}"
+    );
+    // Nothing held the bottle before the fingers closed on it the second time: it was not
+    // attached to a hand that missed it.
+    let grips = messages(out.events.bytes(), "grip");
+    let t_again = (grasps[2].t_s * 1e6) as u64;
+    assert!(
+        grips
+            .iter()
+            .filter(|g| g["t_us"].as_u64().unwrap() < t_again)
+            .all(|g| g["msg"]["holding"].as_array().is_none_or(|h| h.is_empty())),
+        "something was held before the second grasp"
+    );
+    // And the pour goes on: every criterion passes, the bottle back where the experimenter put
+    // it.
     for c in &out.report.criteria {
         assert!(c.passed, "{c:?}");
     }

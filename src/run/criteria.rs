@@ -272,8 +272,10 @@ impl<'a> Scorer<'a> {
                     Criterion::ObjectBackInPlace { object, max_distance_m, max_tilt_deg } => {
                         let start = self.start.iter().find(|(n, _)| n == object).map(|(_, p)| *p);
                         let now = hw.object_pose(object);
+                        // Where the experimenter moved it is where it started from.
+                        let by = self.moved_by(object, f64::INFINITY);
                         let (d, tilt) = match (start, now) {
-                            (Some(a), Some(b)) => ((b.translation.vector - a.translation.vector).norm(), tilt_deg(&b)),
+                            (Some(a), Some(b)) => ((b.translation.vector - a.translation.vector - by).norm(), tilt_deg(&b)),
                             _ => (f64::INFINITY, f64::NAN),
                         };
                         (

@@ -354,6 +354,10 @@ impl BehavioursNode {
                 Self::hand(io, &hand, HandAction::Close);
                 true
             }
+            Step::Open => {
+                Self::hand(io, &hand, HandAction::Open);
+                true
+            }
             Step::Held => {
                 if let Some((_, g)) = self.grasp.as_ref() {
                     self.holding = Some(Holding::from_grasp(g));

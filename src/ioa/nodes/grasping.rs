@@ -3,7 +3,9 @@
 //! first with RRT* around the perceived table and the other objects, move each joint along the
 //! timed path, check that the arm arrived (else plan again from where it is), move in along a
 //! straight line, and close the hand until its fingers touch. The grasp is earned: it is done
-//! only when the body reports that the hand holds something.
+//! only when the body reports that the hand holds something. A hand that closed on nothing
+//! opens and draws back to the pre-grasp before the grasp fails, so that the next one is
+//! planned from where the object is seen to be then.
 //!
 //! Planning runs within one link cycle with a fixed iteration budget (`[motion.grasp]`), so a
 //! lockstep run stays reproducible; in real time that cycle is late by the planning time.
@@ -46,6 +48,10 @@ const OBJECT_MARGIN: f64 = 0.015;
 const ESCAPE_LIFTS_M: [f64; 4] = [0.03, 0.06, 0.09, 0.12];
 /// The most plans one grasp makes to its pre-grasp (Fig. 4's loop) before it fails.
 const MAX_PLANS: usize = 3;
+/// How long a hand drawn back from a missed grasp waits at the pre-grasp before the grasp is
+/// reported failed (s): the tracker, which smooths what it sees, then has the object where it
+/// now stands, seen with the hand out of the way.
+const DRAWN_BACK_WAIT_S: f64 = 0.5;
 
 /// Where a grasp is.
 enum Phase {
@@ -55,6 +61,12 @@ enum Phase {
     MoveIn { t0: f64 },
     /// The hand closing.
     Closing { t0: f64 },
+    /// The hand closed on nothing: opened, and drawn back out to the pre-grasp, `why`.
+    DrawBack {
+        t0: f64,
+        from: Vector3<f64>,
+        why: String,
+    },
 }
 
 /// One grasp being carried out.
@@ -88,6 +100,8 @@ pub enum Step {
     Arm(Vec<f64>),
     /// Close the hand (and hold the arm).
     Close,
+    /// Open the hand (and hold the arm).
+    Open,
     /// The hand holds the object.
     Held,
     /// It failed, and why.
@@ -334,14 +348,44 @@ impl Grasp {
                 if held {
                     Step::Held
                 } else if t - t0 > config.close_timeout_s {
-                    Step::Failed(format!(
-                        "the {} hand closed and holds nothing: its fingers did not close on the \
-                         object",
-                        self.hand
-                    ))
+                    // A missed grasp (the object is not where it was seen): the hand opens and
+                    // draws back the way it came, out of the camera's view of the object, and
+                    // waits for perception to see it again before the grasp fails, so the one
+                    // tried next is planned from where the object now is, with the hand clear.
+                    self.phase = Phase::DrawBack {
+                        t0: t,
+                        from: self.centre,
+                        why: format!(
+                            "the {} hand closed and holds nothing: its fingers did not close on \
+                             the object",
+                            self.hand
+                        ),
+                    };
+                    Step::Open
                 } else {
                     Step::Arm(self.q.clone())
                 }
+            }
+            Phase::DrawBack { t0, from, why } => {
+                let u = min_jerk((t - t0) / config.move_in_s);
+                let c = from + (self.poses.pregrasp_centre - from) * u;
+                let why = why.clone();
+                if t - t0 > config.move_in_s + DRAWN_BACK_WAIT_S {
+                    return Step::Failed(format!(
+                        "{why}; the hand was opened and drawn back to the pre-grasp"
+                    ));
+                }
+                let chain = self.geometry.held_chain(&self.palm);
+                let (q, _, _) = chain.ik_point_axis(
+                    &c,
+                    &self.geometry.axis_in_palm,
+                    &Vector3::z(),
+                    &self.q,
+                    30,
+                    0.02,
+                );
+                self.q = q.clone();
+                Step::Arm(q)
             }
         }
     }
