@@ -102,8 +102,10 @@ fn a_task_needing_unbuilt_parts_is_not_reported_done() {
         .iter()
         .map(|m| m.as_str().unwrap())
         .collect();
-    assert_eq!(missing, ["ioa-pipeline"]);
-    assert!(out.contains("does not have yet"));
+    // Every part is built; one simulated second is not enough for the pour, and the criteria
+    // measured in the physics say so.
+    assert!(missing.is_empty(), "{missing:?}");
+    assert!(out.contains("criteria not met"), "{out}");
 }
 
 #[test]
@@ -298,7 +300,7 @@ fn listings_have_json() {
         v.as_array()
             .unwrap()
             .iter()
-            .any(|t| t["name"] == "pour" && t["runnable_to_success"] == false)
+            .any(|t| t["name"] == "pour" && t["runnable_to_success"] == true)
     );
 }
 

@@ -234,7 +234,7 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
     // The run ends when the last procedure is complete, the bottle back upright where it stood,
     // nothing else knocked.
     assert!(
-        matches!(&out.report.stopped, Stop::Requested { node, .. } if node == "situation"),
+        matches!(&out.report.stopped, Stop::Completed { node, .. } if node == "situation"),
         "{:?}",
         out.report.stopped
     );
@@ -250,6 +250,8 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
     assert!(passed("object-back-in-place"), "{:?}", out.report.criteria);
     assert!(passed("others-undisturbed"), "{:?}", out.report.criteria);
     assert!(passed("no-faults"));
+    // So the task was done.
+    assert!(out.report.success, "{}", out.report.summary);
     let last = tl.recalls.last().unwrap();
     assert!(
         last.cannot.is_none() && last.procedures[0] == "grasp red bottle -> bowl",
@@ -464,7 +466,7 @@ fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
         out.report.criteria
     );
     assert!(
-        matches!(&out.report.stopped, Stop::Requested { node, .. } if node == "situation"),
+        matches!(&out.report.stopped, Stop::Completed { node, .. } if node == "situation"),
         "{:?}",
         out.report.stopped
     );

@@ -541,3 +541,159 @@ fn the_carry_keeps_the_bottle_upright_and_refuses_what_it_cannot_do() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Bend body as the behaviour generation carries it out: chosen for a red bottle ahead and to
+/// the left, the waist turns the upper body (to the right) along a smooth profile until the
+/// left shoulder is as near the bottle as the waist allows, then reports done; for a bottle on
+/// the waist's own axis no turn brings a shoulder nearer, and it fails saying so.
+#[test]
+fn bend_body_turns_the_upper_body_at_the_waist_towards_the_target() {
+    use robotd::clock::Schedule;
+    use robotd::ioa::nodes::{BEHAVIOURS_SPEC, BehavioursNode, Manipulation};
+    use robotd::msg::{
+        BasePose, BehaviourState, ChosenBehaviour, JointStates, Msg, Pose, ProcedureStep,
+        RecalledTask, TrackedObject, TrackedObjects,
+    };
+    use robotd::runtime::Harness;
+    let spec = common::robot("mybot-ksr");
+    let config = Config::builtin();
+    let waist = spec.dof("waist_yaw").unwrap();
+    let run = |bottle: [f64; 3]| -> (Vec<f64>, Vec<(BehaviourState, String)>) {
+        let demos = robotd::ioa::skill::load_demos(
+            &common::data().tasks(),
+            robotd::ioa::skill::Skill::Pour,
+        )
+        .unwrap();
+        let motion = robotd::motion::learned::LearnedMotion::learn(&demos, None, 200, 0).unwrap();
+        let node = BehavioursNode::new(
+            spec.clone(),
+            robotd::ioa::approach::legs(&spec, &spec.home).unwrap(),
+            &config.motion.approach,
+            (&config.motion.grasp, &config.motion.rrt_star),
+            Manipulation {
+                carry: config.motion.carry.clone(),
+                pour: config.motion.pour.clone(),
+                motion,
+            },
+            0.01,
+            1,
+        )
+        .unwrap()
+        .with_waist(Some(waist));
+        let mut queued = [false; 8];
+        queued[7] = true;
+        let mut h = Harness::new(
+            Box::new(node),
+            BEHAVIOURS_SPEC,
+            Schedule::new(10_000, &[]),
+            &queued,
+        );
+        h.start().unwrap();
+        h.feed(
+            "task",
+            Msg::RecalledTask(RecalledTask {
+                task: "pour".into(),
+                activation: 1.0,
+                procedures: vec![ProcedureStep {
+                    procedure: "grasp".into(),
+                    moving_object: Some("red bottle".into()),
+                    aimed_object: Some("bowl".into()),
+                }],
+                cannot: None,
+            }),
+        )
+        .unwrap();
+        h.feed(
+            "base",
+            Msg::BasePose(BasePose {
+                stamp_us: 0,
+                pose: Pose::from(&spec.base_pose),
+            }),
+        )
+        .unwrap();
+        h.feed(
+            "objects",
+            Msg::TrackedObjects(TrackedObjects {
+                stamp_us: 0,
+                objects: vec![TrackedObject {
+                    id: 1,
+                    class: "red bottle".into(),
+                    score: 1.0,
+                    color: [0.8, 0.1, 0.1],
+                    position: bottle,
+                    half_extents: [0.033, 0.033, 0.11],
+                    first_seen_us: 0,
+                    last_seen_us: 0,
+                    sightings: 9,
+                    visible: true,
+                }],
+            }),
+        )
+        .unwrap();
+        h.feed(
+            "states",
+            Msg::JointStates(JointStates {
+                stamp_us: 0,
+                position: spec.home.clone(),
+                velocity: vec![0.0; spec.home.len()],
+            }),
+        )
+        .unwrap();
+        h.feed(
+            "behaviour",
+            Msg::ChosenBehaviour(ChosenBehaviour {
+                procedure: "grasp".into(),
+                behaviour: "bend-body".into(),
+                situation: [0.45, 0.6, 5.0, 0.0],
+                evaluations: Vec::new(),
+            }),
+        )
+        .unwrap();
+        let (mut waists, mut statuses) = (Vec::new(), Vec::new());
+        for _ in 0..400 {
+            let (_, out) = h.tick().unwrap();
+            for (_, m) in out {
+                match m {
+                    Msg::JointCommand(c) => {
+                        if let Some(robotd::msg::JointTarget::Position(v)) = c.targets[waist] {
+                            waists.push(v);
+                        }
+                    }
+                    Msg::BehaviourStatus(s) => statuses.push((s.state, s.detail)),
+                    _ => {}
+                }
+            }
+            if statuses.iter().any(|(s, _)| *s != BehaviourState::Running) {
+                break;
+            }
+        }
+        (waists, statuses)
+    };
+    // The base at the spec's pose: the bottle ahead and to the left of the waist.
+    let world = |p: [f64; 3]| {
+        let w = spec.base_pose * Point3::from(p);
+        [w.x, w.y, w.z]
+    };
+    let (waists, statuses) = run(world([0.35, 0.3, 0.1]));
+    let states: Vec<BehaviourState> = statuses.iter().map(|s| s.0).collect();
+    assert_eq!(
+        states,
+        [BehaviourState::Running, BehaviourState::Done],
+        "{statuses:?}"
+    );
+    assert!(statuses[1].1.contains("left shoulder"), "{}", statuses[1].1);
+    let last = *waists.last().unwrap();
+    assert!(last < -0.3, "the waist ends at {last} rad");
+    // Smoothly, from where it stood, without overshoot.
+    assert!(
+        waists.windows(2).all(|w| w[1] <= w[0] + 1e-12),
+        "{waists:?}"
+    );
+    assert!(waists[0].abs() < 0.05, "{}", waists[0]);
+    // On the waist's axis, above the shoulders: every turn leaves them as far.
+    let (waists, statuses) = run(world([0.0, 0.0, 0.9]));
+    assert!(waists.is_empty(), "{waists:?}");
+    assert_eq!(statuses.len(), 1, "{statuses:?}");
+    assert_eq!(statuses[0].0, BehaviourState::Failed);
+    assert!(statuses[0].1.contains("no turn"), "{}", statuses[0].1);
+}

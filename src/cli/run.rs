@@ -204,6 +204,15 @@ fn print_report(r: &RunReport) {
             );
         }
     }
+    if !r.stages.is_empty() {
+        let parts: Vec<String> = r
+            .stages
+            .iter()
+            .filter(|s| s.share >= 0.005)
+            .map(|s| format!("{} {:.0} %", s.stage, 100.0 * s.share))
+            .collect();
+        println!("  wall time by stage: {}", parts.join(", "));
+    }
     println!("  faults: {}", r.faults);
     let verdicts =
         |title: &str, list: &[robotd::run::criteria::CriterionResult], marks: [&str; 2]| {

@@ -209,7 +209,7 @@ pub fn run(
     let ticks = (settings.duration_s * 1e6 / schedule.tick_us() as f64).round() as u64;
     let mut exec = Lockstep::new(graph, schedule, nodes);
     match exec.run(ticks + 1, &|| None, &mut |_, _| {}) {
-        Stop::Finished | Stop::Requested { .. } => {}
+        Stop::Finished | Stop::Requested { .. } | Stop::Completed { .. } => {}
         other => return Err(other.describe()),
     }
     let log = std::mem::take(&mut *log.lock().map_err(|_| "the servo's log was poisoned")?);

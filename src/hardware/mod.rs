@@ -12,7 +12,7 @@ pub mod sim;
 /// scoring on its truth; the brain's parts never use these.
 pub use sim::camera::{CameraNoise, RenderScene};
 pub use sim::voice::{Voice, VoiceError, speak};
-pub use sim::{SimBuilder, SimHardware, SimTruth};
+pub use sim::{SimBuilder, SimHardware, SimTruth, SimWallTimes};
 
 use nalgebra::Isometry3;
 use serde::Serialize;

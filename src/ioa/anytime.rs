@@ -242,7 +242,7 @@ pub fn execute_goals<H: Hardware + Send + 'static, V: Validity + ?Sized + Sync>(
         &mut |_, _| {},
     )?;
     match stop {
-        Stop::Requested { .. } | Stop::Finished => {}
+        Stop::Requested { .. } | Stop::Completed { .. } | Stop::Finished => {}
         other => return Err(other.describe()),
     }
     let r = reports

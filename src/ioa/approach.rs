@@ -191,7 +191,7 @@ pub fn walk(
         &mut observe,
     )?;
     match stop {
-        Stop::Requested { .. } | Stop::Finished => {}
+        Stop::Requested { .. } | Stop::Completed { .. } | Stop::Finished => {}
         other => return Err(other.describe()),
     }
     let log = log

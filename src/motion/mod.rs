@@ -8,6 +8,7 @@
 //! - [`walking`]: the walking pattern generator (ZMP preview control), and [`legs`]: a biped's
 //!   legs following it.
 
+pub mod bend;
 pub mod carry;
 pub mod collision;
 pub mod grasp;

@@ -13,6 +13,7 @@ mod events;
 pub mod frames;
 pub mod glance;
 pub mod nodes;
+pub mod stages;
 pub mod task_figure;
 pub mod timeline;
 
@@ -163,6 +164,9 @@ pub struct RunReport {
     /// The behaviours chosen and the tasks recalled, with times (from the event log).
     #[serde(skip_serializing_if = "timeline::Timeline::is_empty")]
     pub timeline: timeline::Timeline,
+    /// Where the wall time went, by stage (lockstep runs; measured, so not reproducible).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<stages::StageTime>,
     /// Each node's lateness with `--realtime`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<Vec<NodeLateness>>,
@@ -373,6 +377,7 @@ pub fn run_task(
         }
     };
     let interrupted = || opts.interrupt.signal();
+    let mut node_wall_s = Vec::new();
     let (stopped, events, faults, ticks_run, realtime, realtime_setup) = if opts.realtime {
         let setup = crate::clock::elevate_for_realtime(config.realtime.fifo_priority);
         for n in &setup.notes {
@@ -408,6 +413,7 @@ pub fn run_task(
         let stopped = exec.run(ticks + 1, &interrupted, &mut observe);
         let faults = faults_topic.as_ref().map_or(0, |f| exec.count(f));
         let ran = exec.last_tick().map_or(0, |t| t.index + 1);
+        node_wall_s = exec.node_wall_s();
         (stopped, exec.log().clone(), faults, ran, None, None)
     };
     let faults = faults as usize;
@@ -417,6 +423,11 @@ pub fn run_task(
     let hw = hw
         .lock()
         .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
+    let stages = if node_wall_s.is_empty() {
+        Vec::new()
+    } else {
+        stages::stages(&graph, &node_wall_s, hw.wall_times(), wall_time_s)
+    };
     let (results, mut tracking) = scorer.finish(&*hw, faults);
     tracking.reference = if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
         "the home posture, not commanded"
@@ -427,7 +438,7 @@ pub fn run_task(
     };
     let (diagnosed, _) = diagnostics.finish(&*hw, faults);
     let all_passed = results.iter().all(|r| r.passed);
-    let finished = stopped == Stop::Finished;
+    let finished = stopped.is_finished();
     let success = all_passed && missing.is_empty() && finished;
     let summary = if !finished {
         format!("stopped at t = {sim_time_s:.2} s: {}", stopped.describe())
@@ -487,6 +498,7 @@ pub fn run_task(
         pipeline: graph.name.clone(),
         stopped,
         timeline,
+        stages,
         realtime,
         realtime_setup,
         summary,

@@ -210,7 +210,8 @@ pub fn build<H: Hardware + Send + 'static>(
                     parts.config.schedule.can_cycle_us as f64 * 1e-6,
                     parts.seed,
                 )
-                .map_err(|e| format!("node '{}': {e}", def.name))?,
+                .map_err(|e| format!("node '{}': {e}", def.name))?
+                .with_waist(spec.dof("waist_yaw")),
             ))
         }
         "gaze" => {

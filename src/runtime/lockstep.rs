@@ -26,6 +26,8 @@ pub struct Lockstep<'a> {
     log: EventLog,
     out: Vec<(usize, Msg)>,
     last: Option<Tick>,
+    /// Wall time each node has spent in its calls (s): for the report, never in the log.
+    wall: Vec<f64>,
 }
 
 impl<'a> Lockstep<'a> {
@@ -45,7 +47,16 @@ impl<'a> Lockstep<'a> {
             log: EventLog::default(),
             out: Vec::new(),
             last: None,
+            wall: Vec::new(),
         }
+    }
+
+    /// Wall time each node has spent in its `start`, `process` and `stop` calls so far (s), in
+    /// the graph's node order. Measured, so it differs from run to run; it is never logged.
+    pub fn node_wall_s(&self) -> Vec<f64> {
+        let mut w = self.wall.clone();
+        w.resize(self.nodes.len(), 0.0);
+        w
     }
 
     /// The graph.
@@ -84,11 +95,17 @@ impl<'a> Lockstep<'a> {
                 &mut stop_req,
             );
             let node = &mut self.nodes[i];
-            match phase {
+            let t0 = std::time::Instant::now();
+            let r = match phase {
                 Phase::Start => node.start(&mut io),
                 Phase::Process => node.process(&mut io),
                 Phase::Stop => node.stop(&mut io),
+            };
+            if self.wall.len() <= i {
+                self.wall.resize(i + 1, 0.0);
             }
+            self.wall[i] += t0.elapsed().as_secs_f64();
+            r
         };
         for b in &mut self.inboxes[i] {
             b.fresh = false;
@@ -100,10 +117,7 @@ impl<'a> Lockstep<'a> {
         })?;
         self.route(i, tick)?;
         match stop_req {
-            Some(why) => Err(Stop::Requested {
-                node: self.graph.nodes[i].name.clone(),
-                why,
-            }),
+            Some(r) => Err(r.into_stop(self.graph.nodes[i].name.clone())),
             None => Ok(()),
         }
     }
@@ -211,7 +225,8 @@ impl<'a> Lockstep<'a> {
         for k in 0..self.graph.order.len() {
             let i = self.graph.order[k];
             if let Err(e) = self.call(i, tick, Phase::Stop) {
-                if first.is_none() && !matches!(e, Stop::Requested { .. }) {
+                if first.is_none() && !matches!(e, Stop::Requested { .. } | Stop::Completed { .. })
+                {
                     first = Some(e);
                 }
             }

@@ -35,6 +35,15 @@ pub enum Stop {
     NodeFailed { node: String, error: String },
     /// A node asked to end the run.
     Requested { node: String, why: String },
+    /// A node said the run's work is complete (iOA: every procedure of the task done).
+    Completed { node: String, why: String },
+}
+
+impl Stop {
+    /// Whether the run ended as it should: every tick run, or its work complete.
+    pub fn is_finished(&self) -> bool {
+        matches!(self, Stop::Finished | Stop::Completed { .. })
+    }
 }
 
 impl Stop {
@@ -45,6 +54,7 @@ impl Stop {
             Stop::Signal { signal: s } => format!("interrupted by {}", signal::name(*s)),
             Stop::NodeFailed { node, error } => format!("node '{node}' failed: {error}"),
             Stop::Requested { node, why } => format!("node '{node}' ended the run: {why}"),
+            Stop::Completed { node, why } => format!("node '{node}' completed the run: {why}"),
         }
     }
 }

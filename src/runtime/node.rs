@@ -138,7 +138,7 @@ pub struct Io<'a> {
     inputs: &'a mut [Inbox],
     outputs_bound: &'a [bool],
     out: &'a mut Vec<(usize, Msg)>,
-    stop: &'a mut Option<String>,
+    stop: &'a mut Option<StopRequest>,
 }
 
 impl<'a> Io<'a> {
@@ -148,7 +148,7 @@ impl<'a> Io<'a> {
         inputs: &'a mut [Inbox],
         outputs_bound: &'a [bool],
         out: &'a mut Vec<(usize, Msg)>,
-        stop: &'a mut Option<String>,
+        stop: &'a mut Option<StopRequest>,
     ) -> Self {
         Self {
             tick,
@@ -206,7 +206,47 @@ impl<'a> Io<'a> {
     /// Asks the executor to end the run after this tick, saying why.
     pub fn request_stop(&mut self, why: impl Into<String>) {
         if self.stop.is_none() {
-            *self.stop = Some(why.into());
+            *self.stop = Some(StopRequest {
+                why: why.into(),
+                complete: false,
+            });
+        }
+    }
+
+    /// Asks the executor to end the run after this tick because its work is complete (the
+    /// last procedure of the task done), saying so: the run then counts as finished.
+    pub fn complete(&mut self, why: impl Into<String>) {
+        if self.stop.is_none() {
+            *self.stop = Some(StopRequest {
+                why: why.into(),
+                complete: true,
+            });
+        }
+    }
+}
+
+/// A node's request to end the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StopRequest {
+    /// Why.
+    pub why: String,
+    /// Because the run's work is complete ([`Io::complete`]), not because it cannot go on.
+    pub complete: bool,
+}
+
+impl StopRequest {
+    /// The run's stop, the request coming from `node`.
+    pub fn into_stop(self, node: String) -> super::Stop {
+        if self.complete {
+            super::Stop::Completed {
+                node,
+                why: self.why,
+            }
+        } else {
+            super::Stop::Requested {
+                node,
+                why: self.why,
+            }
         }
     }
 }

@@ -173,11 +173,8 @@ impl Shared {
             return false;
         }
         self.route(i, tick, &mut out);
-        if let Some(why) = stop_req {
-            self.fail(Stop::Requested {
-                node: name.clone(),
-                why,
-            });
+        if let Some(r) = stop_req {
+            self.fail(r.into_stop(name.clone()));
         }
         true
     }

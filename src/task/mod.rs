@@ -45,6 +45,7 @@ impl Part {
         Part::Motion,
         Part::Visuomotor,
         Part::Decision,
+        Part::IoaPipeline,
     ];
 
     /// Whether this build has the part.
@@ -429,6 +430,8 @@ kind = "no-faults"
             Path::new("t.toml"),
         )
         .unwrap();
-        assert_eq!(t.missing_parts(), vec![Part::IoaPipeline]);
+        // Every part is built: the pour's loop too.
+        assert!(t.missing_parts().is_empty());
+        assert!(Part::IoaPipeline.is_built());
     }
 }

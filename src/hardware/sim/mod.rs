@@ -49,6 +49,20 @@ pub trait SimTruth {
     fn particle_positions(&self) -> Vec<nalgebra::Point3<f64>>;
     /// Bodies rapier is simulating (awake).
     fn active_bodies(&self) -> usize;
+    /// Wall time the simulator has spent so far (for the run report's time per stage; never
+    /// in the event log).
+    fn wall_times(&self) -> SimWallTimes {
+        SimWallTimes::default()
+    }
+}
+
+/// Where the simulator's wall time went (s).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct SimWallTimes {
+    /// Rendering the camera's frames.
+    pub render_s: f64,
+    /// The plant: the actuator model and rapier's contact world, or the multibody dynamics.
+    pub physics_s: f64,
 }
 
 #[derive(Debug)]
@@ -64,6 +78,8 @@ pub struct SimHardware {
     scene: Scene,
     /// The experimenter's moves still to come, soonest first.
     moves: Vec<crate::task::SceneMove>,
+    /// Wall time spent rendering and stepping the plant.
+    wall: SimWallTimes,
     /// Objects held: (object, link, pose of the object in the link frame, holder: the hand's
     /// name, or the link's for a scripted grasp).
     held: Vec<(String, LinkId, Isometry3<f64>, String)>,
@@ -253,6 +269,7 @@ impl SimBuilder {
         SimHardware {
             scene: self.scene,
             moves,
+            wall: SimWallTimes::default(),
             held: Vec::new(),
             hands: spec
                 .hands
@@ -576,6 +593,7 @@ impl Hardware for SimHardware {
             for (d, s) in self.servos.iter_mut().enumerate() {
                 self.tau[d] = s.update(q[d], qd[d], self.dt);
             }
+            let t0 = std::time::Instant::now();
             match &mut self.plant {
                 Plant::Actuator(p) => {
                     p.step(&self.tau, self.dt);
@@ -594,6 +612,7 @@ impl Hardware for SimHardware {
                     p.step(&self.tau, &mut self.world);
                 }
             }
+            self.wall.physics_s += t0.elapsed().as_secs_f64();
         }
         if tick.fires(self.spec.camera.rate.loop_kind()) {
             let q = self.true_positions();
@@ -628,7 +647,10 @@ impl Hardware for SimHardware {
             return None;
         }
         self.delivered = Some(seq);
-        let f = self.stamped_frame(&self.camera_noise, self.seed)?;
+        let t0 = std::time::Instant::now();
+        let f = self.stamped_frame(&self.camera_noise, self.seed);
+        self.wall.render_s += t0.elapsed().as_secs_f64();
+        let f = f?;
         let image = if self.spec.camera.depth {
             CameraImage::Rgbd(f.frame)
         } else {
@@ -727,6 +749,10 @@ impl SimTruth for SimHardware {
     fn active_bodies(&self) -> usize {
         self.world.active_bodies()
     }
+
+    fn wall_times(&self) -> SimWallTimes {
+        self.wall
+    }
 }
 
 impl<H: SimTruth + Hardware> SimTruth for crate::hardware::SafetyLimits<H> {
@@ -744,5 +770,8 @@ impl<H: SimTruth + Hardware> SimTruth for crate::hardware::SafetyLimits<H> {
     }
     fn active_bodies(&self) -> usize {
         self.inner().active_bodies()
+    }
+    fn wall_times(&self) -> SimWallTimes {
+        self.inner().wall_times()
     }
 }

@@ -18,7 +18,10 @@
 //!   something, where the measured joints put it is published each cycle ([`HeldObject`]).
 //! - **look around** is the gaze's (the `gaze` node sweeps the head).
 //!
-//! Bend body is reported `failed` with "not carried out yet", once each time it is chosen.
+//! - **bend body** (Table 2, b3): the upper body turned at the waist so that an arm's shoulder
+//!   comes as near the target as the waist allows ([`waist_towards`]; Mybot-KSR's one waist DOF
+//!   is a yaw, so the body turns rather than bends forward: see there), along a minimum-jerk
+//!   profile. It fails, saying so, when no turn brings a shoulder nearer.
 //!
 //! When the body reports a safe hold (a CAN node stopped answering, [`Fault::SafeHold`]), no
 //! behaviour can be carried out any more: the node ends the run, naming the node the body
@@ -32,6 +35,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use super::grasping::{Grasp, GraspInput, Step};
 use super::manipulating::{Act, Carry, Holding, Pour, PourPhases, Tipping};
 use crate::config::{ApproachConfig, CarryConfig, GraspConfig, PourConfig};
+use crate::motion::bend::{Bend, waist_towards};
 use crate::motion::learned::LearnedMotion;
 use crate::motion::legs::Legs;
 use crate::motion::planning::rrt_star::RrtStarSettings;
@@ -126,6 +130,20 @@ struct Walk {
 /// How long the arm takes to reach its carrying posture (s).
 const CARRY_S: f64 = 1.0;
 
+/// How fast the waist turns the upper body when bending (rad/s, on average).
+const BEND_RAD_PER_S: f64 = 0.5;
+
+/// A bend of the body being carried out.
+struct Bending {
+    procedure: String,
+    t0: f64,
+    from: f64,
+    bend: Bend,
+    duration: f64,
+    /// What it does, for its done status.
+    what: String,
+}
+
 /// The behaviour generation node.
 pub struct BehavioursNode {
     spec: RobotSpec,
@@ -167,6 +185,9 @@ pub struct BehavioursNode {
     manip: Option<(String, String, Manip)>,
     /// How the held bottle tips, once it has tipped.
     tipping: Option<Tipping>,
+    /// The waist's DOF (bend body turns it).
+    waist: Option<usize>,
+    bending: Option<Bending>,
 }
 
 /// The most grasps tried for one procedure before the behaviour generation gives up on it.
@@ -235,7 +256,110 @@ impl BehavioursNode {
             holding: None,
             manip: None,
             tipping: None,
+            waist: None,
+            bending: None,
         })
+    }
+
+    /// The behaviours with bend body turning the waist DOF `waist` (without one, bend body
+    /// fails saying the robot has no waist).
+    pub fn with_waist(mut self, waist: Option<usize>) -> Self {
+        self.waist = waist;
+        self
+    }
+
+    /// Begins bending the body for `procedure`'s target, or reports why it cannot.
+    fn begin_bend(&mut self, io: &mut Io<'_>, procedure: &str) {
+        let fail = |io: &mut Io<'_>, why: String| {
+            Self::status(io, procedure, "bend-body", BehaviourState::Failed, why);
+        };
+        let Some(waist) = self.waist else {
+            return fail(io, "the robot has no waist to bend".into());
+        };
+        let (Some(target), Some(states)) = (
+            self.target_of(io, procedure),
+            io.latest::<JointStates>(IN_STATES).cloned(),
+        ) else {
+            return fail(
+                io,
+                "the target is not tracked, or no joint states yet".into(),
+            );
+        };
+        let target = nalgebra::Point3::from(target);
+        let model = &self.spec.model;
+        let best = self
+            .spec
+            .arms
+            .iter()
+            .filter_map(|arm| {
+                let shoulder = model.dof_joint(*arm.dofs.first()?).child;
+                let b = waist_towards(
+                    model,
+                    &self.spec.base_pose,
+                    &states.position,
+                    waist,
+                    shoulder,
+                    &target,
+                )?;
+                Some((arm.name.clone(), b))
+            })
+            .min_by(|a, b| a.1.to_m.total_cmp(&b.1.to_m));
+        let Some((arm, bend)) = best else {
+            return fail(
+                io,
+                "no turn of the waist brings a shoulder nearer the target".into(),
+            );
+        };
+        let from = states.position[waist];
+        let duration = ((bend.waist - from).abs() / BEND_RAD_PER_S).max(0.5);
+        let what = format!(
+            "the upper body turned {:.0} deg at the waist: the {arm} shoulder {:.2} m from the \
+             target, from {:.2} m",
+            (bend.waist - from).to_degrees(),
+            bend.to_m,
+            bend.from_m
+        );
+        Self::status(
+            io,
+            procedure,
+            "bend-body",
+            BehaviourState::Running,
+            format!(
+                "turning the upper body {:.0} deg at the waist towards the target at ({:.2}, \
+                 {:.2}, {:.2}), {duration:.1} s",
+                (bend.waist - from).to_degrees(),
+                target.x,
+                target.y,
+                target.z
+            ),
+        );
+        self.bending = Some(Bending {
+            procedure: procedure.to_string(),
+            t0: io.now().secs(),
+            from,
+            bend,
+            duration,
+            what,
+        });
+    }
+
+    /// One link cycle of a bend; `true` while it goes on, or when it ended this cycle.
+    fn bend_on(&mut self, io: &mut Io<'_>) -> bool {
+        let (Some(b), Some(waist)) = (self.bending.as_ref(), self.waist) else {
+            return false;
+        };
+        let u = (io.now().secs() - b.t0) / b.duration;
+        let v = b.from + (b.bend.waist - b.from) * crate::motion::learned::profile::min_jerk(u);
+        let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
+        targets[waist] = Some(JointTarget::Position(v));
+        io.publish(OUT_COMMANDS, JointCommand { targets });
+        if u >= 1.0 {
+            let (procedure, what) = (b.procedure.clone(), b.what.clone());
+            self.bending = None;
+            self.done = Some((procedure.clone(), "bend-body".into()));
+            Self::status(io, &procedure, "bend-body", BehaviourState::Done, what);
+        }
+        true
     }
 
     fn hand(io: &mut Io<'_>, hand: &str, action: HandAction) {
@@ -777,7 +901,7 @@ impl Node for BehavioursNode {
             self.spec.base_pose = (&b.pose).into();
         }
         self.report_held(io);
-        if self.walk_on(io) || self.grasp_on(io) || self.manip_on(io) {
+        if self.walk_on(io) || self.bend_on(io) || self.grasp_on(io) || self.manip_on(io) {
             return Ok(());
         }
         let Some(chosen) = io.latest::<ChosenBehaviour>(IN_BEHAVIOUR).cloned() else {
@@ -813,6 +937,13 @@ impl Node for BehavioursNode {
                 if self.grasps < MAX_GRASPS {
                     self.begin_grasp(io, &chosen.procedure);
                     self.grasp_on(io);
+                }
+            }
+            "bend-body" => {
+                let key = (chosen.procedure.clone(), chosen.behaviour.clone());
+                if self.reported.as_ref() != Some(&key) {
+                    self.begin_bend(io, &chosen.procedure);
+                    self.bend_on(io);
                 }
             }
             "move" | "tilt" | "pour" => {

@@ -9,7 +9,8 @@
 //! while the arm manipulates. What must stay found then is OA: when the tracker loses it (unseen
 //! for `[perception.tracking] forget_s`), the gaze looks around, the neck alone sweeping, until
 //! OA is seen again, or the search times out; the sweep looks along the table where OA was last
-//! seen ([`HeadControl::sweep_near`]).
+//! seen ([`HeadControl::sweep_near`]). Once the body has been bent for the arm (bend body turns
+//! the waist), the neck alone turns the head: the waist is the arm's.
 //!
 //! When searching fails (nothing that fits a task was seen for `[attention] search_timeout_s`
 //! of looking around), the node ends the run, saying what was and was not seen: the task cannot
@@ -80,6 +81,8 @@ pub struct GazeNode {
     found: bool,
     /// Where OA was last tracked (world): where the gaze looks around for it once it is lost.
     oa_last: Option<Point3<f64>>,
+    /// The body was bent (the waist turned) for the arm: the neck alone turns from then on.
+    bent: bool,
     last_t: Option<f64>,
     last_state: GazeState,
 }
@@ -112,6 +115,7 @@ impl GazeNode {
             behaviour: None,
             found: false,
             oa_last: None,
+            bent: false,
             last_t: None,
             last_state: GazeState::Front,
         }
@@ -139,6 +143,9 @@ impl Node for GazeNode {
                 if self.behaviour.as_deref() != Some(b.behaviour.as_str()) {
                     if b.behaviour == "look-around" {
                         self.attention.handle(GazeEvent::LookAroundSelected);
+                    }
+                    if b.behaviour == "bend-body" {
+                        self.bent = true;
                     }
                     self.behaviour = Some(b.behaviour.clone());
                 }
@@ -254,6 +261,14 @@ impl Node for GazeNode {
                 &self.base,
                 &states.position,
                 near,
+            ),
+            _ if self.bent => self.neck.head_targets(
+                &self.attention,
+                &self.model,
+                &self.base,
+                &states.position,
+                om.as_ref(),
+                oa.as_ref(),
             ),
             _ => self.head.head_targets(
                 &self.attention,

@@ -128,7 +128,7 @@ impl Node for SituationNode {
                     let total = self.task.as_ref().map_or(0, |t| t.procedures.len());
                     tracing::info!(procedure = %status.procedure, "procedure complete");
                     if self.index >= total {
-                        io.request_stop("every procedure of the task is complete");
+                        io.complete("every procedure of the task is complete");
                         return Ok(());
                     }
                 }
