@@ -252,32 +252,17 @@ impl Node for GazeNode {
         if oa.is_some() {
             self.oa_last = oa;
         }
-        // Looking around with an object in the hand: the neck alone sweeps, along the table
-        // where OA was last seen.
+        // With an object in the hand, or the body bent for the arm, the neck alone turns; looking
+        // around with an object in the hand, it sweeps along the table where OA was last seen.
+        let control = if holding || self.bent {
+            &self.neck
+        } else {
+            &self.head
+        };
+        let (model, base, q) = (&self.model, &self.base, &states.position);
         let h = match (holding, self.oa_last.as_ref()) {
-            (true, Some(near)) => self.neck.sweep_near(
-                &self.attention,
-                &self.model,
-                &self.base,
-                &states.position,
-                near,
-            ),
-            _ if self.bent => self.neck.head_targets(
-                &self.attention,
-                &self.model,
-                &self.base,
-                &states.position,
-                om.as_ref(),
-                oa.as_ref(),
-            ),
-            _ => self.head.head_targets(
-                &self.attention,
-                &self.model,
-                &self.base,
-                &states.position,
-                om.as_ref(),
-                oa.as_ref(),
-            ),
+            (true, Some(near)) => control.sweep_near(&self.attention, model, base, q, near),
+            _ => control.head_targets(&self.attention, model, base, q, om.as_ref(), oa.as_ref()),
         };
         let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
         targets[self.joints.yaw] = Some(JointTarget::Position(h.yaw));
