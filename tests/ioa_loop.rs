@@ -407,6 +407,15 @@ fn bowl_moves(moves: Vec<(f64, [f64; 3])>) -> impl FnOnce(&mut toml::Table) {
 
 /// The pour task changed by `edit`, run with seed 1 for up to 45 s on a state that learned it.
 fn run_changed_pour(name: &str, edit: impl FnOnce(&mut toml::Table)) -> robotd::run::RunOutput {
+    run_changed_pour_with(name, &Config::builtin(), edit)
+}
+
+/// [`run_changed_pour`] with `config`.
+fn run_changed_pour_with(
+    name: &str,
+    config: &Config,
+    edit: impl FnOnce(&mut toml::Table),
+) -> robotd::run::RunOutput {
     let dir = pour_task_with(name, edit);
     let state = common::learned_state(&format!("{name}-state"), &["pour"]);
     let opts = RunOptions {
@@ -415,12 +424,7 @@ fn run_changed_pour(name: &str, edit: impl FnOnce(&mut toml::Table)) -> robotd::
         state: Some(state),
         ..RunOptions::new("mybot-ksr", "pour")
     };
-    run_task(
-        &robotd::paths::DataRoot::at(&dir),
-        &Config::builtin(),
-        &opts,
-    )
-    .unwrap()
+    run_task(&robotd::paths::DataRoot::at(&dir), config, &opts).unwrap()
 }
 
 #[test]
@@ -615,8 +619,6 @@ fn a_can_node_dropping_out_mid_task_ends_the_run_in_a_safe_hold_naming_it() {
     // The right elbow and wrist's DSP (CAN node 9) stops answering at 27 s, as the bottle is
     // carried over the bowl: the body holds every joint, and the behaviour generation, which
     // can no longer carry anything out, ends the run, naming the node.
-    let dir = pour_task_with("can-node-drop", |_| {});
-    let state = common::learned_state("can-node-drop-state", &["pour"]);
     let config = Config::load(
         None,
         &[
@@ -625,13 +627,7 @@ fn a_can_node_dropping_out_mid_task_ends_the_run_in_a_safe_hold_naming_it() {
         ],
     )
     .unwrap();
-    let opts = RunOptions {
-        seed: 1,
-        duration_s: Some(45.0),
-        state: Some(state),
-        ..RunOptions::new("mybot-ksr", "pour")
-    };
-    let out = run_task(&robotd::paths::DataRoot::at(&dir), &config, &opts).unwrap();
+    let out = run_changed_pour_with("can-node-drop", &config, |_| {});
     let Stop::Requested { node, why } = &out.report.stopped else {
         panic!("{:?}", out.report.stopped);
     };

@@ -9,6 +9,7 @@
 //! newest frame the perception has seen, with the scene perceived in it and the camera's pose;
 //! [`write_frames`] draws them after the run.
 
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -131,15 +132,23 @@ const TRACKED_M: f64 = 0.12;
 /// How many recent frames are kept for the scene perceived in one of them to find its frame.
 const RECENT: usize = 4;
 
+/// A frame the camera gave, with its sequence number, exposure time (s) and the camera's pose.
+struct Shot {
+    seq: u64,
+    t_s: f64,
+    frame: RgbdFrame,
+    camera: Isometry3<f64>,
+}
+
 /// The frames node.
 pub struct FramesNode {
     model: RobotModel,
     camera_link: LinkId,
     base: Isometry3<f64>,
-    /// The newest frames, with their sequence number, exposure time (s) and camera pose.
-    recent: Vec<(u64, f64, RgbdFrame, Isometry3<f64>)>,
-    /// The newest scene with its frame.
-    perceived: Option<(TableScene, usize)>,
+    /// The newest frames, oldest first.
+    recent: VecDeque<Arc<Shot>>,
+    /// The newest scene with the frame it was perceived in.
+    perceived: Option<(TableScene, Arc<Shot>)>,
     taken: Vec<Moment>,
     out: Snapshots,
 }
@@ -157,7 +166,7 @@ impl FramesNode {
             model,
             camera_link,
             base,
-            recent: Vec::new(),
+            recent: VecDeque::new(),
             perceived: None,
             taken: Vec::new(),
             out,
@@ -168,17 +177,16 @@ impl FramesNode {
         if self.taken.contains(&moment) {
             return;
         }
-        let Some((scene, i)) = &self.perceived else {
+        let Some((scene, shot)) = &self.perceived else {
             return;
         };
-        let (_, frame_t, frame, camera) = &self.recent[*i];
         self.taken.push(moment);
         let snapshot = Snapshot {
             moment,
             t_s: io.now().secs(),
-            frame: frame.clone(),
-            frame_t_s: *frame_t,
-            camera: *camera,
+            frame: shot.frame.clone(),
+            frame_t_s: shot.t_s,
+            camera: shot.camera,
             scene: scene.clone(),
             gaze: io.latest::<GazeTarget>(IN_GAZE).cloned(),
         };
@@ -199,27 +207,22 @@ impl Node for FramesNode {
                 io.latest::<JointStates>(IN_STATES),
             ) {
                 if let CameraImage::Rgbd(rgbd) = &f.image {
-                    let pose = camera_pose(&self.model, &self.base, &s.position, self.camera_link);
                     if self.recent.len() == RECENT {
-                        // The one the newest scene was perceived in is kept.
-                        let keep = self.perceived.as_ref().map(|p| p.1);
-                        let drop = (0..RECENT).find(|&i| Some(i) != keep).unwrap_or(0);
-                        self.recent.remove(drop);
-                        if let Some((_, i)) = self.perceived.as_mut() {
-                            if *i > drop {
-                                *i -= 1;
-                            }
-                        }
+                        self.recent.pop_front();
                     }
-                    self.recent
-                        .push((f.seq, f.stamp_us as f64 * 1e-6, rgbd.clone(), pose));
+                    self.recent.push_back(Arc::new(Shot {
+                        seq: f.seq,
+                        t_s: f.stamp_us as f64 * 1e-6,
+                        frame: rgbd.clone(),
+                        camera: camera_pose(&self.model, &self.base, &s.position, self.camera_link),
+                    }));
                 }
             }
         }
         if io.fresh(IN_SCENE) {
             if let Some(s) = io.latest::<TableScene>(IN_SCENE) {
-                if let Some(i) = self.recent.iter().position(|r| r.0 == s.frame_seq) {
-                    self.perceived = Some((s.clone(), i));
+                if let Some(shot) = self.recent.iter().find(|r| r.seq == s.frame_seq) {
+                    self.perceived = Some((s.clone(), shot.clone()));
                 }
             }
         }
