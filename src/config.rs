@@ -103,6 +103,9 @@ pub struct RunConfig {
     pub state_sample_ms: u64,
     /// Period of the progress lines on stderr (s of simulated time).
     pub progress_every_s: f64,
+    /// The robot's camera is read binned, `camera_binning` x `camera_binning` pixels per
+    /// sample (1: the camera's full resolution).
+    pub camera_binning: u32,
 }
 
 /// `[realtime]`: pacing with `--realtime`.
@@ -866,6 +869,12 @@ impl Config {
             "allowed: more than 0 s",
         )?;
         check(
+            (1..=8).contains(&self.run.camera_binning),
+            "run.camera_binning",
+            self.run.camera_binning,
+            "allowed: 1 to 8",
+        )?;
+        check(
             (0..=99).contains(&self.realtime.fifo_priority),
             "realtime.fifo_priority",
             self.realtime.fifo_priority,
@@ -892,7 +901,8 @@ mod tests {
         assert_eq!(c.schedule.can_cycle_us, 10_000);
         assert_eq!(c.schedule.controller_period_us, 4_000);
         assert_eq!(c.schedule.servo_period_us, 15_000);
-        assert_eq!(c.schedule.camera_period_us, 33_000);
+        // The sensor's 30 Hz is 33 ms; robotd reads every third frame by default.
+        assert_eq!(c.schedule.camera_period_us, 3 * 33_000);
     }
 
     #[test]

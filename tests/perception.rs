@@ -19,7 +19,18 @@ fn head_camera() -> (Isometry3<f64>, Intrinsics) {
 
 #[test]
 fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
+    // At the camera's full 640 x 480 and read 2 x 2 binned, at 320 x 240 (`run.camera_binning`'s
+    // default): the same bounds hold at both.
+    for binning in [1, 2] {
+        table_and_objects_in_100_scenes(binning);
+    }
+}
+
+fn table_and_objects_in_100_scenes(binning: u32) {
     let (cam, k) = head_camera();
+    let k = k.binned(binning);
+    // An object seen by 100 pixels at full resolution.
+    let min_seen = 100 / (binning * binning) as usize;
     let mut visible = 0;
     let mut found = 0;
     let mut worst_angle: f64 = 0.0;
@@ -50,7 +61,7 @@ fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
                 continue;
             }
             let seen = labels.iter().filter(|&&l| l as usize == i).count();
-            if seen < 100 {
+            if seen < min_seen {
                 continue;
             }
             visible += 1;
@@ -87,7 +98,9 @@ fn the_table_plane_and_the_objects_are_found_in_100_rendered_scenes() {
     }
     let recall = f64::from(found) / f64::from(visible);
     println!(
-        "plane: worst normal {worst_angle:.3} deg, worst offset {:.2} mm; recall {found}/{visible} = {recall:.3}",
+        "{} x {}: plane: worst normal {worst_angle:.3} deg, worst offset {:.2} mm; recall {found}/{visible} = {recall:.3}",
+        k.width,
+        k.height,
         worst_d * 1e3
     );
     assert!(worst_angle < 1.0);
@@ -211,7 +224,9 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
     use robotd::hardware::JointTarget;
     let spec = common::robot("mybot-ksr");
     let task = robotd::task::load_task(&common::data().tasks(), "pour").unwrap();
-    let config = robotd::config::Config::builtin();
+    // The sensor's own 30 Hz (a run reads every third frame by default).
+    let config =
+        robotd::config::Config::load(None, &["schedule.camera_period_us=33000".into()]).unwrap();
     let yaw = spec.dof("neck_yaw").unwrap();
     let pitch = spec.dof("neck_pitch").unwrap();
     let mut q = spec.home.clone();

@@ -3,7 +3,7 @@
 use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
-use crate::clock::{LoopKind, Tick};
+use crate::clock::Tick;
 use crate::hardware::{Hardware, SimTruth};
 use crate::robot::RobotSpec;
 use crate::task::{Criterion, ResolvedScript, Scene, ShapeSpec};
@@ -52,6 +52,8 @@ pub struct Scorer<'a> {
 
 /// How far an object must move for the scorer to note when it was first moved (m).
 const FIRST_MOVED_M: f64 = 0.005;
+/// How often the world is scored (us of simulated time): 30 Hz, whatever the camera's rate.
+pub const SCORE_PERIOD_US: u64 = 33_000;
 
 /// How many of `particles` lie inside the container `shape` standing at `pose`: within its
 /// inner radius, between its base and its rim (a particle's radius above it allowed).
@@ -109,9 +111,10 @@ impl<'a> Scorer<'a> {
         }
     }
 
-    /// Observes the world after a tick (tracking on the camera loop's clock, 30 Hz).
+    /// Observes the world after a tick, every [`SCORE_PERIOD_US`] of simulated time (its own
+    /// clock: the camera's rate is a setting and scoring must not follow it).
     pub fn observe<H: Hardware + SimTruth>(&mut self, tick: &Tick, hw: &H) {
-        if !tick.fires(LoopKind::Camera) {
+        if tick.now.us() % SCORE_PERIOD_US != 0 {
             return;
         }
         if self.start.is_empty() {

@@ -58,6 +58,7 @@ pub fn glance(
         .scene(&task.scene)
         .seed(seed)
         .start(q.clone())
+        .camera_binning(config.run.camera_binning)
         .build();
     let frame = sim.render_camera(&Default::default(), seed);
     let found = recognize(&frame, &SegmentSettings::default(), classifier)

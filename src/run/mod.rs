@@ -270,7 +270,8 @@ pub fn run_task(
     }
     let mut builder = SimBuilder::new(spec.clone(), config)
         .scene(&task.scene)
-        .seed(opts.seed);
+        .seed(opts.seed)
+        .camera_binning(config.run.camera_binning);
     if let Some(f) = opts.fidelity {
         builder = builder.fidelity(f);
     }

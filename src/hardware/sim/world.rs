@@ -177,11 +177,9 @@ impl SimWorld {
             };
             let p = o.position;
             let pose = crate::model::isometry_from_xyz_rpy([p[0] + dx, p[1] + dy, p[2]], o.rpy);
-            let body = physics.bodies.insert(
-                RigidBodyBuilder::dynamic()
-                    .pose(to_pose(&pose))
-                    .can_sleep(false),
-            );
+            let body = physics
+                .bodies
+                .insert(RigidBodyBuilder::dynamic().pose(to_pose(&pose)));
             let builder = match &o.shape {
                 ShapeSpec::Box { half_extents: h } => {
                     ColliderBuilder::cuboid(h[0] as f32, h[1] as f32, h[2] as f32)
@@ -220,8 +218,7 @@ impl SimWorld {
                 let body = physics.bodies.insert(
                     RigidBodyBuilder::dynamic()
                         .translation(to_vector(&at.coords))
-                        .ccd_enabled(true)
-                        .can_sleep(false),
+                        .ccd_enabled(true),
                 );
                 let c = ColliderBuilder::ball(f.radius as f32)
                     .mass(f.mass as f32)
