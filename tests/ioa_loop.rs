@@ -747,3 +747,61 @@ fn the_pour_succeeds_in_at_least_19_of_20_seeded_placements() {
     assert_eq!(results.len(), 20);
     assert!(passed >= 19, "{passed} of 20 passed: {results:?}");
 }
+
+#[test]
+fn an_object_of_no_known_class_on_the_table_is_seen_as_unknown_and_the_pour_goes_on() {
+    // A purple can, of none of the CNN's eleven classes, stands at the table's far corner.
+    let out = run_changed_pour("novel-object", |task| {
+        let can: toml::Value = toml::from_str::<toml::Table>(
+            r#"name = "purple_can"
+            class = "purple can"
+            shape = { type = "cylinder", radius = 0.04, height = 0.12 }
+            mass = 0.3
+            position = [0.68, 0.33, 0.76]
+            color = [0.5, 0.1, 0.6]"#,
+        )
+        .unwrap()
+        .into();
+        task["scene"]["objects"].as_array_mut().unwrap().push(can);
+    });
+    let log = out.events.bytes();
+    // Perception reports it, as "unknown", in most of the scenes it is in; the known objects
+    // keep their classes.
+    let scenes = messages(log, "table_scene");
+    let classes = |s: &serde_json::Value| -> Vec<String> {
+        s["msg"]["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["class"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let with_unknown = scenes
+        .iter()
+        .filter(|s| classes(s).iter().any(|c| c == "unknown"))
+        .count();
+    let with_bowl = scenes
+        .iter()
+        .filter(|s| classes(s).iter().any(|c| c == "bowl"))
+        .count();
+    eprintln!(
+        "{} scenes: {with_unknown} with an unknown object, {with_bowl} with the bowl",
+        scenes.len()
+    );
+    assert!(
+        with_unknown >= 10,
+        "the can was unknown in {with_unknown} scenes"
+    );
+    assert!(with_bowl >= 10, "the bowl was seen in {with_bowl} scenes");
+    // Memory recalls the pour from the known objects, and the pour is done in the physics.
+    let task = messages(log, "task")
+        .into_iter()
+        .find(|t| !t["msg"]["procedures"].as_array().unwrap().is_empty())
+        .expect("a task recalled");
+    assert_eq!(task["msg"]["task"], "pour");
+    assert!(
+        out.report.criteria.iter().all(|c| c.passed),
+        "{:?}",
+        out.report.criteria
+    );
+}

@@ -20,7 +20,9 @@ use super::{ConfigArgs, Context, EXIT_TASK_FAILED, Failure, bad_input, finite, p
     --intrinsics 525,525,319.5,239.5 --annotate seen.png\n\n\
     Runs iOA's perception on a recorded frame: the table plane by RANSAC, the objects above it \
     by Euclidean clustering (centroid, oriented box, image region), each object's class by the \
-    CNN ([perception.cnn] model, through OpenCV's DNN module). The depth image is a 16-bit PNG \
+    CNN ([perception.cnn] model, through OpenCV's DNN module), or 'unknown' when its novelty \
+    (distance to the closest known class in the CNN's features) is beyond the model's \
+    detector's threshold. The depth image is a 16-bit PNG \
     in millimetres, 0 where there is no return. Exit 2 on bad input, 1 when no table is found."
 )]
 pub struct PerceiveArgs {
@@ -81,7 +83,7 @@ pub fn run(ctx: &Context, a: &PerceiveArgs) -> Result<u8, Failure> {
             .iter()
             .map(|o| Annotation {
                 region: o.object.region,
-                label: format!("{} {:.2}", o.class, o.score),
+                label: label(o),
             })
             .collect();
         frame_io::save_annotated(&frame, &boxes, out).map_err(bad_input)?;
@@ -101,10 +103,10 @@ pub fn run(ctx: &Context, a: &PerceiveArgs) -> Result<u8, Failure> {
         let r = o.object.region;
         let h = o.object.box_half_extents;
         println!(
-            "  {:<14} {:.2}  centroid ({:.3}, {:.3}, {:.3}) m  box {:.0}x{:.0}x{:.0} mm  \
-             pixels {}..{} x {}..{}",
-            o.class,
-            o.score,
+            "  {:<28} novelty {:>5.1}  centroid ({:.3}, {:.3}, {:.3}) m  box {:.0}x{:.0}x{:.0} \
+             mm  pixels {}..{} x {}..{}",
+            label(o),
+            o.novelty,
             c[0],
             c[1],
             c[2],
@@ -122,4 +124,13 @@ pub fn run(ctx: &Context, a: &PerceiveArgs) -> Result<u8, Failure> {
         found.timings.segment_ms, found.timings.classify_ms
     );
     Ok(0)
+}
+
+/// An object's class and score, or "unknown" with the CNN's nearest guess.
+fn label(o: &robotd::perception::recognize::RecognizedObject) -> String {
+    if o.class == o.nearest {
+        format!("{} {:.2}", o.class, o.score)
+    } else {
+        format!("{} (nearest {})", o.class, o.nearest)
+    }
 }

@@ -9,10 +9,11 @@
 
 use std::path::{Path, PathBuf};
 
-use opencv::core::{Mat, MatTraitConstManual, MatTraitManual, Scalar, Size};
+use opencv::core::{Mat, MatTraitConstManual, MatTraitManual, Scalar, Size, Vector, VectorToVec};
 use opencv::dnn::{self, NetTrait, NetTraitConst};
 use opencv::imgproc;
 
+use super::openset::OpenSet;
 use super::segment::DetectedObject;
 use crate::msg::RgbdFrame;
 
@@ -43,9 +44,16 @@ pub const CHANNELS: usize = 5;
 pub const CROP_LEN: usize = CHANNELS * CROP * CROP;
 /// Depth relief that maps to +-1 in the depth channel (m).
 const DEPTH_SCALE_M: f32 = 0.1;
-/// The commands that remake the shipped model (named in every model error).
+/// The commands that remake the shipped model and its unknown-object detector (named in every
+/// model error).
 pub const RETRAIN: &str = "robotd dataset --out data/cnn --scenes 6000 --seed 1 && \
-     python3 scripts/train_cnn.py --data data/cnn --out models/object-cnn.onnx --seed 1";
+     python3 scripts/train_cnn.py --data data/cnn --out models/object-cnn.onnx --seed 1 && \
+     robotd dataset --calibrate models/object-cnn.onnx --scenes 2000 --seed 2";
+/// The command that remakes the shipped model's unknown-object detector alone.
+pub const CALIBRATE: &str =
+    "robotd dataset --calibrate models/object-cnn.onnx --scenes 2000 --seed 2";
+/// The class of an object the CNN has no class for.
+pub const UNKNOWN: &str = "unknown";
 
 /// Why the classifier cannot run.
 #[derive(Debug, thiserror::Error)]
@@ -67,6 +75,11 @@ pub enum CnnError {
         outputs: usize,
         classes: usize,
     },
+    /// The unknown-object detector beside the model is missing or does not fit it.
+    #[error(
+        "the CNN model's unknown-object detector {path}: {reason}; remake it with: {CALIBRATE}"
+    )]
+    OpenSet { path: PathBuf, reason: String },
     /// OpenCV failed while running the network.
     #[error("OpenCV failed: {0}")]
     OpenCv(#[from] opencv::Error),
@@ -134,25 +147,80 @@ pub struct ModelInfo {
     pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
-/// The object classifier: an ONNX network in OpenCV's DNN module and its class names.
+/// The object classifier: an ONNX network in OpenCV's DNN module, its class names and the
+/// detector of objects it has no class for ([`super::openset`]).
 pub struct Classifier {
     net: dnn::Net,
     /// Class names, in output order.
     pub classes: Vec<String>,
+    open_set: Option<OpenSet>,
+    /// The feature layer and the output layer, read in one forward pass.
+    outputs: Vector<String>,
 }
 
 /// One object's class and the network's softmax score for it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Recognition {
-    /// Class index (into [`Classifier::classes`]).
+    /// The most probable class (index into [`Classifier::classes`]).
     pub index: usize,
     /// Softmax probability of that class.
     pub score: f32,
+    /// The crop's distance to the closest known class in the feature space (M(x),
+    /// [`OpenSet::distance`]); 0 for a classifier without a detector.
+    pub novelty: f64,
+    /// Whether the crop is of a known class: its novelty is within the detector's threshold.
+    /// If not, the object is "unknown" and `index` is only the nearest guess.
+    pub known: bool,
+}
+
+/// One output row per crop.
+type Rows = Vec<Vec<f32>>;
+
+/// The detector's file beside the model at `path`: `<model>.openset.json`.
+pub fn open_set_path(path: &Path) -> PathBuf {
+    path.with_extension("openset.json")
 }
 
 impl Classifier {
-    /// Loads the ONNX model at `path` and its sidecar `path` with extension `.json`.
+    /// Loads the ONNX model at `path`, its sidecar `path` with extension `.json` and its
+    /// unknown-object detector ([`open_set_path`]).
     pub fn load(path: &Path) -> Result<Self, CnnError> {
+        let mut c = Self::load_closed_set(path)?;
+        let file = open_set_path(path);
+        let err = |reason: String| CnnError::OpenSet {
+            path: file.clone(),
+            reason,
+        };
+        let text = std::fs::read_to_string(&file).map_err(|e| err(e.to_string()))?;
+        let stored: super::openset::OpenSetFile =
+            serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+        if stored.classes != c.classes {
+            return Err(err(format!(
+                "it was calibrated for the classes {:?}, and the model has {:?}",
+                stored.classes, c.classes
+            )));
+        }
+        let layer = stored.layer.clone();
+        let open = OpenSet::from_file(stored).map_err(|e| err(e.to_string()))?;
+        let last = c.outputs.get(0)?;
+        c.outputs = Vector::from_iter([layer.as_str(), last.as_str()]);
+        let probe = c
+            .forward(&[vec![0.0; CROP_LEN]])
+            .map_err(|e| err(format!("its layer '{layer}' cannot be read: {e}")))?;
+        if probe.0[0].len() != open.dim() {
+            return Err(err(format!(
+                "its layer '{layer}' gives {} features and the detector takes {}",
+                probe.0[0].len(),
+                open.dim()
+            )));
+        }
+        c.open_set = Some(open);
+        Ok(c)
+    }
+
+    /// Loads the ONNX model at `path` and its sidecar, without the unknown-object detector:
+    /// every crop is then of one of its classes (for calibrating the detector).
+    pub fn load_closed_set(path: &Path) -> Result<Self, CnnError> {
         if !path.is_file() {
             return Err(CnnError::Missing { path: path.into() });
         }
@@ -174,9 +242,20 @@ impl Classifier {
         if net.empty().unwrap_or(true) {
             return Err(corrupt("OpenCV read an empty network".into()));
         }
+        let outputs = net
+            .get_unconnected_out_layers_names()
+            .map_err(|e| corrupt(e.message))?;
+        if outputs.len() != 1 {
+            return Err(corrupt(format!(
+                "the network has {} outputs; one, the class probabilities, is needed",
+                outputs.len()
+            )));
+        }
         let mut c = Self {
             net,
             classes: info.classes,
+            open_set: None,
+            outputs,
         };
         // One forward pass checks the network runs and its output matches the class list.
         let out = c
@@ -193,11 +272,17 @@ impl Classifier {
         Ok(c)
     }
 
-    /// The class probabilities of each crop (one batch through the network).
-    pub fn scores(&mut self, crops: &[Vec<f32>]) -> Result<Vec<Vec<f32>>, CnnError> {
-        if crops.is_empty() {
-            return Ok(Vec::new());
-        }
+    /// The unknown-object detector, if loaded.
+    pub fn open_set(&self) -> Option<&OpenSet> {
+        self.open_set.as_ref()
+    }
+
+    /// The network's layers (OpenCV's names for the ONNX nodes).
+    pub fn layer_names(&self) -> Result<Vec<String>, CnnError> {
+        Ok(self.net.get_layer_names()?.to_vec())
+    }
+
+    fn set_batch(&mut self, crops: &[Vec<f32>]) -> Result<(), CnnError> {
         let dims = [
             crops.len() as i32,
             CHANNELS as i32,
@@ -212,25 +297,81 @@ impl Classifier {
             }
         }
         self.net.set_input(&blob, "", 1.0, Scalar::default())?;
-        let out = self.net.forward_single("")?;
+        Ok(())
+    }
+
+    /// Rows of one output blob, one per crop.
+    fn rows(out: &Mat, n: usize) -> Result<Vec<Vec<f32>>, CnnError> {
         let flat = out.data_typed::<f32>()?;
-        let k = flat.len() / crops.len();
+        let k = flat.len() / n;
         Ok(flat.chunks_exact(k).map(<[f32]>::to_vec).collect())
     }
 
-    /// The most probable class of each crop.
+    /// The outputs of the layers in `self.outputs`, for each crop, in one forward pass: (the
+    /// first, the last).
+    fn forward(&mut self, crops: &[Vec<f32>]) -> Result<(Rows, Rows), CnnError> {
+        self.set_batch(crops)?;
+        let mut outs: Vector<Mat> = Vector::new();
+        self.net.forward(&mut outs, &self.outputs)?;
+        let first = Self::rows(&outs.get(0)?, crops.len())?;
+        let last = Self::rows(&outs.get(outs.len() - 1)?, crops.len())?;
+        Ok((first, last))
+    }
+
+    /// The outputs of layer `layer` (see [`Classifier::layer_names`]) for each crop.
+    pub fn features(&mut self, crops: &[Vec<f32>], layer: &str) -> Result<Vec<Vec<f32>>, CnnError> {
+        if crops.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.set_batch(crops)?;
+        let out = self.net.forward_single(layer)?;
+        Self::rows(&out, crops.len())
+    }
+
+    /// The class probabilities of each crop (one batch through the network).
+    pub fn scores(&mut self, crops: &[Vec<f32>]) -> Result<Vec<Vec<f32>>, CnnError> {
+        if crops.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.set_batch(crops)?;
+        let out = self
+            .net
+            .forward_single(&self.outputs.get(self.outputs.len() - 1)?)?;
+        Self::rows(&out, crops.len())
+    }
+
+    /// The most probable class of each crop, and whether it is of a known class at all.
     pub fn classify(&mut self, crops: &[Vec<f32>]) -> Result<Vec<Recognition>, CnnError> {
-        Ok(self
-            .scores(crops)?
+        if crops.is_empty() {
+            return Ok(Vec::new());
+        }
+        let (features, scores) = match &self.open_set {
+            Some(_) => self.forward(crops)?,
+            None => (Vec::new(), self.scores(crops)?),
+        };
+        Ok(scores
             .into_iter()
-            .map(|s| {
+            .enumerate()
+            .map(|(i, s)| {
                 let (index, score) = s
                     .iter()
                     .copied()
                     .enumerate()
                     .max_by(|a, b| a.1.total_cmp(&b.1))
                     .unwrap_or((0, 0.0));
-                Recognition { index, score }
+                let (novelty, known) = match (&self.open_set, features.get(i)) {
+                    (Some(o), Some(f)) => {
+                        let m = o.distance(f);
+                        (m, m <= o.threshold())
+                    }
+                    _ => (0.0, true),
+                };
+                Recognition {
+                    index,
+                    score,
+                    novelty,
+                    known,
+                }
             })
             .collect())
     }

@@ -6,6 +6,7 @@
 pub mod cnn;
 pub mod color;
 pub mod frame_io;
+pub mod openset;
 pub mod plane;
 pub mod recognize;
 pub mod segment;

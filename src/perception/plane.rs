@@ -14,6 +14,16 @@ pub struct Plane {
 }
 
 impl Plane {
+    /// The floor the robot stands on (world z = 0) in the optical frame of a camera at `camera`
+    /// (world from optical): n . p + d = 0 with n = R^T z and d the camera's height.
+    pub fn floor_seen_from(camera: &nalgebra::Isometry3<f64>) -> Self {
+        let up = camera.rotation.inverse() * Vector3::z();
+        Self {
+            normal: [up.x, up.y, up.z],
+            d: camera.translation.z,
+        }
+    }
+
     /// Signed distance of `p` from the plane, positive on the camera's side.
     pub fn distance(&self, p: &Point3<f64>) -> f64 {
         self.normal[0] * p.x + self.normal[1] * p.y + self.normal[2] * p.z + self.d

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use super::cnn::{Classifier, CnnError, crop_input};
+use super::cnn::{Classifier, CnnError, UNKNOWN, crop_input};
 use super::plane::Plane;
 use super::segment::{DetectedObject, PerceptionError, SegmentSettings, perceive_table};
 use crate::msg::RgbdFrame;
@@ -12,10 +12,16 @@ use crate::msg::RgbdFrame;
 /// An object found and recognised.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RecognizedObject {
-    /// Its class.
+    /// Its class: one of the CNN's, or [`UNKNOWN`] when the unknown-object detector finds it
+    /// unlike every class the CNN knows.
     pub class: String,
-    /// The CNN's softmax probability of that class.
+    /// The CNN's most probable class (the same as `class` for a known object).
+    pub nearest: String,
+    /// The CNN's softmax probability of `nearest`.
     pub score: f32,
+    /// Its distance to the closest known class in the CNN's feature space
+    /// ([`super::openset::OpenSet::distance`]).
+    pub novelty: f64,
     /// Where it is.
     #[serde(flatten)]
     pub object: DetectedObject,
@@ -75,10 +81,19 @@ pub fn recognize(
         .objects
         .into_iter()
         .zip(recognized)
-        .map(|(object, r)| RecognizedObject {
-            class: classifier.classes[r.index].clone(),
-            score: r.score,
-            object,
+        .map(|(object, r)| {
+            let nearest = classifier.classes[r.index].clone();
+            RecognizedObject {
+                class: if r.known {
+                    nearest.clone()
+                } else {
+                    UNKNOWN.to_string()
+                },
+                nearest,
+                score: r.score,
+                novelty: r.novelty,
+                object,
+            }
         })
         .collect();
     Ok(Perceived {

@@ -68,7 +68,7 @@ pub fn glance(
     Ok(scene
         .objects
         .into_iter()
-        .filter(|o| o.class != "unknown")
+        .filter(|o| o.class != crate::perception::cnn::UNKNOWN)
         .map(|o| (o.class, o.position))
         .collect())
 }

@@ -177,6 +177,9 @@ impl SimWorld {
             };
             let p = o.position;
             let pose = crate::model::isometry_from_xyz_rpy([p[0] + dx, p[1] + dy, p[2]], o.rpy);
+            // Objects and particles may sleep (rapier's default: an island at rest for 2 s): a
+            // hand, a held object or the experimenter moving one wakes what it touches, so a
+            // table at rest costs nothing while the robot walks.
             let body = physics
                 .bodies
                 .insert(RigidBodyBuilder::dynamic().pose(to_pose(&pose)));

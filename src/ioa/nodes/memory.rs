@@ -75,7 +75,7 @@ impl Node for MemoryNode {
             .objects
             .iter()
             .map(|o| o.class.as_str())
-            .filter(|c| *c != "unknown")
+            .filter(|c| *c != crate::perception::cnn::UNKNOWN)
             .collect();
         classes.sort_unstable();
         classes.dedup();

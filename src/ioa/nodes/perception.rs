@@ -89,14 +89,8 @@ impl Node for PerceptionNode {
             return Ok(());
         };
         let camera = camera_pose(&self.model, &self.base, &states.position, self.camera);
-        // The floor the robot stands on (world z = 0), in the optical frame: n . p + d = 0 with
-        // n = R^T z and d = the camera's height.
-        let up = camera.rotation.inverse() * nalgebra::Vector3::z();
         let mut settings = self.settings;
-        settings.floor = Some(crate::perception::Plane {
-            normal: [up.x, up.y, up.z],
-            d: camera.translation.z,
-        });
+        settings.floor = Some(crate::perception::Plane::floor_seen_from(&camera));
         let scene = match recognize(rgbd, &settings, &mut self.classifier) {
             Ok(p) => in_world(&p, rgbd, &camera, frame.stamp_us, frame.seq),
             Err(RecognizeError::Segment(_)) => TableScene {
