@@ -270,9 +270,12 @@ pub struct GraspConfig {
     pub lift: f64,
     /// Where along the object's seen height the hand takes it (0 the table, 1 its top).
     pub height_fraction: f64,
-    /// RRT* iterations to the pre-grasp (a count, not a time: a lockstep run stays
-    /// reproducible).
+    /// RRT* iterations to the pre-grasp before the arm starts (a count, not a time: a lockstep
+    /// run stays reproducible).
     pub iterations: u64,
+    /// RRT* iterations each link cycle while the arm moves, improving the path ahead of it
+    /// (Fig. 4's anytime execution).
+    pub iterations_per_cycle: u64,
     /// Fraction of the joints' speed limits the arm moves at.
     pub speed_scale: f64,
     /// How long the hand takes to move in from the pre-grasp (s).
@@ -703,6 +706,12 @@ impl Config {
             "motion.grasp.iterations",
             g.iterations,
             "allowed: 100 to 1000000",
+        )?;
+        check(
+            g.iterations_per_cycle <= 10_000,
+            "motion.grasp.iterations_per_cycle",
+            g.iterations_per_cycle,
+            "allowed: 0 to 10000",
         )?;
         check(
             g.speed_scale > 0.0 && g.speed_scale <= 1.0,

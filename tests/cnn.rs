@@ -326,7 +326,16 @@ fn dataset_calibrate_writes_a_detector_that_loads_and_refuses_bad_input() {
     let (code, out, err) = common::run_robotd(
         common::repo(),
         &dir,
-        &["dataset", "--calibrate", ms, "--scenes", "40", "--seed", "5", "--json"],
+        &[
+            "dataset",
+            "--calibrate",
+            ms,
+            "--scenes",
+            "40",
+            "--seed",
+            "5",
+            "--json",
+        ],
     );
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -351,10 +360,21 @@ fn dataset_calibrate_writes_a_detector_that_loads_and_refuses_bad_input() {
     let (code, _, err) = common::run_robotd(
         common::repo(),
         &dir,
-        &["dataset", "--calibrate", ms, "--scenes", "2", "--layer", "conv9"],
+        &[
+            "dataset",
+            "--calibrate",
+            ms,
+            "--scenes",
+            "2",
+            "--layer",
+            "conv9",
+        ],
     );
     assert_eq!(code, 2);
-    assert!(err.contains("no layer 'conv9'") && err.contains("Relu"), "{err}");
+    assert!(
+        err.contains("no layer 'conv9'") && err.contains("Relu"),
+        "{err}"
+    );
     let (code, _, err) = common::run_robotd(
         common::repo(),
         &dir,

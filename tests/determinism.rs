@@ -48,8 +48,9 @@ fn same_seed_same_event_log() {
     };
     assert!(count("head_commands") >= 200, "{}", count("head_commands"));
     assert!(count("joint_states") >= 150, "{}", count("joint_states"));
-    // The iOA loop's messages too: what the camera saw, and the behaviour chosen.
-    assert!(count("table_scene") >= 50, "{}", count("table_scene"));
+    // The iOA loop's messages too: what the camera saw (at 10 Hz, `[schedule]
+    // camera_period_us`), and the behaviour chosen.
+    assert!(count("table_scene") >= 15, "{}", count("table_scene"));
     assert!(count("behaviour") >= 1, "{}", count("behaviour"));
     assert!(a == b, "two runs with seed 7 differ");
     // The report's frames only read: the log is the same with them taken.

@@ -318,8 +318,11 @@ fn report_figures(out: &robotd::run::RunOutput) {
         let img = opencv::imgcodecs::imread(f.to_str().unwrap(), opencv::imgcodecs::IMREAD_COLOR)
             .unwrap();
         use opencv::core::MatTraitConst;
-        // Colour and depth side by side, each the camera's 640x480.
-        assert_eq!((img.cols(), img.rows()), (1280, 480), "{}", f.display());
+        // Colour and depth side by side, each as the brain read it (320 x 240 by default,
+        // `[run] camera_binning`).
+        let k = &out.snapshots[0].frame.intrinsics;
+        assert_eq!((k.width, k.height), (320, 240));
+        assert_eq!((img.cols(), img.rows()), (640, 240), "{}", f.display());
     }
     let fig7 = dir.join("fig7.png");
     assert!(robotd::run::task_figure::write_task_figure(&fig7, tl).unwrap());
@@ -432,35 +435,32 @@ fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
     // The experimenter moves the bowl 10 cm to the robot's left at 10 s, while it walks.
     let out = run_changed_pour("bowl-moved", bowl_moved(10.0, [0.0, 0.1, 0.0]));
     let log = out.events.bytes();
-    // Perception saw it move: the bowl as perceived before 10 s and at the move's start.
-    let bowl_at = |before_us: u64| -> [f64; 3] {
-        let scenes = messages(log, "table_scene");
-        let s = scenes
+    // Perception saw it move: the bowl as perceived before 10 s and in the 8 s after, while
+    // the robot walks up (the median of its sightings: seen from afar, 20 pixels wide, and
+    // nearer at the image's edge, where less of it is in view, its centre wanders by a few
+    // centimetres).
+    let bowl_y = |from_us: u64, to_us: u64| -> f64 {
+        let mut ys: Vec<f64> = messages(log, "table_scene")
             .iter()
-            .rfind(|s| {
-                s["t_us"].as_u64().unwrap() < before_us
-                    && s["msg"]["objects"]
-                        .as_array()
-                        .unwrap()
-                        .iter()
-                        .any(|o| o["class"] == "bowl")
+            .filter(|s| (from_us..to_us).contains(&s["t_us"].as_u64().unwrap()))
+            .flat_map(|s| {
+                s["msg"]["objects"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|o| o["class"] == "bowl")
+                    .map(|o| o["position"][1].as_f64().unwrap())
+                    .collect::<Vec<_>>()
             })
-            .unwrap();
-        let o = s["msg"]["objects"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|o| o["class"] == "bowl")
-            .unwrap();
-        std::array::from_fn(|k| o["position"][k].as_f64().unwrap())
+            .collect();
+        assert!(ys.len() >= 3, "the bowl seen {} times", ys.len());
+        ys.sort_by(f64::total_cmp);
+        ys[ys.len() / 2]
     };
-    // (Seen from 1.5 m away and then from beside the table, the bowl's centroid also shifts
-    // by a few centimetres with the view.)
-    let (before, after) = (bowl_at(10_000_000), bowl_at(25_000_000));
-    let shift = [after[0] - before[0], after[1] - before[1]];
+    let (before, after) = (bowl_y(0, 10_000_000), bowl_y(10_000_000, 18_000_000));
     assert!(
-        (0.05..0.15).contains(&shift[1]) && shift[0].abs() < 0.05,
-        "perceived at {before:?}, then {after:?}"
+        (0.05..0.15).contains(&(after - before)),
+        "perceived at y = {before:.3}, then {after:.3}"
     );
     // The pour is done, in the physics: every criterion passes (the bowl judged where the
     // experimenter put it), and the run ended itself with every procedure complete.

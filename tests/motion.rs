@@ -190,6 +190,43 @@ fn the_tree_stays_consistent_and_the_anytime_cost_never_increases() {
 }
 
 #[test]
+fn an_anytime_plan_detached_between_cycles_goes_on_exactly_as_one_never_detached() {
+    // A behaviour that owns its planning problem keeps the planner detached between control
+    // cycles; attached again, it must grow and commit as if it had run on uninterrupted.
+    let p = bench();
+    let settings = RrtStarSettings::default();
+    let mut kept =
+        Anytime::new(&p.space, &p.model, &p.start, &p.goal, settings, 9, 10_000).unwrap();
+    let mut held = Anytime::new(&p.space, &p.model, &p.start, &p.goal, settings, 9, 10_000)
+        .unwrap()
+        .detach();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..40 {
+        kept.improve(25);
+        a.push((kept.total_cost(), kept.commit_next()));
+        let mut any = Anytime::attach(&p.space, &p.model, held).unwrap();
+        any.improve(25);
+        b.push((any.total_cost(), any.commit_next()));
+        held = any.detach();
+    }
+    assert_eq!(a, b);
+    assert!(
+        a.iter().any(|(_, next)| next.is_none()),
+        "the plan reached its goal"
+    );
+    // Between two states a free straight line joins, the plan is that line, and nothing can
+    // improve on it by more than `NEAR_OPTIMAL`: improving runs no iteration. (The bench
+    // problem's plan above is 50 % longer than its colliding straight line, and improves.)
+    let mid: Vec<f64> = p.start.iter().map(|x| x + 0.01).collect();
+    assert!(p.space.motion_valid(&p.model, &p.start, &mid));
+    let mut straight = Anytime::new(&p.space, &p.model, &p.start, &mid, settings, 9, 10).unwrap();
+    assert!(straight.is_optimal());
+    let before = straight.iterations();
+    straight.improve(1000);
+    assert_eq!(straight.iterations(), before);
+}
+
+#[test]
 fn opw_and_numeric_ik_agree() {
     let p = bench();
     let chain = &p.model.chain;

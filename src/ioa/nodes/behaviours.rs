@@ -483,20 +483,21 @@ impl BehavioursNode {
                 true
             }
             Step::Held => {
+                let mut detail = format!("the {hand} hand holds what it closed on");
                 if let Some((_, g)) = self.grasp.as_ref() {
                     self.holding = Some(Holding::from_grasp(g));
+                    for (first, last, switches) in g.improvements() {
+                        detail.push_str(&format!(
+                            "; the path to the pre-grasp {first:.2} rad when the arm set out, \
+                             {last:.2} rad as improved while it moved ({switches} switches)"
+                        ));
+                    }
                 }
                 self.tipping = None;
                 self.grasp = None;
                 self.grasps = 0;
                 self.done = Some((procedure.clone(), "grasp".into()));
-                Self::status(
-                    io,
-                    &procedure,
-                    "grasp",
-                    BehaviourState::Done,
-                    format!("the {hand} hand holds what it closed on"),
-                );
+                Self::status(io, &procedure, "grasp", BehaviourState::Done, detail);
                 true
             }
             Step::Failed(why) => {

@@ -7,8 +7,12 @@
 //! opens and draws back to the pre-grasp before the grasp fails, so that the next one is
 //! planned from where the object is seen to be then.
 //!
-//! Planning runs within one link cycle with a fixed iteration budget (`[motion.grasp]`), so a
-//! lockstep run stays reproducible; in real time that cycle is late by the planning time.
+//! The path to the pre-grasp is driven the anytime way of Fig. 4 (Karaman et al. 2011,
+//! [`crate::motion::planning::anytime`]): the arm commits to the next edge of the best RRT*
+//! path and drives it while the planner improves the rest, a fixed number of iterations each
+//! link cycle, switching to a better path ahead when it finds one. The first plan runs within
+//! one link cycle; every budget is an iteration count (`[motion.grasp]`), so a lockstep run
+//! stays reproducible; in real time the first cycle is late by the planning time.
 
 use nalgebra::Vector3;
 
@@ -17,9 +21,9 @@ use crate::motion::carry::Held;
 use crate::motion::collision::scene::PlanningScene;
 use crate::motion::grasp::{GraspGeometry, GraspPoses};
 use crate::motion::learned::profile::min_jerk;
+use crate::motion::planning::anytime::{Anytime, DetachedAnytime};
 use crate::motion::planning::arm::{ArmProblem, closer_arm};
-use crate::motion::planning::planner::{Budget, PlannerKind, plan};
-use crate::motion::planning::post::{Trajectory, shortcut};
+use crate::motion::planning::post::Trajectory;
 use crate::motion::planning::rrt_star::RrtStarSettings;
 use crate::motion::{Chain, Validity};
 use crate::msg::{GripState, TrackedObject};
@@ -46,6 +50,8 @@ const TABLE_THICKNESS: f64 = 0.04;
 const OBJECT_MARGIN: f64 = 0.015;
 /// How far the hand is tried lifted out of the target's seen extent before planning (m).
 const ESCAPE_LIFTS_M: [f64; 4] = [0.03, 0.06, 0.09, 0.12];
+/// How long the arm holds the pre-grasp after its last edge before arrival is checked (s).
+const ARRIVAL_WAIT_S: f64 = 0.3;
 /// The most plans one grasp makes to its pre-grasp (Fig. 4's loop) before it fails.
 const MAX_PLANS: usize = 3;
 /// How long a hand drawn back from a missed grasp waits at the pre-grasp before the grasp is
@@ -53,10 +59,36 @@ const MAX_PLANS: usize = 3;
 /// now stands, seen with the hand out of the way.
 const DRAWN_BACK_WAIT_S: f64 = 0.5;
 
+/// Which of a grasp's planning problems a path to the pre-grasp keeps to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Keep {
+    /// Clear of the table, the other objects and the target.
+    Around,
+    /// Clear of the table and the other objects only (the hand starts within the target's
+    /// seen extent and no lift takes it out).
+    OffTheRest,
+}
+
+/// The arm on its way to the pre-grasp, along an anytime plan.
+struct Driving {
+    /// The planner between cycles (taken out while it runs).
+    plan: Option<DetachedAnytime>,
+    keep: Keep,
+    /// The edge being driven, timed, and when it began.
+    segment: Trajectory,
+    t0: f64,
+    /// Where the edge ends.
+    end: Vec<f64>,
+    /// When the last edge ended (the plan is at the pre-grasp).
+    ended: Option<f64>,
+    /// The whole path's cost (committed plus best ahead, rad) when the arm set out.
+    first_cost: f64,
+}
+
 /// Where a grasp is.
 enum Phase {
-    /// Following the planned path to the pre-grasp.
-    ToPregrasp { traj: Trajectory, t0: f64 },
+    /// Driving the anytime plan to the pre-grasp.
+    ToPregrasp(Box<Driving>),
     /// Moving in from the pre-grasp.
     MoveIn { t0: f64 },
     /// The hand closing.
@@ -90,6 +122,9 @@ pub struct Grasp {
     around: ArmProblem,
     phase: Phase,
     plans: usize,
+    /// How the paths to the pre-grasp improved while the arm moved: each plan's cost when the
+    /// arm set out and when it arrived (rad), and how often it switched to a better path ahead.
+    improved: Vec<(f64, f64, usize)>,
     /// The arm's last command.
     pub q: Vec<f64>,
 }
@@ -194,6 +229,7 @@ impl Grasp {
             around,
             phase: Phase::MoveIn { t0: t },
             plans: 0,
+            improved: Vec::new(),
             q: q0.clone(),
         };
         g.plan_to_pregrasp(&q0, config, rrt, t, seed)?;
@@ -247,41 +283,109 @@ impl Grasp {
                 }
             }
         }
-        let p = match &lifted {
+        let keep = match &lifted {
             Some(q) => {
                 start = q.clone();
-                &self.around
+                Keep::Around
             }
-            None if self.around.checker.is_valid(from) => &self.around,
-            None => &self.problem,
+            None if self.around.checker.is_valid(from) => Keep::Around,
+            None => Keep::OffTheRest,
         };
-        let report = plan(
+        let p = self.keeping(keep);
+        let mut plan = Anytime::new(
             &p.space,
             &p.checker,
             &start,
             &self.poses.pregrasp,
-            PlannerKind::RrtStar,
-            rrt,
-            Budget {
-                time_s: f64::INFINITY,
-                iterations: Some(config.iterations),
-            },
+            *rrt,
             seed,
+            config.iterations,
         )
-        .map_err(|e| format!("no path to the pre-grasp: {e}"))?;
-        let path = report.path.ok_or_else(|| {
+        .ok_or_else(|| {
             format!(
-                "RRT* found no path to the pre-grasp in {} iterations (closest {:.2} rad)",
-                report.iterations, report.closest_to_goal
+                "RRT* found no path to the pre-grasp in {} iterations",
+                config.iterations
             )
         })?;
-        let mut path = shortcut(&p.space, &p.checker, &path, 50, seed);
-        if lifted.is_some() {
-            path.insert(0, from.to_vec());
-        }
-        let traj = timed(&self.palm, &path, config.speed_scale)?;
-        self.phase = Phase::ToPregrasp { traj, t0: t };
+        plan.improve(config.iterations.saturating_sub(plan.iterations()));
+        let first_cost = plan.total_cost();
+        // The first edge: the lift out of the target, if one was needed, else the plan's.
+        let end = match lifted {
+            Some(q) => q,
+            None => plan.commit_next().unwrap_or_else(|| start.clone()),
+        };
+        let segment = timed(
+            &self.palm,
+            &[from.to_vec(), end.clone()],
+            config.speed_scale,
+        )?;
+        self.phase = Phase::ToPregrasp(Box::new(Driving {
+            plan: Some(plan.detach()),
+            keep,
+            segment,
+            t0: t,
+            end,
+            ended: None,
+            first_cost,
+        }));
         Ok(())
+    }
+
+    /// The planning problem a path keeps to.
+    fn keeping(&self, keep: Keep) -> &ArmProblem {
+        match keep {
+            Keep::Around => &self.around,
+            Keep::OffTheRest => &self.problem,
+        }
+    }
+
+    /// How the paths to the pre-grasp improved while the arm moved: for each plan, its cost
+    /// when the arm set out and when it arrived (rad), and how often the arm switched to a
+    /// better path ahead.
+    pub fn improvements(&self) -> &[(f64, f64, usize)] {
+        &self.improved
+    }
+
+    /// One link cycle of driving the anytime plan at time `t`: the planner improves the path
+    /// ahead, and when the edge being driven ends, the arm commits to the next. Returns the
+    /// arm's command, or `None` once the last edge has been held for a moment.
+    fn drive(&mut self, t: f64, config: &GraspConfig) -> Result<Option<Vec<f64>>, String> {
+        let Phase::ToPregrasp(d) = &mut self.phase else {
+            return Err("not driving to the pre-grasp".into());
+        };
+        let p = match d.keep {
+            Keep::Around => &self.around,
+            Keep::OffTheRest => &self.problem,
+        };
+        let state = d.plan.take().ok_or("the grasp's planner was lost")?;
+        let mut plan = Anytime::attach(&p.space, &p.checker, state)
+            .ok_or("the grasp's planner does not fit its arm")?;
+        if d.ended.is_none() {
+            plan.improve(config.iterations_per_cycle);
+            if t - d.t0 >= d.segment.duration() {
+                match plan.commit_next() {
+                    Some(next) => {
+                        d.segment = timed(
+                            &self.palm,
+                            &[d.end.clone(), next.clone()],
+                            config.speed_scale,
+                        )?;
+                        d.t0 = t;
+                        d.end = next;
+                    }
+                    None => {
+                        d.ended = Some(t);
+                        self.improved
+                            .push((d.first_cost, plan.total_cost(), plan.switches()));
+                    }
+                }
+            }
+        }
+        d.plan = Some(plan.detach());
+        if d.ended.is_some_and(|e| t - e >= ARRIVAL_WAIT_S) {
+            return Ok(None);
+        }
+        Ok(Some(d.segment.sample(t - d.t0).0))
     }
 
     /// The next step at time `t`, from the measured arm joints `q_arm` and grip state.
@@ -295,11 +399,14 @@ impl Grasp {
         seed: u64,
     ) -> Step {
         match &self.phase {
-            Phase::ToPregrasp { traj, t0 } => {
-                let (q, _) = traj.sample(t - t0);
-                if t - t0 < traj.duration() + 0.3 {
-                    self.q = q.clone();
-                    return Step::Arm(q);
+            Phase::ToPregrasp(_) => {
+                match self.drive(t, config) {
+                    Ok(Some(q)) => {
+                        self.q = q.clone();
+                        return Step::Arm(q);
+                    }
+                    Ok(None) => {}
+                    Err(e) => return Step::Failed(e),
                 }
                 let off = q_arm
                     .iter()
@@ -410,4 +517,94 @@ fn timed(chain: &Chain, path: &[Vec<f64>], speed_scale: f64) -> Result<Trajector
         .collect();
     let amax = vec![2.0; vmax.len()];
     Trajectory::new(path, &vmax, &amax).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    fn tracked(class: &str, position: [f64; 3], half_extents: [f64; 3]) -> TrackedObject {
+        TrackedObject {
+            id: 0,
+            class: class.into(),
+            score: 1.0,
+            color: [0.5; 3],
+            position,
+            half_extents,
+            first_seen_us: 0,
+            last_seen_us: 0,
+            sightings: 10,
+            visible: true,
+        }
+    }
+
+    /// How a path improved (first and last cost, switches), the last command, the pre-grasp.
+    type Driven = ((f64, f64, usize), Vec<f64>, Vec<f64>);
+
+    /// Drives a grasp of a bottle ahead and to the right, with perfect joint tracking, until the
+    /// arm has reached the pre-grasp; returns how its path improved, the arm's last command and
+    /// the pre-grasp.
+    fn drive_to_pregrasp(
+        obstacle: Option<TrackedObject>,
+        iterations: u64,
+    ) -> Result<Driven, String> {
+        let data = crate::paths::DataRoot::at(env!("CARGO_MANIFEST_DIR"));
+        let spec = crate::robot::load_robot(&data.robots(), "mybot-ksr").unwrap();
+        let mut config = Config::builtin();
+        config.motion.grasp.iterations = iterations;
+        let mut q = spec.home.clone();
+        for (joint, v) in &config.motion.approach.carry {
+            q[spec.dof(joint).unwrap()] = *v;
+        }
+        let table: Vec<[f64; 3]> = (0..5)
+            .flat_map(|i| (0..5).map(move |j| [0.3 + 0.1 * i as f64, -0.4 + 0.2 * j as f64, 0.70]))
+            .collect();
+        let bottle = tracked("red bottle", [0.30, -0.25, 0.81], [0.11, 0.033, 0.033]);
+        let input = GraspInput {
+            spec: &spec,
+            q: &q,
+            target: &bottle,
+            others: obstacle.iter().collect(),
+            table: &table,
+        };
+        let (g_config, rrt) = (&config.motion.grasp, &config.motion.rrt_star);
+        let mut g = Grasp::begin(&input, g_config, rrt, 0.0, 1)?;
+        let mut t = 0.0;
+        while g.improvements().is_empty() && t < 60.0 {
+            t += 0.01;
+            let q_arm = g.q.clone();
+            if let Step::Failed(e) = g.step(t, &q_arm, None, g_config, rrt, 1) {
+                return Err(e);
+            }
+        }
+        let improved = g.improvements().first().copied().ok_or("never arrived")?;
+        Ok((improved, g.q.clone(), g.poses.pregrasp.clone()))
+    }
+
+    #[test]
+    fn the_arm_drives_its_anytime_plan_edge_by_edge_to_the_pregrasp() {
+        // With the first plan's budget at its least (100 iterations) and the default, with and
+        // without a can beside the way: the arm, driven edge by edge while the planner works
+        // on the rest, ends on the pre-grasp, and the path never got longer. (Here, as in the
+        // pour, the first path is already within 2 % of the straight line, the lower bound,
+        // so the planner has nothing left to shorten: `tests/motion.rs` shows it shortening.)
+        for iterations in [100, 1500] {
+            for can in [None, Some([0.22, -0.2])] {
+                let o = can.map(|c| tracked("can", [c[0], c[1], 0.80], [0.10, 0.03, 0.03]));
+                let ((first, last, _), q, pregrasp) = drive_to_pregrasp(o, iterations).unwrap();
+                assert!(last <= first + 1e-12, "{first} -> {last}");
+                assert!(first < 1.0, "{first} rad");
+                let off = q
+                    .iter()
+                    .zip(&pregrasp)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    off < 1e-9,
+                    "the last command is {off} rad off the pre-grasp"
+                );
+            }
+        }
+    }
 }

@@ -7,8 +7,14 @@
 use serde::Serialize;
 
 use crate::motion::Space;
-use crate::motion::planning::rrt_star::{RrtStar, RrtStarSettings};
+use crate::motion::planning::rrt_star::{DetachedTree, RrtStar, RrtStarSettings};
 use crate::motion::planning::space::{Validity, distance};
+
+/// How much longer than the straight line to the goal (the lower bound on any path's length)
+/// a path ahead may be for the planner to stop improving it: 2 %. An open choice: Karaman et
+/// al. improve until the time runs out; a bounded suboptimality spares a lockstep run the
+/// iterations that could shorten the path by less than that.
+pub const NEAR_OPTIMAL: f64 = 0.02;
 
 /// An anytime planner between a start and a goal, consumed edge by edge.
 pub struct Anytime<'a, V: Validity + ?Sized> {
@@ -18,7 +24,37 @@ pub struct Anytime<'a, V: Validity + ?Sized> {
     last_next: Option<Vec<f64>>,
 }
 
+/// An [`Anytime`] planner without its space and checker, kept between control cycles by a
+/// behaviour that owns the problem ([`Anytime::detach`], [`Anytime::attach`]).
+pub struct DetachedAnytime {
+    tree: DetachedTree,
+    committed_cost: f64,
+    switches: usize,
+    last_next: Option<Vec<f64>>,
+}
+
 impl<'a, V: Validity + ?Sized> Anytime<'a, V> {
+    /// The planner's state alone, to be continued by [`Anytime::attach`].
+    pub fn detach(self) -> DetachedAnytime {
+        DetachedAnytime {
+            tree: self.tree.detach(),
+            committed_cost: self.committed_cost,
+            switches: self.switches,
+            last_next: self.last_next,
+        }
+    }
+
+    /// A detached planner continued in `space` with `validity`, the ones it was planning in
+    /// ([`RrtStar::attach`]); `None` if the space's dimension is not its.
+    pub fn attach(space: &'a Space, validity: &'a V, state: DetachedAnytime) -> Option<Self> {
+        Some(Self {
+            tree: RrtStar::attach(space, validity, state.tree)?,
+            committed_cost: state.committed_cost,
+            switches: state.switches,
+            last_next: state.last_next,
+        })
+    }
+
     /// Plans until a first solution exists, trying at most `max_iterations`; `None` if none was
     /// found.
     pub fn new(
@@ -42,9 +78,28 @@ impl<'a, V: Validity + ?Sized> Anytime<'a, V> {
         })
     }
 
-    /// Runs `iterations` more RRT* iterations on the uncommitted part.
+    /// RRT* iterations run so far (the first solution's search included).
+    pub fn iterations(&self) -> u64 {
+        self.tree.iterations()
+    }
+
+    /// Whether the best path ahead is within [`NEAR_OPTIMAL`] of the straight line from the
+    /// last committed state to the goal, the path length's lower bound in joint space: no
+    /// path can then be more than that shorter.
+    pub fn is_optimal(&self) -> bool {
+        let straight = distance(self.tree.root(), self.tree.goal());
+        self.tree
+            .best_cost()
+            .is_some_and(|c| c <= straight * (1.0 + NEAR_OPTIMAL) + 1e-15)
+    }
+
+    /// Runs up to `iterations` more RRT* iterations on the uncommitted part, stopping as soon
+    /// as the path ahead is [`Anytime::is_optimal`].
     pub fn improve(&mut self, iterations: u64) {
         for _ in 0..iterations {
+            if self.is_optimal() {
+                return;
+            }
             self.tree.step();
         }
     }

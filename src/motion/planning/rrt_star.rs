@@ -69,7 +69,63 @@ pub struct RrtStar<'a, V: Validity + ?Sized> {
     checked: Vec<(usize, bool)>,
 }
 
+/// An [`RrtStar`] tree without the space and validity checker it grows in: what a planner
+/// that runs a little every control cycle keeps between cycles, beside the problem it owns
+/// ([`RrtStar::detach`], [`RrtStar::attach`]).
+pub struct DetachedTree {
+    settings: RrtStarSettings,
+    dim: usize,
+    kd: KdTree,
+    parent: Vec<u32>,
+    cost: Vec<f64>,
+    children: Vec<Vec<u32>>,
+    goal: Vec<f64>,
+    goal_node: Option<u32>,
+    rng: ChaCha8Rng,
+    iterations: u64,
+}
+
 impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
+    /// The tree alone, to be grown again later by [`RrtStar::attach`] in the same space with the
+    /// same checker.
+    pub fn detach(self) -> DetachedTree {
+        DetachedTree {
+            settings: self.settings,
+            dim: self.dim,
+            kd: self.kd,
+            parent: self.parent,
+            cost: self.cost,
+            children: self.children,
+            goal: self.goal,
+            goal_node: self.goal_node,
+            rng: self.rng,
+            iterations: self.iterations,
+        }
+    }
+
+    /// A detached tree grown on in `space` with `validity`, which must be the ones it was
+    /// grown in: the tree is continued exactly as if it had never been detached. `None` if the
+    /// space's dimension is not the tree's.
+    pub fn attach(space: &'a Space, validity: &'a V, tree: DetachedTree) -> Option<Self> {
+        (space.dim() == tree.dim).then(|| Self {
+            space,
+            validity,
+            settings: tree.settings,
+            dim: tree.dim,
+            kd: tree.kd,
+            parent: tree.parent,
+            cost: tree.cost,
+            children: tree.children,
+            goal: tree.goal,
+            goal_node: tree.goal_node,
+            rng: tree.rng,
+            iterations: tree.iterations,
+            near: Vec::new(),
+            order: Vec::new(),
+            checked: Vec::new(),
+        })
+    }
+
     /// A tree holding only `start`. The caller has checked that start and goal are valid.
     pub fn new(
         space: &'a Space,
@@ -126,6 +182,11 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
     /// The root state.
     pub fn root(&self) -> &[f64] {
         self.kd.point(0)
+    }
+
+    /// The goal state.
+    pub fn goal(&self) -> &[f64] {
+        &self.goal
     }
 
     /// Distance from the goal of the tree's closest node (0 once the goal is reached).
