@@ -103,9 +103,14 @@ pub fn run(ctx: &Context, a: &PerceiveArgs) -> Result<u8, Failure> {
         let r = o.object.region;
         let h = o.object.box_half_extents;
         println!(
-            "  {:<28} novelty {:>5.1}  centroid ({:.3}, {:.3}, {:.3}) m  box {:.0}x{:.0}x{:.0} \
-             mm  pixels {}..{} x {}..{}",
-            label(o),
+            "  {:<14} {:<4}  novelty {:.1}  centroid ({:.3}, {:.3}, {:.3}) m  box \
+             {:.0}x{:.0}x{:.0} mm  pixels {}..{} x {}..{}",
+            o.class,
+            if o.class == o.nearest {
+                format!("{:.2}", o.score)
+            } else {
+                format!("(nearest {})", o.nearest)
+            },
             o.novelty,
             c[0],
             c[1],
