@@ -69,6 +69,16 @@ enum Keep {
     OffTheRest,
 }
 
+impl Keep {
+    /// The planning problem of the two (`around`, `off_the_rest`) that a path keeps to.
+    fn of<'a>(self, around: &'a ArmProblem, off_the_rest: &'a ArmProblem) -> &'a ArmProblem {
+        match self {
+            Keep::Around => around,
+            Keep::OffTheRest => off_the_rest,
+        }
+    }
+}
+
 /// The arm on its way to the pre-grasp, along an anytime plan.
 struct Driving {
     /// The planner between cycles (taken out while it runs).
@@ -291,7 +301,7 @@ impl Grasp {
             None if self.around.checker.is_valid(from) => Keep::Around,
             None => Keep::OffTheRest,
         };
-        let p = self.keeping(keep);
+        let p = keep.of(&self.around, &self.problem);
         let mut plan = Anytime::new(
             &p.space,
             &p.checker,
@@ -331,14 +341,6 @@ impl Grasp {
         Ok(())
     }
 
-    /// The planning problem a path keeps to.
-    fn keeping(&self, keep: Keep) -> &ArmProblem {
-        match keep {
-            Keep::Around => &self.around,
-            Keep::OffTheRest => &self.problem,
-        }
-    }
-
     /// How the paths to the pre-grasp improved while the arm moved: for each plan, its cost
     /// when the arm set out and when it arrived (rad), and how often the arm switched to a
     /// better path ahead.
@@ -353,10 +355,7 @@ impl Grasp {
         let Phase::ToPregrasp(d) = &mut self.phase else {
             return Err("not driving to the pre-grasp".into());
         };
-        let p = match d.keep {
-            Keep::Around => &self.around,
-            Keep::OffTheRest => &self.problem,
-        };
+        let p = d.keep.of(&self.around, &self.problem);
         let state = d.plan.take().ok_or("the grasp's planner was lost")?;
         let mut plan = Anytime::attach(&p.space, &p.checker, state)
             .ok_or("the grasp's planner does not fit its arm")?;

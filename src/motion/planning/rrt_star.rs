@@ -53,16 +53,7 @@ const NONE: u32 = u32::MAX;
 pub struct RrtStar<'a, V: Validity + ?Sized> {
     space: &'a Space,
     validity: &'a V,
-    settings: RrtStarSettings,
-    dim: usize,
-    kd: KdTree,
-    parent: Vec<u32>,
-    cost: Vec<f64>,
-    children: Vec<Vec<u32>>,
-    goal: Vec<f64>,
-    goal_node: Option<u32>,
-    rng: ChaCha8Rng,
-    iterations: u64,
+    tree: DetachedTree,
     // Scratch.
     near: Vec<(usize, f64)>,
     order: Vec<(f64, usize)>,
@@ -89,18 +80,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
     /// The tree alone, to be grown again later by [`RrtStar::attach`] in the same space with the
     /// same checker.
     pub fn detach(self) -> DetachedTree {
-        DetachedTree {
-            settings: self.settings,
-            dim: self.dim,
-            kd: self.kd,
-            parent: self.parent,
-            cost: self.cost,
-            children: self.children,
-            goal: self.goal,
-            goal_node: self.goal_node,
-            rng: self.rng,
-            iterations: self.iterations,
-        }
+        self.tree
     }
 
     /// A detached tree grown on in `space` with `validity`, which must be the ones it was
@@ -110,16 +90,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
         (space.dim() == tree.dim).then(|| Self {
             space,
             validity,
-            settings: tree.settings,
-            dim: tree.dim,
-            kd: tree.kd,
-            parent: tree.parent,
-            cost: tree.cost,
-            children: tree.children,
-            goal: tree.goal,
-            goal_node: tree.goal_node,
-            rng: tree.rng,
-            iterations: tree.iterations,
+            tree,
             near: Vec::new(),
             order: Vec::new(),
             checked: Vec::new(),
@@ -141,32 +112,34 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
         let mut t = Self {
             space,
             validity,
-            settings,
-            dim,
-            kd,
-            parent: vec![NONE],
-            cost: vec![0.0],
-            children: vec![Vec::new()],
-            goal: goal.to_vec(),
-            goal_node: None,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            iterations: 0,
+            tree: DetachedTree {
+                settings,
+                dim,
+                kd,
+                parent: vec![NONE],
+                cost: vec![0.0],
+                children: vec![Vec::new()],
+                goal: goal.to_vec(),
+                goal_node: None,
+                rng: ChaCha8Rng::seed_from_u64(seed),
+                iterations: 0,
+            },
             near: Vec::new(),
             order: Vec::new(),
             checked: Vec::new(),
         };
         if distance(start, goal) < 1e-12 {
-            t.goal_node = Some(0);
+            t.tree.goal_node = Some(0);
         } else if space.motion_valid(validity, start, goal) {
             t.add(goal, 0);
-            t.goal_node = Some(1);
+            t.tree.goal_node = Some(1);
         }
         t
     }
 
     /// Number of nodes in the tree.
     pub fn len(&self) -> usize {
-        self.kd.len()
+        self.tree.kd.len()
     }
 
     /// Whether the tree holds only its root (never empty).
@@ -176,59 +149,61 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
 
     /// Iterations run so far.
     pub fn iterations(&self) -> u64 {
-        self.iterations
+        self.tree.iterations
     }
 
     /// The root state.
     pub fn root(&self) -> &[f64] {
-        self.kd.point(0)
+        self.tree.kd.point(0)
     }
 
     /// The goal state.
     pub fn goal(&self) -> &[f64] {
-        &self.goal
+        &self.tree.goal
     }
 
     /// Distance from the goal of the tree's closest node (0 once the goal is reached).
     pub fn distance_to_goal(&self) -> f64 {
-        if self.goal_node.is_some() {
+        if self.tree.goal_node.is_some() {
             return 0.0;
         }
-        self.kd
-            .nearest(&self.goal)
+        self.tree
+            .kd
+            .nearest(&self.tree.goal)
             .map_or(f64::INFINITY, |(_, d2)| d2.sqrt())
     }
 
     /// Cost of the best path to the goal, if one exists.
     pub fn best_cost(&self) -> Option<f64> {
-        self.goal_node.map(|g| self.cost[g as usize])
+        self.tree.goal_node.map(|g| self.tree.cost[g as usize])
     }
 
     /// The best path, root first, goal last.
     pub fn best_path(&self) -> Option<Vec<Vec<f64>>> {
-        let mut n = self.goal_node?;
+        let mut n = self.tree.goal_node?;
         let mut path = Vec::new();
         while n != NONE {
-            path.push(self.kd.point(n as usize).to_vec());
-            n = self.parent[n as usize];
+            path.push(self.tree.kd.point(n as usize).to_vec());
+            n = self.tree.parent[n as usize];
         }
         path.reverse();
         Some(path)
     }
 
     fn add(&mut self, q: &[f64], parent: usize) -> usize {
-        let id = self.kd.insert(q);
-        let c = self.cost[parent] + distance(self.kd.point(parent), q);
-        self.parent.push(parent as u32);
-        self.cost.push(c);
-        self.children.push(Vec::new());
-        self.children[parent].push(id as u32);
+        let id = self.tree.kd.insert(q);
+        let c = self.tree.cost[parent] + distance(self.tree.kd.point(parent), q);
+        self.tree.parent.push(parent as u32);
+        self.tree.cost.push(c);
+        self.tree.children.push(Vec::new());
+        self.tree.children[parent].push(id as u32);
         id
     }
 
     fn uniform(&mut self, out: &mut [f64]) {
         for (k, o) in out.iter_mut().enumerate() {
             *o = self
+                .tree
                 .rng
                 .random_range(self.space.lower[k]..=self.space.upper[k]);
         }
@@ -237,16 +212,16 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
     /// A sample from the prolate hyperspheroid with foci root and goal and transverse
     /// diameter `c_best`; `false` if none inside the bounds was found in a few tries.
     fn informed(&mut self, c_best: f64, out: &mut [f64]) -> bool {
-        let d = self.dim;
-        let root = self.kd.point(0).to_vec();
-        let c_min = distance(&root, &self.goal);
+        let d = self.tree.dim;
+        let root = self.tree.kd.point(0).to_vec();
+        let c_min = distance(&root, &self.tree.goal);
         if c_best <= c_min || c_min < 1e-12 {
             return false;
         }
         // Unit vector from root to goal; a Householder reflection maps e1 onto it.
         let a: Vec<f64> = root
             .iter()
-            .zip(&self.goal)
+            .zip(&self.tree.goal)
             .map(|(r, g)| (g - r) / c_min)
             .collect();
         let mut v = a.clone();
@@ -259,8 +234,8 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
             let mut x = vec![0.0; d];
             let mut k = 0;
             while k < d {
-                let u1: f64 = self.rng.random_range(f64::MIN_POSITIVE..1.0);
-                let u2: f64 = self.rng.random::<f64>();
+                let u1: f64 = self.tree.rng.random_range(f64::MIN_POSITIVE..1.0);
+                let u2: f64 = self.tree.rng.random::<f64>();
                 let r = (-2.0 * u1.ln()).sqrt();
                 let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
                 x[k] = r * c;
@@ -270,7 +245,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
                 k += 2;
             }
             let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
-            let radius = self.rng.random::<f64>().powf(1.0 / d as f64);
+            let radius = self.tree.rng.random::<f64>().powf(1.0 / d as f64);
             for (i, xi) in x.iter_mut().enumerate() {
                 *xi *= radius / norm * if i == 0 { r1 } else { rn };
             }
@@ -282,7 +257,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
                 }
             }
             for i in 0..d {
-                out[i] = (root[i] + self.goal[i]) / 2.0 + x[i];
+                out[i] = (root[i] + self.tree.goal[i]) / 2.0 + x[i];
             }
             if self.space.contains(out) {
                 return true;
@@ -298,46 +273,47 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
         }
         let ok = self
             .space
-            .motion_valid(self.validity, self.kd.point(node), q);
+            .motion_valid(self.validity, self.tree.kd.point(node), q);
         self.checked.push((node, ok));
         ok
     }
 
     /// Adds `delta` to the cost of `node`'s descendants.
     fn shift_subtree(&mut self, node: usize, delta: f64) {
-        let mut stack = self.children[node].clone();
+        let mut stack = self.tree.children[node].clone();
         while let Some(c) = stack.pop() {
-            self.cost[c as usize] += delta;
-            stack.extend_from_slice(&self.children[c as usize]);
+            self.tree.cost[c as usize] += delta;
+            stack.extend_from_slice(&self.tree.children[c as usize]);
         }
     }
 
     /// One iteration: sample, steer, choose the cheapest valid parent, rewire.
     pub fn step(&mut self) {
-        self.iterations += 1;
-        let d = self.dim;
+        self.tree.iterations += 1;
+        let d = self.tree.dim;
         let mut sample = vec![0.0; d];
         match self.best_cost() {
-            Some(c) if self.settings.informed => {
+            Some(c) if self.tree.settings.informed => {
                 if !self.informed(c, &mut sample) {
                     self.uniform(&mut sample);
                 }
             }
-            None if self.rng.random::<f64>() < self.settings.goal_bias => {
-                sample.copy_from_slice(&self.goal);
+            None if self.tree.rng.random::<f64>() < self.tree.settings.goal_bias => {
+                sample.copy_from_slice(&self.tree.goal);
             }
             _ => self.uniform(&mut sample),
         }
-        let Some((nearest, d2)) = self.kd.nearest(&sample) else {
+        let Some((nearest, d2)) = self.tree.kd.nearest(&sample) else {
             return;
         };
         let dn = d2.sqrt();
         if dn < 1e-12 {
             return;
         }
-        let new: Vec<f64> = if dn > self.settings.range {
-            let t = self.settings.range / dn;
-            self.kd
+        let new: Vec<f64> = if dn > self.tree.settings.range {
+            let t = self.tree.settings.range / dn;
+            self.tree
+                .kd
                 .point(nearest)
                 .iter()
                 .zip(&sample)
@@ -352,18 +328,21 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
         }
         // Neighbours: k = rewire_factor * e (1 + 1/d) ln n.
         let n = self.len() as f64;
-        let k_rrt = self.settings.rewire_factor * std::f64::consts::E * (1.0 + 1.0 / d as f64);
+        let k_rrt = self.tree.settings.rewire_factor * std::f64::consts::E * (1.0 + 1.0 / d as f64);
         let k = ((k_rrt * (n + 1.0).ln()).ceil() as usize).max(1);
         let mut near = std::mem::take(&mut self.near);
-        self.kd.k_nearest(&new, k, &mut near);
+        self.tree.kd.k_nearest(&new, k, &mut near);
         // Choose the parent: cheapest cost-to-come through a neighbour that connects.
         let mut order = std::mem::take(&mut self.order);
         order.clear();
-        order.extend(near.iter().map(|&(i, d2)| (self.cost[i] + d2.sqrt(), i)));
+        order.extend(
+            near.iter()
+                .map(|&(i, d2)| (self.tree.cost[i] + d2.sqrt(), i)),
+        );
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut parent = nearest;
         for &(c, i) in &order {
-            if c >= self.cost[nearest] + dn {
+            if c >= self.tree.cost[nearest] + dn {
                 break;
             }
             if self.motion_ok(i, &new) {
@@ -377,35 +356,38 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
             if i == parent {
                 continue;
             }
-            let c = self.cost[id] + d2.sqrt();
-            if c < self.cost[i] - 1e-12 && self.motion_ok(i, &new) {
-                let old = self.parent[i] as usize;
-                if let Some(pos) = self.children[old].iter().position(|&x| x as usize == i) {
-                    self.children[old].swap_remove(pos);
+            let c = self.tree.cost[id] + d2.sqrt();
+            if c < self.tree.cost[i] - 1e-12 && self.motion_ok(i, &new) {
+                let old = self.tree.parent[i] as usize;
+                if let Some(pos) = self.tree.children[old]
+                    .iter()
+                    .position(|&x| x as usize == i)
+                {
+                    self.tree.children[old].swap_remove(pos);
                 }
-                self.parent[i] = id as u32;
-                self.children[id].push(i as u32);
-                let delta = c - self.cost[i];
-                self.cost[i] = c;
+                self.tree.parent[i] = id as u32;
+                self.tree.children[id].push(i as u32);
+                let delta = c - self.tree.cost[i];
+                self.tree.cost[i] = c;
                 self.shift_subtree(i, delta);
             }
         }
         self.near = near;
         self.order = order;
         // Connect to the goal directly when it is within range.
-        if self.goal_node.is_none() {
-            let new_pt = self.kd.point(id).to_vec();
-            let dg = distance(&new_pt, &self.goal);
+        if self.tree.goal_node.is_none() {
+            let new_pt = self.tree.kd.point(id).to_vec();
+            let dg = distance(&new_pt, &self.tree.goal);
             if dg < 1e-12 {
-                self.goal_node = Some(id as u32);
-            } else if dg <= self.settings.range
+                self.tree.goal_node = Some(id as u32);
+            } else if dg <= self.tree.settings.range
                 && self
                     .space
-                    .motion_valid(self.validity, &new_pt, &self.goal.clone())
+                    .motion_valid(self.validity, &new_pt, &self.tree.goal.clone())
             {
-                let goal = self.goal.clone();
+                let goal = self.tree.goal.clone();
                 let g = self.add(&goal, id);
-                self.goal_node = Some(g as u32);
+                self.tree.goal_node = Some(g as u32);
             }
         }
     }
@@ -414,17 +396,17 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
     /// `connect_first`, by an RRT-Connect search whose path is inserted into the tree; otherwise
     /// by RRT* iterations. Returns whether a solution exists.
     pub fn solve_first(&mut self, seed: u64, mut stop: impl FnMut(u64) -> bool) -> bool {
-        if self.goal_node.is_some() {
+        if self.tree.goal_node.is_some() {
             return true;
         }
-        if self.settings.connect_first {
+        if self.tree.settings.connect_first {
             let root = self.root().to_vec();
             let mut c = crate::motion::planning::rrt_connect::RrtConnect::new(
                 self.space,
                 self.validity,
                 &root,
-                &self.goal,
-                self.settings.range,
+                &self.tree.goal,
+                self.tree.settings.range,
                 seed,
             );
             while c.solution().is_none() && !stop(c.iterations()) {
@@ -435,25 +417,28 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
                 self.insert_path(&p);
             }
         } else {
-            while self.goal_node.is_none() && !stop(self.iterations) {
+            while self.tree.goal_node.is_none() && !stop(self.tree.iterations) {
                 self.step();
             }
         }
-        self.goal_node.is_some()
+        self.tree.goal_node.is_some()
     }
 
     /// Inserts a valid path from the root to the goal (found by another planner) as a branch
     /// of the tree, each state a node whose parent is the one before. Ignored if the tree
     /// already reaches the goal or the path does not start at the root.
     pub fn insert_path(&mut self, path: &[Vec<f64>]) {
-        if self.goal_node.is_some() || path.len() < 2 || distance(&path[0], self.root()) > 1e-12 {
+        if self.tree.goal_node.is_some()
+            || path.len() < 2
+            || distance(&path[0], self.root()) > 1e-12
+        {
             return;
         }
         let mut prev = 0;
         for q in &path[1..] {
             prev = self.add(q, prev);
         }
-        self.goal_node = Some(prev as u32);
+        self.tree.goal_node = Some(prev as u32);
     }
 
     /// The first state after the root on the best path, if a path exists with at least one
@@ -467,7 +452,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
     /// subtree (Karaman et al. 2011): the states the arm has committed to are behind it.
     /// Returns `false` if no node sits at `state`.
     pub fn reroot(&mut self, state: &[f64]) -> bool {
-        let Some((node, d2)) = self.kd.nearest(state) else {
+        let Some((node, d2)) = self.tree.kd.nearest(state) else {
             return false;
         };
         if d2 > 1e-18 {
@@ -477,7 +462,7 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
             let mut out = vec![node as u32];
             let mut i = 0;
             while i < out.len() {
-                out.extend_from_slice(&self.children[out[i] as usize]);
+                out.extend_from_slice(&self.tree.children[out[i] as usize]);
                 i += 1;
             }
             out
@@ -486,29 +471,35 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
         for (new, &old) in keep.iter().enumerate() {
             map[old as usize] = new as u32;
         }
-        let base = self.cost[node];
-        let mut kd = KdTree::new(self.dim);
+        let base = self.tree.cost[node];
+        let mut kd = KdTree::new(self.tree.dim);
         let mut parent = Vec::with_capacity(keep.len());
         let mut cost = Vec::with_capacity(keep.len());
         let mut children = Vec::with_capacity(keep.len());
         for &old in &keep {
             let o = old as usize;
-            kd.insert(self.kd.point(o));
+            kd.insert(self.tree.kd.point(o));
             parent.push(if o == node {
                 NONE
             } else {
-                map[self.parent[o] as usize]
+                map[self.tree.parent[o] as usize]
             });
-            cost.push(self.cost[o] - base);
-            children.push(self.children[o].iter().map(|&c| map[c as usize]).collect());
+            cost.push(self.tree.cost[o] - base);
+            children.push(
+                self.tree.children[o]
+                    .iter()
+                    .map(|&c| map[c as usize])
+                    .collect(),
+            );
         }
-        self.goal_node = self
+        self.tree.goal_node = self
+            .tree
             .goal_node
             .and_then(|g| (map[g as usize] != NONE).then_some(map[g as usize]));
-        self.kd = kd;
-        self.parent = parent;
-        self.cost = cost;
-        self.children = children;
+        self.tree.kd = kd;
+        self.tree.parent = parent;
+        self.tree.cost = cost;
+        self.tree.children = children;
         true
     }
 
@@ -516,19 +507,19 @@ impl<'a, V: Validity + ?Sized> RrtStar<'a, V> {
     /// the parent and children lists agree (a test and debugging aid).
     pub fn check_invariants(&self) -> Result<(), String> {
         for i in 1..self.len() {
-            let p = self.parent[i];
+            let p = self.tree.parent[i];
             if p == NONE {
                 return Err(format!("node {i} has no parent"));
             }
-            let want =
-                self.cost[p as usize] + distance(self.kd.point(p as usize), self.kd.point(i));
-            if (self.cost[i] - want).abs() > 1e-9 {
+            let want = self.tree.cost[p as usize]
+                + distance(self.tree.kd.point(p as usize), self.tree.kd.point(i));
+            if (self.tree.cost[i] - want).abs() > 1e-9 {
                 return Err(format!(
                     "node {i}: cost {} but parent gives {want}",
-                    self.cost[i]
+                    self.tree.cost[i]
                 ));
             }
-            if !self.children[p as usize].contains(&(i as u32)) {
+            if !self.tree.children[p as usize].contains(&(i as u32)) {
                 return Err(format!("node {i} missing from its parent's children"));
             }
         }
