@@ -210,7 +210,7 @@ fn cluster(a: &ClusterArgs) -> Result<u8, Failure> {
         counts[res.node] += 1;
         out.push_str(&format!("{}\n", res.node));
     }
-    print!("{out}");
+    out!("{out}");
     eprintln!(
         "{} rows, {} categories; rows per category: {:?}",
         rows.len(),

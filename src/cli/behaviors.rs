@@ -122,9 +122,9 @@ fn explain(ctx: &Context, a: &ExplainArgs) -> Result<u8, Failure> {
             "recommendations_learned": taught,
             "scores": scores,
             "winner": e.winner.name(),
-        }));
+        }))?;
     } else {
-        println!(
+        outln!(
             "situation: s1 = {} m, s2 = {} m, s3 = {} m, s4 = {} deg{}",
             e.situation[0],
             e.situation[1],
@@ -136,16 +136,19 @@ fn explain(ctx: &Context, a: &ExplainArgs) -> Result<u8, Failure> {
                 " (clamped into Table 1's ranges)"
             }
         );
-        println!(
+        outln!(
             "lambda = {:.6}; link strengths from {taught} recommendations",
             sel.measure().lambda()
         );
-        println!(
+        outln!(
             "{:<4} {:<12} {:>28}   {:>10}",
-            "", "behaviour", "h(s1)  h(s2)  h(s3)  h(s4)", "E(b)"
+            "",
+            "behaviour",
+            "h(s1)  h(s2)  h(s3)  h(s4)",
+            "E(b)"
         );
         for (b, h, v) in &e.scores {
-            println!(
+            outln!(
                 "{:<4} {:<12} {:>6.3} {:>6.3} {:>6.3} {:>6.3}   {:>10.6}{}",
                 format!("b{}", b.index() + 1),
                 b.name(),

@@ -76,16 +76,16 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
             e => task_failed(e),
         })?;
     if a.json {
-        print_json(&summary);
+        print_json(&summary)?;
     } else {
-        println!(
+        outln!(
             "{} crops from {} scenes in {}",
             summary.crops,
             summary.scenes,
             out.display()
         );
         for (c, n) in &summary.per_class {
-            println!("  {c:<14} {n}");
+            outln!("  {c:<14} {n}");
         }
     }
     Ok(0)
@@ -105,9 +105,9 @@ fn calibrate(
                 e => bad_input(e),
             })?;
     if a.json {
-        print_json(&summary);
+        print_json(&summary)?;
     } else {
-        println!(
+        outln!(
             "unknown-object detector of {} written to {}: layer {} ({} features), {} crops \
              from {} scenes, novelty threshold {:.2}",
             model.display(),

@@ -47,16 +47,16 @@ fn show(state: &Path, json: bool) -> Result<u8, Failure> {
         return Err(bad_input(format!("{}: not a Q-table file", p.display())));
     }
     if json {
-        println!("{v}");
+        outln!("{v}");
         return Ok(0);
     }
-    println!(
+    outln!(
         "Q-table learned in {} ({}):",
         v["experiment"].as_str().unwrap_or("?"),
         p.display()
     );
     for e in v["entries"].as_array().into_iter().flatten() {
-        println!(
+        outln!(
             "  {:<4} {:<5} {:<15} {:>9.4}",
             e["state"].as_str().unwrap_or(""),
             e["heard"].as_str().unwrap_or(""),

@@ -124,7 +124,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
             );
             match out {
                 Some(p) => write(p, &csv)?,
-                None => print!("{csv}"),
+                None => out!("{csv}"),
             }
             Ok(0)
         }
@@ -145,7 +145,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
             }
             let end = m.mean.last().expect("steps");
             if *json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({
                         "skill": skill.skill().name(),
@@ -156,7 +156,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                     })
                 );
             } else {
-                println!(
+                outln!(
                     "{}: {} components over {:.2} s; ends at x {:.3} y {:.3} z {:.3} m, tilt {:.3} rad",
                     skill.skill().name(),
                     m.gmm.components(),
@@ -226,7 +226,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
             let max_tilt = log.bottle.iter().map(|b| b.1).fold(0.0, f64::max);
             let final_tilt = log.bottle.last().map_or(f64::NAN, |b| b.1);
             if *json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({
                         "skill": skill.skill().name(),
@@ -242,19 +242,19 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                     })
                 );
             } else {
-                println!("{} morphed to the bowl at {bowl:?}:", skill.skill().name());
-                println!("  goal reached within        {:.4} m", goal_err);
-                println!("  speed-profile correlation  {corr:.4}");
-                println!(
+                outln!("{} morphed to the bowl at {bowl:?}:", skill.skill().name());
+                outln!("  goal reached within        {:.4} m", goal_err);
+                outln!("  speed-profile correlation  {corr:.4}");
+                outln!(
                     "  bottle tilt at most        {:.1} deg, at the end {:.1} deg",
                     max_tilt.to_degrees(),
                     final_tilt.to_degrees()
                 );
                 if let Some((n, of)) = log.in_bowl {
-                    println!("  balls in the bowl          {n} of {of}");
+                    outln!("  balls in the bowl          {n} of {of}");
                 }
                 if let Some(lead) = log.stream_lead_m {
-                    println!(
+                    outln!(
                         "  stream landed              {lead:.3} m beyond the mouth, the way it tipped"
                     );
                 }

@@ -61,12 +61,12 @@ pub fn run(_ctx: &Context, a: &DocMotArgs) -> Result<u8, Failure> {
             "nested": nested,
             "choquet": r.choquet,
             "sugeno": r.sugeno,
-        }));
+        }))?;
     } else {
-        println!("lambda = {:.9}", m.lambda());
-        println!("nested sets S_j, criteria by increasing value:");
+        outln!("lambda = {:.9}", m.lambda());
+        outln!("nested sets S_j, criteria by increasing value:");
         for (j, ((set, g), &i)) in sets.iter().zip(&r.nested).zip(&r.order).enumerate() {
-            println!(
+            outln!(
                 "  S{} = {{{}}}  g = {:.6}  (h of s{} = {})",
                 j + 1,
                 set.join(", "),
@@ -75,8 +75,8 @@ pub fn run(_ctx: &Context, a: &DocMotArgs) -> Result<u8, Failure> {
                 values[i]
             );
         }
-        println!("Choquet integral = {:.9}", r.choquet);
-        println!("Sugeno integral  = {:.9}", r.sugeno);
+        outln!("Choquet integral = {:.9}", r.choquet);
+        outln!("Sugeno integral  = {:.9}", r.sugeno);
     }
     Ok(0)
 }

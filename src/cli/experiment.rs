@@ -145,23 +145,31 @@ fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
     .map_err(bad_input)?;
     save(state, &learned, "crr-es1")?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "experiment": "crr-es1", "embodied": embodied, "responses": responses, "cases": cases })
         );
     } else {
-        println!(
+        outln!(
             "ES1 (Table 2.1), {responses} responses per case, no prior knowledge{}:",
             if embodied { ", TX-40 in the loop" } else { "" }
         );
-        println!(
+        outln!(
             "{:<5} {:>5} {:>6} {:>5} {:>6}",
-            "Test", "RL-S", "RL-C", "R-S", "R-C"
+            "Test",
+            "RL-S",
+            "RL-C",
+            "R-S",
+            "R-C"
         );
         for c in &cases {
-            println!(
+            outln!(
                 "{:<5} {:>5} {:>6.2} {:>5} {:>6.2}",
-                c.case, c.rl_successes, c.rl_rate, c.random_successes, c.random_rate
+                c.case,
+                c.rl_successes,
+                c.rl_rate,
+                c.random_successes,
+                c.random_rate
             );
         }
     }
@@ -253,12 +261,12 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
             .iter()
             .map(|(a, f, q)| serde_json::json!({ "action": a, "frequency": f, "q": q }))
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "experiment": "crr-es2", "embodied": embodied, "responses": responses, "actions": rows })
         );
     } else {
-        println!(
+        outln!(
             "ES2 (Table 2.2), {responses} responses, no prior knowledge{}:",
             if embodied {
                 ", TX-40 reaching in the loop"
@@ -266,9 +274,9 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
                 ""
             }
         );
-        println!("{:<24} {:>9} {:>9}", "Action", "Frequency", "Q-value");
+        outln!("{:<24} {:>9} {:>9}", "Action", "Frequency", "Q-value");
         for (a, f, q) in &r.rows {
-            println!("{a:<24} {f:>9} {q:>9.4}");
+            outln!("{a:<24} {f:>9} {q:>9.4}");
         }
     }
     Ok(0)

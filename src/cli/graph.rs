@@ -38,7 +38,7 @@ pub fn run(ctx: &Context, a: &GraphArgs) -> Result<u8, Failure> {
     } else {
         text(&g)
     };
-    print!("{out}");
+    out!("{out}");
     Ok(0)
 }
 

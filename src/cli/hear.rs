@@ -35,13 +35,13 @@ pub fn run(_ctx: &Context, a: &HearArgs) -> Result<u8, Failure> {
     let rec = speech::Recognizer::new(&config.perception.speech).map_err(bad_input)?;
     let heard = rec.recognize(&samples).map_err(task_failed)?;
     match heard {
-        Some(h) if a.json => print_json(&h),
-        Some(h) => println!("{}", h.cue),
+        Some(h) if a.json => print_json(&h)?,
+        Some(h) => outln!("{}", h.cue),
         None => {
             return Err(Failure {
                 code: EXIT_TASK_FAILED,
                 message: format!("no cue heard in {}", a.wav.display()),
-            });
+            })?;
         }
     }
     Ok(0)

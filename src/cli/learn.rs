@@ -70,7 +70,7 @@ pub fn run(ctx: &Context, a: &LearnArgs) -> Result<u8, Failure> {
                 })
             })
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "learned": v, "procedures": memory.f2().len(), "tasks": memory.tasks().len(), "saved": saved })
         );
@@ -84,7 +84,7 @@ pub fn run(ctx: &Context, a: &LearnArgs) -> Result<u8, Failure> {
                     format!("{} {} -> {} (F2 {j})", p.action, p.moving, p.aimed)
                 })
                 .collect();
-            println!(
+            outln!(
                 "{n}: {} situations -> task node F3 {}{}; {} new procedures; sequence: {}",
                 r.situations,
                 r.task_node,
@@ -93,7 +93,7 @@ pub fn run(ctx: &Context, a: &LearnArgs) -> Result<u8, Failure> {
                 seq.join(", ")
             );
         }
-        println!(
+        outln!(
             "memory: {} procedures, {} tasks; saved to {}",
             memory.f2().len(),
             memory.tasks().len(),

@@ -65,13 +65,13 @@ fn show(config: &Config, state: &Path, json: bool) -> Result<u8, Failure> {
         let procs: Vec<_> = (0..memory.f2().len())
             .map(|j| serde_json::json!({ "procedure": memory.procedure(j), "weights": memory.f2().node(j) }))
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "procedures": procs, "tasks": memory.tasks() })
         );
         return Ok(0);
     }
-    println!("F2 procedures ({}):", memory.f2().len());
+    outln!("F2 procedures ({}):", memory.f2().len());
     for j in 0..memory.f2().len() {
         let p = memory.procedure(j);
         let w = memory.f2().node(j);
@@ -81,18 +81,18 @@ fn show(config: &Config, state: &Path, json: bool) -> Result<u8, Failure> {
                 .collect::<Vec<_>>()
                 .join(" ")
         };
-        println!("  F2 {j:>3}: {} {} -> {}", p.action, p.moving, p.aimed);
-        println!("          relative position w = [{}]", fmt(&w[2]));
-        println!("          inclination w       = [{}]", fmt(&w[3]));
+        outln!("  F2 {j:>3}: {} {} -> {}", p.action, p.moving, p.aimed);
+        outln!("          relative position w = [{}]", fmt(&w[2]));
+        outln!("          inclination w       = [{}]", fmt(&w[3]));
     }
-    println!("F3 tasks ({}):", memory.tasks().len());
+    outln!("F3 tasks ({}):", memory.tasks().len());
     for (i, t) in memory.tasks().iter().enumerate() {
         let seq: Vec<String> = t
             .sequence
             .iter()
             .map(|&j| format!("{} ({j})", memory.procedure(j).action))
             .collect();
-        println!("  F3 {i}: {} : {}", t.names.join(", "), seq.join(" -> "));
+        outln!("  F3 {i}: {} : {}", t.names.join(", "), seq.join(" -> "));
     }
     Ok(0)
 }
@@ -116,12 +116,12 @@ fn recall(
     classes.dedup();
     let r = memory.recall(&classes);
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "perceived": perceived, "recall": r })
         );
     } else {
-        println!(
+        outln!(
             "perceived through the head camera: {}",
             if classes.is_empty() {
                 "nothing".to_string()
@@ -131,14 +131,16 @@ fn recall(
         );
         match &r {
             Some(r) => {
-                println!(
+                outln!(
                     "recalled task: {} (F3 {}, T = {:.3})",
-                    r.task, r.task_node, r.choice
+                    r.task,
+                    r.task_node,
+                    r.choice
                 );
                 for (i, p) in r.procedures.iter().enumerate() {
                     let om = bind_object(p.moving, &r.instances, &classes)
                         .unwrap_or_else(|e| format!("{} ({e})", p.moving));
-                    println!(
+                    outln!(
                         "  {}. {} the {} ({} the {})",
                         i + 1,
                         p.action,
@@ -148,7 +150,7 @@ fn recall(
                     );
                 }
             }
-            None => println!("no task in memory fits what is perceived"),
+            None => outln!("no task in memory fits what is perceived"),
         }
     }
     Ok(if r.is_some() {

@@ -3,6 +3,21 @@
 //! Every subcommand's `run` takes the [`Context`] (where the data and the learned state live)
 //! and its own `Args`, and returns the exit code or a [`Failure`]. `--json` prints one JSON
 //! object (or array) on the last line of stdout, in every command.
+//!
+//! Nothing is printed with `println!`, which panics when stdout cannot be written: [`outln!`]
+//! and [`out!`] write through [`write_out`], so a closed pipe (`robotd tasks | head -1`) ends
+//! the command quietly and a full disk is an error that says so.
+
+/// Writes a line to stdout, returning a [`Failure`] from the enclosing function when it cannot.
+macro_rules! outln {
+    () => { $crate::cli::write_out(format_args!("\n"))? };
+    ($($t:tt)*) => { $crate::cli::write_out(format_args!("{}\n", format_args!($($t)*)))? };
+}
+
+/// Writes to stdout with no newline, as [`outln!`].
+macro_rules! out {
+    ($($t:tt)*) => { $crate::cli::write_out(format_args!($($t)*))? };
+}
 
 pub mod art;
 pub mod behaviors;
@@ -109,9 +124,24 @@ pub fn finite(s: &str) -> Result<f64, String> {
 }
 
 /// Prints a `--json` answer: one compact line on stdout.
-pub fn print_json(v: &impl serde::Serialize) {
-    match serde_json::to_string(v) {
-        Ok(s) => println!("{s}"),
-        Err(e) => eprintln!("error: the JSON answer does not serialise: {e}"),
-    }
+pub fn print_json(v: &impl serde::Serialize) -> Result<(), Failure> {
+    let s = serde_json::to_string(v)
+        .map_err(|e| task_failed(format!("the JSON answer does not serialise: {e}")))?;
+    write_out(format_args!("{s}\n"))
+}
+
+/// Writes to stdout. A closed pipe is a quiet [`Failure`] with exit code 0 (the reader has all
+/// it wanted); any other error (a full disk: `robotd robots > /dev/full`) is exit 1, naming it.
+pub fn write_out(args: std::fmt::Arguments<'_>) -> Result<(), Failure> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_fmt(args)
+        .and_then(|()| out.flush())
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::BrokenPipe => Failure {
+                code: 0,
+                message: String::new(),
+            },
+            _ => task_failed(format!("writing to standard output: {e}")),
+        })
 }

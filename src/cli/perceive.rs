@@ -89,20 +89,23 @@ pub fn run(ctx: &Context, a: &PerceiveArgs) -> Result<u8, Failure> {
         frame_io::save_annotated(&frame, &boxes, out).map_err(bad_input)?;
     }
     if a.json {
-        print_json(&found);
+        print_json(&found)?;
         return Ok(0);
     }
     let n = found.plane.n();
-    println!(
+    outln!(
         "table plane: normal ({:.3}, {:.3}, {:.3}), d {:.3} m",
-        n.x, n.y, n.z, found.plane.d
+        n.x,
+        n.y,
+        n.z,
+        found.plane.d
     );
-    println!("{} object(s):", found.objects.len());
+    outln!("{} object(s):", found.objects.len());
     for o in &found.objects {
         let c = o.object.centroid;
         let r = o.object.region;
         let h = o.object.box_half_extents;
-        println!(
+        outln!(
             "  {:<14} {:<4}  novelty {:.1}  centroid ({:.3}, {:.3}, {:.3}) m  box \
              {:.0}x{:.0}x{:.0} mm  pixels {}..{} x {}..{}",
             o.class,
@@ -124,9 +127,10 @@ pub fn run(ctx: &Context, a: &PerceiveArgs) -> Result<u8, Failure> {
             r[3]
         );
     }
-    println!(
+    outln!(
         "stages: plane and clusters {:.1} ms, CNN {:.1} ms",
-        found.timings.segment_ms, found.timings.classify_ms
+        found.timings.segment_ms,
+        found.timings.classify_ms
     );
     Ok(0)
 }

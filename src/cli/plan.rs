@@ -291,16 +291,16 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
         if a.json {
             let mut v = serde_json::to_value(r).expect("report serialises");
             v["simplified_cost"] = serde_json::json!(simplified);
-            println!("{v}");
+            outln!("{v}");
         } else {
-            print_one(&p.label, r, *simplified);
+            print_one(&p.label, r, *simplified)?;
         }
     } else {
         let summary = summarize(&reports.iter().map(|x| x.0.clone()).collect::<Vec<_>>());
         if a.json {
-            println!("{summary}");
+            outln!("{summary}");
         } else {
-            println!(
+            outln!(
                 "{}: {} runs of {} with {} s each",
                 p.label,
                 a.runs,
@@ -308,7 +308,7 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
                 a.time
             );
             for (k, v) in summary.as_object().expect("object") {
-                println!("  {k:<34} {v}");
+                outln!("  {k:<34} {v}");
             }
         }
     }
@@ -329,30 +329,33 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     }
 }
 
-fn print_one(label: &str, r: &PlanReport, simplified: Option<f64>) {
+fn print_one(label: &str, r: &PlanReport, simplified: Option<f64>) -> Result<(), Failure> {
     let opt = |v: Option<f64>, unit: &str| v.map_or("none".into(), |x| format!("{x:.4}{unit}"));
-    println!(
+    outln!(
         "{label}: {}",
         if r.success { "path found" } else { "no path" }
     );
-    println!("  planner                  {}", r.planner);
-    println!(
+    outln!("  planner                  {}", r.planner);
+    outln!(
         "  first solution           {}",
         opt(r.time_to_first_solution_ms, " ms")
     );
-    println!("  cost at 0.1 s            {}", opt(r.cost_at_0_1s, " rad"));
-    println!("  cost at 1 s              {}", opt(r.cost_at_1s, " rad"));
-    println!("  final cost               {}", opt(r.final_cost, " rad"));
+    outln!("  cost at 0.1 s            {}", opt(r.cost_at_0_1s, " rad"));
+    outln!("  cost at 1 s              {}", opt(r.cost_at_1s, " rad"));
+    outln!("  final cost               {}", opt(r.final_cost, " rad"));
     if simplified.is_some() {
-        println!("  after shortcutting       {}", opt(simplified, " rad"));
+        outln!("  after shortcutting       {}", opt(simplified, " rad"));
     }
-    println!(
+    outln!(
         "  iterations, nodes        {}, {} in {:.1} ms",
-        r.iterations, r.nodes, r.elapsed_ms
+        r.iterations,
+        r.nodes,
+        r.elapsed_ms
     );
     if let Some(path) = &r.path {
-        println!("  waypoints                {}", path.len());
+        outln!("  waypoints                {}", path.len());
     }
+    Ok(())
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {

@@ -36,14 +36,19 @@ pub fn run(ctx: &Context, a: &RobotsArgs) -> Result<u8, Failure> {
         )));
     }
     if a.json {
-        print_json(&rows);
+        print_json(&rows)?;
     } else {
-        println!(
+        outln!(
             "{:<10} {:>4} {:>7}  {:<10} {:<14} {:<12} description",
-            "robot", "dof", "mass", "link", "fidelity", "camera"
+            "robot",
+            "dof",
+            "mass",
+            "link",
+            "fidelity",
+            "camera"
         );
         for r in rows {
-            println!(
+            outln!(
                 "{:<10} {:>4} {:>5.1}kg  {:<10} {:<14} {:<12} {}",
                 r["name"].as_str().unwrap_or(""),
                 r["dof"],

@@ -110,12 +110,12 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
             drawn.extend(f.file_name().map(|n| n.to_string_lossy().into_owned()));
         }
     }
-    print_report(&out.report);
+    print_report(&out.report)?;
     if let (Some(dir), false) = (&a.report, drawn.is_empty()) {
-        println!("  figures in {}: {}", dir.display(), drawn.join(", "));
+        outln!("  figures in {}: {}", dir.display(), drawn.join(", "));
     }
     if a.json {
-        println!("{}", serde_json::to_string(&out.report).map_err(bad_input)?);
+        outln!("{}", serde_json::to_string(&out.report).map_err(bad_input)?);
     }
     Ok(match out.report.stopped {
         Stop::Signal { signal: sig } => signal::exit_code(sig),
@@ -124,16 +124,22 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
     })
 }
 
-fn print_report(r: &RunReport) {
-    println!(
+fn print_report(r: &RunReport) -> Result<(), Failure> {
+    outln!(
         "robotd run: {} / {} (seed {}, {} fidelity, pipeline {})",
-        r.robot, r.task, r.seed, r.fidelity, r.pipeline
+        r.robot,
+        r.task,
+        r.seed,
+        r.fidelity,
+        r.pipeline
     );
-    println!(
+    outln!(
         "  simulated {:.2} s in {:.2} s ({:.1}x real time)",
-        r.sim_time_s, r.wall_time_s, r.real_time_factor
+        r.sim_time_s,
+        r.wall_time_s,
+        r.real_time_factor
     );
-    println!(
+    outln!(
         "  tracking of {}: largest error {:.4} rad ({}), rms {:.5} rad",
         r.tracking.reference,
         r.tracking.max_error_rad,
@@ -142,8 +148,8 @@ fn print_report(r: &RunReport) {
     );
     for c in &r.timeline.recalls {
         match &c.cannot {
-            Some(why) => println!("  memory at {:.2} s: {why}", c.t_s),
-            None => println!(
+            Some(why) => outln!("  memory at {:.2} s: {why}", c.t_s),
+            None => outln!(
                 "  memory at {:.2} s recalled {}: {}",
                 c.t_s,
                 c.task,
@@ -158,7 +164,7 @@ fn print_report(r: &RunReport) {
             .iter()
             .map(|b| format!("{} {:.2} s ({})", b.behaviour, b.t_s, b.procedure))
             .collect();
-        println!("  behaviours chosen: {}", spans.join(", "));
+        outln!("  behaviours chosen: {}", spans.join(", "));
     }
     for e in &r.timeline.executed {
         let state = match e.state {
@@ -166,14 +172,17 @@ fn print_report(r: &RunReport) {
             robotd::msg::BehaviourState::Done => "done",
             robotd::msg::BehaviourState::Failed => "FAILED",
         };
-        println!(
+        outln!(
             "  {:>6.2} s {} ({}) {state}: {}",
-            e.t_s, e.behaviour, e.procedure, e.detail
+            e.t_s,
+            e.behaviour,
+            e.procedure,
+            e.detail
         );
     }
     let l = &r.link;
     if l.kind == "can" {
-        println!(
+        outln!(
             "  CAN: {} cycles, bus load mean {:.1} % / max {:.1} %, {} frames, {} lost",
             l.cycles,
             100.0 * l.bus_load_mean,
@@ -182,10 +191,10 @@ fn print_report(r: &RunReport) {
             l.dropped
         );
     } else {
-        println!("  controller link: {} cycles", l.cycles);
+        outln!("  controller link: {} cycles", l.cycles);
     }
     if let Some(s) = &r.realtime_setup {
-        println!(
+        outln!(
             "  realtime: SCHED_FIFO priority {}, memory {}",
             s.fifo_priority,
             if s.memory_locked {
@@ -196,11 +205,17 @@ fn print_report(r: &RunReport) {
         );
     }
     if let Some(j) = &r.realtime {
-        println!("  node lateness (us):");
+        outln!("  node lateness (us):");
         for x in j {
-            println!(
+            outln!(
                 "    {:<12} {:<10} p50 {:>6.0}  p99 {:>6.0}  max {:>6.0}  missed {} of {}",
-                x.node, x.rate, x.p50_us, x.p99_us, x.max_us, x.missed, x.activations
+                x.node,
+                x.rate,
+                x.p50_us,
+                x.p99_us,
+                x.max_us,
+                x.missed,
+                x.activations
             );
         }
     }
@@ -211,24 +226,26 @@ fn print_report(r: &RunReport) {
             .filter(|s| s.share >= 0.005)
             .map(|s| format!("{} {:.0} %", s.stage, 100.0 * s.share))
             .collect();
-        println!("  wall time by stage: {}", parts.join(", "));
+        outln!("  wall time by stage: {}", parts.join(", "));
     }
-    println!("  faults: {}", r.faults);
+    outln!("  faults: {}", r.faults);
     let verdicts =
         |title: &str, list: &[robotd::run::criteria::CriterionResult], marks: [&str; 2]| {
-            println!("  {title}:");
+            outln!("  {title}:");
             for c in list {
                 let mark = if c.passed { marks[0] } else { marks[1] };
-                println!("    {mark} {:<24} {}", c.kind, c.detail);
+                outln!("    {mark} {:<24} {}", c.kind, c.detail);
             }
+            Ok::<(), Failure>(())
         };
-    verdicts("criteria", &r.criteria, ["PASS", "FAIL"]);
+    verdicts("criteria", &r.criteria, ["PASS", "FAIL"])?;
     if !r.diagnostics.is_empty() {
         verdicts(
             "diagnostics (reported, not deciding)",
             &r.diagnostics,
             ["yes ", "no  "],
-        );
+        )?;
     }
-    println!("  {}", r.summary);
+    outln!("  {}", r.summary);
+    Ok(())
 }

@@ -307,7 +307,7 @@ fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
     );
     let monotonic = log.windows(2).all(|w| w[1].err_sq <= w[0].err_sq);
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({
                 "iterations": log.len(),
@@ -318,7 +318,7 @@ fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
             })
         );
     } else {
-        println!(
+        outln!(
             "{} iterations: squared feature error {:.3e} -> {:.3e} ({}decreasing at every step)",
             log.len(),
             first,
@@ -326,7 +326,7 @@ fn simulate(a: &SimulateArgs) -> Result<u8, Failure> {
             if monotonic { "" } else { "not " }
         );
         if let Some(e) = &stopped {
-            println!("stopped safely at iteration {}: {e}", log.len());
+            outln!("stopped safely at iteration {}: {e}", log.len());
         }
     }
     Ok(if stopped.is_some() {
@@ -431,10 +431,10 @@ fn joint_limit_experiment(ctx: &Context, a: &JointLimitsArgs) -> Result<u8, Fail
         }));
     }
     if json {
-        println!("{}", serde_json::json!({ "runs": results }));
+        outln!("{}", serde_json::json!({ "runs": results }));
     } else {
         for r in &results {
-            println!(
+            outln!(
                 "{:<18} squared feature error {:.3e} -> {:.3e}, |q6| at most {:.2} deg (limit 5)",
                 r["run"].as_str().unwrap_or(""),
                 r["err_sq_first"].as_f64().unwrap_or(f64::NAN),
@@ -443,7 +443,7 @@ fn joint_limit_experiment(ctx: &Context, a: &JointLimitsArgs) -> Result<u8, Fail
             );
         }
         if let Some(dir) = report {
-            println!("CSV logs and PNG plots in {}", dir.display());
+            outln!("CSV logs and PNG plots in {}", dir.display());
         }
     }
     Ok(0)
@@ -546,7 +546,7 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
     let reached = out.reached(spec.camera.fx, tol);
     let rms = out.final_rms_px(spec.camera.fx);
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({
                 "reached": reached,
@@ -559,7 +559,7 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
             })
         );
     } else {
-        println!(
+        outln!(
             "{} after {} servo iterations (66 Hz): squared feature error {:.3e} -> {:.3e} \
              (RMS {:.2} px, tolerance {} px)",
             if reached { "reached" } else { "not reached" },
@@ -570,7 +570,7 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
             tol
         );
         if let Some(e) = &out.stopped {
-            println!("stopped safely: {e}");
+            outln!("stopped safely: {e}");
         }
     }
     Ok(if reached { 0 } else { EXIT_TASK_FAILED })

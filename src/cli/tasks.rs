@@ -37,11 +37,13 @@ pub fn run(ctx: &Context, a: &TasksArgs) -> Result<u8, Failure> {
         )));
     }
     if a.json {
-        print_json(&rows);
+        print_json(&rows)?;
     } else {
-        println!(
+        outln!(
             "{:<14} {:<18} {:<34} description",
-            "task", "robots", "needs (not built yet)"
+            "task",
+            "robots",
+            "needs (not built yet)"
         );
         for r in rows {
             let robots: Vec<&str> = r["robots"]
@@ -56,7 +58,7 @@ pub fn run(ctx: &Context, a: &TasksArgs) -> Result<u8, Failure> {
                 .flatten()
                 .filter_map(|v| v.as_str())
                 .collect();
-            println!(
+            outln!(
                 "{:<14} {:<18} {:<34} {}",
                 r["name"].as_str().unwrap_or(""),
                 robots.join(","),

@@ -119,22 +119,22 @@ pub fn run(ctx: &Context, a: &TeachArgs) -> Result<u8, Failure> {
             "links": sel.links().rows(),
             "links_raw": sel.links().raw_rows(),
             "saved": path,
-        }));
+        }))?;
     } else {
-        println!(
+        outln!(
             "learned {} recommendations ({} in all); the selector agreed with {} of them before, {} after",
             recs.len(),
             total,
             before,
             after
         );
-        println!(
+        outln!(
             "link strengths (eq. 5; normalised as eq. 4 uses them) saved to {}",
             path.display()
         );
         for b in Behaviour::ALL {
             let l = sel.links().row(b);
-            println!(
+            outln!(
                 "  b{} {:<12} {:.5} {:.5} {:.5} {:.5}",
                 b.index() + 1,
                 b.name(),

@@ -108,7 +108,7 @@ pub fn run(ctx: &Context, a: &WalkArgs) -> Result<u8, Failure> {
     let mid = (end[0][0] + end[1][0]) / 2.0;
     let t_end = log.samples.last().map_or(0.0, |s| s.t);
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({
                 "distance_m": a.to,
@@ -120,8 +120,8 @@ pub fn run(ctx: &Context, a: &WalkArgs) -> Result<u8, Failure> {
             })
         );
     } else {
-        println!("walked to {mid:.3} m (asked {:.3}) in {t_end:.1} s", a.to);
-        println!(
+        outln!("walked to {mid:.3} m (asked {:.3}) in {t_end:.1} s", a.to);
+        outln!(
             "  ZMP inside the support polygon by at least {:.1} mm",
             margin * 1e3
         );
