@@ -1,5 +1,6 @@
 //! CRR's decision layer: 10,000 decision cycles (the experimenter's cue, the valence looked up
-//! in semantic memory, the action selected, the Q-update).
+//! in semantic memory, the action selected, the Q-update), and ES2 at 10,000 and 100,000
+//! responses (its episodic memory grows with every release; the time grows linearly).
 //!
 //! cargo bench --bench decision
 
@@ -7,7 +8,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 
 use robotd::config::Config;
 use robotd::decision::Mdp;
-use robotd::decision::experiment::{Cue, World, text_ear};
+use robotd::decision::experiment::{Cue, World, es2, text_ear};
 use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
 
@@ -27,6 +28,25 @@ fn bench(c: &mut Criterion) {
             ok
         })
     });
+    let mut group = c.benchmark_group("es2");
+    group.sample_size(10);
+    for responses in [10_000, 100_000] {
+        group.bench_function(format!("{responses}_responses"), |b| {
+            b.iter(|| {
+                es2(
+                    &mdp,
+                    &sem,
+                    &config.decision,
+                    responses,
+                    1,
+                    &mut |_| true,
+                    &mut text_ear,
+                )
+                .unwrap()
+            })
+        });
+    }
+    group.finish();
 }
 
 criterion_group!(benches, bench);

@@ -36,8 +36,8 @@ pub struct DatasetArgs {
     /// With --calibrate: the network layer whose output is the feature (default: the last ReLU).
     #[arg(long, value_name = "NAME", requires = "calibrate")]
     pub layer: Option<String>,
-    /// Scenes to render.
-    #[arg(long, default_value_t = 6000)]
+    /// Scenes to render (at most 1,000,000).
+    #[arg(long, default_value_t = 6000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub scenes: u64,
     /// Dataset seed (scene i is drawn with seed * 2^32 + i).
     #[arg(long, default_value_t = 1)]

@@ -185,8 +185,8 @@ pub struct EsOptions {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Responses (ES1: per case).
-    #[arg(long, default_value_t = 20)]
+    /// Responses (ES1: per case), 1 to 1,000,000.
+    #[arg(long, default_value_t = 20, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
     pub responses: usize,
     /// Reach with the TX-40's visual servo in the loop, on its rendered camera (ES2: before
     /// each release); a failed reach is punished.

@@ -76,17 +76,18 @@ pub struct PlanArgs {
         allow_negative_numbers = true
     )]
     pub time: f64,
-    /// Iteration budget instead of (or as well as) time: with it alone a run is reproducible.
-    #[arg(long)]
+    /// Iteration budget instead of (or as well as) time: with it alone a run is reproducible
+    /// (1 to 10,000,000).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub iterations: Option<u64>,
     /// Seed of the planner's samples.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Run this many seeds (seed, seed+1, ...) and print the benchmark summary.
-    #[arg(long, default_value_t = 1)]
+    /// Run this many seeds (seed, seed+1, ...) and print the benchmark summary (1 to 10,000).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub runs: u32,
-    /// Shortcut the final path (this many attempts) and report its cost too.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    /// Shortcut the final path (this many attempts, at most 100,000) and report its cost too.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=100_000))]
     pub simplify: usize,
     #[command(flatten)]
     pub cfg: super::ConfigArgs,

@@ -59,8 +59,8 @@ pub struct SimulateArgs {
     /// Integration step (s): the velocity is held as a constant twist over it.
     #[arg(long, default_value_t = 0.04, allow_negative_numbers = true)]
     pub dt: f64,
-    /// Iterations.
-    #[arg(long, default_value_t = 200)]
+    /// Iterations (1 to 1,000,000).
+    #[arg(long, default_value_t = 200, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
     pub iterations: usize,
     /// Write iter, err_sq, vx, vy, vz, wx, wy, wz per iteration.
     #[arg(long, value_name = "FILE")]

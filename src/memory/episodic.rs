@@ -1,6 +1,9 @@
 //! Episodic memory (CRR section 2.5.4, "remembrance of events"): episodes of (state, action,
 //! outcome, time), and cue-based retrieval as Soar's epmem does it: the episode matching the most
-//! cue attributes wins, the most recent among equals.
+//! cue attributes wins, the most recent among equals. As in Soar's epmem, the search goes
+//! backwards in time and a perfect match (every cue attribute) ends it, so a query costs the
+//! episodes newer than its answer, not the whole memory, when episodes are recorded in time order
+//! (they are in every experiment; out of order, the whole memory is searched).
 
 use std::collections::BTreeMap;
 
@@ -20,19 +23,59 @@ pub struct Episode {
 }
 
 /// A store of episodes in the order they happened.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "EpisodeLog", into = "EpisodeLog")]
 pub struct EpisodicMemory {
     episodes: Vec<Episode>,
+    /// Whether every episode's time is at least its predecessor's (the backwards search may
+    /// then stop at the first perfect match).
+    in_time_order: bool,
+}
+
+/// The memory as it is stored: its episodes, oldest first.
+#[derive(Clone, Serialize, Deserialize)]
+struct EpisodeLog {
+    episodes: Vec<Episode>,
+}
+
+impl From<EpisodeLog> for EpisodicMemory {
+    fn from(log: EpisodeLog) -> Self {
+        let in_time_order = log.episodes.windows(2).all(|w| w[0].time <= w[1].time);
+        Self {
+            episodes: log.episodes,
+            in_time_order,
+        }
+    }
+}
+
+impl From<EpisodicMemory> for EpisodeLog {
+    fn from(m: EpisodicMemory) -> Self {
+        Self {
+            episodes: m.episodes,
+        }
+    }
+}
+
+impl Default for EpisodicMemory {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl EpisodicMemory {
     /// An empty memory.
     pub fn new() -> Self {
-        Self::default()
+        Self {
+            episodes: Vec::new(),
+            in_time_order: true,
+        }
     }
 
     /// Records an episode.
     pub fn record(&mut self, e: Episode) {
+        if self.episodes.last().is_some_and(|last| last.time > e.time) {
+            self.in_time_order = false;
+        }
         self.episodes.push(e);
     }
 
@@ -56,13 +99,19 @@ impl EpisodicMemory {
                 })
                 .count()
         };
-        self.episodes
-            .iter()
-            .enumerate()
-            .map(|(i, e)| (score(e), e.time, i, e))
-            .filter(|(s, ..)| *s > 0)
-            .max_by(|a, b| (a.0, a.1, a.2).cmp(&(b.0, b.1, b.2)))
-            .map(|(.., e)| e)
+        let perfect = cue.len();
+        let mut best: Option<(usize, u64, usize)> = None;
+        for (i, e) in self.episodes.iter().enumerate().rev() {
+            let s = score(e);
+            if s > 0 && best.is_none_or(|b| (s, e.time, i) > b) {
+                best = Some((s, e.time, i));
+                if s == perfect && self.in_time_order {
+                    // Every older episode is at most as recent: none can beat this one.
+                    break;
+                }
+            }
+        }
+        best.map(|(.., i)| &self.episodes[i])
     }
 }
 
@@ -76,6 +125,63 @@ mod tests {
             state: BTreeMap::from([("phase".to_string(), phase.to_string())]),
             action: action.into(),
             outcome: 0.0,
+        }
+    }
+
+    /// The query as defined: the largest (matching attributes, time, record order).
+    fn brute_force<'a>(
+        m: &'a EpisodicMemory,
+        cue: &BTreeMap<String, String>,
+    ) -> Option<&'a Episode> {
+        let score = |e: &Episode| {
+            cue.iter()
+                .filter(|(k, v)| {
+                    if k.as_str() == "action" {
+                        e.action == **v
+                    } else {
+                        e.state.get(*k) == Some(*v)
+                    }
+                })
+                .count()
+        };
+        m.episodes()
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| score(e) > 0)
+            .max_by_key(|(i, e)| (score(e), e.time, *i))
+            .map(|(_, e)| e)
+    }
+
+    #[test]
+    fn the_backwards_search_answers_as_the_whole_search_in_and_out_of_time_order() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for ordered in [true, false] {
+            let mut m = EpisodicMemory::new();
+            for t in 0..300u64 {
+                let time = if ordered {
+                    t / 3
+                } else {
+                    rng.random_range(0..100)
+                };
+                let phase = ["reach", "release", "sleep"][rng.random_range(0..3)];
+                let action = ["a", "b", "c", "d"][rng.random_range(0..4)];
+                m.record(ep(time, phase, action));
+            }
+            assert_eq!(m.in_time_order, ordered);
+            // Through a file, as the state directory keeps it.
+            let m: EpisodicMemory =
+                serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+            assert_eq!(m.in_time_order, ordered);
+            for phase in ["reach", "release", "sleep", "none"] {
+                for action in [None, Some("a"), Some("d"), Some("z")] {
+                    let mut cue = BTreeMap::from([("phase".to_string(), phase.to_string())]);
+                    if let Some(a) = action {
+                        cue.insert("action".into(), a.into());
+                    }
+                    assert_eq!(m.query(&cue), brute_force(&m, &cue), "{cue:?}");
+                }
+            }
         }
     }
 

@@ -228,6 +228,10 @@ pub enum LinkSpec {
     Controller,
 }
 
+/// The largest camera image side robotd accepts (px): a frame is allocated at this size
+/// before anything else is checked.
+pub const MAX_CAMERA_SIDE: u32 = 4096;
+
 /// A pinhole camera mounted on a link.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -564,10 +568,16 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
         ))
     })?;
     let c = &file.camera;
-    if c.width == 0 || c.height == 0 || !(c.fx > 0.0 && c.fy > 0.0) {
-        return Err(invalid(
-            "[camera] needs a positive width, height, fx and fy".into(),
-        ));
+    if !(1..=MAX_CAMERA_SIDE).contains(&c.width)
+        || !(1..=MAX_CAMERA_SIDE).contains(&c.height)
+        || !(c.fx.is_finite() && c.fx > 0.0 && c.fy.is_finite() && c.fy > 0.0)
+        || !(c.cx.is_finite() && c.cy.is_finite())
+    {
+        return Err(invalid(format!(
+            "[camera] {} x {} px, fx {}, fy {}: width and height 1 to {MAX_CAMERA_SIDE} px, fx \
+             and fy positive and finite, cx and cy finite",
+            c.width, c.height, c.fx, c.fy
+        )));
     }
     let mut arms = Vec::new();
     for a in &file.arms {
