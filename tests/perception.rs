@@ -120,6 +120,31 @@ fn an_empty_view_and_a_blank_depth_image_are_reported() {
 }
 
 #[test]
+fn random_depth_noise_is_no_table() {
+    // Each pixel a random depth (0.3 to 4 m), and random colours: no surface at all. RANSAC
+    // once found a "table" through the camera's centre in it (d near 0), a plane the camera
+    // could only see edge-on.
+    use rand::{RngExt, SeedableRng};
+    let (_, k) = head_camera();
+    let n = (k.width * k.height) as usize;
+    for seed in 0..5 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let frame = robotd::msg::RgbdFrame {
+            intrinsics: k,
+            rgb: (0..3 * n).map(|_| rng.random_range(0..=255u8)).collect(),
+            depth_mm: (0..n).map(|_| rng.random_range(300..4000u16)).collect(),
+        };
+        match perceive_table(&frame, &SegmentSettings::default()) {
+            Err(e) => assert!(e.to_string().contains("plane"), "{e}"),
+            Ok(r) => panic!(
+                "seed {seed}: a table at d = {:.3} m, normal {:?}, in random noise",
+                r.plane.d, r.plane.normal
+            ),
+        }
+    }
+}
+
+#[test]
 fn the_simulated_robot_sees_the_pour_tasks_table() {
     let spec = common::robot("mybot-ksr");
     let task = robotd::task::load_task(&common::data().tasks(), "pour").unwrap();

@@ -77,6 +77,39 @@ fn step_length_and_period_change_while_walking() {
 }
 
 #[test]
+fn a_gait_change_at_any_moment_keeps_the_zmp_in_the_support_polygon() {
+    // Every 0.1 s of the walk, standing still before the first step included (a change at
+    // 0.5 s once planned the first step at once, and the ZMP left the polygon by 1.27 m).
+    let gaits = [(0.1, 0.8), (0.3, 0.5), (0.12, 1.2)];
+    for (step_length, period) in gaits {
+        let mut t_change = 0.0;
+        while t_change < 8.0 {
+            let mut w = WalkingPattern::new(1.5, Gait::default(), 0.78, 0.01).unwrap();
+            while w.samples.last().is_none_or(|s| s.t < t_change) {
+                if w.step().is_none() {
+                    break;
+                }
+            }
+            w.set_gait(Gait {
+                step_length,
+                period,
+                ..Gait::default()
+            })
+            .unwrap();
+            w.run();
+            let worst = check(&w);
+            assert!(
+                worst > 0.0,
+                "a change to {step_length} m, {period} s at {t_change:.1} s: the ZMP left the \
+                 polygon by {:.3} m",
+                -worst
+            );
+            t_change += 0.1;
+        }
+    }
+}
+
+#[test]
 fn bad_gaits_are_refused() {
     let bad = Gait {
         step_length: 0.9,

@@ -99,10 +99,11 @@ fn cluster(a: &ClusterArgs) -> Result<u8, Failure> {
     };
     let complement = matches!(a.complement, OnOff::On);
     let name = a.input.display().to_string();
+    let text =
+        robotd::persist::read_text(&a.input).map_err(|e| bad_input(format!("{name}: {e}")))?;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(false)
-        .from_path(&a.input)
-        .map_err(|e| bad_input(format!("{name}: {e}")))?;
+        .from_reader(text.as_bytes());
     let mut rows: Vec<Vec<f64>> = Vec::new();
     for (i, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(|e| bad_input(format!("{name}: {e}")))?;

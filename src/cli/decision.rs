@@ -35,7 +35,7 @@ pub fn run(ctx: &Context, a: &DecisionArgs) -> Result<u8, Failure> {
 /// `robotd decision show`.
 fn show(state: &Path, json: bool) -> Result<u8, Failure> {
     let p = q_table_path(state);
-    let bytes = std::fs::read(&p).map_err(|e| {
+    let bytes = robotd::persist::read_bytes(&p).map_err(|e| {
         bad_input(format!(
             "{}: {e} (run robotd experiment crr-es1 or crr-es2 first)",
             p.display()

@@ -41,7 +41,7 @@ pub fn run(_ctx: &Context, a: &HearArgs) -> Result<u8, Failure> {
             return Err(Failure {
                 code: EXIT_TASK_FAILED,
                 message: format!("no cue heard in {}", a.wav.display()),
-            })?;
+            });
         }
     }
     Ok(0)

@@ -187,7 +187,8 @@ fn parse_points(s: &str) -> Result<Vec<Point3<f64>>, Failure> {
         }
         return Ok(square(side));
     }
-    let text = std::fs::read_to_string(s).map_err(|e| bad_input(format!("--points {s}: {e}")))?;
+    let text = robotd::persist::read_text(std::path::Path::new(s))
+        .map_err(|e| bad_input(format!("--points {s}: {e}")))?;
     let mut pts = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();

@@ -67,6 +67,8 @@ pub fn run(ctx: &Context, a: &TeachArgs) -> Result<u8, Failure> {
     let (state, file, json) = (&ctx.state, a.file.as_deref(), a.json);
     let (name, reader): (String, Box<dyn BufRead>) = match file {
         Some(p) if p != Path::new("-") => {
+            robotd::persist::check_regular(p, robotd::persist::MAX_TEXT_BYTES)
+                .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
             let f =
                 std::fs::File::open(p).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
             (

@@ -17,7 +17,8 @@ use super::{ConfigArgs, Context, Failure, bad_input, finite};
     Mybot-KSR walks straight ahead to stand with both feet --to metres from where it started. \
     The pattern: footsteps, the ZMP reference through them, the CoM by ZMP preview control \
     (Kajita et al. 2003), swing feet; the legs by IK, through the Hardware trait. The pelvis is \
-    posed kinematically under the planned CoM (see the README)."
+    posed kinematically under the planned CoM (see the README). Exit 1 when the ZMP leaves the \
+    support polygon (a walk that would fall)."
 )]
 pub struct WalkArgs {
     /// Distance to walk (m).
@@ -121,10 +122,19 @@ pub fn run(ctx: &Context, a: &WalkArgs) -> Result<u8, Failure> {
         );
     } else {
         outln!("walked to {mid:.3} m (asked {:.3}) in {t_end:.1} s", a.to);
-        outln!(
-            "  ZMP inside the support polygon by at least {:.1} mm",
-            margin * 1e3
-        );
+        if margin >= 0.0 {
+            outln!(
+                "  ZMP inside the support polygon by at least {:.1} mm",
+                margin * 1e3
+            );
+        }
+    }
+    // A ZMP outside the support polygon is a walk that would have fallen.
+    if margin.is_nan() || margin < 0.0 {
+        return Err(super::task_failed(format!(
+            "the ZMP left the support polygon by {:.1} mm: this walk would fall",
+            -margin * 1e3
+        )));
     }
     Ok(0)
 }

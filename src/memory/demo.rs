@@ -23,7 +23,8 @@ struct Row {
 
 /// Reads a demonstration; errors name the file and the row.
 pub fn load_demonstration(path: &Path) -> Result<Vec<Situation>, String> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = crate::persist::read_text(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut r = csv::Reader::from_reader(text.as_bytes());
     let mut out = Vec::new();
     let mut last_t = f64::NEG_INFINITY;
     for (i, row) in r.deserialize::<Row>().enumerate() {

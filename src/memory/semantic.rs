@@ -50,7 +50,8 @@ pub struct SemanticMemory {
 impl SemanticMemory {
     /// Loads `[[stimuli]]` from a TOML file; names must be unique.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text =
+            crate::persist::read_text(path).map_err(|e| format!("{}: {e}", path.display()))?;
         let f: StimulusFile = toml::from_str(&text).map_err(|e| {
             format!(
                 "{}: {}",

@@ -34,7 +34,8 @@ pub fn load_procedural(
     if !path.exists() {
         return ProceduralMemory::new(config).map_err(|e| format!("[memory.procedural]: {e}"));
     }
-    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bytes =
+        crate::persist::read_bytes(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let f: File = serde_json::from_slice(&bytes)
         .map_err(|e| format!("{}: not a procedural memory file: {e}", path.display()))?;
     if f.format != FORMAT || f.version != VERSION {
@@ -84,7 +85,8 @@ pub fn load_episodic(state: &Path) -> Result<EpisodicMemory, String> {
     if !path.exists() {
         return Ok(EpisodicMemory::new());
     }
-    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bytes =
+        crate::persist::read_bytes(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let f: EpisodicFile = serde_json::from_slice(&bytes)
         .map_err(|e| format!("{}: not an episodic memory file: {e}", path.display()))?;
     if f.format != EPISODIC_FORMAT || f.version != VERSION {

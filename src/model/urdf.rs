@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Matrix3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 
 use super::tree::{
     Geometry, Inertial, Joint, JointKind, JointLimit, Link, RobotModel, ShapeInstance, isometry,
@@ -45,7 +45,7 @@ pub enum UrdfError {
 
 /// Loads and validates the URDF file at `path`.
 pub fn load_urdf(path: &Path) -> Result<RobotModel, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
+    let text = crate::persist::read_text(path).map_err(|source| UrdfError::Io {
         path: path.to_owned(),
         source,
     })?;
@@ -152,7 +152,9 @@ fn build_model(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotM
             let geometry = convert_geometry(&c.geometry)
                 .map_err(|m| invalid("link", &l.name, format!("link '{}': {m}", l.name)))?;
             collisions.push(ShapeInstance {
-                origin: isometry(c.origin.xyz.0, c.origin.rpy.0),
+                origin: checked_origin(&c.origin).map_err(|m| {
+                    invalid("link", &l.name, format!("link '{}': collision {m}", l.name))
+                })?,
                 geometry,
             });
         }
@@ -241,9 +243,12 @@ fn build_model(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotM
             .dynamics
             .as_ref()
             .map_or((0.0, 0.0), |d| (d.damping, d.friction));
-        if !(damping >= 0.0 && friction >= 0.0) {
-            return Err(bad("dynamics damping and friction must be >= 0".into()));
+        if !(damping.is_finite() && damping >= 0.0 && friction.is_finite() && friction >= 0.0) {
+            return Err(bad(
+                "dynamics damping and friction must be finite and >= 0".into()
+            ));
         }
+        let origin = checked_origin(&j.origin).map_err(bad)?;
         links[child].parent_joint = Some(joints.len());
         links[parent].child_joints.push(joints.len());
         joints.push(Joint {
@@ -251,7 +256,7 @@ fn build_model(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotM
             kind,
             parent,
             child,
-            origin: isometry(j.origin.xyz.0, j.origin.rpy.0),
+            origin,
             axis: Unit::new_normalize(axis),
             limit,
             damping,
@@ -306,10 +311,34 @@ fn build_model(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotM
     })
 }
 
+/// The largest distance an `<origin>` may place a frame from its parent (m).
+pub const MAX_ORIGIN_M: f64 = 100.0;
+/// The heaviest link robotd accepts (kg).
+pub const MAX_MASS_KG: f64 = 10_000.0;
+/// The largest moment of inertia robotd accepts (kg m^2).
+pub const MAX_INERTIA: f64 = 10_000.0;
+
+/// An `<origin>` as a pose: finite, within [`MAX_ORIGIN_M`] of its parent (a NaN there would
+/// fill the simulation with NaN).
+fn checked_origin(o: &urdf_rs::Pose) -> Result<Isometry3<f64>, String> {
+    let (xyz, rpy) = (o.xyz.0, o.rpy.0);
+    if xyz.iter().chain(&rpy).any(|v| !v.is_finite()) {
+        return Err(format!(
+            "origin xyz {xyz:?} rpy {rpy:?} must be finite numbers"
+        ));
+    }
+    if Vector3::from(xyz).norm() > MAX_ORIGIN_M {
+        return Err(format!(
+            "origin xyz {xyz:?} is more than {MAX_ORIGIN_M} m from its parent"
+        ));
+    }
+    Ok(isometry(xyz, rpy))
+}
+
 fn convert_inertial(i: &urdf_rs::Inertial) -> Result<Inertial, String> {
     let m = i.mass.value;
-    if !(m.is_finite() && m >= 0.0) {
-        return Err(format!("mass {m} must be finite and >= 0"));
+    if !(m.is_finite() && (0.0..=MAX_MASS_KG).contains(&m)) {
+        return Err(format!("mass {m} must be within 0 to {MAX_MASS_KG} kg"));
     }
     let t = &i.inertia;
     let local = Matrix3::new(
@@ -317,8 +346,13 @@ fn convert_inertial(i: &urdf_rs::Inertial) -> Result<Inertial, String> {
         t.ixy, t.iyy, t.iyz, //
         t.ixz, t.iyz, t.izz,
     );
-    if local.iter().any(|v| !v.is_finite()) {
-        return Err("inertia must be finite".into());
+    if local
+        .iter()
+        .any(|v| !v.is_finite() || v.abs() > MAX_INERTIA)
+    {
+        return Err(format!(
+            "inertia must be finite, each entry within {MAX_INERTIA} kg m^2"
+        ));
     }
     let eig = local.symmetric_eigenvalues();
     if eig.iter().any(|&e| e < -1e-12) {
@@ -329,7 +363,7 @@ fn convert_inertial(i: &urdf_rs::Inertial) -> Result<Inertial, String> {
     if a + b < c - tol || a + c < b - tol || b + c < a - tol {
         return Err("inertia violates the triangle inequality (not a physical body)".into());
     }
-    let origin = isometry(i.origin.xyz.0, i.origin.rpy.0);
+    let origin = checked_origin(&i.origin).map_err(|m| format!("inertial {m}"))?;
     let r = origin.rotation.to_rotation_matrix();
     Ok(Inertial {
         mass: m,
@@ -435,5 +469,43 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("triangle"), "{msg}");
+    }
+
+    #[test]
+    fn non_finite_and_absurd_numbers_are_rejected_naming_the_joint_or_link() {
+        for (from, to, says) in [
+            (
+                r#"<origin xyz="0 0 1"/>"#,
+                r#"<origin xyz="nan 0 1"/>"#,
+                "joint 'j1': origin",
+            ),
+            (
+                r#"<origin xyz="0 0 1"/>"#,
+                r#"<origin xyz="0 0 1" rpy="0 inf 0"/>"#,
+                "must be finite",
+            ),
+            (
+                r#"<origin xyz="0 0 1"/>"#,
+                r#"<origin xyz="0 0 1000"/>"#,
+                "more than 100 m",
+            ),
+            (
+                r#"<mass value="1"/>"#,
+                r#"<mass value="1e30"/>"#,
+                "mass 1000000000000000000000000000000 must be within",
+            ),
+            (
+                r#"<origin xyz="0 0 0.5"/>"#,
+                r#"<origin xyz="0 nan 0.5"/>"#,
+                "link 'arm': inertial origin",
+            ),
+        ] {
+            assert!(TWO_LINK.contains(from), "{from}");
+            let bad = TWO_LINK.replacen(from, to, 1);
+            let msg = parse_urdf(&bad, Path::new("t.urdf"))
+                .unwrap_err()
+                .to_string();
+            assert!(msg.contains(says) && msg.contains("t.urdf:"), "{to}: {msg}");
+        }
     }
 }

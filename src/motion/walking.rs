@@ -434,7 +434,13 @@ impl WalkingPattern {
             .position(|s| s.t_land - s.period > now + CHANGE_DELAY_S)
             .unwrap_or(self.steps.len());
         self.steps.truncate(keep.max(2));
-        let from = self.steps.last().map_or(now, |s| s.t_land.max(now));
+        // The first new step's weight shift (at `from`) begins no sooner than the delay either:
+        // standing before the first step, there is no step begun to wait for.
+        let from = self
+            .steps
+            .last()
+            .map_or(now, |s| s.t_land)
+            .max(now + CHANGE_DELAY_S);
         self.plan_from(from);
         Ok(())
     }

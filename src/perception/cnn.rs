@@ -191,7 +191,7 @@ impl Classifier {
             path: file.clone(),
             reason,
         };
-        let text = std::fs::read_to_string(&file).map_err(|e| err(e.to_string()))?;
+        let text = crate::persist::read_text(&file).map_err(|e| err(e.to_string()))?;
         let stored: super::openset::OpenSetFile =
             serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
         if stored.classes != c.classes {
@@ -229,7 +229,7 @@ impl Classifier {
             path: path.into(),
             reason,
         };
-        let info: ModelInfo = std::fs::read_to_string(&sidecar)
+        let info: ModelInfo = crate::persist::read_text(&sidecar)
             .map_err(|e| corrupt(format!("its sidecar {}: {e}", sidecar.display())))
             .and_then(|s| {
                 serde_json::from_str(&s)
@@ -238,6 +238,8 @@ impl Classifier {
         let Some(p) = path.to_str() else {
             return Err(corrupt("the path is not UTF-8".into()));
         };
+        crate::persist::check_regular(path, crate::persist::MAX_FILE_BYTES)
+            .map_err(|e| corrupt(e.to_string()))?;
         let net = dnn::read_net_from_onnx(p).map_err(|e| corrupt(e.message))?;
         if net.empty().unwrap_or(true) {
             return Err(corrupt("OpenCV read an empty network".into()));

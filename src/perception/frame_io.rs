@@ -48,6 +48,8 @@ fn path_str(p: &Path) -> Result<&str, FrameError> {
 }
 
 fn read(p: &Path, flags: i32) -> Result<Mat, FrameError> {
+    crate::persist::check_regular(p, crate::persist::MAX_FILE_BYTES)
+        .map_err(|_| FrameError::Unreadable(p.into()))?;
     let m = imgcodecs::imread(path_str(p)?, flags)?;
     if m.empty() {
         return Err(FrameError::Unreadable(p.into()));

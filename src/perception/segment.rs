@@ -102,6 +102,41 @@ pub const TABLE_POINTS: usize = 64;
 /// Smallest surface taken for a table (m^2): smaller planes are the tops of objects.
 pub const MIN_TABLE_AREA_M2: f64 = 0.06;
 
+/// A point this far (m) beyond a plane, along its pixel's ray, is seen through it.
+pub const SEEN_THROUGH_M: f64 = 0.03;
+
+/// The largest share of the points within a plane's image that may lie beyond it, for the
+/// plane to be an opaque surface (a table): objects on it stand in front of it, and nothing
+/// behind it can be seen through it. Random depth noise puts about half its points beyond any
+/// plane through it.
+pub const MAX_SEEN_THROUGH: f64 = 0.1;
+
+/// Whether the plane with `inliers` (of `cloud`, whose points are at pixels `px` of an image
+/// `w` wide) is a surface the camera sees, not one it sees through: of the points in each image
+/// row between the leftmost and the rightmost inlier (a convex surface's image meets a row in
+/// one span), at most [`MAX_SEEN_THROUGH`] lie [`SEEN_THROUGH_M`] or more beyond it.
+fn opaque(plane: &Plane, inliers: &[usize], cloud: &[Point3<f64>], px: &[usize], w: usize) -> bool {
+    let mut spans: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+    for &i in inliers {
+        let (u, v) = (px[i] % w, px[i] / w);
+        let span = spans.entry(v).or_insert((u, u));
+        span.0 = span.0.min(u);
+        span.1 = span.1.max(u);
+    }
+    let (mut within, mut beyond) = (0usize, 0usize);
+    for (i, p) in cloud.iter().enumerate() {
+        let (u, v) = (px[i] % w, px[i] / w);
+        if spans.get(&v).is_some_and(|&(a, b)| (a..=b).contains(&u)) {
+            within += 1;
+            // The plane faces the camera (d > 0): beyond it is the negative side.
+            if plane.distance(p) < -SEEN_THROUGH_M {
+                beyond += 1;
+            }
+        }
+    }
+    (beyond as f64) <= MAX_SEEN_THROUGH * within as f64
+}
+
 /// The extent (m^2) of points in a plane: the area of their bounding rectangle in plane
 /// coordinates.
 fn plane_area(plane: &Plane, pts: &[Point3<f64>]) -> f64 {
@@ -143,9 +178,12 @@ fn extent<'a>(
 /// one nearest the camera among those parallel to the largest (within 10 degrees), holding at
 /// least three quarters as many points and at least [`MIN_TABLE_AREA_M2`] in extent: a table
 /// seen from above stands nearer than the floor behind it, and the tops of objects on it are
-/// smaller.
+/// smaller, and an opaque one ([`opaque`]): random depth has planes of many inliers, but every
+/// one of them is seen through.
 fn table_plane(
     cloud: &[Point3<f64>],
+    px: &[usize],
+    w: usize,
     s: &PlaneSettings,
     floor: Option<&Plane>,
 ) -> Result<(Plane, Vec<usize>), PerceptionError> {
@@ -188,6 +226,7 @@ fn table_plane(
                 && inl.len() >= 100
                 && p.n().angle(&largest.n()) < 10f64.to_radians()
                 && plane_area(p, &pts) >= MIN_TABLE_AREA_M2
+                && opaque(p, inl, cloud, px, w)
         })
         .min_by(|a, b| a.0.d.total_cmp(&b.0.d))
         .ok_or(PerceptionError::NoPlane)
@@ -212,6 +251,7 @@ pub fn perceive_table(
     let mut valid = vec![false; w * h];
     // The plane is found on every other pixel in each direction (a quarter of the cloud).
     let mut cloud = Vec::new();
+    let mut cloud_px = Vec::new();
     let mut n_valid = 0;
     for v in 0..h {
         for u in 0..w {
@@ -222,6 +262,7 @@ pub fn perceive_table(
                 n_valid += 1;
                 if u % 2 == 0 && v % 2 == 0 {
                     cloud.push(p);
+                    cloud_px.push(i);
                 }
             }
         }
@@ -232,7 +273,7 @@ pub fn perceive_table(
             total: w * h,
         });
     }
-    let (plane, inliers) = table_plane(&cloud, &s.plane, s.floor.as_ref())?;
+    let (plane, inliers) = table_plane(&cloud, &cloud_px, w, &s.plane, s.floor.as_ref())?;
     // The table's extent in plane coordinates: a basis (e1, e2) in the plane.
     let n = plane.n();
     let (e1, e2) = plane_basis(&n);

@@ -93,7 +93,7 @@ impl Recognizer {
             }
         }
         let dict =
-            std::fs::read_to_string(&c.dict).map_err(|_| SpeechError::Model(c.dict.clone()))?;
+            crate::persist::read_text(&c.dict).map_err(|_| SpeechError::Model(c.dict.clone()))?;
         for w in &c.cues {
             if w.is_empty() || !w.chars().all(|ch| ch.is_ascii_lowercase() || ch == '\'') {
                 return Err(SpeechError::BadWord(w.clone()));
@@ -175,6 +175,8 @@ pub fn read_wav(path: &Path) -> Result<Vec<i16>, SpeechError> {
         path: path.into(),
         reason: e.to_string(),
     };
+    crate::persist::check_regular(path, crate::persist::MAX_FILE_BYTES)
+        .map_err(|e| wav_err(hound::Error::IoError(e)))?;
     let mut r = hound::WavReader::open(path).map_err(wav_err)?;
     let spec = r.spec();
     if spec.sample_rate != SAMPLE_RATE {

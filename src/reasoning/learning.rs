@@ -139,7 +139,7 @@ impl LinkMatrix {
             return Ok((Self::new(), 0));
         }
         let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| LinkError::Io {
+        let bytes = crate::persist::read_bytes(path).map_err(|source| LinkError::Io {
             path: p.clone(),
             source,
         })?;

@@ -429,7 +429,7 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
         });
     }
     let path = robots_dir.join(format!("{name}.toml"));
-    let text = std::fs::read_to_string(&path).map_err(|source| RobotError::Io {
+    let text = crate::persist::read_text(&path).map_err(|source| RobotError::Io {
         path: path.clone(),
         source,
     })?;
@@ -568,11 +568,10 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
         ))
     })?;
     let c = &file.camera;
-    if !(1..=MAX_CAMERA_SIDE).contains(&c.width)
-        || !(1..=MAX_CAMERA_SIDE).contains(&c.height)
-        || !(c.fx.is_finite() && c.fx > 0.0 && c.fy.is_finite() && c.fy > 0.0)
-        || !(c.cx.is_finite() && c.cy.is_finite())
-    {
+    let sides =
+        (1..=MAX_CAMERA_SIDE).contains(&c.width) && (1..=MAX_CAMERA_SIDE).contains(&c.height);
+    let focal = c.fx.is_finite() && c.fx > 0.0 && c.fy.is_finite() && c.fy > 0.0;
+    if !(sides && focal && c.cx.is_finite() && c.cy.is_finite()) {
         return Err(invalid(format!(
             "[camera] {} x {} px, fx {}, fy {}: width and height 1 to {MAX_CAMERA_SIDE} px, fx \
              and fy positive and finite, cx and cy finite",

@@ -129,8 +129,10 @@ impl<'a> Scorer<'a> {
         if t >= self.after_s {
             self.script.at(t, &mut self.reference);
             for (d, (&q, &r)) in hw.true_positions().iter().zip(&self.reference).enumerate() {
+                // `total_cmp`: a NaN (its sign cleared by `abs`) is the largest error of all,
+                // so a simulation gone to NaN fails the tracking instead of passing it.
                 let e = (q - r).abs();
-                if e > self.max_err {
+                if e.total_cmp(&self.max_err).is_gt() {
                     self.max_err = e;
                     self.worst = d;
                 }
@@ -215,7 +217,7 @@ impl<'a> Scorer<'a> {
                             .zip(self.script.final_pose())
                             .map(|(q, r)| (q - r).abs())
                             .enumerate()
-                            .fold((0, 0.0), |acc, (d, e)| if e > acc.1 { (d, e) } else { acc });
+                            .fold((0, 0.0), |acc, (d, e)| if e.total_cmp(&acc.1).is_gt() { (d, e) } else { acc });
                         (
                             "final-pose",
                             err <= *tolerance_rad,
@@ -302,7 +304,7 @@ impl<'a> Scorer<'a> {
                             let by = self.moved_by(name, f64::INFINITY);
                             let d = (b.translation.vector - a.translation.vector - by).norm();
                             let tilt = tilt_deg(&b) - tilt_deg(a);
-                            if d > *max_move_m || tilt > *max_tilt_deg {
+                            if !(d <= *max_move_m && tilt <= *max_tilt_deg) {
                                 let when = self
                                     .first_moved
                                     .iter()

@@ -103,6 +103,11 @@ pub enum RunError {
     /// A duration that is not a positive number of seconds.
     #[error("--duration {0}: must be a positive number of seconds, at most 3600")]
     Duration(f64),
+    /// A duration shorter than one of the robot's command cycles.
+    #[error(
+        "--duration {duration_s}: shorter than one of the robot's command cycles ({link_ms} ms), in which nothing would be commanded or measured"
+    )]
+    TooShort { duration_s: f64, link_ms: f64 },
     /// The pipeline file is not a runnable graph.
     #[error(transparent)]
     Graph(#[from] GraphError),
@@ -284,6 +289,18 @@ pub fn run_task(
     let schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let tick_us = schedule.tick_us();
     let ticks = ((duration_s * 1e6) / tick_us as f64).round() as u64;
+    // A run shorter than one command cycle commands nothing, and would pass a task by standing
+    // still for no time at all.
+    let link_us = loops
+        .iter()
+        .find(|(l, _)| *l == link_loop)
+        .map_or(tick_us, |&(_, p)| p);
+    if duration_s * 1e6 < link_us as f64 {
+        return Err(RunError::TooShort {
+            duration_s,
+            link_ms: link_us as f64 / 1000.0,
+        });
+    }
     let n = spec.dof_count();
     let parts = nodes::RunParts {
         body: hw.clone(),
@@ -440,8 +457,18 @@ pub fn run_task(
     let (diagnosed, _) = diagnostics.finish(&*hw, faults);
     let all_passed = results.iter().all(|r| r.passed);
     let finished = stopped.is_finished();
-    let success = all_passed && missing.is_empty() && finished;
-    let summary = if !finished {
+    // A simulation gone to NaN or infinity can pass no task, whatever its criteria compute.
+    let diverged = hw
+        .true_positions()
+        .iter()
+        .position(|q| !q.is_finite())
+        .map(|d| spec.model.dof_joint(d).name.clone());
+    let success = all_passed && missing.is_empty() && finished && diverged.is_none();
+    let summary = if let Some(joint) = &diverged {
+        format!(
+            "failed: the simulation diverged (joint '{joint}' is not a finite number at t = {sim_time_s:.2} s)"
+        )
+    } else if !finished {
         format!("stopped at t = {sim_time_s:.2} s: {}", stopped.describe())
     } else if !missing.is_empty() {
         format!(

@@ -290,7 +290,7 @@ pub fn load_task(tasks_dir: &Path, name: &str) -> Result<TaskSpec, TaskError> {
         });
     }
     let path = tasks_dir.join(format!("{name}.toml"));
-    let text = std::fs::read_to_string(&path).map_err(|source| TaskError::Io {
+    let text = crate::persist::read_text(&path).map_err(|source| TaskError::Io {
         path: path.clone(),
         source,
     })?;

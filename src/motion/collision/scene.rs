@@ -115,7 +115,7 @@ pub struct PlanningScene {
 impl PlanningScene {
     /// Reads a scene file; errors name the file and the key.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::persist::read_text(path)
             .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
         Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
