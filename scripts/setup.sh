@@ -25,7 +25,7 @@ if ! command -v cargo >/dev/null 2>&1; then
   elif command -v rustup >/dev/null 2>&1; then
     rustup toolchain install stable --profile minimal
   else
-    echo "setup: no Rust toolchain found. Install one with rustup (https://rustup.rs), Rust 1.85 or newer." >&2
+    echo "setup: no Rust toolchain found. Install one with rustup (https://rustup.rs), Rust 1.89 or newer." >&2
     exit 2
   fi
 fi

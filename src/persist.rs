@@ -77,6 +77,56 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// An exclusive hold on a directory, for as long as it lives: a command holds its state
+/// directory while it reads, changes and writes back what is learned there, so that a second
+/// robotd on the same directory waits instead of losing the first one's update (the lock is
+/// the advisory `flock` on `DIR/.lock`, released when the holder exits, however it exits).
+#[derive(Debug)]
+pub struct DirLock {
+    _file: std::fs::File,
+}
+
+/// How [`DirLock`] treats a directory another process holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WhenHeld {
+    /// Wait for it (saying so once, on the log).
+    Wait,
+    /// Refuse at once (`ErrorKind::WouldBlock`).
+    Refuse,
+}
+
+impl DirLock {
+    /// Holds `dir` (created if missing).
+    pub fn hold(dir: &Path, when_held: WhenHeld) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(dir.join(".lock"))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => match when_held {
+                WhenHeld::Wait => {
+                    tracing::info!(
+                        "waiting for another robotd using {} to finish",
+                        dir.display()
+                    );
+                    file.lock()?;
+                }
+                WhenHeld::Refuse => {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::WouldBlock,
+                        "another robotd is writing there",
+                    ));
+                }
+            },
+            Err(std::fs::TryLockError::Error(e)) => return Err(e),
+        }
+        Ok(Self { _file: file })
+    }
+}
+
 /// Removes the temporary files `prefix<PID>` in `dir` that a killed or failed write left: those
 /// whose process is gone. A live writer's temporary is left alone.
 fn remove_stale_temporaries(dir: &Path, prefix: &str) {

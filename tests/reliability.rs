@@ -62,3 +62,120 @@ fn a_full_stdout_is_an_error_that_says_so() {
         );
     }
 }
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("robotd-rel-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Starts robotd on `state` with `args`, `input` on its stdin.
+fn start(state: &std::path::Path, args: &[&str], input: &str) -> std::process::Child {
+    use std::io::Write;
+    let mut c = robotd()
+        .arg("--state")
+        .arg(state)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    c.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    c
+}
+
+fn finish(c: std::process::Child) {
+    let out = c.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn two_teach_runs_at_once_keep_both_runs_recommendations() {
+    let state = scratch("teach");
+    let lines = |b: &str, n: usize| format!("0.3,0.2,0,0,{b}\n").repeat(n);
+    for round in 0..5 {
+        let a = start(&state, &["teach"], &lines("grasp", 40));
+        let b = start(&state, &["teach"], &lines("approach", 30));
+        finish(a);
+        finish(b);
+        let links: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(state.join("reasoning/links.json")).unwrap())
+                .unwrap();
+        assert_eq!(links["recommendations"], 70 * (round + 1), "round {round}");
+    }
+}
+
+#[test]
+fn two_learn_runs_at_once_keep_both_tasks() {
+    for round in 0..3 {
+        let state = scratch(&format!("learn-{round}"));
+        let a = start(&state, &["learn", "--task", "pour"], "");
+        let b = start(&state, &["learn", "--task", "toast"], "");
+        finish(a);
+        finish(b);
+        let out = robotd()
+            .arg("--state")
+            .arg(&state)
+            .args(["memory", "show", "--json"])
+            .output()
+            .unwrap();
+        let shown = String::from_utf8_lossy(&out.stdout);
+        let v: serde_json::Value = serde_json::from_str(shown.lines().last().unwrap()).unwrap();
+        let tasks = v["tasks"].to_string();
+        assert!(
+            tasks.contains("pour") && tasks.contains("toast"),
+            "round {round}: {tasks}"
+        );
+    }
+}
+
+#[test]
+fn a_report_directory_being_written_is_refused_to_a_second_run() {
+    let dir = scratch("report");
+    let _held = robotd::persist::DirLock::hold(&dir, robotd::persist::WhenHeld::Refuse).unwrap();
+    let out = robotd()
+        .args([
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--duration",
+            "1.5",
+            "--report",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--report") && stderr.contains("another robotd is writing there"),
+        "{stderr}"
+    );
+    // Once it is free, the run writes its report there.
+    drop(_held);
+    let out = robotd()
+        .args([
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--duration",
+            "1.5",
+            "--report",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(dir.join("report.json").exists());
+}

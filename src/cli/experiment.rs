@@ -129,6 +129,7 @@ fn embodied_reacher(
 /// `robotd experiment crr-es1`.
 fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure> {
     let state = &ctx.state;
+    let _held = ctx.hold_state()?;
     let (seed, responses, embodied, speech, json) =
         (o.seed, o.responses, o.embodied, o.speech, o.json);
     let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
@@ -240,6 +241,7 @@ fn ear(config: &Config, speech: bool) -> Result<Box<Ear<'static>>, Failure> {
 /// `robotd experiment crr-es2`.
 fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure> {
     let state = &ctx.state;
+    let _held = ctx.hold_state()?;
     let (seed, responses, embodied, speech, json) =
         (o.seed, o.responses, o.embodied, o.speech, o.json);
     let (mdp, sem, mut reach) = prepare(ctx, config, o)?;

@@ -25,6 +25,7 @@ pub struct LearnArgs {
 pub fn run(ctx: &Context, a: &LearnArgs) -> Result<u8, Failure> {
     let config = &a.cfg.load()?;
     let (data, state, task, json) = (&ctx.data, &ctx.state, a.task.as_deref(), a.json);
+    let _held = ctx.hold_state()?;
     let names: Vec<String> = match task {
         Some(t) => vec![t.to_owned()],
         None => available_tasks(&data.tasks())

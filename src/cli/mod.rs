@@ -54,6 +54,13 @@ pub struct Context {
 }
 
 impl Context {
+    /// Holds the state directory for a command that reads, changes and writes back what is
+    /// learned there: a second robotd on it waits until this one is done.
+    pub fn hold_state(&self) -> Result<robotd::persist::DirLock, Failure> {
+        robotd::persist::DirLock::hold(&self.state, robotd::persist::WhenHeld::Wait)
+            .map_err(|e| bad_input(format!("state directory {}: {e}", self.state.display())))
+    }
+
     /// The robot named by `--robot`, or else the one robot in the data root that runs
     /// `architecture`'s pipeline.
     pub fn robot(

@@ -68,6 +68,14 @@ pub struct RunArgs {
 pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
     let data = &ctx.data;
     let config = a.cfg.load()?;
+    // One run writes a report directory at a time: a second is refused before it starts.
+    let _report_held = match &a.report {
+        Some(dir) => Some(
+            robotd::persist::DirLock::hold(dir, robotd::persist::WhenHeld::Refuse)
+                .map_err(|e| bad_input(format!("--report {}: {e}", dir.display())))?,
+        ),
+        None => None,
+    };
     let interrupt = Interrupt::install()
         .map_err(|e| bad_input(format!("run: cannot install the signal handlers: {e}")))?;
     let opts = RunOptions {

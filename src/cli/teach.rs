@@ -65,6 +65,7 @@ pub fn parse_recommendation(line: &str) -> Result<Option<(Situation, Behaviour)>
 pub fn run(ctx: &Context, a: &TeachArgs) -> Result<u8, Failure> {
     let config = &a.cfg.load()?;
     let (state, file, json) = (&ctx.state, a.file.as_deref(), a.json);
+    let _held = ctx.hold_state()?;
     let (name, reader): (String, Box<dyn BufRead>) = match file {
         Some(p) if p != Path::new("-") => {
             robotd::persist::check_regular(p, robotd::persist::MAX_TEXT_BYTES)

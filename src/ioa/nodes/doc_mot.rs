@@ -31,28 +31,26 @@ const OUT_BEHAVIOUR: usize = 0;
 pub struct DocMotNode {
     config: DocMotConfig,
     selector: BehaviourSelector,
-    /// Where the link strengths are saved (`None`: learned in memory only).
-    save_to: Option<PathBuf>,
-    /// Recommendations behind the loaded link strengths.
-    taught_before: u64,
-    /// Recommendations learned in this run.
-    taught: u64,
+    /// The state directory the link strengths are saved in (`None`: learned in memory only).
+    state: Option<PathBuf>,
+    /// The recommendations learned in this run, in order: replayed on stop onto the link
+    /// strengths saved by then, which another robotd may have changed since this run began.
+    lessons: Vec<([f64; 4], Behaviour)>,
 }
 
 impl DocMotNode {
     /// A selector with `config`, starting from the link strengths saved in `state` (or fresh
     /// ones), saving what it learns there when it stops.
     pub fn new(config: &DocMotConfig, state: Option<&std::path::Path>) -> Result<Self, String> {
-        let (links, taught_before) = match state {
+        let (links, _) = match state {
             Some(dir) => LinkMatrix::load_or_new(&links_path(dir)).map_err(|e| e.to_string())?,
             None => (LinkMatrix::new(), 0),
         };
         Ok(Self {
             selector: BehaviourSelector::new(config, links).map_err(|e| e.to_string())?,
             config: config.clone(),
-            save_to: state.map(links_path),
-            taught_before,
-            taught: 0,
+            state: state.map(PathBuf::from),
+            lessons: Vec::new(),
         })
     }
 
@@ -70,7 +68,7 @@ impl DocMotNode {
             return;
         };
         match self.selector.recommend(&r.s, b) {
-            Ok(()) => self.taught += 1,
+            Ok(()) => self.lessons.push((r.s, b)),
             Err(e) => tracing::warn!("doc-mot: recommendation {:?} ignored: {e}", r.s),
         }
     }
@@ -116,14 +114,26 @@ impl Node for DocMotNode {
         Ok(())
     }
 
-    /// Saves the link strengths learned in this run, atomically.
+    /// Saves the link strengths learned in this run, atomically, holding the state directory:
+    /// the saved strengths are read again and this run's recommendations learned on top of
+    /// them, so that a `robotd teach` (or another run) that saved since is not lost.
     fn stop(&mut self, _io: &mut Io<'_>) -> Result<(), NodeError> {
-        let (Some(path), true) = (&self.save_to, self.taught > 0) else {
+        let (Some(dir), false) = (&self.state, self.lessons.is_empty()) else {
             return Ok(());
         };
-        self.selector
+        let fail = |e: String| NodeError(format!("doc-mot: cannot save the link strengths: {e}"));
+        let _held = crate::persist::DirLock::hold(dir, crate::persist::WhenHeld::Wait)
+            .map_err(|e| fail(format!("{}: {e}", dir.display())))?;
+        let path = &links_path(dir);
+        let (links, before) = LinkMatrix::load_or_new(path).map_err(|e| fail(e.to_string()))?;
+        let mut selector =
+            BehaviourSelector::new(&self.config, links).map_err(|e| fail(e.to_string()))?;
+        for (s, b) in &self.lessons {
+            selector.recommend(s, *b).map_err(|e| fail(e.to_string()))?;
+        }
+        selector
             .links()
-            .save(path, self.taught_before + self.taught)
-            .map_err(|e| NodeError(format!("doc-mot: cannot save the link strengths: {e}")))
+            .save(path, before + self.lessons.len() as u64)
+            .map_err(|e| fail(e.to_string()))
     }
 }
