@@ -35,7 +35,9 @@ struct Cli {
     /// Directory holding robots/ and tasks/ (default: see above).
     #[arg(long, global = true, value_name = "DIR")]
     data: Option<PathBuf>,
-    /// Directory of learned state (link strengths, ...); default $ROBOTD_STATE or ./state.
+    /// Directory of learned state (link strengths, procedural memory, Q-table); default
+    /// $ROBOTD_STATE, else the platform's state directory ($XDG_STATE_HOME/robotd, that is
+    /// ~/.local/state/robotd).
     #[arg(long, global = true, value_name = "DIR")]
     state: Option<PathBuf>,
     #[command(subcommand)]
@@ -116,6 +118,14 @@ fn init_logging(format: LogFormat, level: &str) {
     }
 }
 
+/// The platform's directory for robotd's state ($XDG_STATE_HOME/robotd on Linux); `./state`
+/// only where the platform has none (no home directory).
+fn default_state_dir() -> PathBuf {
+    directories::ProjectDirs::from("", "", "robotd")
+        .and_then(|d| d.state_dir().map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("state"))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.log_format, &cli.log_level);
@@ -125,8 +135,9 @@ fn main() -> ExitCode {
             .state
             .clone()
             .or_else(|| std::env::var_os("ROBOTD_STATE").map(PathBuf::from))
-            .unwrap_or_else(|| PathBuf::from("state")),
+            .unwrap_or_else(default_state_dir),
     };
+    let had_state = ctx.state.exists();
     let result: Result<u8, Failure> = match &cli.command {
         Command::Run(a) => cli::run::run(&ctx, a),
         Command::Graph(a) => cli::graph::run(&ctx, a),
@@ -148,6 +159,13 @@ fn main() -> ExitCode {
         Command::Hear(a) => cli::hear::run(&ctx, a),
         Command::Plan(a) => cli::plan::run(&ctx, a),
     };
+    // The first time learned state is written, say where it went.
+    if !had_state && ctx.state.exists() {
+        eprintln!(
+            "robotd: learned state is kept in {} (--state DIR or ROBOTD_STATE chooses another)",
+            ctx.state.display()
+        );
+    }
     match result {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
