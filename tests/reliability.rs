@@ -179,3 +179,63 @@ fn a_report_directory_being_written_is_refused_to_a_second_run() {
     assert_eq!(out.status.code(), Some(0));
     assert!(dir.join("report.json").exists());
 }
+
+/// Learns the pour into a fresh state directory and returns it with the procedural memory's
+/// file parsed.
+fn learned_pour(name: &str) -> (std::path::PathBuf, serde_json::Value) {
+    let state = scratch(name);
+    finish(start(&state, &["learn", "--task", "pour"], ""));
+    let p = state.join("memory/procedural.json");
+    let v = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+    (state, v)
+}
+
+#[test]
+fn a_procedural_memory_that_does_not_hold_together_is_refused_naming_the_file() {
+    type Edit = fn(&mut serde_json::Value);
+    let edits: [(&str, Edit, &str); 4] = [
+        // Once loaded as valid, and then `memory recall` panicked.
+        (
+            "fewer tasks than F3 nodes",
+            |v| v["memory"]["tasks"] = serde_json::json!([]),
+            "task nodes in F3",
+        ),
+        (
+            "a task naming a procedure F2 lacks",
+            |v| v["memory"]["tasks"][0]["sequence"][0] = 999.into(),
+            "names procedure 999",
+        ),
+        (
+            "a weight beyond [0, 1]",
+            |v| v["memory"]["f2"]["weights"][0][0][0] = 7.into(),
+            "weights do not fit",
+        ),
+        (
+            "an absurd F3 width",
+            |v| v["memory"]["max_procedures"] = 100_000_000.into(),
+            "max_procedures",
+        ),
+    ];
+    for (what, edit, says) in edits {
+        let (state, mut v) = learned_pour("corrupt");
+        edit(&mut v);
+        std::fs::write(state.join("memory/procedural.json"), v.to_string()).unwrap();
+        for args in [
+            &["memory", "show"][..],
+            &["memory", "recall", "--task", "pour"][..],
+        ] {
+            let out = robotd()
+                .arg("--state")
+                .arg(&state)
+                .args(args)
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{what}, {args:?}: {stderr}");
+            assert!(
+                stderr.contains("procedural.json") && stderr.contains(says),
+                "{what}, {args:?}: {stderr}"
+            );
+        }
+    }
+}

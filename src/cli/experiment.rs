@@ -13,7 +13,7 @@ use robotd::paths::DataRoot;
 use robotd::perception::speech::Recognizer;
 use robotd::robot::{Architecture, RobotSpec};
 
-use super::state::{Q_TABLE_FORMAT, q_table_path};
+use super::state::{Q_TABLE_FORMAT, QTableEntry, QTableFile, q_table_path};
 use super::{ConfigArgs, Context, Failure, bad_input};
 
 /// Arguments of `robotd experiment`.
@@ -77,11 +77,20 @@ fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
 }
 
 fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, Failure> {
-    let entries: Vec<_> = learned
-        .iter()
-        .map(|(s, c, a, q)| serde_json::json!({ "state": s, "heard": c, "action": a, "q": q }))
-        .collect();
-    let v = serde_json::json!({ "format": Q_TABLE_FORMAT, "version": 1, "experiment": experiment, "entries": entries });
+    let v = QTableFile {
+        format: Q_TABLE_FORMAT.into(),
+        version: 1,
+        experiment: experiment.into(),
+        entries: learned
+            .iter()
+            .map(|(s, c, a, q)| QTableEntry {
+                state: s.clone(),
+                heard: (*c).into(),
+                action: a.clone(),
+                q: *q,
+            })
+            .collect(),
+    };
     let p = q_table_path(state);
     robotd::persist::write_atomic(&p, serde_json::to_vec_pretty(&v).expect("json").as_slice())
         .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;

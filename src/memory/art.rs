@@ -139,40 +139,55 @@ pub struct FusionArt {
     norms: Vec<Vec<f64>>,
 }
 
+/// The widest channel a network may have (a loaded file's sizes are allocated as given).
+pub const MAX_CHANNEL_SIZE: usize = 100_000;
+
+/// Checks channel parameters: alpha >= 0, gamma, rho and beta in [0, 1], sizes at least 1 (and
+/// at most [`MAX_CHANNEL_SIZE`]), gamma summing to 1 (within 1e-9).
+fn check_channels(channels: &[ChannelParams]) -> Result<(), ArtError> {
+    if channels.is_empty() {
+        return Err(ArtError::NoChannels);
+    }
+    for (k, c) in channels.iter().enumerate() {
+        let unit = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
+        for (what, v, ok, allowed) in [
+            (
+                "alpha",
+                c.alpha,
+                c.alpha.is_finite() && c.alpha >= 0.0,
+                ">= 0",
+            ),
+            ("gamma", c.gamma, unit(c.gamma), "0 to 1"),
+            ("rho", c.rho, unit(c.rho), "0 to 1"),
+            ("beta", c.beta, unit(c.beta), "0 to 1"),
+            (
+                "size",
+                c.size as f64,
+                (1..=MAX_CHANNEL_SIZE).contains(&c.size),
+                "1 to 100000",
+            ),
+        ] {
+            if !ok {
+                return Err(ArtError::Parameter {
+                    channel: k,
+                    what,
+                    value: v,
+                    allowed,
+                });
+            }
+        }
+    }
+    let sum: f64 = channels.iter().map(|c| c.gamma).sum();
+    if (sum - 1.0).abs() > 1e-9 {
+        return Err(ArtError::GammaSum(sum));
+    }
+    Ok(())
+}
+
 impl FusionArt {
     /// A network with no nodes. Gamma must sum to 1 (within 1e-9).
     pub fn new(channels: Vec<ChannelParams>, norm: Norm) -> Result<Self, ArtError> {
-        if channels.is_empty() {
-            return Err(ArtError::NoChannels);
-        }
-        for (k, c) in channels.iter().enumerate() {
-            let unit = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
-            for (what, v, ok, allowed) in [
-                (
-                    "alpha",
-                    c.alpha,
-                    c.alpha.is_finite() && c.alpha >= 0.0,
-                    ">= 0",
-                ),
-                ("gamma", c.gamma, unit(c.gamma), "0 to 1"),
-                ("rho", c.rho, unit(c.rho), "0 to 1"),
-                ("beta", c.beta, unit(c.beta), "0 to 1"),
-                ("size", c.size as f64, c.size > 0, "at least 1"),
-            ] {
-                if !ok {
-                    return Err(ArtError::Parameter {
-                        channel: k,
-                        what,
-                        value: v,
-                        allowed,
-                    });
-                }
-            }
-        }
-        let sum: f64 = channels.iter().map(|c| c.gamma).sum();
-        if (sum - 1.0).abs() > 1e-9 {
-            return Err(ArtError::GammaSum(sum));
-        }
+        check_channels(&channels)?;
         Ok(Self {
             channels,
             norm,
@@ -206,8 +221,10 @@ impl FusionArt {
         &self.weights[j]
     }
 
-    /// Checks loaded weights against the channels and recomputes the cached norms.
+    /// Checks a loaded network (its channels' parameters, its weights against them) and
+    /// recomputes the cached norms.
     pub fn check(&mut self) -> Result<(), ArtError> {
+        check_channels(&self.channels)?;
         for (node, w) in self.weights.iter().enumerate() {
             let fits = w.len() == self.channels.len()
                 && w.iter().zip(&self.channels).all(|(wk, c)| {

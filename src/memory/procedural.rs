@@ -222,7 +222,14 @@ pub enum ProceduralError {
     /// An ART error.
     #[error(transparent)]
     Art(#[from] ArtError),
+    /// A loaded memory whose parts do not fit together.
+    #[error("the memory does not hold together: {0}")]
+    Inconsistent(String),
 }
+
+/// The most procedures (F2 nodes) a memory may be configured to hold: F3's input is this wide,
+/// and every task node's weights with it.
+pub const MAX_PROCEDURES: usize = 10_000;
 
 /// The procedural memory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -250,6 +257,14 @@ fn argmax(v: &[f64]) -> usize {
 impl ProceduralMemory {
     /// An empty memory.
     pub fn new(c: &ProceduralConfig) -> Result<Self, ArtError> {
+        if !(1..=MAX_PROCEDURES).contains(&c.max_procedures) {
+            return Err(ArtError::Parameter {
+                channel: 0,
+                what: "max_procedures (F3's width)",
+                value: c.max_procedures as f64,
+                allowed: "1 to 10000",
+            });
+        }
         let sizes = [MOVING.len(), AIMED.len(), 3, 3, ACTIONS.len()];
         let channels = (0..5)
             .map(|k| ChannelParams {
@@ -282,9 +297,52 @@ impl ProceduralMemory {
     }
 
     /// Checks a loaded memory and rebuilds caches.
-    pub fn check(&mut self) -> Result<(), ArtError> {
+    pub fn check(&mut self) -> Result<(), ProceduralError> {
         self.f2.check()?;
         self.f3.check()?;
+        let bad = |m: String| Err(ProceduralError::Inconsistent(m));
+        let widths: Vec<usize> = self.f2.channels().iter().map(|c| c.size).collect();
+        if widths != [MOVING.len(), AIMED.len(), 3, 3, ACTIONS.len()] {
+            return bad(format!(
+                "F1's channels are {widths:?} wide, not the moving object, aimed object, \
+                 relative position, inclination and action channels"
+            ));
+        }
+        if !(1..=MAX_PROCEDURES).contains(&self.max_procedures) {
+            return bad(format!(
+                "max_procedures {} is not within 1 to {MAX_PROCEDURES}",
+                self.max_procedures
+            ));
+        }
+        if self.f3.channels().len() != 1 || self.f3.channels()[0].size != self.max_procedures {
+            return bad(format!(
+                "F3's input is not one channel of max_procedures ({}) procedures",
+                self.max_procedures
+            ));
+        }
+        if self.f2.len() > self.max_procedures {
+            return bad(format!(
+                "F2 holds {} procedures, more than its maximum {}",
+                self.f2.len(),
+                self.max_procedures
+            ));
+        }
+        if self.tasks.len() != self.f3.len() {
+            return bad(format!(
+                "{} task nodes in F3 but {} tasks listed",
+                self.f3.len(),
+                self.tasks.len()
+            ));
+        }
+        for (t, task) in self.tasks.iter().enumerate() {
+            if let Some(&j) = task.sequence.iter().find(|&&j| j >= self.f2.len()) {
+                return bad(format!(
+                    "task {t} ({}) names procedure {j}, and F2 has {}",
+                    task.names.join(", "),
+                    self.f2.len()
+                ));
+            }
+        }
         self.views = (0..self.f2.len()).map(|j| self.decode(j)).collect();
         Ok(())
     }
