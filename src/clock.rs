@@ -145,7 +145,7 @@ impl Schedule {
         let now = index * self.tick_us;
         let mut fired = 0;
         for &(k, p) in &self.loops {
-            if now % p == 0 {
+            if now.is_multiple_of(p) {
                 fired |= k.bit();
             }
         }

@@ -807,7 +807,7 @@ impl Config {
         let sim = &self.sim;
         check(
             sim.physics_step_us >= tick
-                && sim.physics_step_us % tick == 0
+                && sim.physics_step_us.is_multiple_of(tick)
                 && sim.physics_step_us <= 2000,
             "sim.physics_step_us",
             sim.physics_step_us,

@@ -155,7 +155,7 @@ fn the_microphone_hears_what_is_played_when_it_is_played() {
         // Whole 20 ms blocks up to the last sensor stamp (one link cycle at most before now).
         let n = silence.samples.len();
         assert!(
-            n % 320 == 0 && (1280..=1600).contains(&n),
+            n.is_multiple_of(320) && (1280..=1600).contains(&n),
             "{robot}: {n} samples"
         );
         assert!(silence.samples.iter().all(|&s| s == 0));

@@ -31,7 +31,7 @@ fn trajectory(
         },
         |_, hw| {
             // Every 5 ms.
-            if tick % 10 == 0 {
+            if tick.is_multiple_of(10) {
                 out.push(hw.true_positions().to_vec());
             }
             tick += 1;

@@ -276,7 +276,7 @@ fn head_control_keeps_the_moving_object_in_view() {
                 let to = (om - cam.translation.vector).coords.normalize();
                 angle = axis.angle(&to).to_degrees();
             }
-            if t > 1.5 && (t * 1e6).round() as u64 % 100_000 == 0 {
+            if t > 1.5 && ((t * 1e6).round() as u64).is_multiple_of(100_000) {
                 look_yaw.push(hw.sensors().joints[yaw].position);
             }
         },

@@ -61,7 +61,7 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
     let every = (a.scenes / 20).max(1);
     let progress = |i: u64| {
-        if i % every == 0 || i == a.scenes {
+        if i.is_multiple_of(every) || i == a.scenes {
             eprintln!("rendered {i}/{} scenes", a.scenes);
         }
     };

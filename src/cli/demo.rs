@@ -260,13 +260,13 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
                 }
             }
             // A pour is judged in the physics: the balls it put in the bowl.
-            if let (SkillArg::Pour, Some((n, of))) = (skill, log.in_bowl) {
-                if (n as f64) < POURED_FRACTION * of as f64 {
-                    return Err(task_failed(format!(
-                        "the pour put {n} of {of} balls in the bowl; at least {:.0} % must land there",
-                        POURED_FRACTION * 100.0
-                    )));
-                }
+            if let (SkillArg::Pour, Some((n, of))) = (skill, log.in_bowl)
+                && (n as f64) < POURED_FRACTION * of as f64
+            {
+                return Err(task_failed(format!(
+                    "the pour put {n} of {of} balls in the bowl; at least {:.0} % must land there",
+                    POURED_FRACTION * 100.0
+                )));
             }
             Ok(0)
         }

@@ -493,10 +493,8 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
     }
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Crr)?;
     let mut r = reach_setup(&spec, config, seed, config.visuomotor.binning).map_err(task_failed)?;
-    if images {
-        if let Vision::Eye { keep_every, .. } = &mut r.vision {
-            *keep_every = Some(10);
-        }
+    if images && let Vision::Eye { keep_every, .. } = &mut r.vision {
+        *keep_every = Some(10);
     }
     let desired = r.desired.clone();
     if let Some(dir) = report {

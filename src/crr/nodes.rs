@@ -104,14 +104,14 @@ impl Node for ColorVision {
         };
         let (seq, stamp) = (frame.seq, frame.stamp_us);
         let found = features(frame.image.rgb(), frame.image.intrinsics(), &self.color);
-        if self.keep_every.is_some_and(|n| seq % n.max(1) == 0) {
-            if let Ok(mut kept) = self.kept.lock() {
-                kept.push(EyeFrame {
-                    iteration: seq,
-                    rgb: frame.image.rgb().to_vec(),
-                    found: found.as_ref().ok().cloned(),
-                });
-            }
+        if self.keep_every.is_some_and(|n| seq % n.max(1) == 0)
+            && let Ok(mut kept) = self.kept.lock()
+        {
+            kept.push(EyeFrame {
+                iteration: seq,
+                rgb: frame.image.rgb().to_vec(),
+                found: found.as_ref().ok().cloned(),
+            });
         }
         let msg = image_features(found.as_ref().map_err(|e| e.to_string()), stamp);
         io.publish(0, msg);

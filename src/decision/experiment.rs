@@ -41,7 +41,13 @@ fn key(state: usize, cue: Option<Cue>) -> usize {
 pub fn es1_cases(responses: usize, seed: u64) -> Vec<(String, Vec<Cue>)> {
     use rand::RngExt;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xE51);
-    let alt = |k: usize| if k % 2 == 0 { Cue::Go } else { Cue::Wait };
+    let alt = |k: usize| {
+        if k.is_multiple_of(2) {
+            Cue::Go
+        } else {
+            Cue::Wait
+        }
+    };
     vec![
         ("C1".into(), (0..responses).map(alt).collect()),
         (

@@ -58,20 +58,20 @@ impl<H: Hardware> Hardware for SafetyLimits<H> {
         }
         let t_us = self.inner.sensors().stamp.us();
         for (d, t) in targets.iter().enumerate() {
-            if let Some(t) = t {
-                if !t.value().is_finite() {
-                    let joint = model.dof_joint(d).name.clone();
-                    self.faults.push(FaultEvent {
-                        t_us,
-                        fault: Fault::NonFiniteTarget {
-                            joint: joint.clone(),
-                        },
-                    });
-                    return Err(HardwareError::NonFinite {
-                        joint,
-                        value: t.value(),
-                    });
-                }
+            if let Some(t) = t
+                && !t.value().is_finite()
+            {
+                let joint = model.dof_joint(d).name.clone();
+                self.faults.push(FaultEvent {
+                    t_us,
+                    fault: Fault::NonFiniteTarget {
+                        joint: joint.clone(),
+                    },
+                });
+                return Err(HardwareError::NonFinite {
+                    joint,
+                    value: t.value(),
+                });
             }
         }
         self.scratch.clear();

@@ -102,33 +102,33 @@ impl<'a, V: Validity + ?Sized + Sync> Node for AnytimeExecutor<'a, V> {
             return Ok(());
         };
         // Settled at the goal: measure how close the arm came, on the delivered joint states.
-        if let Some(t) = leg.arrived {
-            if now - t >= self.settings.settle_s {
-                let q = io
-                    .latest::<JointStates>(inputs::STATES)
-                    .ok_or_else(|| NodeError("no joint states from the body".into()))?;
-                let goal = &self.goals[self.next_goal - 1];
-                let final_error = self
-                    .dofs
-                    .iter()
-                    .zip(goal)
-                    .map(|(&d, g)| (q.position[d] - g).abs())
-                    .fold(0.0, f64::max);
-                let Some(leg) = self.leg.take() else {
-                    return Ok(());
-                };
-                self.report(GoalReport {
-                    reached: true,
-                    final_error,
-                    cost_history: leg.history,
-                    switches: leg.plan.switches(),
-                    executed: leg.executed,
-                    arrived_at_s: t,
-                })?;
-                if !self.next_leg()? {
-                    io.request_stop("every goal was driven to");
-                    return Ok(());
-                }
+        if let Some(t) = leg.arrived
+            && now - t >= self.settings.settle_s
+        {
+            let q = io
+                .latest::<JointStates>(inputs::STATES)
+                .ok_or_else(|| NodeError("no joint states from the body".into()))?;
+            let goal = &self.goals[self.next_goal - 1];
+            let final_error = self
+                .dofs
+                .iter()
+                .zip(goal)
+                .map(|(&d, g)| (q.position[d] - g).abs())
+                .fold(0.0, f64::max);
+            let Some(leg) = self.leg.take() else {
+                return Ok(());
+            };
+            self.report(GoalReport {
+                reached: true,
+                final_error,
+                cost_history: leg.history,
+                switches: leg.plan.switches(),
+                executed: leg.executed,
+                arrived_at_s: t,
+            })?;
+            if !self.next_leg()? {
+                io.request_stop("every goal was driven to");
+                return Ok(());
             }
         }
         let Some(leg) = self.leg.as_mut() else {

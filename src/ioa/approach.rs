@@ -83,13 +83,13 @@ struct Walker {
 impl Node for Walker {
     fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         let t = io.now().secs();
-        if let Some((tc, g)) = self.change {
-            if t >= tc {
-                self.pattern
-                    .set_gait(g)
-                    .map_err(|e| NodeError(e.to_string()))?;
-                self.change = None;
-            }
+        if let Some((tc, g)) = self.change
+            && t >= tc
+        {
+            self.pattern
+                .set_gait(g)
+                .map_err(|e| NodeError(e.to_string()))?;
+            self.change = None;
         }
         let Some(s) = self.pattern.step() else {
             io.request_stop("the walk is done");

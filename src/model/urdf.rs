@@ -111,10 +111,10 @@ fn line_of(text: &str, tag: &str, name: &str) -> usize {
     let mut offset = 0;
     while let Some(p) = text[offset..].find(&needle) {
         let at = offset + p;
-        if let Some(open) = text[..at].rfind('<') {
-            if text[open + 1..].starts_with(tag) {
-                return line_col(text, at).0;
-            }
+        if let Some(open) = text[..at].rfind('<')
+            && text[open + 1..].starts_with(tag)
+        {
+            return line_col(text, at).0;
         }
         offset = at + needle.len();
     }

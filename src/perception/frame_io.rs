@@ -297,18 +297,21 @@ pub fn save_perceived(p: &PerceivedFrame, out: &Path) -> Result<(), FrameError> 
             0,
         )?;
     }
-    if let Some([u, v]) = p.gaze {
-        if u.is_finite() && v.is_finite() && u.abs() < 1e5 && v.abs() < 1e5 {
-            imgproc::circle(
-                &mut rgb,
-                Point::new(u.round() as i32, v.round() as i32),
-                10,
-                red,
-                2,
-                imgproc::LINE_AA,
-                0,
-            )?;
-        }
+    if let Some([u, v]) = p.gaze
+        && u.is_finite()
+        && v.is_finite()
+        && u.abs() < 1e5
+        && v.abs() < 1e5
+    {
+        imgproc::circle(
+            &mut rgb,
+            Point::new(u.round() as i32, v.round() as i32),
+            10,
+            red,
+            2,
+            imgproc::LINE_AA,
+            0,
+        )?;
     }
     // Depth: the nearest pixel kept bright, the farthest dark; the plane's inliers removed.
     let kept: Vec<Option<f64>> = p

@@ -187,10 +187,10 @@ impl Attention {
             (S::GazeOa, E::ManipulationFinished) => S::GazeOm,
             (s, _) => s,
         };
-        if next == S::LookAround {
-            if let E::Elapsed(dt) = event {
-                self.searching_for += dt;
-            }
+        if next == S::LookAround
+            && let E::Elapsed(dt) = event
+        {
+            self.searching_for += dt;
         }
         if next != self.state {
             if next == S::LookAround {

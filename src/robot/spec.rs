@@ -641,13 +641,13 @@ pub fn load_robot(robots_dir: &Path, name: &str) -> Result<RobotSpec, RobotError
             close_speed: h.close_speed,
         });
     }
-    if let Some(m) = &file.microphone {
-        if !(8000..=96_000).contains(&m.sample_rate_hz) {
-            return Err(invalid(format!(
-                "[microphone] sample_rate_hz = {}: 8000 to 96000",
-                m.sample_rate_hz
-            )));
-        }
+    if let Some(m) = &file.microphone
+        && !(8000..=96_000).contains(&m.sample_rate_hz)
+    {
+        return Err(invalid(format!(
+            "[microphone] sample_rate_hz = {}: 8000 to 96000",
+            m.sample_rate_hz
+        )));
     }
     let b = file.base_pose;
     if b.iter().any(|v| !v.is_finite()) {

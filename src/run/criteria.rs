@@ -114,7 +114,7 @@ impl<'a> Scorer<'a> {
     /// Observes the world after a tick, every [`SCORE_PERIOD_US`] of simulated time (its own
     /// clock: the camera's rate is a setting and scoring must not follow it).
     pub fn observe<H: Hardware + SimTruth>(&mut self, tick: &Tick, hw: &H) {
-        if tick.now.us() % SCORE_PERIOD_US != 0 {
+        if !tick.now.us().is_multiple_of(SCORE_PERIOD_US) {
             return;
         }
         if self.start.is_empty() {
@@ -159,12 +159,11 @@ impl<'a> Scorer<'a> {
                 min,
                 max,
             } = c
+                && let Some(pose) = hw.object_pose(object)
             {
-                if let Some(pose) = hw.object_pose(object) {
-                    let p = Point3::from(pose.translation.vector);
-                    if tilt_deg(&pose) >= *min_tilt_deg && inside(&p, min, max) {
-                        self.tilted_in_region[i] = true;
-                    }
+                let p = Point3::from(pose.translation.vector);
+                if tilt_deg(&pose) >= *min_tilt_deg && inside(&p, min, max) {
+                    self.tilted_in_region[i] = true;
                 }
             }
         }

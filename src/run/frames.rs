@@ -201,30 +201,28 @@ impl Node for FramesNode {
         if let Some(b) = io.latest::<BasePose>(IN_BASE) {
             self.base = (&b.pose).into();
         }
-        if io.fresh(IN_CAMERA) {
-            if let (Some(f), Some(s)) = (
+        if io.fresh(IN_CAMERA)
+            && let (Some(f), Some(s)) = (
                 io.latest::<CameraFrame>(IN_CAMERA),
                 io.latest::<JointStates>(IN_STATES),
-            ) {
-                if let CameraImage::Rgbd(rgbd) = &f.image {
-                    if self.recent.len() == RECENT {
-                        self.recent.pop_front();
-                    }
-                    self.recent.push_back(Arc::new(Shot {
-                        seq: f.seq,
-                        t_s: f.stamp_us as f64 * 1e-6,
-                        frame: rgbd.clone(),
-                        camera: camera_pose(&self.model, &self.base, &s.position, self.camera_link),
-                    }));
-                }
+            )
+            && let CameraImage::Rgbd(rgbd) = &f.image
+        {
+            if self.recent.len() == RECENT {
+                self.recent.pop_front();
             }
+            self.recent.push_back(Arc::new(Shot {
+                seq: f.seq,
+                t_s: f.stamp_us as f64 * 1e-6,
+                frame: rgbd.clone(),
+                camera: camera_pose(&self.model, &self.base, &s.position, self.camera_link),
+            }));
         }
-        if io.fresh(IN_SCENE) {
-            if let Some(s) = io.latest::<TableScene>(IN_SCENE) {
-                if let Some(shot) = self.recent.iter().find(|r| r.seq == s.frame_seq) {
-                    self.perceived = Some((s.clone(), shot.clone()));
-                }
-            }
+        if io.fresh(IN_SCENE)
+            && let Some(s) = io.latest::<TableScene>(IN_SCENE)
+            && let Some(shot) = self.recent.iter().find(|r| r.seq == s.frame_seq)
+        {
+            self.perceived = Some((s.clone(), shot.clone()));
         }
         if io.fresh(IN_TASK)
             && io
@@ -233,14 +231,12 @@ impl Node for FramesNode {
         {
             self.take(io, Moment::Found);
         }
-        if io.fresh(IN_STATUS) {
-            if let Some(s) = io.latest::<BehaviourStatus>(IN_STATUS).cloned() {
-                if s.state == BehaviourState::Done {
-                    if let Some(m) = Moment::of_done(&s.procedure, &s.behaviour) {
-                        self.take(io, m);
-                    }
-                }
-            }
+        if io.fresh(IN_STATUS)
+            && let Some(s) = io.latest::<BehaviourStatus>(IN_STATUS).cloned()
+            && s.state == BehaviourState::Done
+            && let Some(m) = Moment::of_done(&s.procedure, &s.behaviour)
+        {
+            self.take(io, m);
         }
         Ok(())
     }

@@ -360,7 +360,7 @@ pub fn run_task(
         let Ok(hw) = hw.lock() else { return };
         scorer.observe(tick, &*hw);
         diagnostics.observe(tick, &*hw);
-        if sample_every > 0 && tick.now.us() % sample_every == 0 {
+        if sample_every > 0 && tick.now.us().is_multiple_of(sample_every) {
             let objects = task
                 .scene
                 .objects
@@ -383,7 +383,7 @@ pub fn run_task(
                 },
             );
         }
-        if progress_every > 0 && tick.now.us() > 0 && tick.now.us() % progress_every == 0 {
+        if progress_every > 0 && tick.now.us() > 0 && tick.now.us().is_multiple_of(progress_every) {
             let w = wall.elapsed().as_secs_f64();
             let t = tick.now.secs();
             tracing::info!(

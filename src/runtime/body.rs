@@ -147,27 +147,27 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
             if io.is_bound(OUT_GRIP) {
                 io.publish(OUT_GRIP, hw.grip_state());
             }
-            if io.is_bound(OUT_BASE) {
-                if let Some(p) = hw.base_pose() {
-                    io.publish(
-                        OUT_BASE,
-                        BasePose {
-                            stamp_us: tick.now.us(),
-                            pose: Pose::from(&p),
-                        },
-                    );
-                }
+            if io.is_bound(OUT_BASE)
+                && let Some(p) = hw.base_pose()
+            {
+                io.publish(
+                    OUT_BASE,
+                    BasePose {
+                        stamp_us: tick.now.us(),
+                        pose: Pose::from(&p),
+                    },
+                );
             }
         }
-        if io.is_bound(OUT_CAMERA) {
-            if let Some(f) = hw.camera_frame() {
-                io.publish(OUT_CAMERA, f);
-            }
+        if io.is_bound(OUT_CAMERA)
+            && let Some(f) = hw.camera_frame()
+        {
+            io.publish(OUT_CAMERA, f);
         }
-        if io.is_bound(OUT_AUDIO) {
-            if let Some(a) = hw.audio() {
-                io.publish(OUT_AUDIO, a);
-            }
+        if io.is_bound(OUT_AUDIO)
+            && let Some(a) = hw.audio()
+        {
+            io.publish(OUT_AUDIO, a);
         }
         if link || tick.fires(LoopKind::Camera) {
             publish_faults(&mut *hw, io);

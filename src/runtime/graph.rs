@@ -342,22 +342,22 @@ impl Graph {
             if n.rate == Rate::Link {
                 n.rate = Rate::Loop(link_loop);
             }
-            if let Rate::Loop(k) = n.rate {
-                if !loops.iter().any(|(l, _)| *l == k) {
-                    let have: Vec<String> = loops
-                        .iter()
-                        .map(|(l, p)| format!("{} ({} us)", l.name(), p))
-                        .collect();
-                    return Err(GraphError::Node {
-                        path: self.path.clone(),
-                        node: n.name.clone(),
-                        message: format!(
-                            "rate '{}' is not in this robot's schedule, which has {}",
-                            k.name(),
-                            have.join(", ")
-                        ),
-                    });
-                }
+            if let Rate::Loop(k) = n.rate
+                && !loops.iter().any(|(l, _)| *l == k)
+            {
+                let have: Vec<String> = loops
+                    .iter()
+                    .map(|(l, p)| format!("{} ({} us)", l.name(), p))
+                    .collect();
+                return Err(GraphError::Node {
+                    path: self.path.clone(),
+                    node: n.name.clone(),
+                    message: format!(
+                        "rate '{}' is not in this robot's schedule, which has {}",
+                        k.name(),
+                        have.join(", ")
+                    ),
+                });
             }
         }
         Ok(())

@@ -224,11 +224,11 @@ impl<'a> Lockstep<'a> {
         let mut first = None;
         for k in 0..self.graph.order.len() {
             let i = self.graph.order[k];
-            if let Err(e) = self.call(i, tick, Phase::Stop) {
-                if first.is_none() && !matches!(e, Stop::Requested { .. } | Stop::Completed { .. })
-                {
-                    first = Some(e);
-                }
+            if let Err(e) = self.call(i, tick, Phase::Stop)
+                && first.is_none()
+                && !matches!(e, Stop::Requested { .. } | Stop::Completed { .. })
+            {
+                first = Some(e);
             }
         }
         self.flush_deferred();

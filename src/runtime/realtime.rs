@@ -79,10 +79,10 @@ struct Shared {
 
 impl Shared {
     fn fail(&self, s: Stop) {
-        if let Ok(mut f) = self.failure.lock() {
-            if f.is_none() {
-                *f = Some(s);
-            }
+        if let Ok(mut f) = self.failure.lock()
+            && f.is_none()
+        {
+            *f = Some(s);
         }
     }
 
@@ -98,23 +98,23 @@ impl Shared {
                 continue;
             }
             self.counts[t].fetch_add(1, Ordering::Relaxed);
-            if topic.log {
-                if let Ok(mut l) = self.log.lock() {
-                    l.push_msg(tick.now.us(), &topic.name, &msg);
-                }
+            if topic.log
+                && let Ok(mut l) = self.log.lock()
+            {
+                l.push_msg(tick.now.us(), &topic.name, &msg);
             }
             let m = Arc::new(msg);
             for &(n, p) in &self.subs[t] {
                 if let Ok(mut b) = self.inboxes[n].lock() {
                     b[p].deliver(m.clone());
                 }
-                if let Ok(wakers) = self.on_input.lock() {
-                    if let Some(w) = wakers.get(n).and_then(Option::as_ref) {
-                        w.send_replace(Some(Wake {
-                            tick,
-                            due: Instant::now(),
-                        }));
-                    }
+                if let Ok(wakers) = self.on_input.lock()
+                    && let Some(w) = wakers.get(n).and_then(Option::as_ref)
+                {
+                    w.send_replace(Some(Wake {
+                        tick,
+                        due: Instant::now(),
+                    }));
                 }
             }
         }
@@ -156,12 +156,12 @@ impl Shared {
             }
         };
         // Commands the node did not take stay queued, ahead of those that came meanwhile.
-        if inbox.iter().any(|b| !b.queue.is_empty()) {
-            if let Ok(mut shared) = self.inboxes[i].lock() {
-                for (s, mut local) in shared.iter_mut().zip(inbox) {
-                    local.queue.append(&mut s.queue);
-                    s.queue = local.queue;
-                }
+        if inbox.iter().any(|b| !b.queue.is_empty())
+            && let Ok(mut shared) = self.inboxes[i].lock()
+        {
+            for (s, mut local) in shared.iter_mut().zip(inbox) {
+                local.queue.append(&mut s.queue);
+                s.queue = local.queue;
             }
         }
         let name = &self.graph.nodes[i].name;
@@ -368,10 +368,10 @@ pub fn run(
         ran += 1;
         last_tick = tick;
     }
-    if stop == Stop::Finished {
-        if let Some(f) = shared.failure.lock().ok().and_then(|f| f.clone()) {
-            stop = f;
-        }
+    if stop == Stop::Finished
+        && let Some(f) = shared.failure.lock().ok().and_then(|f| f.clone())
+    {
+        stop = f;
     }
     // Closing the wakers ends the tasks, which stop their nodes.
     drop(wakers);

@@ -192,10 +192,10 @@ impl Scene {
     /// Checks sizes, masses and names.
     pub fn validate(&self) -> Result<(), String> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if let Some(t) = &self.table {
-            if !finite(&t.center) || !t.half_extents.iter().all(|&h| h.is_finite() && h > 0.0) {
-                return Err("[scene.table] needs a finite center and positive half_extents".into());
-            }
+        if let Some(t) = &self.table
+            && (!finite(&t.center) || !t.half_extents.iter().all(|&h| h.is_finite() && h > 0.0))
+        {
+            return Err("[scene.table] needs a finite center and positive half_extents".into());
         }
         let mut names = std::collections::BTreeSet::new();
         for o in &self.objects {

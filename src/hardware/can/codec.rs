@@ -80,7 +80,7 @@ pub fn decode_command(frame: &CanFrame) -> Option<(u8, usize, Vec<WireTarget>)> 
     let node = ((id - CMD_BASE_ID) / 4) as u8;
     let k = usize::from((id - CMD_BASE_ID) % 4);
     let d = frame.data();
-    if d.is_empty() || (d.len() - 1) % 2 != 0 {
+    if d.is_empty() || !(d.len() - 1).is_multiple_of(2) {
         return None;
     }
     let mask = d[0];
@@ -129,7 +129,7 @@ pub fn decode_states(frame: &CanFrame) -> Option<DecodedStates> {
     let node = ((id - STATE_BASE_ID) / 4) as u8;
     let k = usize::from((id - STATE_BASE_ID) % 4);
     let d = frame.data();
-    if d.is_empty() || d.len() % 4 != 0 {
+    if d.is_empty() || !d.len().is_multiple_of(4) {
         return None;
     }
     let states = d

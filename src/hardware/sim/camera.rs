@@ -302,11 +302,11 @@ impl RenderScene {
                     }
                     let lo = it.to_local.point([origin.x, origin.y, origin.z]);
                     let ld = it.to_local.vector([dir.x, dir.y, dir.z]);
-                    if let Some((t, n)) = hit_local(&it.hit, lo, ld) {
-                        if t < max_t {
-                            let nw = it.to_local.vector_to_world(n);
-                            best = Some((t, i, Vector::new(nw[0], nw[1], nw[2])));
-                        }
+                    if let Some((t, n)) = hit_local(&it.hit, lo, ld)
+                        && t < max_t
+                    {
+                        let nw = it.to_local.vector_to_world(n);
+                        best = Some((t, i, Vector::new(nw[0], nw[1], nw[2])));
                     }
                 }
                 let px = v * w + u;

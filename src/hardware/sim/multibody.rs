@@ -146,10 +146,10 @@ impl MultibodyPlant {
             if let Some(b) = bodies.get_mut(self.child[d]) {
                 b.add_torque(torque, true);
             }
-            if let Some(b) = bodies.get_mut(self.parent[d]) {
-                if b.is_dynamic() {
-                    b.add_torque(-torque, true);
-                }
+            if let Some(b) = bodies.get_mut(self.parent[d])
+                && b.is_dynamic()
+            {
+                b.add_torque(-torque, true);
             }
         }
         world.step();
@@ -158,14 +158,14 @@ impl MultibodyPlant {
 
     fn read(&mut self, world: &SimWorld) {
         for (d, &h) in self.handles.iter().enumerate() {
-            if let Some((mb, link_id)) = world.physics.multibody_joints.get(h) {
-                if let Some(link) = mb.link(link_id) {
-                    self.q[d] = f64::from(link.joint.coords()[3]);
-                    self.qd[d] = mb
-                        .joint_velocity(link)
-                        .get(0)
-                        .map_or(0.0, |&v| f64::from(v));
-                }
+            if let Some((mb, link_id)) = world.physics.multibody_joints.get(h)
+                && let Some(link) = mb.link(link_id)
+            {
+                self.q[d] = f64::from(link.joint.coords()[3]);
+                self.qd[d] = mb
+                    .joint_velocity(link)
+                    .get(0)
+                    .map_or(0.0, |&v| f64::from(v));
             }
         }
     }

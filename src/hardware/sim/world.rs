@@ -418,10 +418,10 @@ impl SimWorld {
 
     /// Poses a held (kinematic) object for the next step.
     pub fn pose_held_object(&mut self, name: &str, pose: &Isometry3<f64>) {
-        if let Some((_, h)) = self.objects.iter().find(|(n, _)| n == name) {
-            if let Some(b) = self.physics.bodies.get_mut(*h) {
-                b.set_next_kinematic_position(to_pose(pose));
-            }
+        if let Some((_, h)) = self.objects.iter().find(|(n, _)| n == name)
+            && let Some(b) = self.physics.bodies.get_mut(*h)
+        {
+            b.set_next_kinematic_position(to_pose(pose));
         }
     }
 

@@ -884,19 +884,18 @@ impl Node for BehavioursNode {
         if io.fresh(IN_TASK) {
             self.task = io.latest::<RecalledTask>(IN_TASK).cloned();
         }
-        if self.stance.is_none() {
-            if let Some(b) = io.latest::<BasePose>(IN_BASE) {
-                let iso: Isometry3<f64> = (&b.pose).into();
-                let (_, _, yaw) = iso.rotation.euler_angles();
-                self.stance = Some(Stance::new(iso.translation.x, iso.translation.y, yaw));
-            }
+        if self.stance.is_none()
+            && let Some(b) = io.latest::<BasePose>(IN_BASE)
+        {
+            let iso: Isometry3<f64> = (&b.pose).into();
+            let (_, _, yaw) = iso.rotation.euler_angles();
+            self.stance = Some(Stance::new(iso.translation.x, iso.translation.y, yaw));
         }
-        if io.fresh(IN_SCENE) {
-            if let Some(s) = io.latest::<TableScene>(IN_SCENE) {
-                if !s.table.is_empty() {
-                    self.table = Some(s.table.clone());
-                }
-            }
+        if io.fresh(IN_SCENE)
+            && let Some(s) = io.latest::<TableScene>(IN_SCENE)
+            && !s.table.is_empty()
+        {
+            self.table = Some(s.table.clone());
         }
         if let Some(b) = io.latest::<BasePose>(IN_BASE) {
             self.spec.base_pose = (&b.pose).into();
@@ -922,12 +921,12 @@ impl Node for BehavioursNode {
                     (Some(a), Some(t)) => (Vector3::from(a) - Vector3::from(t)).norm() > REPLAN_M,
                     _ => true,
                 };
-                if self.reported.as_ref() != Some(&key) || moved {
-                    if let Some(here) = self.stance {
-                        self.approached = target;
-                        self.begin_approach(io, &chosen.procedure, here)?;
-                        self.walk_on(io);
-                    }
+                if (self.reported.as_ref() != Some(&key) || moved)
+                    && let Some(here) = self.stance
+                {
+                    self.approached = target;
+                    self.begin_approach(io, &chosen.procedure, here)?;
+                    self.walk_on(io);
                 }
             }
             "grasp" => {

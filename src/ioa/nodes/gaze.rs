@@ -138,18 +138,17 @@ impl Node for GazeNode {
         if io.fresh(IN_TASK) {
             self.task = io.latest::<RecalledTask>(IN_TASK).cloned();
         }
-        if io.fresh(IN_BEHAVIOUR) {
-            if let Some(b) = io.latest::<ChosenBehaviour>(IN_BEHAVIOUR) {
-                if self.behaviour.as_deref() != Some(b.behaviour.as_str()) {
-                    if b.behaviour == "look-around" {
-                        self.attention.handle(GazeEvent::LookAroundSelected);
-                    }
-                    if b.behaviour == "bend-body" {
-                        self.bent = true;
-                    }
-                    self.behaviour = Some(b.behaviour.clone());
-                }
+        if io.fresh(IN_BEHAVIOUR)
+            && let Some(b) = io.latest::<ChosenBehaviour>(IN_BEHAVIOUR)
+            && self.behaviour.as_deref() != Some(b.behaviour.as_str())
+        {
+            if b.behaviour == "look-around" {
+                self.attention.handle(GazeEvent::LookAroundSelected);
             }
+            if b.behaviour == "bend-body" {
+                self.bent = true;
+            }
+            self.behaviour = Some(b.behaviour.clone());
         }
         let objects = io.latest::<TrackedObjects>(IN_OBJECTS);
         let step = self

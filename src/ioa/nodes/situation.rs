@@ -122,16 +122,15 @@ impl Node for SituationNode {
             }
             self.task = task;
         }
-        if io.fresh(IN_STATUS) {
-            if let Some(status) = io.latest::<BehaviourStatus>(IN_STATUS).cloned() {
-                if self.complete(&status) {
-                    let total = self.task.as_ref().map_or(0, |t| t.procedures.len());
-                    tracing::info!(procedure = %status.procedure, "procedure complete");
-                    if self.index >= total {
-                        io.complete("every procedure of the task is complete");
-                        return Ok(());
-                    }
-                }
+        if io.fresh(IN_STATUS)
+            && let Some(status) = io.latest::<BehaviourStatus>(IN_STATUS).cloned()
+            && self.complete(&status)
+        {
+            let total = self.task.as_ref().map_or(0, |t| t.procedures.len());
+            tracing::info!(procedure = %status.procedure, "procedure complete");
+            if self.index >= total {
+                io.complete("every procedure of the task is complete");
+                return Ok(());
             }
         }
         if let Some(b) = io.latest::<BasePose>(IN_BASE) {

@@ -174,10 +174,10 @@ impl ShapeChecker {
         let chain_of = |mut l: LinkId| {
             let mut out = Vec::new();
             while let Some(j) = model.links[l].parent_joint {
-                if let Some(d) = model.joints[j].dof {
-                    if active.contains(&d) {
-                        out.push(d);
-                    }
+                if let Some(d) = model.joints[j].dof
+                    && active.contains(&d)
+                {
+                    out.push(d);
                 }
                 l = model.joints[j].parent;
             }

@@ -83,14 +83,14 @@ impl SphereModel {
                 return Err(format!("segment '{}' has no spheres", s.name));
             }
             for p in [s.from, s.to] {
-                if let ChainPoint::Joint(j) = p {
-                    if j >= chain.dof() {
-                        return Err(format!(
-                            "segment '{}' names joint {j} of {}",
-                            s.name,
-                            chain.dof()
-                        ));
-                    }
+                if let ChainPoint::Joint(j) = p
+                    && j >= chain.dof()
+                {
+                    return Err(format!(
+                        "segment '{}' names joint {j} of {}",
+                        s.name,
+                        chain.dof()
+                    ));
                 }
             }
             for k in 0..s.spheres {

@@ -133,10 +133,10 @@ impl<'a, V: Validity + ?Sized> Anytime<'a, V> {
         let path = self.remaining_path();
         // A switch: the state we head for now is not the one the best path had after the
         // previous commit.
-        if let Some(prev) = &self.last_next {
-            if distance(prev, &next) > 1e-12 {
-                self.switches += 1;
-            }
+        if let Some(prev) = &self.last_next
+            && distance(prev, &next) > 1e-12
+        {
+            self.switches += 1;
         }
         self.last_next = path.get(2).cloned();
         self.committed_cost += distance(self.tree.root(), &next);

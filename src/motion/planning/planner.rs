@@ -154,11 +154,11 @@ pub fn plan<V: Validity + ?Sized>(
             }
             let mut last = f64::INFINITY;
             loop {
-                if let Some(c) = t.best_cost() {
-                    if c < last - 1e-12 {
-                        last = c;
-                        improvements.push((ms(t0), c));
-                    }
+                if let Some(c) = t.best_cost()
+                    && c < last - 1e-12
+                {
+                    last = c;
+                    improvements.push((ms(t0), c));
                 }
                 if t.iterations() >= max_it || ms(t0) >= limit_ms {
                     break;
