@@ -395,7 +395,10 @@ pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
 #[derive(Debug, Clone)]
 pub struct ConfigLoader {
     merged: toml::Table,
-    origin: BTreeMap<String, String>,
+    /// The layers' names, in the order they were added.
+    layers: Vec<String>,
+    /// Which layer (an index into `layers`) last set each key.
+    origin: BTreeMap<String, usize>,
 }
 
 impl Default for ConfigLoader {
@@ -409,6 +412,7 @@ impl ConfigLoader {
     pub fn new() -> Self {
         let mut l = Self {
             merged: toml::Table::new(),
+            layers: Vec::new(),
             origin: BTreeMap::new(),
         };
         l.add_toml(DEFAULT_TOML, "config/default.toml (built in)")
@@ -424,7 +428,9 @@ impl ConfigLoader {
                     source_name: source_name.to_owned(),
                     message: describe_toml_error(text, &e),
                 })?;
-        merge(&mut self.merged, table, "", source_name, &mut self.origin);
+        self.layers.push(source_name.to_owned());
+        let layer = self.layers.len() - 1;
+        merge(&mut self.merged, table, "", layer, &mut self.origin);
         Ok(())
     }
 
@@ -469,37 +475,31 @@ impl ConfigLoader {
                 .expect("just inserted a table");
         }
         cursor.insert(parts[parts.len() - 1].to_string(), parsed);
-        merge(
-            &mut self.merged,
-            layer,
-            "",
-            &format!("--set {arg}"),
-            &mut self.origin,
-        );
+        self.layers.push(format!("--set {arg}"));
+        let index = self.layers.len() - 1;
+        merge(&mut self.merged, layer, "", index, &mut self.origin);
         Ok(())
     }
 
-    /// The layer that last set `key` (or its nearest parent table).
+    /// The layer that last set `key`, a table above it or a key below it: for a section's
+    /// check (`reasoning`), the last layer that set any of its keys; for a check of two keys
+    /// together (`a.b/c`), their table's.
     fn source_of(&self, key: &str) -> String {
-        let mut k = key.to_owned();
-        loop {
-            if let Some(s) = self.origin.get(&k) {
-                return s.clone();
-            }
-            // A key below `k` was set by some layer: take the last such.
-            if let Some((_, s)) = self
-                .origin
-                .iter()
-                .rev()
-                .find(|(o, _)| o.starts_with(&format!("{k}.")))
-            {
-                return s.clone();
-            }
-            match k.rfind('.') {
-                Some(p) => k.truncate(p),
-                None => return "configuration".into(),
-            }
-        }
+        let key = match key.split_once('/') {
+            Some((first, _)) => first.rsplit_once('.').map_or(first, |(table, _)| table),
+            None => key,
+        };
+        let related = |o: &str| {
+            o == key
+                || key.strip_prefix(o).is_some_and(|r| r.starts_with('.'))
+                || o.strip_prefix(key).is_some_and(|r| r.starts_with('.'))
+        };
+        self.origin
+            .iter()
+            .filter(|(o, _)| related(o))
+            .map(|(_, &layer)| layer)
+            .max()
+            .map_or_else(|| "configuration".into(), |l| self.layers[l].clone())
     }
 
     /// Deserialises and validates the merged layers.
@@ -558,8 +558,8 @@ fn merge(
     into: &mut toml::Table,
     from: toml::Table,
     prefix: &str,
-    source: &str,
-    origin: &mut BTreeMap<String, String>,
+    source: usize,
+    origin: &mut BTreeMap<String, usize>,
 ) {
     for (k, v) in from {
         let path = if prefix.is_empty() {
@@ -572,7 +572,7 @@ fn merge(
                 merge(dst, src, &path, source, origin);
             }
             (_, v) => {
-                origin.insert(path, source.to_owned());
+                origin.insert(path, source);
                 into.insert(k, v);
             }
         }

@@ -5,7 +5,7 @@ mod cli;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
 use robotd::paths::DataRoot;
 
@@ -126,8 +126,28 @@ fn default_state_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("state"))
 }
 
+/// Lets every option that takes a value take a negative number (`--seed -1` is then the
+/// option's own error, naming it, rather than "unexpected argument '-1'").
+fn with_negative_numbers(cmd: clap::Command) -> clap::Command {
+    let cmd = cmd.mut_args(|a| {
+        if a.get_action().takes_values() && !a.is_positional() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    });
+    let subcommands: Vec<String> = cmd
+        .get_subcommands()
+        .map(|s| s.get_name().to_owned())
+        .collect();
+    subcommands
+        .iter()
+        .fold(cmd, |c, name| c.mut_subcommand(name, with_negative_numbers))
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = with_negative_numbers(Cli::command()).get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     init_logging(cli.log_format, &cli.log_level);
     let ctx = Context {
         data: cli.data.clone().map_or_else(DataRoot::locate, DataRoot::at),

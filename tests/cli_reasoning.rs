@@ -55,6 +55,12 @@ fn doc_mot_prints_lambda_and_both_integrals() {
         ("0.5,0.5", "0.1", "1 values for 2 densities"),
         ("0.5,NaN", "0.1,0.2", "'NaN' is not a finite number"),
         ("0,0", "0.1,0.2", "all densities are 0"),
+        // Finite, but no partial evaluations: their Choquet integral was once infinite.
+        (
+            "0.5,0.5",
+            "-1e308,1e308",
+            "partial evaluations are numbers in [0, 1]",
+        ),
     ] {
         let (code, _, err) = run(&d, &["doc-mot", "--densities", dens, "--values", vals]);
         assert_eq!(code, 2, "{dens} {vals}");

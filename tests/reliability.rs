@@ -63,8 +63,11 @@ fn a_full_stdout_is_an_error_that_says_so() {
     }
 }
 
+/// A fresh directory of its own (tests run in parallel: each call gets another).
 fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("robotd-rel-{name}-{}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("robotd-rel-{name}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -238,4 +241,181 @@ fn a_procedural_memory_that_does_not_hold_together_is_refused_naming_the_file() 
             );
         }
     }
+}
+
+/// A copy of the data root (robots, tasks, pipelines, config; models linked) to edit.
+fn data_copy(name: &str) -> std::path::PathBuf {
+    fn copy(from: &std::path::Path, to: &std::path::Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            let target = to.join(e.file_name());
+            if e.file_type().unwrap().is_dir() {
+                copy(&e.path(), &target);
+            } else {
+                std::fs::copy(e.path(), target).unwrap();
+            }
+        }
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let d = scratch(name);
+    for dir in ["robots", "tasks", "pipelines", "config"] {
+        copy(&root.join(dir), &d.join(dir));
+    }
+    std::os::unix::fs::symlink(root.join("models"), d.join("models")).unwrap();
+    d
+}
+
+fn edit(path: &std::path::Path, from: &str, to: &str) {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(text.contains(from), "{}: no {from}", path.display());
+    std::fs::write(path, text.replacen(from, to, 1)).unwrap();
+}
+
+/// robotd on the data root `data` (or the repository's), with a scratch state directory.
+fn bad(data: Option<&std::path::Path>, args: &[&str], code: i32, says: &[&str]) {
+    let mut c = robotd();
+    if let Some(d) = data {
+        c.env("ROBOTD_DATA", d);
+    }
+    let out = c
+        .arg("--state")
+        .arg(scratch("bad-state"))
+        .args(args)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {stderr}");
+    for s in says {
+        assert!(stderr.contains(s), "{args:?}: no '{s}' in {stderr}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn no_false_success_from_nan_or_no_time_at_all() {
+    // A NaN in a URDF origin once filled the simulation with NaN, and the sweep was "done".
+    let d = data_copy("nan-urdf");
+    edit(
+        &d.join("robots/tx40.urdf"),
+        "<origin xyz=\"0 0 ",
+        "<origin xyz=\"nan 0 ",
+    );
+    bad(
+        Some(&d),
+        &["run", "--robot", "tx40", "--task", "tx40-sweep"],
+        2,
+        &["tx40.urdf:", "must be finite numbers"],
+    );
+    // A run shorter than one command cycle once reported "done".
+    bad(
+        None,
+        &[
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--duration",
+            "1e-9",
+        ],
+        2,
+        &[
+            "--duration",
+            "shorter than one of the robot's command cycles",
+        ],
+    );
+}
+
+#[test]
+fn absurd_numbers_are_refused_naming_the_file_and_key() {
+    let d = data_copy("absurd");
+    edit(
+        &d.join("tasks/pour.toml"),
+        "color = [0.80, 0.10, 0.10]",
+        "color = [9.5, 0.10, 0.10]",
+    );
+    bad(
+        Some(&d),
+        &["run", "--robot", "mybot-ksr", "--task", "pour"],
+        2,
+        &["pour.toml", "red_bottle", "color"],
+    );
+    edit(
+        &d.join("tasks/mdp/crr-reach.toml"),
+        "reward_positive = 2.0",
+        "reward_positive = nan",
+    );
+    bad(
+        Some(&d),
+        &["experiment", "crr-es1", "--responses", "2"],
+        2,
+        &["crr-reach.toml", "reward_positive"],
+    );
+    for (set, says) in [
+        ("memory.procedural.max_procedures=100000000", "1 to 10000"),
+        ("faults.dead_nodes=[40]", "40 not on mybot-ksr's bus"),
+    ] {
+        bad(
+            None,
+            &[
+                "run",
+                "--robot",
+                "mybot-ksr",
+                "--task",
+                "hold",
+                "--duration",
+                "1",
+                "--set",
+                set,
+            ],
+            2,
+            &[says],
+        );
+    }
+}
+
+#[test]
+fn errors_are_neither_swallowed_nor_blamed_on_the_wrong_file() {
+    // A range error given by --set names the --set, not the built-in defaults.
+    bad(
+        None,
+        &[
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--set",
+            "reasoning.densities=[2.0,0.3,0.2,0.25]",
+        ],
+        2,
+        &["--set reasoning.densities=", "[reasoning] densities"],
+    );
+    // CAN faults on a robot with no CAN bus are not ignored.
+    bad(
+        None,
+        &[
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--set",
+            "faults.dead_nodes=[3]",
+        ],
+        2,
+        &["[faults]", "tx40 has none"],
+    );
+    // A negative number names its option.
+    bad(
+        None,
+        &["run", "--robot", "tx40", "--task", "hold", "--seed", "-1"],
+        2,
+        &["'--seed <SEED>'"],
+    );
+    // `learn` with no --task does not skip a task file it cannot read.
+    let d = data_copy("learn-broken");
+    std::fs::write(d.join("tasks/broken.toml"), "name = \"broken\"\nrobots = [").unwrap();
+    bad(Some(&d), &["learn"], 2, &["broken.toml"]);
 }

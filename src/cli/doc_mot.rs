@@ -21,7 +21,7 @@ pub struct DocMotArgs {
         required = true
     )]
     pub densities: Vec<f64>,
-    /// Partial evaluations h1,...,hn, one per density.
+    /// Partial evaluations h1,...,hn, one per density, each in [0, 1].
     #[arg(
         long,
         value_delimiter = ',',

@@ -28,10 +28,18 @@ pub fn run(ctx: &Context, a: &LearnArgs) -> Result<u8, Failure> {
     let _held = ctx.hold_state()?;
     let names: Vec<String> = match task {
         Some(t) => vec![t.to_owned()],
-        None => available_tasks(&data.tasks())
-            .into_iter()
-            .filter(|n| load_task(&data.tasks(), n).is_ok_and(|t| t.demonstration.is_some()))
-            .collect(),
+        // Every task file is read: one that does not load is an error naming it, not a task
+        // quietly left out.
+        None => {
+            let mut with_demo = Vec::new();
+            for n in available_tasks(&data.tasks()) {
+                let t = load_task(&data.tasks(), &n).map_err(bad_input)?;
+                if t.demonstration.is_some() {
+                    with_demo.push(n);
+                }
+            }
+            with_demo
+        }
     };
     let mut memory = load_procedural(state, &config.memory.procedural).map_err(bad_input)?;
     let mut reports = Vec::new();

@@ -57,6 +57,9 @@ pub struct Mdp {
     outcomes: BTreeMap<(usize, usize), Vec<(usize, f64)>>,
 }
 
+/// The largest reward magnitude an MDP may give (Q-values stay within this over 1 - discount).
+pub const MAX_REWARD: f64 = 1e6;
+
 impl Mdp {
     /// Loads and validates an MDP file.
     pub fn load(path: &Path) -> Result<Self, String> {
@@ -110,6 +113,16 @@ impl Mdp {
             }
         }
         let start = index(&f.states, &f.start, "start state")?;
+        for (key, r) in [
+            ("reward_positive", f.reward_positive),
+            ("reward_negative", f.reward_negative),
+        ] {
+            if !(r.is_finite() && r.abs() <= MAX_REWARD) {
+                return Err(format!(
+                    "{source}: {key} = {r}: a finite number within -{MAX_REWARD} to {MAX_REWARD}"
+                ));
+            }
+        }
         Ok(Self {
             name: f.name,
             description: f.description,
@@ -208,5 +221,17 @@ mod tests {
                 .unwrap_err()
                 .contains("'a9' has no transitions")
         );
+        for (from, to) in [
+            ("reward_positive = 2.0", "reward_positive = nan"),
+            ("reward_negative = -4.0", "reward_negative = -1e30"),
+        ] {
+            let bad = shipped().replace(from, to);
+            assert_ne!(bad, shipped());
+            let e = Mdp::parse(&bad, "x.toml").unwrap_err();
+            assert!(
+                e.starts_with("x.toml: reward_") && e.contains("a finite number"),
+                "{e}"
+            );
+        }
     }
 }

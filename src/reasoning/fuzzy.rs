@@ -27,8 +27,8 @@ pub enum FuzzyError {
     /// Values and densities differ in number.
     #[error("{values} values for {densities} densities")]
     Mismatch { values: usize, densities: usize },
-    /// A value that is not a number.
-    #[error("value {index} = {value} is not a finite number")]
+    /// A value that is not a partial evaluation.
+    #[error("value {index} = {value}: partial evaluations are numbers in [0, 1]")]
     BadValue { index: usize, value: f64 },
 }
 
@@ -176,8 +176,9 @@ pub struct Integrals {
     pub sugeno: f64,
 }
 
-/// Integrates `values` (one per criterion) over `measure`. Values are partial evaluations,
-/// usually in [0, 1] (already weighted by link strengths in eq. (4)).
+/// Integrates `values` (one per criterion) over `measure`. Values are partial evaluations in
+/// [0, 1] (already weighted by link strengths in eq. (4)), so both integrals are in [0, 1] too;
+/// anything else is refused (differences of huge finite values would overflow to infinity).
 pub fn integrate(measure: &LambdaMeasure, values: &[f64]) -> Result<Integrals, FuzzyError> {
     let m = measure.len();
     if values.len() != m {
@@ -187,7 +188,7 @@ pub fn integrate(measure: &LambdaMeasure, values: &[f64]) -> Result<Integrals, F
         });
     }
     for (index, &value) in values.iter().enumerate() {
-        if !value.is_finite() {
+        if !(value.is_finite() && (0.0..=1.0).contains(&value)) {
             return Err(FuzzyError::BadValue { index, value });
         }
     }

@@ -103,6 +103,9 @@ pub enum RunError {
     /// A duration that is not a positive number of seconds.
     #[error("--duration {0}: must be a positive number of seconds, at most 3600")]
     Duration(f64),
+    /// `[faults]` that do not fit the robot's link.
+    #[error("[faults] {0}")]
+    Faults(String),
     /// A duration shorter than one of the robot's command cycles.
     #[error(
         "--duration {duration_s}: shorter than one of the robot's command cycles ({link_ms} ms), in which nothing would be commanded or measured"
@@ -270,6 +273,7 @@ pub fn run_task(
         .unwrap_or_else(|| spec.pipeline.clone());
     let mut graph = load_pipeline(data, &pipeline)?;
 
+    check_faults(&spec, config)?;
     if let Some(start) = &task.start {
         spec.base_pose = start.draw(&spec.base_pose, opts.seed);
     }
@@ -540,4 +544,39 @@ pub fn run_task(
         events: log,
         snapshots,
     })
+}
+
+/// Checks `[faults]` against the robot's link: CAN faults need a CAN bus, and a dead node must
+/// be one of the bus's nodes (else the setting would be ignored without a word).
+fn check_faults(spec: &crate::robot::RobotSpec, config: &Config) -> Result<(), RunError> {
+    let f = &config.faults;
+    match &spec.link {
+        crate::robot::LinkSpec::Controller => {
+            if !f.dead_nodes.is_empty() || f.drop_rate > 0.0 || f.delay_us > 0 {
+                return Err(RunError::Faults(format!(
+                    "dead_nodes, drop_rate and delay_us are faults of a CAN bus, and {} has \
+                     none (its controller takes joint targets directly)",
+                    spec.name
+                )));
+            }
+        }
+        crate::robot::LinkSpec::Can { nodes } => {
+            let missing: Vec<String> = f
+                .dead_nodes
+                .iter()
+                .filter(|id| !nodes.iter().any(|n| n.id == **id))
+                .map(u8::to_string)
+                .collect();
+            if !missing.is_empty() {
+                let ids: Vec<String> = nodes.iter().map(|n| n.id.to_string()).collect();
+                return Err(RunError::Faults(format!(
+                    "dead_nodes: {} not on {}'s bus, whose nodes are {}",
+                    missing.join(", "),
+                    spec.name,
+                    ids.join(", ")
+                )));
+            }
+        }
+    }
+    Ok(())
 }

@@ -191,11 +191,21 @@ pub struct SceneMove {
 impl Scene {
     /// Checks sizes, masses and names.
     pub fn validate(&self) -> Result<(), String> {
+        const MAX_SIZE_M: f64 = 10.0;
+        const MAX_MASS_KG: f64 = 10_000.0;
+        const MAX_REACH_M: f64 = 100.0;
+        const MAX_PARTICLES: u32 = 10_000;
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if let Some(t) = &self.table
-            && (!finite(&t.center) || !t.half_extents.iter().all(|&h| h.is_finite() && h > 0.0))
+            && (!finite(&t.center)
+                || !t
+                    .half_extents
+                    .iter()
+                    .all(|&h| h.is_finite() && h > 0.0 && h <= MAX_SIZE_M))
         {
-            return Err("[scene.table] needs a finite center and positive half_extents".into());
+            return Err(format!(
+                "[scene.table] needs a finite center and half_extents within (0, {MAX_SIZE_M}] m"
+            ));
         }
         let mut names = std::collections::BTreeSet::new();
         for o in &self.objects {
@@ -221,16 +231,41 @@ impl Scene {
                     vec![*radius, *height, *wall]
                 }
             };
-            if !sizes.iter().all(|&s| s.is_finite() && s > 0.0) {
-                return Err(format!("scene object '{}': sizes must be positive", o.name));
-            }
-            if !(o.mass.is_finite() && o.mass > 0.0) {
-                return Err(format!("scene object '{}': mass must be positive", o.name));
-            }
-            if !(finite(&o.position) && finite(&o.rpy) && o.jitter >= 0.0 && o.jitter < 1.0) {
+            if !sizes
+                .iter()
+                .all(|&s| s.is_finite() && s > 0.0 && s <= MAX_SIZE_M)
+            {
                 return Err(format!(
-                    "scene object '{}': position and rpy must be finite, jitter within [0, 1) m",
+                    "scene object '{}': sizes must be positive, at most {MAX_SIZE_M} m",
                     o.name
+                ));
+            }
+            if !(o.mass.is_finite() && o.mass > 0.0 && o.mass <= MAX_MASS_KG) {
+                return Err(format!(
+                    "scene object '{}': mass {} must be positive, at most {MAX_MASS_KG} kg",
+                    o.name, o.mass
+                ));
+            }
+            if !(finite(&o.position)
+                && o.position.iter().all(|p| p.abs() <= MAX_REACH_M)
+                && finite(&o.rpy)
+                && o.jitter >= 0.0
+                && o.jitter < 1.0)
+            {
+                return Err(format!(
+                    "scene object '{}': position must be finite and within {MAX_REACH_M} m, rpy \
+                     finite, jitter within [0, 1) m",
+                    o.name
+                ));
+            }
+            if !o
+                .color
+                .iter()
+                .all(|c| c.is_finite() && (0.0..=1.0).contains(c))
+            {
+                return Err(format!(
+                    "scene object '{}': color {:?}: red, green and blue each in [0, 1]",
+                    o.name, o.color
                 ));
             }
         }
@@ -252,12 +287,11 @@ impl Scene {
             }
         }
         for f in &self.particles {
-            if f.count == 0
-                || !(f.radius.is_finite() && f.radius > 0.0)
-                || !(f.mass.is_finite() && f.mass > 0.0)
-            {
+            let positive = |v: f64| v.is_finite() && v > 0.0;
+            if !((1..=MAX_PARTICLES).contains(&f.count) && positive(f.radius) && positive(f.mass)) {
                 return Err(format!(
-                    "[[scene.particles]] in '{}': count, radius and mass must be positive",
+                    "[[scene.particles]] in '{}': count (1 to {MAX_PARTICLES}), radius and mass \
+                     must be positive",
                     f.inside
                 ));
             }
