@@ -41,6 +41,7 @@ fn bench(c: &mut Criterion) {
                     1,
                     &mut |_| true,
                     &mut text_ear,
+                    &|| false,
                 )
                 .unwrap()
             })

@@ -293,9 +293,9 @@ fn datasets_are_reproducible_from_their_seed_and_readable_as_npy() {
     let spec = common::robot("mybot-ksr");
     let dir = common::scratch("cnn-dataset");
     let (a, b, c) = (dir.join("a"), dir.join("b"), dir.join("c"));
-    let sa = write_dataset(&spec, &a, 4, 3, |_| {}).unwrap();
-    write_dataset(&spec, &b, 4, 3, |_| {}).unwrap();
-    write_dataset(&spec, &c, 4, 4, |_| {}).unwrap();
+    let sa = write_dataset(&spec, &a, 4, 3, |_| std::ops::ControlFlow::Continue(())).unwrap();
+    write_dataset(&spec, &b, 4, 3, |_| std::ops::ControlFlow::Continue(())).unwrap();
+    write_dataset(&spec, &c, 4, 4, |_| std::ops::ControlFlow::Continue(())).unwrap();
     let read = |d: &std::path::Path| std::fs::read(d.join("inputs.npy")).unwrap();
     assert_eq!(read(&a), read(&b));
     assert_ne!(read(&a), read(&c));

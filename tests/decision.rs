@@ -29,6 +29,7 @@ fn es1_rl_learns_when_to_reach_and_random_does_not() {
             seed,
             &mut |_| true,
             &mut text_ear,
+            &|| false,
         )
         .unwrap()
         .0
@@ -59,6 +60,7 @@ fn es2_learns_to_remember_then_alternate() {
             seed,
             &mut |_| true,
             &mut text_ear,
+            &|| false,
         )
         .unwrap();
         late_thinking += r.responses[10..].iter().filter(|x| x.thought).count();
@@ -92,6 +94,7 @@ fn es1_in_the_loop_fails_when_the_reach_fails() {
         3,
         &mut |_| false,
         &mut text_ear,
+        &|| false,
     )
     .unwrap();
     let rl: f64 = cases.iter().map(|c| c.rl_rate).sum::<f64>() / cases.len() as f64;
@@ -129,12 +132,21 @@ fn sarsa_and_boltzmann_learn_es1_too() {
     cfg.policy = robotd::decision::Policy::Boltzmann { temperature: 0.3 };
     let mut rl = 0.0;
     for seed in 0..10 {
-        rl += es1(&mdp, &sem, &cfg, 20, seed, &mut |_| true, &mut text_ear)
-            .unwrap()
-            .0
-            .iter()
-            .map(|c| c.rl_rate)
-            .sum::<f64>()
+        rl += es1(
+            &mdp,
+            &sem,
+            &cfg,
+            20,
+            seed,
+            &mut |_| true,
+            &mut text_ear,
+            &|| false,
+        )
+        .unwrap()
+        .0
+        .iter()
+        .map(|c| c.rl_rate)
+        .sum::<f64>()
             / 5.0;
     }
     assert!(rl / 10.0 >= 0.75, "{}", rl / 10.0);
@@ -158,7 +170,17 @@ fn es2_runs_with_the_tx40_servo_in_the_loop() {
         let out = run(&spec, &c, &r.q0, &r.vision, &r.desired, &s).unwrap();
         out.reached(spec.camera.fx, c.visuomotor.tolerance_px)
     };
-    let r = es2(&mdp, &sem, &c.decision, 3, 5, &mut reacher, &mut text_ear).unwrap();
+    let r = es2(
+        &mdp,
+        &sem,
+        &c.decision,
+        3,
+        5,
+        &mut reacher,
+        &mut text_ear,
+        &|| false,
+    )
+    .unwrap();
     assert_eq!(r.responses.len(), 3);
     assert!(r.responses.iter().all(|x| x.action != "reach-failed"));
     assert_eq!(reaches, 3);

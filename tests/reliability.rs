@@ -419,3 +419,110 @@ fn errors_are_neither_swallowed_nor_blamed_on_the_wrong_file() {
     std::fs::write(d.join("tasks/broken.toml"), "name = \"broken\"\nrobots = [").unwrap();
     bad(Some(&d), &["learn"], 2, &["broken.toml"]);
 }
+
+/// Sends `sig` to `child` once its stderr has said `when` (at once for ""), and returns its
+/// exit code and all it said.
+fn signal_when(mut child: std::process::Child, when: &str, sig: i32) -> (Option<i32>, String) {
+    use std::io::Read;
+    let mut err = child.stderr.take().unwrap();
+    let mut seen = String::new();
+    let mut buf = [0u8; 256];
+    while !seen.contains(when) {
+        match err.read(&mut buf) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => seen.push_str(&String::from_utf8_lossy(&buf[..n])),
+        }
+    }
+    // SAFETY: kill on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, sig) };
+    let mut rest = String::new();
+    let _ = err.read_to_string(&mut rest);
+    let status = child.wait().unwrap();
+    (status.code(), seen + &rest)
+}
+
+#[test]
+fn a_dataset_stopped_by_a_signal_writes_the_scenes_it_rendered_and_exits_130() {
+    let out = scratch("dataset-sigint");
+    let child = robotd()
+        .args(["dataset", "--scenes", "2000", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (code, stderr) = signal_when(child, "rendered 100/2000 scenes", libc::SIGINT);
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(stderr.contains("stopped by SIGINT after"), "{stderr}");
+    let classes: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("classes.json")).unwrap()).unwrap();
+    let scenes = classes["scenes"].as_u64().unwrap();
+    assert!((100..2000).contains(&scenes), "{scenes}");
+    assert!(out.join("inputs.npy").exists() && out.join("labels.npy").exists());
+}
+
+#[test]
+fn an_experiment_stopped_by_sigterm_saves_what_it_learned_and_exits_143() {
+    let state = scratch("es2-sigterm");
+    let child = robotd()
+        .arg("--state")
+        .arg(&state)
+        .args(["experiment", "crr-es2", "--embodied", "--responses", "1000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The first reach's simulation has begun when its robot is built.
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let (code, stderr) = signal_when(child, "", libc::SIGTERM);
+    assert_eq!(code, Some(143), "{stderr}");
+    assert!(
+        stderr.contains("stopped by SIGTERM after") && stderr.contains("what it learned is saved"),
+        "{stderr}"
+    );
+    let out = robotd()
+        .arg("--state")
+        .arg(&state)
+        .args(["decision", "show"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("learned in crr-es2"));
+}
+
+#[test]
+fn kill_9_while_learning_never_leaves_state_that_fails_to_load() {
+    let state = scratch("kill9");
+    for i in 0..20u64 {
+        let mut child = robotd()
+            .arg("--state")
+            .arg(&state)
+            .arg("learn")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // Spread over the command's life, its write included.
+        std::thread::sleep(std::time::Duration::from_millis(5 * i));
+        let _ = child.kill();
+        let _ = child.wait();
+        let out = robotd()
+            .arg("--state")
+            .arg(&state)
+            .args(["memory", "show"])
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "after a kill at {} ms: {}",
+            5 * i,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}

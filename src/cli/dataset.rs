@@ -60,13 +60,33 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
     }
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
     let every = (a.scenes / 20).max(1);
+    let interrupt = robotd::runtime::signal::Interrupt::install()
+        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))?;
+    // Ctrl-C, SIGTERM or SIGHUP: stop after the scene being rendered.
     let progress = |i: u64| {
         if i.is_multiple_of(every) || i == a.scenes {
             eprintln!("rendered {i}/{} scenes", a.scenes);
         }
+        match interrupt.signal() {
+            Some(_) => std::ops::ControlFlow::Break(()),
+            None => std::ops::ControlFlow::Continue(()),
+        }
     };
     let out = match (&a.calibrate, &a.out) {
-        (Some(model), _) => return calibrate(&spec, model, a, progress),
+        (Some(model), _) => {
+            return match calibrate(&spec, model, a, progress) {
+                Err(_) if interrupt.signal().is_some() => {
+                    let sig = interrupt.signal().unwrap_or(libc::SIGINT);
+                    eprintln!(
+                        "robotd dataset: stopped by {} before every scene was rendered; the \
+                         detector was not written",
+                        robotd::runtime::signal::name(sig)
+                    );
+                    Ok(robotd::runtime::signal::exit_code(sig))
+                }
+                r => r,
+            };
+        }
         (None, Some(out)) => out,
         (None, None) => return Err(bad_input("give --out DIR, or --calibrate MODEL")),
     };
@@ -88,6 +108,15 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
             outln!("  {c:<14} {n}");
         }
     }
+    if let Some(sig) = interrupt.signal() {
+        eprintln!(
+            "robotd dataset: stopped by {} after {} of {} scenes; those are written",
+            robotd::runtime::signal::name(sig),
+            summary.scenes,
+            a.scenes
+        );
+        return Ok(robotd::runtime::signal::exit_code(sig));
+    }
     Ok(0)
 }
 
@@ -96,7 +125,7 @@ fn calibrate(
     spec: &robotd::robot::RobotSpec,
     model: &std::path::Path,
     a: &DatasetArgs,
-    progress: impl FnMut(u64),
+    progress: impl FnMut(u64) -> std::ops::ControlFlow<()>,
 ) -> Result<u8, Failure> {
     let summary =
         dataset::calibrate_open_set(spec, model, a.scenes, a.seed, a.layer.as_deref(), progress)

@@ -76,6 +76,32 @@ fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
     Ok((mdp, sem))
 }
 
+/// The signal handlers: Ctrl-C, SIGTERM or SIGHUP end an experiment after the response (ES2)
+/// or the case (ES1) under way, with what it learned saved.
+fn interrupt() -> Result<robotd::runtime::signal::Interrupt, Failure> {
+    robotd::runtime::signal::Interrupt::install()
+        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))
+}
+
+/// Exit 0, or 128 + the signal that stopped `experiment` after `done`, saying so.
+fn stopped(
+    interrupt: &robotd::runtime::signal::Interrupt,
+    experiment: &str,
+    done: &str,
+) -> Result<u8, Failure> {
+    Ok(match interrupt.signal() {
+        None => 0,
+        Some(sig) => {
+            eprintln!(
+                "robotd experiment {experiment}: stopped by {} after {done}; what it learned is \
+                 saved",
+                robotd::runtime::signal::name(sig)
+            );
+            robotd::runtime::signal::exit_code(sig)
+        }
+    })
+}
+
 fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, Failure> {
     let v = QTableFile {
         format: Q_TABLE_FORMAT.into(),
@@ -143,6 +169,7 @@ fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
         (o.seed, o.responses, o.embodied, o.speech, o.json);
     let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
     let mut ear = ear(config, speech)?;
+    let interrupt = interrupt()?;
     let (cases, learned) = es1(
         &mdp,
         &sem,
@@ -151,8 +178,10 @@ fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
         seed,
         &mut *reach,
         &mut *ear,
+        &|| interrupt.signal().is_some(),
     )
     .map_err(bad_input)?;
+    // What was learned before a signal is saved as well.
     save(state, &learned, "crr-es1")?;
     if json {
         outln!(
@@ -183,7 +212,11 @@ fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
             );
         }
     }
-    Ok(0)
+    stopped(
+        &interrupt,
+        "crr-es1",
+        &format!("{} of 5 cases", cases.len()),
+    )
 }
 
 /// The options both CRR experiments take.
@@ -255,6 +288,7 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
         (o.seed, o.responses, o.embodied, o.speech, o.json);
     let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
     let mut ear = ear(config, speech)?;
+    let interrupt = interrupt()?;
     let r = es2(
         &mdp,
         &sem,
@@ -263,9 +297,11 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
         seed,
         &mut *reach,
         &mut *ear,
+        &|| interrupt.signal().is_some(),
     )
     .map_err(bad_input)?;
     save(state, &r.learned, "crr-es2")?;
+    let responses = r.responses.len();
     if json {
         let rows: Vec<_> = r
             .rows
@@ -290,5 +326,5 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
             outln!("{a:<24} {f:>9} {q:>9.4}");
         }
     }
-    Ok(0)
+    stopped(&interrupt, "crr-es2", &format!("{responses} responses"))
 }

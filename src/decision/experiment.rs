@@ -432,7 +432,9 @@ pub struct Es1Case {
 }
 
 /// ES1: each case under the RL policy and under a random one, each from no prior knowledge.
-/// Returns Table 2.1's rows and what the RL agent of the last case learned.
+/// Returns Table 2.1's rows and what the RL agent of the last case learned; once `interrupted`
+/// says so, the cases done so far.
+#[allow(clippy::too_many_arguments)]
 pub fn es1(
     mdp: &Mdp,
     semantic: &SemanticMemory,
@@ -441,10 +443,14 @@ pub fn es1(
     seed: u64,
     reach: &mut Reacher,
     ear: &mut Ear,
+    interrupted: &dyn Fn() -> bool,
 ) -> Result<(Vec<Es1Case>, Vec<QEntry>), String> {
     let mut out = Vec::new();
     let mut learned = Vec::new();
     for (ci, (case, cues)) in es1_cases(responses, seed).into_iter().enumerate() {
+        if interrupted() {
+            break;
+        }
         let count = |policy: Option<Policy>,
                      salt: u64,
                      reach: &mut Reacher,
@@ -489,7 +495,9 @@ pub struct Es2Result {
     pub learned: Vec<QEntry>,
 }
 
-/// ES2 from no prior knowledge: `responses` releases (each after a reach by `reach`).
+/// ES2 from no prior knowledge: `responses` releases (each after a reach by `reach`), or those
+/// made before `interrupted` says so.
+#[allow(clippy::too_many_arguments)]
 pub fn es2(
     mdp: &Mdp,
     semantic: &SemanticMemory,
@@ -498,9 +506,12 @@ pub fn es2(
     seed: u64,
     reach: &mut Reacher,
     ear: &mut Ear,
+    interrupted: &dyn Fn() -> bool,
 ) -> Result<Es2Result, String> {
     let mut w = World::new(mdp, semantic, config.clone(), seed)?;
-    let rs: Vec<Es2Response> = (0..responses).map(|_| w.es2_response(reach, ear)).collect();
+    let rs: Vec<Es2Response> = (0..responses)
+        .map_while(|_| (!interrupted()).then(|| w.es2_response(reach, ear)))
+        .collect();
     let rows = w
         .es2_q_values()
         .into_iter()

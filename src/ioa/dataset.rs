@@ -231,24 +231,30 @@ pub struct DatasetSummary {
 
 /// Renders `scenes` scenes of the dataset seeded `seed` and writes `inputs.npy` (float32,
 /// N x 5 x 32 x 32), `labels.npy` (int64, N) and `classes.json` into `out`; `progress(i)` is
-/// called after each scene.
+/// called after each scene, and when it breaks (on an interrupt) the scenes rendered so far are
+/// written as the dataset (`classes.json` says how many).
 pub fn write_dataset(
     spec: &RobotSpec,
     out: &Path,
     scenes: u64,
     seed: u64,
-    mut progress: impl FnMut(u64),
+    mut progress: impl FnMut(u64) -> std::ops::ControlFlow<()>,
 ) -> Result<DatasetSummary, DatasetError> {
     std::fs::create_dir_all(out).map_err(|e| DatasetError::Io(out.into(), e))?;
     let mut inputs = Vec::new();
     let mut labels = Vec::new();
+    let mut rendered = 0;
     for i in 0..scenes {
         for s in scene_samples(spec, scene_seed(seed, i), Viewpoint::Beside, 1)? {
             inputs.extend_from_slice(&s.input);
             labels.push(s.label as i64);
         }
-        progress(i + 1);
+        rendered = i + 1;
+        if progress(rendered).is_break() {
+            break;
+        }
     }
+    let scenes = rendered;
     let n = labels.len();
     let io = |p: &Path| {
         let p = p.to_path_buf();
@@ -310,14 +316,15 @@ pub struct CalibrationSummary {
 /// crops of `scenes` scenes of the dataset seeded `seed`, and writes it atomically beside the
 /// model ([`open_set_path`]). Scenes cycle through the camera's full resolution and 2x2
 /// binning (the two a run reads), each seen beside the table and while approaching it.
-/// `progress(i)` is called after each scene.
+/// `progress(i)` is called after each scene; when it breaks (on an interrupt), nothing is
+/// written, as a detector fitted on part of its data would not be the one asked for.
 pub fn calibrate_open_set(
     spec: &RobotSpec,
     model: &Path,
     scenes: u64,
     seed: u64,
     layer: Option<&str>,
-    mut progress: impl FnMut(u64),
+    mut progress: impl FnMut(u64) -> std::ops::ControlFlow<()>,
 ) -> Result<CalibrationSummary, DatasetError> {
     let mut cnn = Classifier::load_closed_set(model)?;
     let layers = cnn.layer_names()?;
@@ -362,7 +369,9 @@ pub fn calibrate_open_set(
             .unzip();
         features.extend(cnn.features(&inputs, &layer)?);
         labels.extend(ls);
-        progress(i + 1);
+        if progress(i + 1).is_break() {
+            return Err(DatasetError::Interrupted);
+        }
     }
     let open = OpenSet::fit(
         &layer,
@@ -401,6 +410,9 @@ pub enum DatasetError {
     /// The model to calibrate cannot be loaded or run.
     #[error(transparent)]
     Cnn(#[from] CnnError),
+    /// A signal stopped it before it was done.
+    #[error("interrupted before every scene was rendered; nothing was written")]
+    Interrupted,
     /// The unknown-object detector cannot be fitted.
     #[error("cannot calibrate the unknown-object detector: {0}")]
     Calibration(String),
