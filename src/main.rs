@@ -20,7 +20,8 @@ use cli::{Context, Failure};
         Robots live in robots/ (a URDF plus <name>.toml), tasks in tasks/ (<name>.toml), and every \
         tunable in config/default.toml. robotd looks for these in $ROBOTD_DATA, else the current \
         directory, else the source tree it was built from.\n\n\
-        Exit codes: 0 the task was done, 1 it ran but was not done, 2 bad input.",
+        Exit codes: 0 the task was done, 1 it ran but was not done (or stdout could not be \
+        written), 2 bad input, 128 + the signal after SIGINT, SIGTERM or SIGHUP.",
     after_help = "Examples:\n  robotd robots\n  robotd tasks\n  robotd run --robot mybot-ksr --task wave\n  \
         robotd run --robot tx40 --task tx40-sweep --set sim.fidelity=\"actuator\" --json\n  \
         robotd run --robot mybot-ksr --task hold --set faults.dead_nodes=[7] --set faults.dead_after_s=1.0"
