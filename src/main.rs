@@ -128,13 +128,18 @@ fn default_state_dir() -> PathBuf {
 }
 
 /// Lets every option that takes a value take a negative number (`--seed -1` is then the
-/// option's own error, naming it, rather than "unexpected argument '-1'").
+/// option's own error, naming it, rather than "unexpected argument '-1'"), and a list one that
+/// begins with one.
 fn with_negative_numbers(cmd: clap::Command) -> clap::Command {
     let cmd = cmd.mut_args(|a| {
-        if a.get_action().takes_values() && !a.is_positional() {
-            a.allow_negative_numbers(true)
-        } else {
+        if !a.get_action().takes_values() || a.is_positional() {
             a
+        } else if a.get_value_delimiter().is_some() {
+            // A list (`--values -1,0.5`) is no number as a whole: take any value that starts
+            // with a hyphen, and let its own parser say what is wrong with it.
+            a.allow_hyphen_values(true)
+        } else {
+            a.allow_negative_numbers(true)
         }
     });
     let subcommands: Vec<String> = cmd

@@ -414,6 +414,40 @@ fn errors_are_neither_swallowed_nor_blamed_on_the_wrong_file() {
         2,
         &["'--seed <SEED>'"],
     );
+    // Huge counts are refused before anything is allocated ("capacity overflow" once).
+    bad(
+        None,
+        &[
+            "experiment",
+            "crr-es2",
+            "--responses",
+            "18446744073709551615",
+        ],
+        2,
+        &["--responses", "1..=1000000"],
+    );
+    bad(
+        None,
+        &[
+            "plan",
+            "--robot",
+            "tx40",
+            "--iterations",
+            "18446744073709551615",
+        ],
+        2,
+        &["--iterations"],
+    );
+    let d = data_copy("camera");
+    edit(&d.join("robots/tx40.toml"), "width = ", "width = 60000 #");
+    bad(Some(&d), &["robots"], 2, &["60000 x", "1 to 4096 px"]);
+    // An output directory that cannot be made is bad input.
+    bad(
+        None,
+        &["dataset", "--out", "/dev/null/x", "--scenes", "1"],
+        2,
+        &["/dev/null/x"],
+    );
     // `learn` with no --task does not skip a task file it cannot read.
     let d = data_copy("learn-broken");
     std::fs::write(d.join("tasks/broken.toml"), "name = \"broken\"\nrobots = [").unwrap();
@@ -525,4 +559,84 @@ fn kill_9_while_learning_never_leaves_state_that_fails_to_load() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
+}
+
+#[test]
+fn files_that_are_not_files_are_refused_at_once() {
+    let dir = scratch("fifo");
+    let fifo = dir.join("config.toml");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo on a valid C string.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    for args in [
+        vec![
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--config",
+            fifo.to_str().unwrap(),
+        ],
+        vec!["teach", "--file", "/dev/zero"],
+        vec![
+            "art",
+            "cluster",
+            "--input",
+            "/dev/zero",
+            "--rho",
+            "0.8",
+            "--alpha",
+            "0.01",
+            "--beta",
+            "1",
+        ],
+    ] {
+        let mut child = robotd()
+            .args(&args)
+            .arg("--state")
+            .arg(dir.join("state"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // A FIFO once blocked the reader forever, and /dev/zero filled memory.
+        let mut waited = 0;
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            assert!(waited < 200, "{args:?} still runs after 20 s");
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            waited += 1;
+        };
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("not a regular file"), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn state_goes_to_the_platforms_state_directory_and_robotd_says_so_once() {
+    let xdg = scratch("xdg");
+    let learn = || {
+        let out = Command::new(env!("CARGO_BIN_EXE_robotd"))
+            .env("ROBOTD_DATA", env!("CARGO_MANIFEST_DIR"))
+            .env_remove("ROBOTD_STATE")
+            .env("XDG_STATE_HOME", &xdg)
+            .args(["--log-level", "error", "learn", "--task", "pour"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let first = learn();
+    let dir = xdg.join("robotd");
+    assert!(dir.join("memory/procedural.json").exists(), "{first}");
+    assert!(
+        first.contains(&format!("learned state is kept in {}", dir.display())),
+        "{first}"
+    );
+    assert!(!learn().contains("learned state is kept in"));
 }

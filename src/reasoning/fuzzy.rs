@@ -28,7 +28,7 @@ pub enum FuzzyError {
     #[error("{values} values for {densities} densities")]
     Mismatch { values: usize, densities: usize },
     /// A value that is not a partial evaluation.
-    #[error("value {index} = {value}: partial evaluations are numbers in [0, 1]")]
+    #[error("value {index} = {value:?}: partial evaluations are numbers in [0, 1]")]
     BadValue { index: usize, value: f64 },
 }
 
