@@ -640,3 +640,25 @@ fn state_goes_to_the_platforms_state_directory_and_robotd_says_so_once() {
     );
     assert!(!learn().contains("learned state is kept in"));
 }
+
+#[test]
+fn a_benchmark_of_many_plans_stopped_by_a_signal_summarises_the_runs_done() {
+    let problem =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tx40-tabletop.toml");
+    let mut child = robotd()
+        .arg("plan")
+        .arg("--problem")
+        .arg(&problem)
+        .args(["--runs", "100", "--time", "0.2"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let (code, stderr) = signal_when(child, "run 3/100", libc::SIGINT);
+    let mut printed = String::new();
+    std::io::Read::read_to_string(&mut out, &mut printed).unwrap();
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(stderr.contains("stopped by SIGINT after"), "{stderr}");
+    assert!(printed.contains(" runs of rrt-star"), "{printed}");
+}

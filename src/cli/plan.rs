@@ -254,8 +254,15 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
         time_s: a.time,
         iterations: a.iterations,
     };
+    // Ctrl-C, SIGTERM or SIGHUP end the runs after the one under way; the summary is of those
+    // done.
+    let interrupt = robotd::runtime::signal::Interrupt::install()
+        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))?;
     let mut reports = Vec::new();
     for r in 0..a.runs {
+        if interrupt.signal().is_some() {
+            break;
+        }
         let seed = a.seed.wrapping_add(u64::from(r));
         if a.runs > 1 && !a.json {
             eprint!("\rrun {}/{}", r + 1, a.runs);
@@ -286,6 +293,14 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     if a.runs > 1 && !a.json {
         eprintln!();
     }
+    let Some(_) = reports.first() else {
+        let sig = interrupt.signal().unwrap_or(libc::SIGINT);
+        eprintln!(
+            "robotd plan: stopped by {} before a run was done",
+            robotd::runtime::signal::name(sig)
+        );
+        return Ok(robotd::runtime::signal::exit_code(sig));
+    };
     let ok = reports.iter().any(|(r, _)| r.success);
     if a.runs == 1 {
         let (r, simplified) = &reports[0];
@@ -304,7 +319,7 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
             outln!(
                 "{}: {} runs of {} with {} s each",
                 p.label,
-                a.runs,
+                reports.len(),
                 kind.name(),
                 a.time
             );
@@ -312,6 +327,15 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
                 outln!("  {k:<34} {v}");
             }
         }
+    }
+    if let Some(sig) = interrupt.signal() {
+        eprintln!(
+            "robotd plan: stopped by {} after {} of {} runs",
+            robotd::runtime::signal::name(sig),
+            reports.len(),
+            a.runs
+        );
+        return Ok(robotd::runtime::signal::exit_code(sig));
     }
     if ok {
         Ok(0)
