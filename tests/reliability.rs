@@ -662,3 +662,25 @@ fn a_benchmark_of_many_plans_stopped_by_a_signal_summarises_the_runs_done() {
     assert!(stderr.contains("stopped by SIGINT after"), "{stderr}");
     assert!(printed.contains(" runs of rrt-star"), "{printed}");
 }
+
+#[test]
+fn a_long_servo_reach_stopped_by_sigterm_reports_what_it_did() {
+    let mut child = robotd()
+        .args(["servo", "reach", "--duration", "600"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    // Ten minutes of simulated servoing: well under way after two seconds.
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let (code, stderr) = signal_when(child, "", libc::SIGTERM);
+    let mut printed = String::new();
+    std::io::Read::read_to_string(&mut out, &mut printed).unwrap();
+    assert_eq!(code, Some(143), "{stderr}");
+    assert!(
+        stderr.contains("robotd servo reach: stopped by SIGTERM after"),
+        "{stderr}"
+    );
+    assert!(printed.contains("servo iterations (66 Hz)"), "{printed}");
+}

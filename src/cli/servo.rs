@@ -475,7 +475,7 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
     let (seed, mode, report, duration_s, json) =
         (a.seed, a.mode, a.report.as_deref(), a.duration, a.json);
     let lambda = a.lambda.unwrap_or(config.visuomotor.lambda);
-    use robotd::crr::servo::{ServoSettings, Vision, reach_setup, run};
+    use robotd::crr::servo::{ServoSettings, Vision, reach_setup, run_until};
     if !(lambda.is_finite() && lambda > 0.0) {
         return Err(bad_input(format!(
             "--lambda {lambda}: the gain must be positive"
@@ -507,7 +507,13 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
         joint_limits: None,
         duration_s,
     };
-    let out = run(&spec, config, &r.q0, &r.vision, &desired, &settings).map_err(|e| Failure {
+    // Ctrl-C, SIGTERM or SIGHUP end the reach early; what it did is written and reported.
+    let interrupt = robotd::runtime::signal::Interrupt::install()
+        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))?;
+    let out = run_until(
+        &spec, config, &r.q0, &r.vision, &desired, &settings, &interrupt,
+    )
+    .map_err(|e| Failure {
         code: EXIT_TASK_FAILED,
         message: format!("the reach could not run: {e}"),
     })?;
@@ -571,6 +577,14 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
         if let Some(e) = &out.stopped {
             outln!("stopped safely: {e}");
         }
+    }
+    if let Some(sig) = out.signal {
+        eprintln!(
+            "robotd servo reach: stopped by {} after {} iterations",
+            robotd::runtime::signal::name(sig),
+            out.log.len()
+        );
+        return Ok(robotd::runtime::signal::exit_code(sig));
     }
     Ok(if reached { 0 } else { EXIT_TASK_FAILED })
 }

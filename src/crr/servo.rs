@@ -25,6 +25,7 @@ use crate::motion::kinematics::chain::IkSettings;
 use crate::msg::{CameraFrame, Msg};
 use crate::perception::color::features;
 use crate::robot::RobotSpec;
+use crate::runtime::signal::Interrupt;
 use crate::runtime::{BODY_SPEC, BodyNode, Graph, Lockstep, Node, Stop};
 use crate::task::{Scene, SceneObject, ShapeSpec};
 use crate::visuomotor::features::project_points;
@@ -65,6 +66,8 @@ pub struct ServoOutcome {
     pub stopped: Option<ServoError>,
     /// The frames the eye kept (VSI mode).
     pub frames: Vec<EyeFrame>,
+    /// The signal that stopped the run before its duration, if one did.
+    pub signal: Option<i32>,
 }
 
 impl ServoOutcome {
@@ -150,6 +153,28 @@ pub fn run(
     desired: &[PointFeature],
     settings: &ServoSettings,
 ) -> Result<ServoOutcome, String> {
+    run_until(
+        spec,
+        config,
+        q0,
+        vision,
+        desired,
+        settings,
+        &Interrupt::never(),
+    )
+}
+
+/// [`run`], stopping early (with the iterations done, and the signal in
+/// [`ServoOutcome::signal`]) when `interrupt` reports a signal.
+pub fn run_until(
+    spec: &RobotSpec,
+    config: &Config,
+    q0: &[f64],
+    vision: &Vision,
+    desired: &[PointFeature],
+    settings: &ServoSettings,
+    interrupt: &Interrupt,
+) -> Result<ServoOutcome, String> {
     let sim = body(spec, config, q0, vision)?;
     let loops = sim.schedule_loops(config);
     let link = sim.link_loop();
@@ -208,16 +233,18 @@ pub fn run(
     let schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let ticks = (settings.duration_s * 1e6 / schedule.tick_us() as f64).round() as u64;
     let mut exec = Lockstep::new(graph, schedule, nodes);
-    match exec.run(ticks + 1, &|| None, &mut |_, _| {}) {
-        Stop::Finished | Stop::Requested { .. } | Stop::Completed { .. } => {}
+    let signal = match exec.run(ticks + 1, &|| interrupt.signal(), &mut |_, _| {}) {
+        Stop::Finished | Stop::Requested { .. } | Stop::Completed { .. } => None,
+        Stop::Signal { signal } => Some(signal),
         other => return Err(other.describe()),
-    }
+    };
     let log = std::mem::take(&mut *log.lock().map_err(|_| "the servo's log was poisoned")?);
     let frames = std::mem::take(&mut *kept.lock().map_err(|_| "the eye's frames were poisoned")?);
     Ok(ServoOutcome {
         log: log.rows,
         stopped: log.stopped,
         frames,
+        signal,
     })
 }
 
