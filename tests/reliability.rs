@@ -143,20 +143,23 @@ fn two_learn_runs_at_once_keep_both_tasks() {
 fn a_report_directory_being_written_is_refused_to_a_second_run() {
     let dir = scratch("report");
     let _held = robotd::persist::DirLock::hold(&dir, robotd::persist::WhenHeld::Refuse).unwrap();
-    let out = robotd()
-        .args([
-            "run",
-            "--robot",
-            "tx40",
-            "--task",
-            "hold",
-            "--duration",
-            "1.5",
-            "--report",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
+    let report_run = || {
+        robotd()
+            .args([
+                "run",
+                "--robot",
+                "tx40",
+                "--task",
+                "hold",
+                "--duration",
+                "1.5",
+                "--report",
+            ])
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    let out = report_run();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
@@ -165,20 +168,7 @@ fn a_report_directory_being_written_is_refused_to_a_second_run() {
     );
     // Once it is free, the run writes its report there.
     drop(_held);
-    let out = robotd()
-        .args([
-            "run",
-            "--robot",
-            "tx40",
-            "--task",
-            "hold",
-            "--duration",
-            "1.5",
-            "--report",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
+    let out = report_run();
     assert_eq!(out.status.code(), Some(0));
     assert!(dir.join("report.json").exists());
 }

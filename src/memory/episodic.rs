@@ -56,6 +56,19 @@ impl From<EpisodicMemory> for EpisodeLog {
     }
 }
 
+/// How many of `cue`'s attributes `e` matches (the attribute "action" matches its action).
+fn matching(e: &Episode, cue: &BTreeMap<String, String>) -> usize {
+    cue.iter()
+        .filter(|(k, v)| {
+            if k.as_str() == "action" {
+                e.action == **v
+            } else {
+                e.state.get(*k) == Some(*v)
+            }
+        })
+        .count()
+}
+
 impl Default for EpisodicMemory {
     fn default() -> Self {
         Self::new()
@@ -88,17 +101,7 @@ impl EpisodicMemory {
     /// episode's action): most attributes matching first, then the most recent (largest time,
     /// then latest recorded). `None` when no episode matches any attribute.
     pub fn query(&self, cue: &BTreeMap<String, String>) -> Option<&Episode> {
-        let score = |e: &Episode| {
-            cue.iter()
-                .filter(|(k, v)| {
-                    if k.as_str() == "action" {
-                        e.action == **v
-                    } else {
-                        e.state.get(*k) == Some(*v)
-                    }
-                })
-                .count()
-        };
+        let score = |e: &Episode| matching(e, cue);
         let perfect = cue.len();
         let mut best: Option<(usize, u64, usize)> = None;
         for (i, e) in self.episodes.iter().enumerate().rev() {
@@ -133,17 +136,7 @@ mod tests {
         m: &'a EpisodicMemory,
         cue: &BTreeMap<String, String>,
     ) -> Option<&'a Episode> {
-        let score = |e: &Episode| {
-            cue.iter()
-                .filter(|(k, v)| {
-                    if k.as_str() == "action" {
-                        e.action == **v
-                    } else {
-                        e.state.get(*k) == Some(*v)
-                    }
-                })
-                .count()
-        };
+        let score = |e: &Episode| matching(e, cue);
         m.episodes()
             .iter()
             .enumerate()
