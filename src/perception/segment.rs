@@ -116,17 +116,20 @@ pub const MAX_SEEN_THROUGH: f64 = 0.1;
 /// row between the leftmost and the rightmost inlier (a convex surface's image meets a row in
 /// one span), at most [`MAX_SEEN_THROUGH`] lie [`SEEN_THROUGH_M`] or more beyond it.
 fn opaque(plane: &Plane, inliers: &[usize], cloud: &[Point3<f64>], px: &[usize], w: usize) -> bool {
-    let mut spans: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+    // Each image row's span of inliers (empty where lo > hi).
+    let rows = px.iter().map(|&p| p / w + 1).max().unwrap_or(0);
+    let mut spans = vec![(usize::MAX, 0usize); rows];
     for &i in inliers {
         let (u, v) = (px[i] % w, px[i] / w);
-        let span = spans.entry(v).or_insert((u, u));
+        let span = &mut spans[v];
         span.0 = span.0.min(u);
         span.1 = span.1.max(u);
     }
     let (mut within, mut beyond) = (0usize, 0usize);
     for (i, p) in cloud.iter().enumerate() {
         let (u, v) = (px[i] % w, px[i] / w);
-        if spans.get(&v).is_some_and(|&(a, b)| (a..=b).contains(&u)) {
+        let (lo, hi) = spans[v];
+        if (lo..=hi).contains(&u) {
             within += 1;
             // The plane faces the camera (d > 0): beyond it is the negative side.
             if plane.distance(p) < -SEEN_THROUGH_M {
