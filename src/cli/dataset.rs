@@ -60,8 +60,7 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
     }
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
     let every = (a.scenes / 20).max(1);
-    let interrupt = robotd::runtime::signal::Interrupt::install()
-        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))?;
+    let interrupt = super::interrupt()?;
     // Ctrl-C, SIGTERM or SIGHUP: stop after the scene being rendered.
     let progress = |i: u64| {
         if i.is_multiple_of(every) || i == a.scenes {
@@ -75,15 +74,14 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
     let out = match (&a.calibrate, &a.out) {
         (Some(model), _) => {
             return match calibrate(&spec, model, a, progress) {
-                Err(_) if interrupt.signal().is_some() => {
-                    let sig = interrupt.signal().unwrap_or(libc::SIGINT);
-                    eprintln!(
-                        "robotd dataset: stopped by {} before every scene was rendered; the \
-                         detector was not written",
-                        robotd::runtime::signal::name(sig)
-                    );
-                    Ok(robotd::runtime::signal::exit_code(sig))
-                }
+                Err(e) => match interrupt.signal() {
+                    Some(sig) => Ok(super::stopped_by(
+                        "dataset",
+                        sig,
+                        "before every scene was rendered; the detector was not written",
+                    )),
+                    None => Err(e),
+                },
                 r => r,
             };
         }
@@ -109,13 +107,11 @@ pub fn run(ctx: &Context, a: &DatasetArgs) -> Result<u8, Failure> {
         }
     }
     if let Some(sig) = interrupt.signal() {
-        eprintln!(
-            "robotd dataset: stopped by {} after {} of {} scenes; those are written",
-            robotd::runtime::signal::name(sig),
-            summary.scenes,
-            a.scenes
+        let what = format!(
+            "after {} of {} scenes; those are written",
+            summary.scenes, a.scenes
         );
-        return Ok(robotd::runtime::signal::exit_code(sig));
+        return Ok(super::stopped_by("dataset", sig, &what));
     }
     Ok(0)
 }

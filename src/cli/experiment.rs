@@ -76,30 +76,20 @@ fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
     Ok((mdp, sem))
 }
 
-/// The signal handlers: Ctrl-C, SIGTERM or SIGHUP end an experiment after the response (ES2)
-/// or the case (ES1) under way, with what it learned saved.
-fn interrupt() -> Result<robotd::runtime::signal::Interrupt, Failure> {
-    robotd::runtime::signal::Interrupt::install()
-        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))
-}
-
-/// Exit 0, or 128 + the signal that stopped `experiment` after `done`, saying so.
+/// Exit 0, or 128 + the signal that stopped `experiment` (after the response of ES2 or the case
+/// of ES1 under way) after `done`, saying so.
 fn stopped(
     interrupt: &robotd::runtime::signal::Interrupt,
     experiment: &str,
     done: &str,
 ) -> Result<u8, Failure> {
-    Ok(match interrupt.signal() {
-        None => 0,
-        Some(sig) => {
-            eprintln!(
-                "robotd experiment {experiment}: stopped by {} after {done}; what it learned is \
-                 saved",
-                robotd::runtime::signal::name(sig)
-            );
-            robotd::runtime::signal::exit_code(sig)
-        }
-    })
+    Ok(interrupt.signal().map_or(0, |sig| {
+        super::stopped_by(
+            &format!("experiment {experiment}"),
+            sig,
+            &format!("after {done}; what it learned is saved"),
+        )
+    }))
 }
 
 fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, Failure> {
@@ -169,7 +159,7 @@ fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
         (o.seed, o.responses, o.embodied, o.speech, o.json);
     let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
     let mut ear = ear(config, speech)?;
-    let interrupt = interrupt()?;
+    let interrupt = super::interrupt()?;
     let (cases, learned) = es1(
         &mdp,
         &sem,
@@ -288,7 +278,7 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
         (o.seed, o.responses, o.embodied, o.speech, o.json);
     let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
     let mut ear = ear(config, speech)?;
-    let interrupt = interrupt()?;
+    let interrupt = super::interrupt()?;
     let r = es2(
         &mdp,
         &sem,

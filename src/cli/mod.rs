@@ -104,6 +104,23 @@ pub const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code for a task that ran but was not done.
 pub const EXIT_TASK_FAILED: u8 = 1;
 
+/// Installs the handlers by which Ctrl-C, SIGTERM and SIGHUP stop a long command cleanly (it
+/// polls the flag between units of its work).
+pub fn interrupt() -> Result<robotd::runtime::signal::Interrupt, Failure> {
+    robotd::runtime::signal::Interrupt::install()
+        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))
+}
+
+/// Says on stderr that `command` was stopped by `sig` (`robotd COMMAND: stopped by SIGINT
+/// WHAT`) and gives its exit code, 128 + the signal.
+pub fn stopped_by(command: &str, sig: i32, what: &str) -> u8 {
+    eprintln!(
+        "robotd {command}: stopped by {} {what}",
+        robotd::runtime::signal::name(sig)
+    );
+    robotd::runtime::signal::exit_code(sig)
+}
+
 /// A bad-input failure.
 pub fn bad_input(e: impl std::fmt::Display) -> Failure {
     Failure {

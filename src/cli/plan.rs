@@ -256,8 +256,7 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     };
     // Ctrl-C, SIGTERM or SIGHUP end the runs after the one under way; the summary is of those
     // done.
-    let interrupt = robotd::runtime::signal::Interrupt::install()
-        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))?;
+    let interrupt = super::interrupt()?;
     let mut reports = Vec::new();
     for r in 0..a.runs {
         if interrupt.signal().is_some() {
@@ -295,11 +294,7 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     }
     let Some(_) = reports.first() else {
         let sig = interrupt.signal().unwrap_or(libc::SIGINT);
-        eprintln!(
-            "robotd plan: stopped by {} before a run was done",
-            robotd::runtime::signal::name(sig)
-        );
-        return Ok(robotd::runtime::signal::exit_code(sig));
+        return Ok(super::stopped_by("plan", sig, "before a run was done"));
     };
     let ok = reports.iter().any(|(r, _)| r.success);
     if a.runs == 1 {
@@ -329,13 +324,8 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
         }
     }
     if let Some(sig) = interrupt.signal() {
-        eprintln!(
-            "robotd plan: stopped by {} after {} of {} runs",
-            robotd::runtime::signal::name(sig),
-            reports.len(),
-            a.runs
-        );
-        return Ok(robotd::runtime::signal::exit_code(sig));
+        let what = format!("after {} of {} runs", reports.len(), a.runs);
+        return Ok(super::stopped_by("plan", sig, &what));
     }
     if ok {
         Ok(0)

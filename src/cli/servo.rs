@@ -508,8 +508,7 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
         duration_s,
     };
     // Ctrl-C, SIGTERM or SIGHUP end the reach early; what it did is written and reported.
-    let interrupt = robotd::runtime::signal::Interrupt::install()
-        .map_err(|e| bad_input(format!("cannot install the signal handlers: {e}")))?;
+    let interrupt = super::interrupt()?;
     let out = run_until(
         &spec, config, &r.q0, &r.vision, &desired, &settings, &interrupt,
     )
@@ -579,12 +578,8 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
         }
     }
     if let Some(sig) = out.signal {
-        eprintln!(
-            "robotd servo reach: stopped by {} after {} iterations",
-            robotd::runtime::signal::name(sig),
-            out.log.len()
-        );
-        return Ok(robotd::runtime::signal::exit_code(sig));
+        let what = format!("after {} iterations", out.log.len());
+        return Ok(super::stopped_by("servo reach", sig, &what));
     }
     Ok(if reached { 0 } else { EXIT_TASK_FAILED })
 }
