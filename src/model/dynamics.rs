@@ -87,9 +87,17 @@ impl DynamicsWorkspace {
                 };
                 let (wp, ap) = (self.omega[p], self.alpha[p]);
                 let r = pose.translation.vector - self.poses[p].translation.vector;
-                self.omega[l] = wp + z * v;
-                self.alpha[l] = ap + z * a + wp.cross(&(z * v));
                 self.acc[l] = self.acc[p] + ap.cross(&r) + wp.cross(&wp.cross(&r));
+                if joint.kind == JointKind::Prismatic {
+                    // The child slides along z: no relative rotation; the sliding's own
+                    // acceleration and its Coriolis term move the child's origin.
+                    self.omega[l] = wp;
+                    self.alpha[l] = ap;
+                    self.acc[l] += z * a + wp.cross(&(z * v)) * 2.0;
+                } else {
+                    self.omega[l] = wp + z * v;
+                    self.alpha[l] = ap + z * a + wp.cross(&(z * v));
+                }
             }
             let inertial = &model.links[l].inertial;
             let rot = pose.rotation.to_rotation_matrix();
@@ -118,7 +126,14 @@ impl DynamicsWorkspace {
             let joint = &model.joints[j];
             let o = self.poses[l].translation.vector;
             let z = self.axis[l];
-            if let Some(d) = joint.dof {
+            if let Some(d) = joint.dof
+                && joint.kind == JointKind::Prismatic
+            {
+                // A slide carries the subtree's force along its axis; its inertia is the
+                // subtree's mass.
+                self.tau[d] = z.dot(&self.force[l]);
+                self.diag[d] = self.mass[l];
+            } else if let Some(d) = joint.dof {
                 self.tau[d] = z.dot(&self.moment[l]);
                 let (m, h) = (self.mass[l], self.first[l]);
                 // z' J_o z for the subtree about the axis through o (parallel-axis theorem).
@@ -179,6 +194,46 @@ mod tests {
         let t1 = m11 * qdd[0] + m12 * qdd[1] - h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]) + g1;
         let t2 = m12 * qdd[0] + m22 * qdd[1] + h * qd[0] * qd[0] + g2;
         ([t1, t2], [m11, m22])
+    }
+
+    /// A turntable about z carrying a slide along its x axis, a point mass on the slide.
+    const TURNTABLE_SLIDE: &str = r#"<robot name="ts">
+  <link name="base"/>
+  <link name="table"/>
+  <link name="carriage"><inertial><origin xyz="0 0 0"/><mass value="1.5"/>
+    <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="turn" type="revolute"><parent link="base"/><child link="table"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="slide" type="prismatic"><parent link="table"/><child link="carriage"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#;
+
+    #[test]
+    fn rnea_matches_a_mass_sliding_on_a_turntable() {
+        let m = parse_urdf(TURNTABLE_SLIDE, Path::new("ts.urdf")).unwrap();
+        let mut ws = DynamicsWorkspace::new(&m);
+        let mass = 1.5;
+        for (q, qd, qdd) in [
+            ([0.4, 0.3], [0.0, 0.0], [0.0, 0.0]),
+            ([0.4, 0.3], [2.0, 0.5], [0.0, 0.0]),
+            ([-1.0, -0.2], [1.5, -0.7], [0.8, 2.5]),
+        ] {
+            // Gravity along -x of the base, so that it loads both joints.
+            ws.compute(&m, &q, &qd, &qdd, Vector3::new(-GRAVITY, 0.0, 0.0));
+            // Polar coordinates: the slide's force and the turntable's torque.
+            let (r, w) = (q[1], qd[0]);
+            let force = mass * (qdd[1] - r * w * w) + mass * GRAVITY * q[0].cos();
+            let torque = mass * r * r * qdd[0] + 2.0 * mass * r * qd[1] * w
+                - mass * GRAVITY * r * q[0].sin();
+            assert!((ws.tau[1] - force).abs() < 1e-9, "{} vs {force}", ws.tau[1]);
+            assert!(
+                (ws.tau[0] - torque).abs() < 1e-9,
+                "{} vs {torque}",
+                ws.tau[0]
+            );
+            assert!((ws.diag[1] - mass).abs() < 1e-12);
+            assert!((ws.diag[0] - mass * r * r).abs() < 1e-9);
+        }
     }
 
     #[test]

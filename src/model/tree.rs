@@ -17,20 +17,23 @@ pub enum JointKind {
     Revolute,
     /// Rotates about its axis without limits.
     Continuous,
+    /// Slides along its axis between position limits (a gripper's jaw).
+    Prismatic,
     /// Welds the child to the parent.
     Fixed,
 }
 
-/// Limits of a movable joint, in SI units (rad, rad/s, N m).
+/// Limits of a movable joint, in SI units: rad, rad/s and N m for a joint that rotates; m, m/s
+/// and N for a prismatic one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimit {
-    /// Lowest position (rad); `-inf` for a continuous joint.
+    /// Lowest position (rad or m); `-inf` for a continuous joint.
     pub lower: f64,
-    /// Highest position (rad); `+inf` for a continuous joint.
+    /// Highest position (rad or m); `+inf` for a continuous joint.
     pub upper: f64,
-    /// Largest torque the actuator delivers at the joint (N m).
+    /// Largest torque (N m) or force (N) the actuator delivers at the joint.
     pub effort: f64,
-    /// Largest joint speed (rad/s).
+    /// Largest joint speed (rad/s or m/s).
     pub velocity: f64,
 }
 
@@ -110,7 +113,7 @@ pub struct Link {
 pub struct Joint {
     /// URDF name.
     pub name: String,
-    /// Revolute, continuous or fixed.
+    /// Revolute, continuous, prismatic or fixed.
     pub kind: JointKind,
     /// The parent link.
     pub parent: LinkId,
@@ -118,7 +121,7 @@ pub struct Joint {
     pub child: LinkId,
     /// Pose of the joint frame (and of the child link at zero position) in the parent link frame.
     pub origin: Isometry3<f64>,
-    /// Rotation axis in the joint frame (unit length).
+    /// The axis it rotates about or slides along, in the joint frame (unit length).
     pub axis: Unit<Vector3<f64>>,
     /// Position, speed and torque limits (movable joints).
     pub limit: JointLimit,
@@ -199,6 +202,7 @@ impl RobotModel {
             JointKind::Revolute | JointKind::Continuous => {
                 joint.origin * UnitQuaternion::from_axis_angle(&joint.axis, q)
             }
+            JointKind::Prismatic => joint.origin * Translation3::from(joint.axis.into_inner() * q),
         }
     }
 

@@ -191,9 +191,10 @@ fn build_model(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotM
             urdf_rs::JointType::Revolute => JointKind::Revolute,
             urdf_rs::JointType::Continuous => JointKind::Continuous,
             urdf_rs::JointType::Fixed => JointKind::Fixed,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
             other => {
                 return Err(bad(format!(
-                    "joint type {other:?} is not supported (robotd handles revolute, continuous and fixed joints)"
+                    "joint type {other:?} is not supported (robotd handles revolute, continuous, prismatic and fixed joints)"
                 )));
             }
         };
@@ -210,7 +211,7 @@ fn build_model(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotM
         let mut dof = None;
         match kind {
             JointKind::Fixed => {}
-            JointKind::Revolute | JointKind::Continuous => {
+            JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic => {
                 if kind == JointKind::Continuous {
                     limit.lower = f64::NEG_INFINITY;
                     limit.upper = f64::INFINITY;

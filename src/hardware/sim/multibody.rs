@@ -18,6 +18,8 @@ pub struct MultibodyPlant {
     child: Vec<RigidBodyHandle>,
     parent: Vec<RigidBodyHandle>,
     axis: Vec<Vector3<f64>>,
+    /// Whether each DOF slides (prismatic) rather than turns.
+    slides: Vec<bool>,
     q: Vec<f64>,
     qd: Vec<f64>,
 }
@@ -39,23 +41,30 @@ impl MultibodyPlant {
         let mut child = vec![RigidBodyHandle::invalid(); n];
         let mut parent = vec![RigidBodyHandle::invalid(); n];
         let mut axis = vec![Vector3::zeros(); n];
+        let mut slides = vec![false; n];
         for g in &world.groups[1..] {
             let j = &model.joints[g.joint.expect("non-base group has a joint")];
             let pg = &world.groups[g.parent_group.expect("non-base group has a parent")];
             let frame = world.link_in_group[j.parent] * j.origin;
             let r = x_onto(&j.axis);
-            let mut b = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            let prismatic = j.kind == JointKind::Prismatic;
+            let mask = if prismatic {
+                JointAxesMask::LOCKED_PRISMATIC_AXES
+            } else {
+                JointAxesMask::LOCKED_REVOLUTE_AXES
+            };
+            let mut b = GenericJointBuilder::new(mask)
                 .local_frame1(to_pose(&(frame * r)))
                 .local_frame2(to_pose(&nalgebra::Isometry3::from_parts(
                     nalgebra::Translation3::identity(),
                     r,
                 )))
                 .contacts_enabled(false);
-            if j.kind == JointKind::Revolute {
-                b = b.limits(
-                    JointAxis::AngX,
-                    [j.limit.lower as f32, j.limit.upper as f32],
-                );
+            let limits = [j.limit.lower as f32, j.limit.upper as f32];
+            match j.kind {
+                JointKind::Revolute => b = b.limits(JointAxis::AngX, limits),
+                JointKind::Prismatic => b = b.limits(JointAxis::LinX, limits),
+                JointKind::Continuous | JointKind::Fixed => {}
             }
             let h = world
                 .physics
@@ -67,6 +76,7 @@ impl MultibodyPlant {
             child[d] = g.body;
             parent[d] = pg.body;
             axis[d] = j.axis.into_inner();
+            slides[d] = prismatic;
         }
         // Drive-train parameters and the initial posture.
         for d in 0..n {
@@ -107,6 +117,7 @@ impl MultibodyPlant {
             child,
             parent,
             axis,
+            slides,
             q: q0.to_vec(),
             qd: vec![0.0; n],
         };
@@ -114,12 +125,12 @@ impl MultibodyPlant {
         plant
     }
 
-    /// Joint positions (rad).
+    /// Joint positions (rad, or m for a slide).
     pub fn q(&self) -> &[f64] {
         &self.q
     }
 
-    /// Joint velocities (rad/s).
+    /// Joint velocities (rad/s, or m/s for a slide).
     pub fn qd(&self) -> &[f64] {
         &self.qd
     }
@@ -130,9 +141,11 @@ impl MultibodyPlant {
         for d in 0..self.handles.len() {
             if let Some(b) = bodies.get_mut(self.parent[d]) {
                 b.reset_torques(false);
+                b.reset_forces(false);
             }
             if let Some(b) = bodies.get_mut(self.child[d]) {
                 b.reset_torques(false);
+                b.reset_forces(false);
             }
         }
         for (d, &tau_d) in tau.iter().enumerate().take(self.handles.len()) {
@@ -142,14 +155,26 @@ impl MultibodyPlant {
             // The child's frame is the joint frame rotated about the axis: the axis is fixed in it.
             let r = child.rotation();
             let axis_w = *r * to_vector(&self.axis[d]);
-            let torque = axis_w * tau_d as f32;
+            let effort = axis_w * tau_d as f32;
+            let slides = self.slides[d];
+            let at = child.center_of_mass();
             if let Some(b) = bodies.get_mut(self.child[d]) {
-                b.add_torque(torque, true);
+                if slides {
+                    b.add_force(effort, true);
+                } else {
+                    b.add_torque(effort, true);
+                }
             }
             if let Some(b) = bodies.get_mut(self.parent[d])
                 && b.is_dynamic()
             {
-                b.add_torque(-torque, true);
+                // The reaction on the parent: a slide's at the same point, so the pair
+                // exerts no moment on the rest of the tree.
+                if slides {
+                    b.add_force_at_point(-effort, at, true);
+                } else {
+                    b.add_torque(-effort, true);
+                }
             }
         }
         world.step();
@@ -161,7 +186,9 @@ impl MultibodyPlant {
             if let Some((mb, link_id)) = world.physics.multibody_joints.get(h)
                 && let Some(link) = mb.link(link_id)
             {
-                self.q[d] = f64::from(link.joint.coords()[3]);
+                // Coordinates are linear (x, y, z) then angular: a slide's is x, a turn's
+                // is the rotation about x.
+                self.q[d] = f64::from(link.joint.coords()[if self.slides[d] { 0 } else { 3 }]);
                 self.qd[d] = mb
                     .joint_velocity(link)
                     .get(0)
