@@ -6,7 +6,8 @@
   paper gives only the totals); effort and velocity limits are those of harmonic-drive joint
   modules of that class. One RGB-D camera on the head (head_camera_optical: z forward, x right,
   y down). The hands have five one-axis fingers each whose flexion closes them around an
-  upright bottle held with the forearm horizontal.
+  upright bottle held with the forearm horizontal; the four fingers flex to 1.9 rad, which
+  brings them onto a 6.6 cm bottle held 5.8 cm before the palm point.
   Axis conventions at the zero pose: x forward, y left, z up; arms hang down.
 -->
 <robot name="mybot-ksr">
@@ -266,7 +267,7 @@
     <parent link="l_hand"/><child link="l_index_link"/>
     <origin xyz="0.03 -0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="l_index_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -276,7 +277,7 @@
     <parent link="l_hand"/><child link="l_middle_link"/>
     <origin xyz="0.01 -0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="l_middle_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -286,7 +287,7 @@
     <parent link="l_hand"/><child link="l_ring_link"/>
     <origin xyz="-0.01 -0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="l_ring_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -296,7 +297,7 @@
     <parent link="l_hand"/><child link="l_little_link"/>
     <origin xyz="-0.03 -0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="l_little_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -368,7 +369,7 @@
     <parent link="r_hand"/><child link="r_index_link"/>
     <origin xyz="0.03 0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="r_index_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -378,7 +379,7 @@
     <parent link="r_hand"/><child link="r_middle_link"/>
     <origin xyz="0.01 0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="r_middle_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -388,7 +389,7 @@
     <parent link="r_hand"/><child link="r_ring_link"/>
     <origin xyz="-0.01 0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="r_ring_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>
@@ -398,7 +399,7 @@
     <parent link="r_hand"/><child link="r_little_link"/>
     <origin xyz="-0.03 0.012 -0.09" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0.0" upper="1.5" effort="1.5" velocity="4.0000"/>
+    <limit lower="0.0" upper="1.9" effort="1.5" velocity="4.0000"/>
   </joint>
   <link name="r_little_link">
     <inertial><origin xyz="0 0 -0.039" rpy="0 0 0"/><mass value="0.0300"/><inertia ixx="1.58175e-05" ixy="0" ixz="0" iyy="1.58175e-05" iyz="0" izz="1.215e-06"/></inertial>

@@ -12,6 +12,11 @@
   its 2 kg nominal payload stretched out with margin; total mass 27 kg as in the data sheet.
   Camera: the CRR paper's eye-in-hand AVT Marlin F-131C beside the tool; camera_optical looks
   along the tool axis (z forward, x right, y down).
+  Gripper: a parallel jaw at the tool's end (the paper's a4 "close the gripper"; its model is
+  not given, so this one is sized for CRR's ball): two jaws, 50 g each, slide towards the tool
+  axis on prismatic joints, from a 90 mm opening (q = 0) to 10 mm (q = 0.040 m), 40 N, 0.1 m/s.
+  Their inner faces sit at y = +-(0.045 - q); an object held between them is centred 0.130 m
+  from the flange, at the grasp_point frame.
 -->
 <robot name="tx40">
   <link name="base_link">
@@ -91,6 +96,32 @@
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
   </joint>
   <link name="tool_tip">
+  </link>
+  <joint name="jaw_left" type="prismatic">
+    <parent link="tool"/><child link="jaw_left_link"/>
+    <origin xyz="0 0.045 0.1" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="0.0" upper="0.04" effort="40" velocity="0.1000"/>
+  </joint>
+  <link name="jaw_left_link">
+    <inertial><origin xyz="0 0.005 0.03" rpy="0 0 0"/><mass value="0.0500"/><inertia ixx="1.54167e-05" ixy="0" ixz="0" iyy="1.66667e-05" iyz="0" izz="2.08333e-06"/></inertial>
+    <collision><origin xyz="0 0.005 0.03" rpy="0 0 0"/><geometry><box size="0.0200 0.0100 0.0600"/></geometry></collision>
+  </link>
+  <joint name="jaw_right" type="prismatic">
+    <parent link="tool"/><child link="jaw_right_link"/>
+    <origin xyz="0 -0.045 0.1" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="0.0" upper="0.04" effort="40" velocity="0.1000"/>
+  </joint>
+  <link name="jaw_right_link">
+    <inertial><origin xyz="0 -0.005 0.03" rpy="0 0 0"/><mass value="0.0500"/><inertia ixx="1.54167e-05" ixy="0" ixz="0" iyy="1.66667e-05" iyz="0" izz="2.08333e-06"/></inertial>
+    <collision><origin xyz="0 -0.005 0.03" rpy="0 0 0"/><geometry><box size="0.0200 0.0100 0.0600"/></geometry></collision>
+  </link>
+  <joint name="grasp_point_joint" type="fixed">
+    <parent link="tool"/><child link="grasp_point"/>
+    <origin xyz="0 0 0.13" rpy="0 0 0"/>
+  </joint>
+  <link name="grasp_point">
   </link>
   <joint name="camera_mount" type="fixed">
     <parent link="flange"/><child link="camera_link"/>

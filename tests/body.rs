@@ -15,10 +15,19 @@ use robotd::task::{Scene, SceneObject, ShapeSpec};
 /// A weightless world (so that an object floats where it is put) with a small box at `offset`
 /// in the right hand's frame, in the home posture.
 fn hand_and_box(offset: [f64; 3]) -> (Rig, RobotSpec) {
-    let spec = common::robot("mybot-ksr");
+    let shape = ShapeSpec::Box {
+        half_extents: [0.04, 0.015, 0.02],
+    };
+    robot_and_object("mybot-ksr", "r_hand", offset, shape)
+}
+
+/// A weightless world with the object `shape` at `offset` in the frame of `robot`'s link `at`,
+/// in the home posture.
+fn robot_and_object(robot: &str, at: &str, offset: [f64; 3], shape: ShapeSpec) -> (Rig, RobotSpec) {
+    let spec = common::robot(robot);
     let mut config = Config::load(None, &[]).unwrap();
     config.sim.gravity = 0.0;
-    let hand = spec.model.link_by_name("r_hand").unwrap();
+    let hand = spec.model.link_by_name(at).unwrap();
     let pose: Isometry3<f64> = spec.base_pose
         * spec.model.link_pose(&spec.home, hand)
         * Translation3::new(offset[0], offset[1], offset[2]);
@@ -31,9 +40,7 @@ fn hand_and_box(offset: [f64; 3]) -> (Rig, RobotSpec) {
         objects: vec![SceneObject {
             name: "box".into(),
             class: "box".into(),
-            shape: ShapeSpec::Box {
-                half_extents: [0.04, 0.015, 0.02],
-            },
+            shape,
             mass: 0.1,
             position: [t.x, t.y, t.z],
             rpy: [r, p, y],
@@ -70,10 +77,14 @@ impl Rig {
 }
 
 fn close(rig: &mut Rig) {
+    command(rig, "right", HandAction::Close);
+}
+
+fn command(rig: &mut Rig, hand: &str, action: HandAction) {
     rig.sim
         .command_hand(&HandCommand {
-            hand: "right".into(),
-            action: HandAction::Close,
+            hand: hand.into(),
+            action,
         })
         .unwrap();
 }
@@ -136,11 +147,45 @@ fn a_hand_that_is_not_there_is_refused() {
         SimBuilder::new(common::robot("tx40"), &Config::load(None, &[]).unwrap()).build();
     let e = tx40
         .command_hand(&HandCommand {
-            hand: "gripper".into(),
+            hand: "right".into(),
             action: HandAction::Close,
         })
         .unwrap_err();
-    assert!(e.to_string().contains("no hand"), "{e}");
+    assert!(e.to_string().contains("gripper"), "{e}");
+}
+
+const BALL: ShapeSpec = ShapeSpec::Sphere { radius: 0.025 };
+
+#[test]
+fn the_tx40s_parallel_jaw_closes_on_the_ball_and_holds_it() {
+    // The ball between the open jaws, at the gripper's grasp point.
+    let (mut rig, spec) = robot_and_object("tx40", "grasp_point", [0.0, 0.0, 0.0], BALL);
+    command(&mut rig, "gripper", HandAction::Close);
+    rig.run(1.0);
+    let g = rig.sim.grip_state();
+    assert_eq!(g.holding, vec![("gripper".into(), "box".into())], "{g:?}");
+    // Each jaw slid in until its face touched the ball: 45 mm from the axis to about 25 mm.
+    for jaw in ["jaw_left", "jaw_right"] {
+        let q = rig.sim.true_positions()[spec.dof(jaw).unwrap()];
+        assert!((0.015..0.025).contains(&q), "{jaw} at {q} m");
+    }
+    command(&mut rig, "gripper", HandAction::Open);
+    rig.run(0.8);
+    assert!(rig.sim.grip_state().holding.is_empty());
+    assert!(rig.sim.true_positions()[spec.dof("jaw_left").unwrap()] < 0.003);
+}
+
+#[test]
+fn the_tx40s_jaws_closing_beside_the_ball_hold_nothing() {
+    // The ball 6 cm beyond the jaws' ends: they close to their 10 mm stop on air.
+    let (mut rig, spec) = robot_and_object("tx40", "grasp_point", [0.0, 0.0, 0.09], BALL);
+    command(&mut rig, "gripper", HandAction::Close);
+    rig.run(1.0);
+    assert!(rig.sim.grip_state().holding.is_empty());
+    for jaw in ["jaw_left", "jaw_right"] {
+        let q = rig.sim.true_positions()[spec.dof(jaw).unwrap()];
+        assert!(q > 0.038, "{jaw} at {q} m");
+    }
 }
 
 #[test]

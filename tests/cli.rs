@@ -292,7 +292,8 @@ fn listings_have_json() {
         .iter()
         .map(|r| r["dof"].as_u64().unwrap())
         .collect();
-    assert_eq!(dofs, [50, 6]);
+    // The TX-40: six arm joints and the gripper's two jaws.
+    assert_eq!(dofs, [50, 8]);
     let (code, out, _) = run(&["tasks", "--json"]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();

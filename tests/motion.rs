@@ -274,7 +274,7 @@ fn the_closer_arm_is_chosen() {
     assert_eq!(left.name, "left");
     assert_eq!(right.name, "right");
     assert_eq!(
-        closer_arm(&common::robot("tx40"), &[0.0; 6], &Point3::origin())
+        closer_arm(&common::robot("tx40"), &[0.0; 8], &Point3::origin())
             .unwrap()
             .name,
         "arm"

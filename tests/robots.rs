@@ -85,7 +85,8 @@ fn mybot_ksr_stands_142_cm_with_a_head_camera() {
 #[test]
 fn tx40_limits_match_the_benchmark() {
     let spec = common::robot("tx40");
-    assert_eq!(spec.dof_count(), 6);
+    // Six arm joints, then the gripper's two jaws (not in the benchmark).
+    assert_eq!(spec.dof_count(), 8);
     let bench: toml::Table = std::fs::read_to_string(bench_path())
         .unwrap()
         .parse()
@@ -99,7 +100,7 @@ fn tx40_limits_match_the_benchmark() {
             .collect()
     };
     let (lo, hi) = (arr("lower"), arr("upper"));
-    for (d, (l, u)) in spec.model.position_limits().into_iter().enumerate() {
+    for (d, (l, u)) in spec.model.position_limits().into_iter().take(6).enumerate() {
         assert!(
             (l - lo[d]).abs() < 1e-12 && (u - hi[d]).abs() < 1e-12,
             "joint {d}"
@@ -163,7 +164,7 @@ fn tx40_forward_kinematics_matches_the_benchmark_at_1000_configurations() {
 #[test]
 fn tx40_camera_is_on_the_flange_looking_along_the_tool() {
     let spec = common::robot("tx40");
-    let q = vec![0.3, 1.0, -0.5, 0.2, 0.7, -1.1];
+    let q = vec![0.3, 1.0, -0.5, 0.2, 0.7, -1.1, 0.0, 0.0];
     let poses = spec.model.link_poses(&q);
     let flange = poses[spec.model.link_by_name("flange").unwrap()];
     let cam = poses[spec.camera_link];

@@ -13,6 +13,7 @@ fn nan_targets_are_rejected_whole() {
     let config = Config::builtin();
     let mut hw = SafetyLimits::new(SimBuilder::new(spec.clone(), &config).build());
     let mut t = vec![Some(JointTarget::Position(0.1)); 6];
+    t.extend([Some(JointTarget::Position(0.0)); 2]); // the gripper's jaws
     t[3] = Some(JointTarget::Velocity(f64::NAN));
     let e = hw.command(&t).unwrap_err();
     assert!(
@@ -25,7 +26,7 @@ fn nan_targets_are_rejected_whole() {
     assert_eq!(
         e,
         HardwareError::WrongLength {
-            expected: 6,
+            expected: 8,
             got: 3
         }
     );
@@ -38,7 +39,7 @@ fn out_of_limit_targets_are_clamped_and_reported() {
     let sim = SimBuilder::new(spec.clone(), &config).build();
     let loops = sim.schedule_loops(&config);
     let mut hw = SafetyLimits::new(sim);
-    let mut targets = vec![None; 6];
+    let mut targets = vec![None; 8];
     targets[5] = Some(JointTarget::Position(10.0)); // joint_6 allows +-270 degrees
     targets[0] = Some(JointTarget::Velocity(-100.0));
     hw.command(&targets).unwrap();

@@ -25,10 +25,17 @@ struct Step {
 
 fn step_response(spec: &RobotSpec, fidelity: Fidelity, dof: usize) -> Step {
     let config = Config::builtin();
-    let lim = spec.model.dof_joint(dof).limit;
+    let joint = spec.model.dof_joint(dof);
+    let lim = joint.limit;
     let home = spec.home[dof];
-    let up = (lim.upper - home).min(0.1);
-    let down = (home - lim.lower).min(0.1);
+    // A 0.1 rad step of a joint that turns; 10 mm of one that slides (a gripper's jaw).
+    let size = if joint.kind == robotd::model::JointKind::Prismatic {
+        0.01
+    } else {
+        0.1
+    };
+    let up = (lim.upper - home).min(size);
+    let down = (home - lim.lower).min(size);
     let step = if up >= down {
         up * 0.999
     } else {
@@ -87,7 +94,7 @@ fn check_all(robot: &str, fidelity: Fidelity) {
         if s.overshoot > 0.10 || s.settle_s > 0.30 || s.final_error.is_nan() || s.final_error > 5e-4
         {
             failures.push(format!(
-                "{}: step {:.3} rad, overshoot {:.1} %, settled after {:.3} s, final error {:.2e} rad",
+                "{}: step {:.3} (rad or m), overshoot {:.1} %, settled after {:.3} s, final error {:.2e}",
                 s.joint,
                 s.step,
                 100.0 * s.overshoot,

@@ -76,7 +76,7 @@ class Urdf:
         self.lines.append(f'  <joint name="{name}" type="{kind}">')
         self.lines.append(f'    <parent link="{parent}"/><child link="{child}"/>')
         self.lines.append(f'    <origin xyz="{f3(xyz)}" rpy="{f3(rpy)}"/>')
-        if kind == "revolute":
+        if kind in ("revolute", "prismatic"):
             self.dof += 1
             self.lines.append(f'    <axis xyz="{f3(axis)}"/>')
             self.lines.append(
@@ -109,6 +109,11 @@ def tx40():
   its 2 kg nominal payload stretched out with margin; total mass 27 kg as in the data sheet.
   Camera: the CRR paper's eye-in-hand AVT Marlin F-131C beside the tool; camera_optical looks
   along the tool axis (z forward, x right, y down).
+  Gripper: a parallel jaw at the tool's end (the paper's a4 "close the gripper"; its model is
+  not given, so this one is sized for CRR's ball): two jaws, 50 g each, slide towards the tool
+  axis on prismatic joints, from a 90 mm opening (q = 0) to 10 mm (q = 0.040 m), 40 N, 0.1 m/s.
+  Their inner faces sit at y = +-(0.045 - q); an object held between them is centred 0.130 m
+  from the flange, at the grasp_point frame.
 -->""")
     vel = [555, 475, 585, 1035, 1135, 1575]
     eff = [65, 65, 35, 12, 12, 6]
@@ -132,6 +137,13 @@ def tx40():
     u.link("tool", 0.35, ("cylinder", 0.020, 0.100), at=(0, 0, 0.050))
     u.joint("tool_tip_joint", "tool", "tool_tip", (0, 0, 0.100), None, kind="fixed")
     u.link("tool_tip")
+    jaw = dict(lower=0.0, upper=0.040, effort=40, velocity=0.1, kind="prismatic")
+    u.joint("jaw_left", "tool", "jaw_left_link", (0, 0.045, 0.100), (0, -1, 0), **jaw)
+    u.link("jaw_left_link", 0.05, ("box", 0.020, 0.010, 0.060), at=(0, 0.005, 0.030))
+    u.joint("jaw_right", "tool", "jaw_right_link", (0, -0.045, 0.100), (0, 1, 0), **jaw)
+    u.link("jaw_right_link", 0.05, ("box", 0.020, 0.010, 0.060), at=(0, -0.005, 0.030))
+    u.joint("grasp_point_joint", "tool", "grasp_point", (0, 0, 0.130), None, kind="fixed")
+    u.link("grasp_point")
     u.joint("camera_mount", "flange", "camera_link", (0.060, 0, 0.030), None, kind="fixed")
     u.link("camera_link", 0.20, ("box", 0.044, 0.044, 0.070), at=(0, 0, 0))
     u.joint("camera_optical_joint", "camera_link", "camera_optical", (0, 0, 0.035), None,
@@ -148,7 +160,8 @@ def mybot():
   paper gives only the totals); effort and velocity limits are those of harmonic-drive joint
   modules of that class. One RGB-D camera on the head (head_camera_optical: z forward, x right,
   y down). The hands have five one-axis fingers each whose flexion closes them around an
-  upright bottle held with the forearm horizontal.
+  upright bottle held with the forearm horizontal; the four fingers flex to 1.9 rad, which
+  brings them onto a 6.6 cm bottle held 5.8 cm before the palm point.
   Axis conventions at the zero pose: x forward, y left, z up; arms hang down.
 -->""")
     # Pelvis: the URDF root, 0.74 m above the soles.
@@ -212,7 +225,7 @@ def mybot():
         u.link(f"{side}_hand", 0.35, ("box", 0.08, 0.025, 0.09), at=(0, 0, -0.045))
         finger_axis = (-1.0 * s, 0, 0)
         for i, (name, x) in enumerate((("index", 0.03), ("middle", 0.01), ("ring", -0.01), ("little", -0.03))):
-            u.joint(f"{side}_{name}", f"{side}_hand", f"{side}_{name}_link", (x, -0.012 * s, -0.09), finger_axis, 0.0, 1.5, 1.5, 4.0,
+            u.joint(f"{side}_{name}", f"{side}_hand", f"{side}_{name}_link", (x, -0.012 * s, -0.09), finger_axis, 0.0, 1.9, 1.5, 4.0,
                     comment=f"{'left' if s > 0 else 'right'} hand: 5 DOF" if i == 0 else None)
             u.link(f"{side}_{name}_link", 0.03, ("capsule", 0.009, 0.06), at=(0, 0, -0.039))
         u.joint(f"{side}_thumb", f"{side}_hand", f"{side}_thumb_link", (0.045, -0.012 * s, -0.02), finger_axis, 0.0, 1.2, 1.5, 4.0)

@@ -84,7 +84,8 @@ mod tests {
                 .unwrap();
         let m = parse_urdf(&text, Path::new("tx40.urdf")).unwrap();
         let flange = m.link_by_name("flange").unwrap();
-        let q = [0.3, 1.1, -0.7, 0.4, 0.9, -0.2];
+        // The arm's six joints, the gripper's jaws half closed.
+        let q = [0.3, 1.1, -0.7, 0.4, 0.9, -0.2, 0.01, 0.02];
         let j = m.link_jacobian(&q, flange);
         let f0 = m.link_pose(&q, flange);
         let h = 1e-7;

@@ -186,7 +186,8 @@ mod tests {
         assert!(matches!(t[0].1, JointTarget::Velocity(v) if v == 1.0));
         // The thumb touches too, the middle finger reaches its limit: two fingers hold.
         let mut q2 = q.clone();
-        q2[m.dof_by_name("r_middle").unwrap()] = 1.5;
+        let middle = m.dof_by_name("r_middle").unwrap();
+        q2[middle] = m.dof_joint(middle).limit.upper;
         let c2 = vec![(index, "bottle".to_string()), (thumb, "bottle".to_string())];
         let (_, e) = h.tick(&q2, &c2);
         assert_eq!(e, HandEvent::Hold("bottle".into()));
@@ -199,8 +200,8 @@ mod tests {
         let (mut h, m) = hand();
         let index = m.link_by_name("r_index_link").unwrap();
         h.command(HandAction::Close);
-        // Every finger closed to its limit, one touching: no hold.
-        let q = vec![1.5; m.dof_count()];
+        // Every finger closed to its limit (1.9 rad; the thumb's is 1.2), one touching: no hold.
+        let q = vec![1.9; m.dof_count()];
         let (_, e) = h.tick(&q, &[(index, "bottle".to_string())]);
         assert_eq!(e, HandEvent::None);
         assert!(!h.closing());

@@ -68,6 +68,10 @@ fn object_groups() -> InteractionGroups {
     InteractionGroups::new(OBJECT, Group::ALL, InteractionTestMode::And)
 }
 
+/// How near a link must come to an object to touch it (m): a finger driven into an object
+/// stops within the solver's slop of its surface, well inside this.
+pub const TOUCH_DISTANCE_M: f64 = 0.001;
+
 /// The walls and base of an open container: 24 slabs around the axis and a disc, in the
 /// object's frame (its centre at the origin, z up).
 fn container_parts(radius: f64, height: f64, wall: f64) -> Vec<(Pose, SharedShape)> {
@@ -425,16 +429,14 @@ impl SimWorld {
         }
     }
 
-    /// The robot's links touching scene objects now (rapier's active contacts of the last
-    /// step), as (link, object) pairs, sorted. A held object is posed, not simulated against
-    /// the hand, so its contacts with the hand do not show here.
+    /// The robot's links touching scene objects now (no more than [`TOUCH_DISTANCE_M`] apart
+    /// after the last step), as (link, object) pairs, sorted. A
+    /// held object is posed, not simulated against the hand, so its contacts with the hand do
+    /// not show here.
     pub fn link_contacts(&self) -> Vec<(LinkId, String)> {
         let c = &self.physics.colliders;
         let mut out: Vec<(LinkId, String)> = Vec::new();
         for pair in self.physics.narrow_phase.contact_pairs() {
-            if !pair.has_any_active_contact() {
-                continue;
-            }
             let (Some(a), Some(b)) = (c.get(pair.collider1), c.get(pair.collider2)) else {
                 continue;
             };
@@ -445,7 +447,16 @@ impl SimWorld {
                 _ => continue,
             };
             let Some(body) = other.parent() else { continue };
-            if let Some((name, _)) = self.objects.iter().find(|(_, h)| *h == body) {
+            let Some((name, _)) = self.objects.iter().find(|(_, h)| *h == body) else {
+                continue;
+            };
+            // The narrow phase keeps pairs within its prediction distance (2 cm) and may
+            // recycle their contact points while they move little, so a touch is measured
+            // afresh: the shapes' distance at their current poses.
+            let touching =
+                rapier3d::parry::query::distance(a.position(), a.shape(), b.position(), b.shape())
+                    .is_ok_and(|d| f64::from(d.distance) <= TOUCH_DISTANCE_M);
+            if touching {
                 out.push(((link - 1) as LinkId, name.clone()));
             }
         }
