@@ -101,7 +101,7 @@ fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, F
             .iter()
             .map(|(s, c, a, q)| QTableEntry {
                 state: s.clone(),
-                heard: (*c).into(),
+                heard: c.clone(),
                 action: a.clone(),
                 q: *q,
             })

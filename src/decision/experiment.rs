@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::agent::{Agent, DecisionConfig, Policy};
-use super::mdp::Mdp;
+use super::mdp::{Mdp, Skill};
 use crate::memory::{Episode, EpisodicMemory, SemanticMemory, Valence};
 
 /// A cue the experimenter speaks when presenting the object.
@@ -23,18 +23,6 @@ use crate::memory::{Episode, EpisodicMemory, SemanticMemory, Valence};
 pub enum Cue {
     Wait,
     Go,
-}
-
-/// Context refining an MDP state for the agent: what it heard.
-const CONTEXTS: usize = 3;
-
-fn key(state: usize, cue: Option<Cue>) -> usize {
-    state * CONTEXTS
-        + match cue {
-            None => 0,
-            Some(Cue::Wait) => 1,
-            Some(Cue::Go) => 2,
-        }
 }
 
 /// The five cue orders of ES1 (20 presentations each).
@@ -122,7 +110,56 @@ impl Cue {
     }
 }
 
-/// The agent in its world: MDP, memories, experimenter.
+/// How a trial goes: the experimenter's plan for it (section 2.5.1).
+#[derive(Debug, Clone)]
+pub struct Trial {
+    /// The cue the experimenter says when presenting the object.
+    pub cue: Cue,
+    /// Skills taken without choosing wherever they are available (ES2 assumes ES1 learned: the
+    /// robot reaches).
+    pub given: Vec<Skill>,
+    /// The trial ends once one of these skills has been judged (ES1 ends at the reach or the
+    /// sleep); it ends at the first punishment in any case.
+    pub ends_after: Vec<Skill>,
+}
+
+impl Trial {
+    /// An ES1 trial: the cue, and the decision to reach or sleep judged.
+    pub fn es1(cue: Cue) -> Self {
+        Self {
+            cue,
+            given: Vec::new(),
+            ends_after: vec![Skill::Reach, Skill::Sleep],
+        }
+    }
+
+    /// An ES2 trial: "go", the reach given, the release judged.
+    pub fn es2() -> Self {
+        Self {
+            cue: Cue::Go,
+            given: vec![Skill::Reach],
+            ends_after: vec![Skill::Release, Skill::Sleep],
+        }
+    }
+}
+
+/// What happened in one trial.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialRecord {
+    /// The cue said.
+    pub cue: Cue,
+    /// The decisions the agent made: (state id, action id).
+    pub decisions: Vec<(String, String)>,
+    /// Every skill that ran, in order, with its outcome.
+    pub skills: Vec<(Skill, String)>,
+    /// The experimenter's words, in order.
+    pub words: Vec<String>,
+    /// Whether the last judgement was a reward.
+    pub success: bool,
+}
+
+/// The agent in its world: MDP, memories, experimenter. Everything about the task comes from
+/// the MDP: which states listen, what each action does, where each outcome leads.
 pub struct World<'a> {
     mdp: &'a Mdp,
     semantic: &'a SemanticMemory,
@@ -136,56 +173,11 @@ pub struct World<'a> {
     pub unknown_words: Vec<String>,
     /// Words the experimenter said that were not heard at all.
     pub unheard: usize,
-    /// Where the object really was last released (1 or 2).
+    /// Where the experimenter saw the object last released (the first release is expected
+    /// in any other location than 1).
     last_release: u8,
-    ids: Ids,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Ids {
-    s0: usize,
-    s1: usize,
-    s2: usize,
-    s3: usize,
-    s5: usize,
-    s6: usize,
-    s8a: usize,
-    s8b: usize,
-    a0: usize,
-    a1: usize,
-    a2: usize,
-    a3: usize,
-    a5: usize,
-    a6: usize,
-    a7: usize,
-}
-
-fn ids(m: &Mdp) -> Result<Ids, String> {
-    let s = |id: &str| {
-        m.state(id)
-            .ok_or_else(|| format!("the MDP has no state {id}"))
-    };
-    let a = |id: &str| {
-        m.action(id)
-            .ok_or_else(|| format!("the MDP has no action {id}"))
-    };
-    Ok(Ids {
-        s0: s("S0")?,
-        s1: s("S1")?,
-        s2: s("S2")?,
-        s3: s("S3")?,
-        s5: s("S5")?,
-        s6: s("S6")?,
-        s8a: s("S8A")?,
-        s8b: s("S8B")?,
-        a0: a("a0")?,
-        a1: a("a1")?,
-        a2: a("a2")?,
-        a3: a("a3")?,
-        a5: a("a5")?,
-        a6: a("a6")?,
-        a7: a("a7")?,
-    })
+    /// How many times each (state, action) was decided.
+    chosen: BTreeMap<(usize, usize), usize>,
 }
 
 /// One ES1 response.
@@ -205,6 +197,13 @@ pub struct Es2Response {
     pub success: bool,
 }
 
+/// A decision waiting for its update: its key, action and the reward since.
+struct Pending {
+    key: usize,
+    action: usize,
+    reward: f64,
+}
+
 impl<'a> World<'a> {
     /// A world with an agent knowing nothing.
     pub fn new(
@@ -213,9 +212,12 @@ impl<'a> World<'a> {
         config: DecisionConfig,
         seed: u64,
     ) -> Result<Self, String> {
-        let ids = ids(mdp)?;
         Ok(Self {
-            agent: Agent::new(mdp.states.len() * CONTEXTS, mdp.actions.len(), config),
+            agent: Agent::new(
+                mdp.states.len() * (1 + mdp.cues.len()),
+                mdp.actions.len(),
+                config,
+            ),
             mdp,
             semantic,
             episodic: EpisodicMemory::new(),
@@ -224,161 +226,252 @@ impl<'a> World<'a> {
             unknown_words: Vec::new(),
             unheard: 0,
             last_release: 1,
-            ids,
+            chosen: BTreeMap::new(),
         })
     }
 
-    /// The cognitive cycle's reward for a word: its valence in semantic memory.
-    fn feedback(&mut self, said: &str, ear: &mut Ear) -> f64 {
+    /// The Q-table row of `state` with the cue heard (`None`: no cue, or a word the MDP's cues
+    /// do not name).
+    fn key(&self, state: usize, heard: Option<usize>) -> usize {
+        state * (1 + self.mdp.cues.len()) + heard.map_or(0, |c| c + 1)
+    }
+
+    /// The cognitive cycle's reward for a word in `state`: rho of its valence in semantic
+    /// memory (Fig. 2.7); `None` for a neutral, unknown or unheard word.
+    fn feedback(&mut self, said: &str, state: usize, ear: &mut Ear) -> Option<f64> {
         let Some(word) = ear(said) else {
             tracing::warn!("the experimenter said '{said}' but nothing was heard");
             self.unheard += 1;
-            return 0.0;
+            return None;
         };
-        let word = word.as_str();
-        match self.semantic.lookup(word).map(|s| s.valence) {
-            Some(Valence::Positive) => self.mdp.reward_positive,
-            Some(Valence::Negative) => self.mdp.reward_negative,
-            Some(Valence::Neutral) => 0.0,
+        match self.semantic.lookup(&word).map(|s| s.valence) {
+            Some(Valence::Positive) => Some(self.mdp.reward(state, true)),
+            Some(Valence::Negative) => Some(self.mdp.reward(state, false)),
+            Some(Valence::Neutral) => None,
             None => {
                 tracing::warn!("unknown word '{word}': no stimulus in semantic memory");
-                self.unknown_words.push(word.to_owned());
-                0.0
+                self.unknown_words.push(word);
+                None
             }
         }
     }
 
-    fn forced(&mut self, state: usize, action: usize) -> usize {
-        self.mdp.step(state, action, &mut self.rng)
+    /// Carries out `skill` (the action `action`'s) and says how it ended: "done", "failed",
+    /// or what recall found.
+    fn act(&mut self, action: usize, reach: &mut Reacher) -> String {
+        match self.mdp.skills[action].0 {
+            Skill::Reach => {
+                self.time += 1;
+                if reach(self.time) { "done" } else { "failed" }.into()
+            }
+            Skill::Recall => {
+                let cue = BTreeMap::from([("phase".to_string(), "release".to_string())]);
+                match self.episodic.query(&cue) {
+                    Some(e) => format!("recalled:{}", e.action),
+                    None => "recalled:nothing".into(),
+                }
+            }
+            _ => "done".into(),
+        }
+    }
+
+    /// What the experimenter says after `skill` ended with `outcome` (section 2.5.1), if
+    /// anything: a punishment for a failed act once the object is presented, a reward for
+    /// reaching after "go" or sleeping after "wait", and for releasing it somewhere else
+    /// than last time.
+    fn judge(&mut self, skill: Skill, location: Option<u8>, ok: bool, cue: Cue) -> Option<bool> {
+        match skill {
+            Skill::Initialize | Skill::Localize | Skill::Restart => None,
+            _ if !ok => Some(false),
+            Skill::Reach => Some(cue == Cue::Go),
+            Skill::Sleep => Some(cue == Cue::Wait),
+            Skill::Release => {
+                let at = location.unwrap_or(0);
+                let alternated = at != self.last_release;
+                self.last_release = at;
+                Some(alternated)
+            }
+            Skill::Grasp | Skill::Recall => None,
+        }
+    }
+
+    /// One trial (Fig. 2.3): from the start state, the agent decides wherever it has a choice
+    /// (a listening state's values kept per cue heard), each action's skill runs, the MDP's
+    /// transition for its outcome is followed (a process error drawn with the model's
+    /// probability), and the experimenter's feedback is the reward; each decision is updated
+    /// when the next one is made (Q-learning or SARSA) or when the trial ends.
+    pub fn trial(&mut self, plan: &Trial, reach: &mut Reacher, ear: &mut Ear) -> TrialRecord {
+        use rand::RngExt;
+        let mdp = self.mdp;
+        let mut record = TrialRecord {
+            cue: plan.cue,
+            decisions: Vec::new(),
+            skills: Vec::new(),
+            words: Vec::new(),
+            success: false,
+        };
+        let mut pending: Option<Pending> = None;
+        let mut heard: Option<Option<usize>> = None;
+        let mut s = mdp.start;
+        for _ in 0..1000 {
+            let avail = mdp.available(s);
+            if avail.is_empty() {
+                break;
+            }
+            // Decide, or take the one action there is (or the plan's).
+            let given = avail
+                .iter()
+                .copied()
+                .find(|&a| plan.given.contains(&mdp.skills[a].0));
+            let a = match (avail.len(), given) {
+                (1, _) => avail[0],
+                (_, Some(a)) => a,
+                _ => {
+                    let context = if mdp.listens[s] {
+                        *heard.get_or_insert_with(|| {
+                            ear(plan.cue.word()).and_then(|w| mdp.cue_index(&w))
+                        })
+                    } else {
+                        None
+                    };
+                    let k = self.key(s, context);
+                    let a = self.agent.choose(k, &avail, &mut self.rng);
+                    if let Some(p) = pending.take() {
+                        self.agent
+                            .update(p.key, p.action, p.reward, Some((k, &avail, a)));
+                    }
+                    pending = Some(Pending {
+                        key: k,
+                        action: a,
+                        reward: 0.0,
+                    });
+                    *self.chosen.entry((s, a)).or_default() += 1;
+                    record
+                        .decisions
+                        .push((mdp.states[s].0.clone(), mdp.actions[a].0.clone()));
+                    a
+                }
+            };
+            // Act: a process error with the model's probability, else the skill itself.
+            let (skill, location) = mdp.skills[a];
+            let error = self.rng.random::<f64>() < mdp.failure_probability(s, a);
+            let outcome = if error {
+                "failed".to_string()
+            } else {
+                self.act(a, reach)
+            };
+            let ok = outcome != "failed";
+            record.skills.push((skill, outcome.clone()));
+            let next = mdp
+                .next(s, a, &outcome)
+                .or_else(|| mdp.next(s, a, "failed"))
+                .unwrap_or(mdp.start);
+            // The experimenter watches, and may speak.
+            let judged = self.judge(skill, location, ok, plan.cue);
+            if let Some(good) = judged {
+                let word = if good { "great" } else { "stop" };
+                record.words.push(word.into());
+                record.success = good;
+                let r = self.feedback(word, next, ear);
+                if let (Some(p), Some(r)) = (pending.as_mut(), r) {
+                    p.reward += r;
+                }
+                if skill == Skill::Release && ok {
+                    self.time += 1;
+                    self.episodic.record(Episode {
+                        time: self.time,
+                        state: BTreeMap::from([("phase".to_string(), "release".to_string())]),
+                        action: mdp.actions[a].0.clone(),
+                        outcome: r.unwrap_or(0.0),
+                    });
+                }
+                if !good || plan.ends_after.contains(&skill) {
+                    break;
+                }
+            }
+            if skill == Skill::Restart {
+                break;
+            }
+            s = next;
+        }
+        if let Some(p) = pending {
+            self.agent.update(p.key, p.action, p.reward, None);
+        }
+        record
     }
 
     /// ES1: the object is presented with `cue`; the agent reaches or sleeps; the experimenter
     /// rewards ("great") or punishes ("stop").
     pub fn es1_response(&mut self, cue: Cue, reach: &mut Reacher, ear: &mut Ear) -> Es1Response {
-        let i = self.ids;
-        // Initialise and localise until the object is presented (process errors repeat them).
-        let mut s = self.mdp.start;
-        let mut guard = 0;
-        while s != i.s6 && guard < 1000 {
-            s = if s == i.s0 {
-                self.forced(s, i.a0)
-            } else if s == i.s1 {
-                self.forced(s, i.a1)
-            } else {
-                i.s0
-            };
-            guard += 1;
-        }
-        // The agent's context is the cue it heard, which speech may get wrong.
-        let heard = ear(cue.word()).as_deref().and_then(Cue::from_word);
-        let k = key(i.s6, heard);
-        let avail = [i.a2, i.a3];
-        let a = self.agent.choose(k, &avail, &mut self.rng);
-        let mut next = self.mdp.step(i.s6, a, &mut self.rng);
-        if a == i.a2 && next == i.s2 {
-            self.time += 1;
-            if !reach(self.time) {
-                next = i.s0;
-            }
-        }
-        let word = match (a == i.a2, next, cue) {
-            (true, n, Cue::Go) if n == i.s2 => "great",
-            (false, n, Cue::Wait) if n == i.s5 => "great",
-            (_, n, _) if n == i.s0 => "stop",
-            _ => "stop",
-        };
-        let r = self.feedback(word, ear);
-        self.agent.update(k, a, r, None);
+        let r = self.trial(&Trial::es1(cue), reach, ear);
+        let action = r
+            .decisions
+            .last()
+            .and_then(|(_, a)| self.mdp.action(a))
+            .map_or_else(|| "none".to_string(), |a| self.mdp.actions[a].1.clone());
         Es1Response {
             cue,
-            action: self.mdp.actions[a].1.clone(),
-            success: r > 0.0,
+            action,
+            success: r.success,
         }
     }
 
-    /// ES2: the object is grasped; the agent may think (remember the last release) and releases
-    /// it in one of two locations; alternating is rewarded. With the body in the loop the object
-    /// is first reached (`reach`); a failed reach is punished and ends the response.
+    /// ES2: the object is reached (by `reach`) and grasped; the agent may think (remember the
+    /// last release) and releases it in one of two locations; alternating is rewarded. A
+    /// failed reach is punished and ends the response.
     pub fn es2_response(&mut self, reach: &mut Reacher, ear: &mut Ear) -> Es2Response {
-        let i = self.ids;
-        self.time += 1;
-        if !reach(self.time) {
-            self.feedback("stop", ear);
-            return Es2Response {
-                action: "reach-failed".into(),
-                thought: false,
-                success: false,
-            };
-        }
-        let k3 = key(i.s3, None);
-        let avail3 = [i.a5, i.a6, i.a7];
-        let a = self.agent.choose(k3, &avail3, &mut self.rng);
-        let (release, thought, state_key, name) = if a == i.a5 {
-            // think-remember: query episodic memory for the last release.
-            let cue = BTreeMap::from([("phase".to_string(), "release".to_string())]);
-            let recalled = self.episodic.query(&cue).map(|e| e.action.clone());
-            let next = self.mdp.step(i.s3, a, &mut self.rng);
-            if next == i.s0 {
-                let r = self.feedback("stop", ear);
-                self.agent.update(k3, a, r, None);
-                return Es2Response {
-                    action: "think-Remember".into(),
-                    thought: true,
-                    success: false,
-                };
-            }
-            let s8 = match recalled.as_deref() {
-                Some("release-loc-2") => i.s8a,
-                _ => i.s8b,
-            };
-            let k8 = key(s8, None);
-            let avail8 = [i.a6, i.a7];
-            let a8 = self.agent.choose(k8, &avail8, &mut self.rng);
-            self.agent.update(k3, a, 0.0, Some((k8, &avail8, a8)));
-            let suffix = if s8 == i.s8a { "A" } else { "B" };
-            let loc = if a8 == i.a6 { 1 } else { 2 };
-            (a8, true, k8, format!("think-release-loc-{loc}-{suffix}"))
+        let r = self.trial(&Trial::es2(), reach, ear);
+        let reach_failed = r
+            .skills
+            .iter()
+            .any(|(s, o)| *s == Skill::Reach && o == "failed");
+        let thought = r.decisions.iter().any(|(_, a)| {
+            self.mdp
+                .action(a)
+                .is_some_and(|a| self.mdp.skills[a].0 == Skill::Recall)
+        });
+        let action = if reach_failed {
+            "reach-failed".to_string()
         } else {
-            let loc = if a == i.a6 { 1 } else { 2 };
-            (a, false, k3, format!("release-loc-{loc}"))
+            r.decisions
+                .last()
+                .map_or_else(|| "none".to_string(), |(s, a)| self.label(s, a))
         };
-        let state = if thought {
-            if name.ends_with('A') { i.s8a } else { i.s8b }
-        } else {
-            i.s3
-        };
-        let next = self.mdp.step(state, release, &mut self.rng);
-        let loc: u8 = if release == i.a6 { 1 } else { 2 };
-        let success = next != i.s0 && loc != self.last_release;
-        let r = self.feedback(if success { "great" } else { "stop" }, ear);
-        self.agent.update(state_key, release, r, None);
-        if next != i.s0 {
-            self.last_release = loc;
-            self.time += 1;
-            self.episodic.record(Episode {
-                time: self.time,
-                state: BTreeMap::from([("phase".to_string(), "release".to_string())]),
-                action: format!("release-loc-{loc}"),
-                outcome: r,
-            });
-        }
         Es2Response {
-            action: name,
+            action,
             thought,
-            success,
+            success: r.success,
         }
     }
 
-    /// The agent's table with readable keys: (state id, context, action name, Q) for every
-    /// non-zero entry.
+    /// The paper's label of deciding `action` in `state` (ids), or "action @ state".
+    fn label(&self, state: &str, action: &str) -> String {
+        let (Some(s), Some(a)) = (self.mdp.state(state), self.mdp.action(action)) else {
+            return format!("{action} @ {state}");
+        };
+        self.mdp
+            .labels
+            .iter()
+            .find(|(ls, la, _)| (*ls, *la) == (s, a))
+            .map_or_else(
+                || format!("{} @ {}", self.mdp.actions[a].1, self.mdp.states[s].0),
+                |(_, _, l)| l.clone(),
+            )
+    }
+
+    /// The agent's table with readable keys: (state id, cue heard ("" for none), action name,
+    /// Q) for every non-zero entry.
     pub fn q_entries(&self) -> Vec<QEntry> {
         let mut v = Vec::new();
+        let contexts: Vec<&str> = std::iter::once("")
+            .chain(self.mdp.cues.iter().map(String::as_str))
+            .collect();
         for (s, (sid, _)) in self.mdp.states.iter().enumerate() {
-            for (c, ctx) in ["", "wait", "go"].iter().enumerate() {
+            for (c, ctx) in contexts.iter().enumerate() {
                 for (a, (_, aname)) in self.mdp.actions.iter().enumerate() {
-                    let q = self.agent.q(s * CONTEXTS + c, a);
+                    let q = self.agent.q(s * contexts.len() + c, a);
                     if q != 0.0 {
-                        v.push((sid.clone(), *ctx, aname.clone(), q));
+                        v.push((sid.clone(), (*ctx).to_string(), aname.clone(), q));
                     }
                 }
             }
@@ -386,40 +479,22 @@ impl<'a> World<'a> {
         v
     }
 
-    /// Table 2.2's actions with their Q-values.
-    pub fn es2_q_values(&self) -> Vec<(String, f64)> {
-        let i = self.ids;
-        let q = |s: usize, a: usize| self.agent.q(key(s, None), a);
-        vec![
-            ("think-Remember".into(), q(i.s3, i.a5)),
-            ("think-release-loc-2-A".into(), q(i.s8a, i.a7)),
-            ("think-release-loc-2-B".into(), q(i.s8b, i.a7)),
-            ("think-release-loc-1-A".into(), q(i.s8a, i.a6)),
-            ("think-release-loc-1-B".into(), q(i.s8b, i.a6)),
-            ("release-loc-2".into(), q(i.s3, i.a7)),
-            ("release-loc-1".into(), q(i.s3, i.a6)),
-        ]
-    }
-
-    /// ES1's Q-values: (cue, action, Q).
-    pub fn es1_q_values(&self) -> Vec<(Cue, String, f64)> {
-        let i = self.ids;
-        let mut v = Vec::new();
-        for cue in [Cue::Wait, Cue::Go] {
-            for a in [i.a2, i.a3] {
-                v.push((
-                    cue,
-                    self.mdp.actions[a].1.clone(),
-                    self.agent.q(key(i.s6, Some(cue)), a),
-                ));
-            }
-        }
-        v
+    /// Table 2.2: each labelled decision (the MDP's `labels`), how often it was made, and its
+    /// Q-value.
+    pub fn labelled_decisions(&self) -> Vec<(String, usize, f64)> {
+        self.mdp
+            .labels
+            .iter()
+            .map(|(s, a, l)| {
+                let n = self.chosen.get(&(*s, *a)).copied().unwrap_or(0);
+                (l.clone(), n, self.agent.q(self.key(*s, None), *a))
+            })
+            .collect()
     }
 }
 
 /// One learned value with readable keys: state id, cue heard ("" for none), action name, Q.
-pub type QEntry = (String, &'static str, String, f64);
+pub type QEntry = (String, String, String, f64);
 
 /// One row of Table 2.1.
 #[derive(Debug, Clone, Serialize)]
@@ -512,18 +587,7 @@ pub fn es2(
     let rs: Vec<Es2Response> = (0..responses)
         .map_while(|_| (!interrupted()).then(|| w.es2_response(reach, ear)))
         .collect();
-    let rows = w
-        .es2_q_values()
-        .into_iter()
-        .map(|(name, q)| {
-            let freq = if name == "think-Remember" {
-                rs.iter().filter(|r| r.thought).count()
-            } else {
-                rs.iter().filter(|r| r.action == name).count()
-            };
-            (name, freq, q)
-        })
-        .collect();
+    let rows = w.labelled_decisions();
     Ok(Es2Result {
         rows,
         responses: rs,

@@ -6,4 +6,4 @@ pub mod experiment;
 pub mod mdp;
 
 pub use agent::{Agent, Algorithm, DecisionConfig, Policy};
-pub use mdp::Mdp;
+pub use mdp::{Mdp, Skill};
