@@ -335,10 +335,10 @@ impl<'a> World<'a> {
                         None
                     };
                     let k = self.key(s, context);
-                    let a = self.agent.choose(k, &avail, &mut self.rng);
+                    let a = self.agent.choose(k, avail, &mut self.rng);
                     if let Some(p) = pending.take() {
                         self.agent
-                            .update(p.key, p.action, p.reward, Some((k, &avail, a)));
+                            .update(p.key, p.action, p.reward, Some((k, avail, a)));
                     }
                     pending = Some(Pending {
                         key: k,

@@ -152,6 +152,10 @@ pub struct Mdp {
     outcomes: BTreeMap<(usize, usize), Vec<Outcome>>,
     /// The same as (next state, probability), for sampling.
     weights: BTreeMap<(usize, usize), Vec<(usize, f64)>>,
+    /// The actions available in each state.
+    available: Vec<Vec<usize>>,
+    /// The probability of a process error, per state and action (`s * actions + a`).
+    failure: Vec<f64>,
 }
 
 /// The largest reward magnitude an MDP may give (Q-values stay within this over 1 - discount).
@@ -302,6 +306,17 @@ impl Mdp {
             .iter()
             .map(|(k, v)| (*k, v.iter().map(|o| (o.to, o.p)).collect()))
             .collect();
+        let (n_s, n_a) = (f.states.len(), f.actions.len());
+        let mut available = vec![Vec::new(); n_s];
+        let mut failure = vec![0.0; n_s * n_a];
+        for ((s, a), outs) in &outcomes {
+            available[*s].push(*a);
+            failure[s * n_a + a] = outs
+                .iter()
+                .filter(|o| o.on.iter().any(|x| x == "failed"))
+                .map(|o| o.p)
+                .sum();
+        }
         Ok(Self {
             name: f.name,
             description: f.description,
@@ -317,6 +332,8 @@ impl Mdp {
             labels,
             outcomes,
             weights,
+            available,
+            failure,
         })
     }
 
@@ -332,13 +349,9 @@ impl Mdp {
             .position(|(i, n)| i == id_or_name || n == id_or_name)
     }
 
-    /// Actions available in `state`.
-    pub fn available(&self, state: usize) -> Vec<usize> {
-        self.outcomes
-            .keys()
-            .filter(|(s, _)| *s == state)
-            .map(|(_, a)| *a)
-            .collect()
+    /// Actions available in `state`, in id order.
+    pub fn available(&self, state: usize) -> &[usize] {
+        &self.available[state]
     }
 
     /// The outcomes of taking `action` in `state`, as (next state, probability).
@@ -366,11 +379,7 @@ impl Mdp {
     /// The model's probability that `action` fails in `state` (its "failed" transitions: Fig.
     /// 2.4's errors on the process).
     pub fn failure_probability(&self, state: usize, action: usize) -> f64 {
-        self.transitions(state, action)
-            .iter()
-            .filter(|o| o.on.iter().any(|x| x == "failed"))
-            .map(|o| o.p)
-            .sum()
+        self.failure[state * self.actions.len() + action]
     }
 
     /// rho: the reward of the experimenter's positive (`true`) or negative feedback in `state`.
@@ -415,7 +424,7 @@ mod tests {
         let m = Mdp::parse(&shipped(), "crr-reach.toml").unwrap();
         assert_eq!(m.actions.len(), 9);
         let s6 = m.state("S6").unwrap();
-        let mut avail = m.available(s6);
+        let mut avail = m.available(s6).to_vec();
         avail.sort();
         assert_eq!(
             avail,
