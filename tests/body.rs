@@ -164,6 +164,10 @@ fn the_tx40s_parallel_jaw_closes_on_the_ball_and_holds_it() {
     rig.run(1.0);
     let g = rig.sim.grip_state();
     assert_eq!(g.holding, vec![("gripper".into(), "box".into())], "{g:?}");
+    // Both jaws' touches earned the hold.
+    let mut links: Vec<&str> = g.grasped_with.iter().map(|c| c.link.as_str()).collect();
+    links.sort();
+    assert_eq!(links, ["jaw_left_link", "jaw_right_link"], "{g:?}");
     // Each jaw slid in until its face touched the ball: 45 mm from the axis to about 25 mm.
     for jaw in ["jaw_left", "jaw_right"] {
         let q = rig.sim.true_positions()[spec.dof(jaw).unwrap()];

@@ -170,10 +170,10 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
     assert_eq!(first_held["msg"]["holding"][0][0], "right");
     assert_eq!(first_held["msg"]["holding"][0][1], "red_bottle");
     assert!(first_held["t_us"].as_u64().unwrap() <= done_us);
-    // Before it held the bottle (a held object reports no contacts), the fingers touched it.
-    // The grip states come every 10 ms, and the hold needs two links touching at once
-    // (`hardware/sim/hand.rs`); the last finger often arrives between two of them, so the
-    // log shows at least the first.
+    // Before it held the bottle (a held object reports no contacts), the fingers touched it:
+    // the grip states of the closing show a touch, and the held grip state names the links
+    // whose touches earned the hold, at least two of the right hand's (the last finger often
+    // arrives between two 10 ms grip states).
     let held_us = first_held["t_us"].as_u64().unwrap();
     let mut touching: Vec<&str> = grips
         .iter()
@@ -191,6 +191,15 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
         !touching.is_empty(),
         "no right-hand link touched the bottle first"
     );
+    let earned: Vec<&str> = first_held["msg"]["grasped_with"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["object"] == "red_bottle")
+        .filter_map(|c| c["link"].as_str())
+        .filter(|l| l.starts_with("r_"))
+        .collect();
+    assert!(earned.len() >= 2, "{first_held}");
     // Then the sequencing serves the next procedures, each carried out to done, in Fig. 7's
     // order: move, then pour's tilt and pour, then the put down's move.
     let tl = &out.report.timeline;

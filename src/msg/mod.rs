@@ -423,6 +423,10 @@ pub struct GripState {
     pub contacts: Vec<Contact>,
     /// (hand, object) for every hand that holds an object.
     pub holding: Vec<(String, String)>,
+    /// The touches that earned each hold: the links that touched the held object when the
+    /// hand's fingers had all stopped (a held object reports no contacts of its own).
+    #[serde(default)]
+    pub grasped_with: Vec<Contact>,
 }
 
 /// The walking base's pose (Mybot-KSR's pelvis) in the world.

@@ -128,6 +128,15 @@ impl SimHand {
         (targets, event)
     }
 
+    /// This hand's finger links that touch `object` in `contacts`.
+    pub fn touching(&self, contacts: &[(LinkId, String)], object: &str) -> Vec<LinkId> {
+        contacts
+            .iter()
+            .filter(|(l, o)| o == object && self.fingers.contains(l))
+            .map(|(l, _)| *l)
+            .collect()
+    }
+
     /// The object at least [`FINGERS_TO_HOLD`] of this hand's fingers touch (the one most
     /// touch; ties by name).
     pub fn touched_by_enough(&self, contacts: &[(LinkId, String)]) -> Option<String> {

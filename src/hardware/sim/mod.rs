@@ -83,6 +83,8 @@ pub struct SimHardware {
     /// Objects held: (object, link, pose of the object in the link frame, holder: the hand's
     /// name, or the link's for a scripted grasp).
     held: Vec<(String, LinkId, Isometry3<f64>, String)>,
+    /// For each hand's last hold: (hand, object, the finger links whose touch earned it).
+    grasped_with: Vec<(String, String, Vec<LinkId>)>,
     /// The hands' controllers.
     hands: Vec<hand::SimHand>,
     /// The microphone, if the body hears.
@@ -271,6 +273,7 @@ impl SimBuilder {
             moves,
             wall: SimWallTimes::default(),
             held: Vec::new(),
+            grasped_with: Vec::new(),
             hands: spec
                 .hands
                 .iter()
@@ -366,6 +369,10 @@ impl SimHardware {
             match event {
                 hand::HandEvent::None => {}
                 hand::HandEvent::Hold(object) => {
+                    let links = self.hands[i].touching(&contacts, &object);
+                    self.grasped_with.retain(|(h, ..)| *h != name);
+                    self.grasped_with
+                        .push((name.clone(), object.clone(), links));
                     if let Some(pose) = self.world.object_pose(&object) {
                         let palm = self.hands[i].palm();
                         self.attach(&object, palm, pose, name);
@@ -709,6 +716,17 @@ impl Hardware for SimHardware {
                 .held
                 .iter()
                 .map(|(o, _, _, holder)| (holder.clone(), o.clone()))
+                .collect(),
+            grasped_with: self
+                .grasped_with
+                .iter()
+                .filter(|(h, o, _)| self.held.iter().any(|x| x.0 == *o && x.3 == *h))
+                .flat_map(|(_, o, links)| {
+                    links.iter().map(|&l| Contact {
+                        link: name(l),
+                        object: o.clone(),
+                    })
+                })
                 .collect(),
         }
     }
