@@ -11,7 +11,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use rand::RngExt;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -150,8 +149,6 @@ pub struct Mdp {
     pub labels: Vec<(usize, usize, String)>,
     /// outcomes[(state, action)]: its transitions.
     outcomes: BTreeMap<(usize, usize), Vec<Outcome>>,
-    /// The same as (next state, probability), for sampling.
-    weights: BTreeMap<(usize, usize), Vec<(usize, f64)>>,
     /// The actions available in each state.
     available: Vec<Vec<usize>>,
     /// The probability of a process error, per state and action (`s * actions + a`).
@@ -302,10 +299,6 @@ impl Mdp {
             }
             labels.push((s, a, l.label.clone()));
         }
-        let weights = outcomes
-            .iter()
-            .map(|(k, v)| (*k, v.iter().map(|o| (o.to, o.p)).collect()))
-            .collect();
         let (n_s, n_a) = (f.states.len(), f.actions.len());
         let mut available = vec![Vec::new(); n_s];
         let mut failure = vec![0.0; n_s * n_a];
@@ -331,7 +324,6 @@ impl Mdp {
             rewards,
             labels,
             outcomes,
-            weights,
             available,
             failure,
         })
@@ -352,13 +344,6 @@ impl Mdp {
     /// Actions available in `state`, in id order.
     pub fn available(&self, state: usize) -> &[usize] {
         &self.available[state]
-    }
-
-    /// The outcomes of taking `action` in `state`, as (next state, probability).
-    pub fn outcomes(&self, state: usize, action: usize) -> &[(usize, f64)] {
-        self.weights
-            .get(&(state, action))
-            .map_or(&[], Vec::as_slice)
     }
 
     /// The transitions of taking `action` in `state`.
@@ -391,19 +376,6 @@ impl Mdp {
     /// The index of a heard cue word among [`Self::cues`].
     pub fn cue_index(&self, word: &str) -> Option<usize> {
         self.cues.iter().position(|c| c == word)
-    }
-
-    /// Samples the next state.
-    pub fn step(&self, state: usize, action: usize, rng: &mut impl rand::Rng) -> usize {
-        let outs = self.outcomes(state, action);
-        let mut u: f64 = rng.random();
-        for &(to, p) in outs {
-            if u < p {
-                return to;
-            }
-            u -= p;
-        }
-        outs.last().map_or(self.start, |o| o.0)
     }
 }
 
