@@ -4,8 +4,8 @@ use std::path::Path;
 
 use clap::{Args, Subcommand};
 
-use super::state::{QTableFile, q_table_path};
-use super::{Context, Failure, print_json};
+use super::{Context, Failure, bad_input, print_json};
+use robotd::decision::store::{QTableFile, q_table_path};
 
 /// Arguments of `robotd decision`.
 #[derive(Debug, Args)]
@@ -35,7 +35,11 @@ pub fn run(ctx: &Context, a: &DecisionArgs) -> Result<u8, Failure> {
 /// `robotd decision show`.
 fn show(state: &Path, json: bool) -> Result<u8, Failure> {
     let p = q_table_path(state);
-    let table = QTableFile::load(&p)?;
+    let table = QTableFile::load(&p).map_err(|e| {
+        bad_input(format!(
+            "{e} (run robotd experiment crr-es1 or crr-es2, or robotd run --task crr-reach, first)"
+        ))
+    })?;
     if json {
         print_json(&table)?;
         return Ok(0);

@@ -13,7 +13,6 @@ use robotd::paths::DataRoot;
 use robotd::perception::speech::Recognizer;
 use robotd::robot::{Architecture, RobotSpec};
 
-use super::state::{Q_TABLE_FORMAT, QTableEntry, QTableFile, q_table_path};
 use super::{ConfigArgs, Context, Failure, bad_input};
 
 /// Arguments of `robotd experiment`.
@@ -93,24 +92,7 @@ fn stopped(
 }
 
 fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, Failure> {
-    let v = QTableFile {
-        format: Q_TABLE_FORMAT.into(),
-        version: 1,
-        experiment: experiment.into(),
-        entries: learned
-            .iter()
-            .map(|(s, c, a, q)| QTableEntry {
-                state: s.clone(),
-                heard: c.clone(),
-                action: a.clone(),
-                q: *q,
-            })
-            .collect(),
-    };
-    let p = q_table_path(state);
-    robotd::persist::write_atomic(&p, serde_json::to_vec_pretty(&v).expect("json").as_slice())
-        .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
-    Ok(p)
+    robotd::decision::store::save_q_table(state, learned, experiment).map_err(bad_input)
 }
 
 /// How a reach is decided: the decision layer alone (always reached), or the TX-40's visual

@@ -79,6 +79,12 @@ impl Agent {
         }
     }
 
+    /// An agent with the values `q` (rows of states, columns of actions: what
+    /// [`Agent::table`] gave).
+    pub fn from_table(q: Vec<Vec<f64>>, config: DecisionConfig) -> Self {
+        Self { q, config }
+    }
+
     /// Q(s, a).
     pub fn q(&self, s: usize, a: usize) -> f64 {
         self.q[s][a]

@@ -7,15 +7,15 @@
 //! a non-neutral valence is the reward and makes the agent "stop to think" (the decision is
 //! learned); think-remember queries episodic memory for where the object was last released.
 
-use std::collections::BTreeMap;
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::agent::{Agent, DecisionConfig, Policy};
+use super::agent::{DecisionConfig, Policy};
+pub use super::cycle::QEntry;
+use super::cycle::{Cognition, Feedback};
 use super::mdp::{Mdp, Skill};
-use crate::memory::{Episode, EpisodicMemory, SemanticMemory, Valence};
+use crate::memory::SemanticMemory;
 
 /// A cue the experimenter speaks when presenting the object.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -158,17 +158,15 @@ pub struct TrialRecord {
     pub success: bool,
 }
 
-/// The agent in its world: MDP, memories, experimenter. Everything about the task comes from
-/// the MDP: which states listen, what each action does, where each outcome leads.
+/// The agent in its world: the cognitive cycle ([`Cognition`]) over the MDP, and the
+/// experimenter. Everything about the task comes from the MDP: which states listen, what each
+/// action does, where each outcome leads.
 pub struct World<'a> {
     mdp: &'a Mdp,
-    semantic: &'a SemanticMemory,
-    /// Episodic memory of the run.
-    pub episodic: EpisodicMemory,
-    /// The learner.
-    pub agent: Agent,
-    rng: ChaCha8Rng,
-    time: u64,
+    /// The cognitive cycle: learner and memories.
+    pub mind: Cognition,
+    /// Reaches carried out so far.
+    reaches: u64,
     /// Unknown words heard (logged, not fatal).
     pub unknown_words: Vec<String>,
     /// Words the experimenter said that were not heard at all.
@@ -176,8 +174,6 @@ pub struct World<'a> {
     /// Where the experimenter saw the object last released (the first release is expected
     /// in any other location than 1).
     last_release: u8,
-    /// How many times each (state, action) was decided.
-    chosen: BTreeMap<(usize, usize), usize>,
 }
 
 /// One ES1 response.
@@ -197,13 +193,6 @@ pub struct Es2Response {
     pub success: bool,
 }
 
-/// A decision waiting for its update: its key, action and the reward since.
-struct Pending {
-    key: usize,
-    action: usize,
-    reward: f64,
-}
-
 impl<'a> World<'a> {
     /// A world with an agent knowing nothing.
     pub fn new(
@@ -213,46 +202,27 @@ impl<'a> World<'a> {
         seed: u64,
     ) -> Result<Self, String> {
         Ok(Self {
-            agent: Agent::new(
-                mdp.states.len() * (1 + mdp.cues.len()),
-                mdp.actions.len(),
-                config,
-            ),
+            mind: Cognition::new(mdp.clone(), semantic.clone(), config, seed),
             mdp,
-            semantic,
-            episodic: EpisodicMemory::new(),
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            time: 0,
+            reaches: 0,
             unknown_words: Vec::new(),
             unheard: 0,
             last_release: 1,
-            chosen: BTreeMap::new(),
         })
     }
 
-    /// The Q-table row of `state` with the cue heard (`None`: no cue, or a word the MDP's cues
-    /// do not name).
-    fn key(&self, state: usize, heard: Option<usize>) -> usize {
-        state * (1 + self.mdp.cues.len()) + heard.map_or(0, |c| c + 1)
-    }
-
-    /// The cognitive cycle's reward for a word in `state`: rho of its valence in semantic
-    /// memory (Fig. 2.7); `None` for a neutral, unknown or unheard word.
-    fn feedback(&mut self, said: &str, state: usize, ear: &mut Ear) -> Option<f64> {
-        let Some(word) = ear(said) else {
+    /// The experimenter's word heard through `ear`, given to the cognitive cycle as feedback.
+    fn feedback(&mut self, said: &str, ear: &mut Ear) {
+        let heard = ear(said);
+        if heard.is_none() {
             tracing::warn!("the experimenter said '{said}' but nothing was heard");
             self.unheard += 1;
-            return None;
-        };
-        match self.semantic.lookup(&word).map(|s| s.valence) {
-            Some(Valence::Positive) => Some(self.mdp.reward(state, true)),
-            Some(Valence::Negative) => Some(self.mdp.reward(state, false)),
-            Some(Valence::Neutral) => None,
-            None => {
-                tracing::warn!("unknown word '{word}': no stimulus in semantic memory");
-                self.unknown_words.push(word);
-                None
-            }
+        }
+        if self.mind.feedback(heard.as_deref()) == Feedback::Unknown
+            && let Some(w) = heard
+        {
+            tracing::warn!("unknown word '{w}': no stimulus in semantic memory");
+            self.unknown_words.push(w);
         }
     }
 
@@ -261,16 +231,15 @@ impl<'a> World<'a> {
     fn act(&mut self, action: usize, reach: &mut Reacher) -> String {
         match self.mdp.skills[action].0 {
             Skill::Reach => {
-                self.time += 1;
-                if reach(self.time) { "done" } else { "failed" }.into()
-            }
-            Skill::Recall => {
-                let cue = BTreeMap::from([("phase".to_string(), "release".to_string())]);
-                match self.episodic.query(&cue) {
-                    Some(e) => format!("recalled:{}", e.action),
-                    None => "recalled:nothing".into(),
+                self.reaches += 1;
+                if reach(self.reaches) {
+                    "done"
+                } else {
+                    "failed"
                 }
+                .into()
             }
+            Skill::Recall => self.mind.recall(),
             _ => "done".into(),
         }
     }
@@ -301,7 +270,6 @@ impl<'a> World<'a> {
     /// probability), and the experimenter's feedback is the reward; each decision is updated
     /// when the next one is made (Q-learning or SARSA) or when the trial ends.
     pub fn trial(&mut self, plan: &Trial, reach: &mut Reacher, ear: &mut Ear) -> TrialRecord {
-        use rand::RngExt;
         let mdp = self.mdp;
         let mut record = TrialRecord {
             cue: plan.cue,
@@ -310,81 +278,37 @@ impl<'a> World<'a> {
             words: Vec::new(),
             success: false,
         };
-        let mut pending: Option<Pending> = None;
-        let mut heard: Option<Option<usize>> = None;
-        let mut s = mdp.start;
+        self.mind.begin();
         for _ in 0..1000 {
-            let avail = mdp.available(s);
-            if avail.is_empty() {
-                break;
+            let s = self.mind.state();
+            if self.mind.wants_cue() {
+                let heard = ear(plan.cue.word());
+                self.mind.hear_cue(heard.as_deref());
             }
-            // Decide, or take the one action there is (or the plan's).
-            let given = avail
-                .iter()
-                .copied()
-                .find(|&a| plan.given.contains(&mdp.skills[a].0));
-            let a = match (avail.len(), given) {
-                (1, _) => avail[0],
-                (_, Some(a)) => a,
-                _ => {
-                    let context = if mdp.listens[s] {
-                        *heard.get_or_insert_with(|| {
-                            ear(plan.cue.word()).and_then(|w| mdp.cue_index(&w))
-                        })
-                    } else {
-                        None
-                    };
-                    let k = self.key(s, context);
-                    let a = self.agent.choose(k, avail, &mut self.rng);
-                    if let Some(p) = pending.take() {
-                        self.agent
-                            .update(p.key, p.action, p.reward, Some((k, avail, a)));
-                    }
-                    pending = Some(Pending {
-                        key: k,
-                        action: a,
-                        reward: 0.0,
-                    });
-                    *self.chosen.entry((s, a)).or_default() += 1;
-                    record
-                        .decisions
-                        .push((mdp.states[s].0.clone(), mdp.actions[a].0.clone()));
-                    a
-                }
+            let Some(a) = self.mind.decide(&plan.given) else {
+                break;
             };
+            if mdp.available(s).len() > 1 && !plan.given.contains(&mdp.skills[a].0) {
+                record
+                    .decisions
+                    .push((mdp.states[s].0.clone(), mdp.actions[a].0.clone()));
+            }
             // Act: a process error with the model's probability, else the skill itself.
             let (skill, location) = mdp.skills[a];
-            let error = self.rng.random::<f64>() < mdp.failure_probability(s, a);
-            let outcome = if error {
+            let outcome = if self.mind.process_error(a) {
                 "failed".to_string()
             } else {
                 self.act(a, reach)
             };
             let ok = outcome != "failed";
             record.skills.push((skill, outcome.clone()));
-            let next = mdp
-                .next(s, a, &outcome)
-                .or_else(|| mdp.next(s, a, "failed"))
-                .unwrap_or(mdp.start);
+            self.mind.outcome(a, &outcome);
             // The experimenter watches, and may speak.
-            let judged = self.judge(skill, location, ok, plan.cue);
-            if let Some(good) = judged {
+            if let Some(good) = self.judge(skill, location, ok, plan.cue) {
                 let word = if good { "great" } else { "stop" };
                 record.words.push(word.into());
                 record.success = good;
-                let r = self.feedback(word, next, ear);
-                if let (Some(p), Some(r)) = (pending.as_mut(), r) {
-                    p.reward += r;
-                }
-                if skill == Skill::Release && ok {
-                    self.time += 1;
-                    self.episodic.record(Episode {
-                        time: self.time,
-                        state: BTreeMap::from([("phase".to_string(), "release".to_string())]),
-                        action: mdp.actions[a].0.clone(),
-                        outcome: r.unwrap_or(0.0),
-                    });
-                }
+                self.feedback(word, ear);
                 if !good || plan.ends_after.contains(&skill) {
                     break;
                 }
@@ -392,11 +316,8 @@ impl<'a> World<'a> {
             if skill == Skill::Restart {
                 break;
             }
-            s = next;
         }
-        if let Some(p) = pending {
-            self.agent.update(p.key, p.action, p.reward, None);
-        }
+        self.mind.end();
         record
     }
 
@@ -462,21 +383,7 @@ impl<'a> World<'a> {
     /// The agent's table with readable keys: (state id, cue heard ("" for none), action name,
     /// Q) for every non-zero entry.
     pub fn q_entries(&self) -> Vec<QEntry> {
-        let mut v = Vec::new();
-        let contexts: Vec<&str> = std::iter::once("")
-            .chain(self.mdp.cues.iter().map(String::as_str))
-            .collect();
-        for (s, (sid, _)) in self.mdp.states.iter().enumerate() {
-            for (c, ctx) in contexts.iter().enumerate() {
-                for (a, (_, aname)) in self.mdp.actions.iter().enumerate() {
-                    let q = self.agent.q(s * contexts.len() + c, a);
-                    if q != 0.0 {
-                        v.push((sid.clone(), (*ctx).to_string(), aname.clone(), q));
-                    }
-                }
-            }
-        }
-        v
+        self.mind.q_entries()
     }
 
     /// Table 2.2: each labelled decision (the MDP's `labels`), how often it was made, and its
@@ -486,15 +393,15 @@ impl<'a> World<'a> {
             .labels
             .iter()
             .map(|(s, a, l)| {
-                let n = self.chosen.get(&(*s, *a)).copied().unwrap_or(0);
-                (l.clone(), n, self.agent.q(self.key(*s, None), *a))
+                (
+                    l.clone(),
+                    self.mind.times_chosen(*s, *a),
+                    self.mind.q_uncued(*s, *a),
+                )
             })
             .collect()
     }
 }
-
-/// One learned value with readable keys: state id, cue heard ("" for none), action name, Q.
-pub type QEntry = (String, String, String, f64);
 
 /// One row of Table 2.1.
 #[derive(Debug, Clone, Serialize)]

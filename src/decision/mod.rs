@@ -2,8 +2,11 @@
 //! the experiments with the simulated experimenter.
 
 pub mod agent;
+pub mod cycle;
 pub mod experiment;
 pub mod mdp;
+pub mod store;
 
 pub use agent::{Agent, Algorithm, DecisionConfig, Policy};
+pub use cycle::{Cognition, Feedback, QEntry};
 pub use mdp::{Mdp, Skill};
