@@ -76,9 +76,13 @@ pub fn speak(text: &str, voice: &Voice) -> Result<Vec<i16>, VoiceError> {
         "espeak-ng",
         &["-v", &voice.name, "-s", &rate, "-w", &raw_s, "--", text],
     )?;
+    // Repeatable (-R): sox dithers each conversion with its generator seeded by a fixed number,
+    // so the same word sounds the same every time (a seeded run is reproducible byte for
+    // byte). The dither stays: pocketsphinx hears the words worse without the noise floor it
+    // gives (61 of 72 cues against 72, `tests/speech.rs`).
     run(
         "sox",
-        &[&raw_s, "-r", "16000", "-c", "1", "-b", "16", &wav_s],
+        &["-R", &raw_s, "-r", "16000", "-c", "1", "-b", "16", &wav_s],
     )?;
     // sox wrote 16-bit mono samples at 16 kHz.
     let read = |e: hound::Error| VoiceError::Read {
