@@ -190,6 +190,21 @@ pub struct VisuomotorConfig {
     pub binning: u32,
     /// A reach is done when the features' RMS error is at most this (full-resolution px).
     pub tolerance_px: f64,
+    /// Feed the moving target's estimated motion forward (eq. 2.5's de/dt term) in the run's
+    /// visuomotor module.
+    #[serde(default = "default_true")]
+    pub moving_target: bool,
+    /// The weight of the previous estimate of de/dt in its first-order filter, [0, 0.99].
+    #[serde(default = "default_target_smoothing")]
+    pub target_smoothing: f64,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_target_smoothing() -> f64 {
+    0.8
 }
 
 /// `[perception]`.
@@ -650,6 +665,12 @@ impl Config {
             "visuomotor.tolerance_px",
             v.tolerance_px,
             "allowed: > 0 px",
+        )?;
+        check(
+            (0.0..=0.99).contains(&v.target_smoothing),
+            "visuomotor.target_smoothing",
+            v.target_smoothing,
+            "allowed: 0 to 0.99",
         )?;
         check(
             (1..=16).contains(&v.binning),

@@ -243,10 +243,11 @@ fn bad_pipelines_exit_2_from_the_command_line() {
             }
         }
     }
-    let crr = std::fs::read_to_string(d.join("pipelines/crr.toml")).unwrap();
+    // The TX-40's sweep runs on the posture pipeline; its script at Mybot-KSR's CAN cycle.
+    let posture = std::fs::read_to_string(d.join("pipelines/posture.toml")).unwrap();
     std::fs::write(
-        d.join("pipelines/crr.toml"),
-        crr.replace("rate = \"controller\"", "rate = \"can-cycle\""),
+        d.join("pipelines/posture.toml"),
+        posture.replace("rate = \"link\"", "rate = \"can-cycle\""),
     )
     .unwrap();
     let (code, _, err) = common::run_robotd(
@@ -265,16 +266,16 @@ fn bad_pipelines_exit_2_from_the_command_line() {
     assert_eq!(code, 2, "{err}");
     assert!(
         err.contains(
-            "pipelines/crr.toml: node 'script': rate 'can-cycle' is not in this robot's schedule"
+            "pipelines/posture.toml: node 'posture': rate 'can-cycle' is not in this robot's schedule"
         ),
         "{err}"
     );
     std::fs::write(
-        d.join("pipelines/crr.toml"),
-        crr.replace("outputs = { commands = \"joint_commands\" }", ""),
+        d.join("pipelines/posture.toml"),
+        posture.replace("outputs = { commands = \"joint_commands\" }", ""),
     )
     .unwrap();
-    let (code, _, err) = common::run_robotd(&d, &d, &["graph", "--pipeline", "crr"]);
+    let (code, _, err) = common::run_robotd(&d, &d, &["graph", "--pipeline", "posture"]);
     assert_eq!(code, 2, "{err}");
     assert!(
         err.contains("node 'body': reads topic 'joint_commands', which no node publishes"),
@@ -291,12 +292,12 @@ fn bad_pipelines_exit_2_from_the_command_line() {
             "--task",
             "hold",
             "--pipeline",
-            "reach",
+            "joint-limits",
         ],
     );
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("`robotd run` cannot build a 'color-features' node"),
+        err.contains("`robotd run` cannot build a 'projected-features' node"),
         "{err}"
     );
     let (code, _, err) = common::run_robotd(&d, &d, &["graph", "--pipeline", "nope"]);
@@ -329,10 +330,15 @@ fn robotd_graph_draws_text_dot_and_json() {
     );
     assert_eq!(code, 0);
     assert!(out.starts_with("digraph \"crr\""));
-    assert!(
-        out.contains("\"script\" -> \"body\" [label=\"joint_commands (JointCommand)\"]"),
-        "{out}"
-    );
+    // Fig. 2.2's paths: AUS and VIS into the cognitive module, VIC out of it to the
+    // visuomotor module, whose joint velocities go to the body.
+    for edge in [
+        "\"auditory\" -> \"cognitive\" [label=\"aus (HeardCue)\"]",
+        "\"visual\" -> \"cognitive\" [label=\"vis (ImageFeatures)\"]",
+        "\"cognitive\" -> \"visuomotor\" [label=\"vic (ServoCommand)\"]",
+    ] {
+        assert!(out.contains(edge), "{edge} in {out}");
+    }
     // Every shipped pipeline loads and draws.
     for p in ["ioa", "crr", "controller", "reach", "joint-limits"] {
         let (code, out, err) = common::run_robotd(
@@ -351,7 +357,18 @@ fn robotd_graph_draws_text_dot_and_json() {
     assert_eq!(code, 0);
     assert_eq!(out.lines().count(), 1, "one JSON line");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["order"], serde_json::json!(["script", "body"]));
+    // Publishers before the readers of undelayed topics (the body's commands are delayed).
+    assert_eq!(
+        v["order"],
+        serde_json::json!([
+            "body",
+            "auditory",
+            "visual",
+            "cognitive",
+            "experimenter",
+            "visuomotor"
+        ])
+    );
 }
 
 // --- The lockstep executor's delivery, with two small nodes. ---
@@ -518,7 +535,7 @@ fn the_body_alone_replays_a_recorded_run() {
         let msg = || serde_json::from_value::<Msg>(v.clone()).unwrap();
         match v["event"].as_str().unwrap() {
             "joint_commands" => commands.push((t, msg())),
-            "prs" => states.push((t, msg())),
+            "joint_states" => states.push((t, msg())),
             _ => {}
         }
     }

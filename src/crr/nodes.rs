@@ -8,7 +8,10 @@ use std::sync::{Arc, Mutex};
 use nalgebra::{Isometry3, Point3};
 
 use crate::model::{LinkId, RobotModel};
-use crate::msg::{CameraFrame, ImageFeatures, JointCommand, JointStates, JointTarget, MsgType};
+use crate::msg::{
+    CameraFrame, ImageFeatures, JointCommand, JointStates, JointTarget, MsgType, ServoCommand,
+    ServoStatus,
+};
 use crate::perception::color::{ColorConfig, ColorFeatures, features};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 use crate::visuomotor::joint_space::{JointLaw, ServoSettings, depth_from_area};
@@ -40,8 +43,12 @@ pub const IBVS_SPEC: NodeSpec = NodeSpec {
     inputs: &[
         Port::new("features", MsgType::ImageFeatures),
         Port::new("states", MsgType::JointStates),
+        Port::new("command", MsgType::ServoCommand),
     ],
-    outputs: &[Port::new("commands", MsgType::JointCommand)],
+    outputs: &[
+        Port::new("commands", MsgType::JointCommand),
+        Port::new("status", MsgType::ServoStatus),
+    ],
 };
 
 /// A frame the eye kept (CRR's VSI mode): its sequence number, colour bytes and what was found.
@@ -200,6 +207,13 @@ pub struct Visuomotor {
     taught: Option<(f64, f64)>,
     dofs: usize,
     log: Arc<Mutex<ServoLog>>,
+    /// Commanded by the cognitive module (VIC), with the camera's focal length (px) for the
+    /// status: servo only while told to, and never end the run.
+    commanded: Option<f64>,
+    /// Whether it servoed in its last period.
+    was_active: bool,
+    /// eq. (2.5)'s moving-target term, when it is on.
+    tracking: Option<crate::visuomotor::target_motion::TargetMotion>,
 }
 
 impl Visuomotor {
@@ -220,7 +234,39 @@ impl Visuomotor {
             taught,
             dofs,
             log,
+            commanded: None,
+            was_active: false,
+            tracking: None,
         }
+    }
+
+    /// With eq. (2.5)'s moving-target term: the target's motion estimated with `smoothing`
+    /// and fed forward.
+    pub fn tracking(mut self, smoothing: f64) -> Self {
+        self.tracking = Some(crate::visuomotor::target_motion::TargetMotion::new(
+            smoothing,
+        ));
+        self
+    }
+
+    /// The module as the cognitive module commands it (CRR's VIC, input `command`): it servos
+    /// while the last command says so and stops the arm when told to stop; lost features stop
+    /// the arm and are reported on `status` (the error in pixels of focal length `f_px`), and
+    /// the run goes on.
+    pub fn commanded(mut self, f_px: f64) -> Self {
+        self.commanded = Some(f_px);
+        self
+    }
+
+    fn stop_arm(&self, io: &mut Io<'_>) {
+        let targets = (0..self.dofs)
+            .map(|d| {
+                self.law
+                    .moves_flange(d)
+                    .then_some(JointTarget::Velocity(0.0))
+            })
+            .collect();
+        io.publish(0, JointCommand { targets });
     }
 
     fn current(&self, f: Option<&ImageFeatures>) -> Result<Vec<PointFeature>, ServoError> {
@@ -259,6 +305,71 @@ impl Node for Visuomotor {
         let Some(q) = io.latest::<JointStates>(1).map(|s| s.position.clone()) else {
             return Ok(());
         };
+        if let Some(f_px) = self.commanded {
+            let active = io.latest::<ServoCommand>(2).is_some_and(|c| c.active);
+            if !active {
+                if self.was_active {
+                    self.stop_arm(io);
+                }
+                self.was_active = false;
+                if let Some(m) = self.tracking.as_mut() {
+                    m.reset();
+                }
+                return Ok(());
+            }
+            self.was_active = true;
+            let stamp_us = io.now().us();
+            let measured_qd = io
+                .latest::<JointStates>(1)
+                .map(|s| s.velocity.clone())
+                .unwrap_or_default();
+            match self.current(io.latest::<ImageFeatures>(0)) {
+                Ok(current) => {
+                    let t = io.now().secs();
+                    let tracking = self
+                        .tracking
+                        .as_mut()
+                        .map(|m| (m, t, measured_qd.as_slice()));
+                    let (qd, e, _) = self.law.step_tracking(
+                        &q,
+                        tracking,
+                        &current,
+                        &self.desired,
+                        &self.settings,
+                    );
+                    let targets = qd
+                        .iter()
+                        .enumerate()
+                        .map(|(d, &v)| self.law.moves_flange(d).then_some(JointTarget::Velocity(v)))
+                        .collect();
+                    io.publish(0, JointCommand { targets });
+                    let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt();
+                    io.publish(
+                        1,
+                        ServoStatus {
+                            stamp_us,
+                            error_px: rms * f_px,
+                            lost: None,
+                        },
+                    );
+                }
+                Err(e) => {
+                    self.stop_arm(io);
+                    if let Some(m) = self.tracking.as_mut() {
+                        m.reset();
+                    }
+                    io.publish(
+                        1,
+                        ServoStatus {
+                            stamp_us,
+                            error_px: 0.0,
+                            lost: Some(e.to_string()),
+                        },
+                    );
+                }
+            }
+            return Ok(());
+        }
         let mut log = self
             .log
             .lock()

@@ -106,7 +106,7 @@ pub const KINDS: [crate::runtime::NodeSpec; 3] =
     [COLOR_FEATURES_SPEC, PROJECTED_FEATURES_SPEC, IBVS_SPEC];
 
 /// The noise of the eye: constant light, as in CRR's lab.
-fn eye_noise() -> CameraNoise {
+pub fn eye_noise() -> CameraNoise {
     CameraNoise {
         light_variation: 0.0,
         ..CameraNoise::default()
@@ -296,22 +296,46 @@ pub struct Reach {
     pub desired: Vec<PointFeature>,
 }
 
-/// The arm's joints that put the camera at `goal` (world), from `q0`, by damped least squares.
-fn camera_ik(spec: &RobotSpec, goal: &Isometry3<f64>, q0: &[f64]) -> Result<Vec<f64>, String> {
-    let m = &spec.model;
-    let mut chain = Chain::from_model(m, m.root, spec.camera_link, None, q0)
-        .ok_or("the camera is not below the robot's root")?;
-    chain.base = spec.base_pose * chain.base;
+/// The joints (all DOFs, those off the chain kept from `q0`) that put `link` of `model`,
+/// standing at `base`, at `goal` (world), from `q0`, by damped least squares.
+pub fn link_ik(
+    model: &crate::model::RobotModel,
+    base: &Isometry3<f64>,
+    link: crate::model::LinkId,
+    goal: &Isometry3<f64>,
+    q0: &[f64],
+) -> Result<Vec<f64>, String> {
+    let mut chain = Chain::from_model(model, model.root, link, None, q0)
+        .ok_or("the link is not below the robot's root")?;
+    chain.base = base * chain.base;
     let dofs = chain.dofs.clone();
     let q_start: Vec<f64> = dofs.iter().map(|&d| q0[d]).collect();
     let q = chain
         .ik_dls(goal, &q_start, &IkSettings::default())
-        .map_err(|e| format!("the grasp pose is out of the arm's reach: {e}"))?;
+        .map_err(|e| format!("the pose is out of the arm's reach: {e}"))?;
     let mut full = q0.to_vec();
     for (&d, &v) in dofs.iter().zip(&q) {
         full[d] = v;
     }
     Ok(full)
+}
+
+/// The arm's joints that put the camera at `goal` (world), from `q0`, by damped least squares.
+fn camera_ik(spec: &RobotSpec, goal: &Isometry3<f64>, q0: &[f64]) -> Result<Vec<f64>, String> {
+    link_ik(&spec.model, &spec.base_pose, spec.camera_link, goal, q0)
+        .map_err(|e| e.replace("the pose is", "the grasp pose is"))
+}
+
+/// The goal image's feature points, each at the grasp depth Z* ([`GRASP_DEPTH_M`]).
+fn at_grasp_depth(points: &[[f64; 2]]) -> Vec<PointFeature> {
+    points
+        .iter()
+        .map(|p| PointFeature {
+            x: p[0],
+            y: p[1],
+            z: GRASP_DEPTH_M,
+        })
+        .collect()
 }
 
 /// The frame the eye sees with the arm at `q` (the first of its schedule), through the body.
@@ -393,21 +417,59 @@ pub fn reach_setup(
     if let Vision::Eye { m00_star, .. } = &mut vision {
         *m00_star = found.m00;
     }
-    let desired = found
-        .points
-        .iter()
-        .map(|p| PointFeature {
-            x: p[0],
-            y: p[1],
-            z: GRASP_DEPTH_M,
-        })
-        .collect();
+    let desired = at_grasp_depth(&found.points);
     Ok(Reach {
         q0,
         ball,
         vision,
         desired,
     })
+}
+
+/// The goal image CRR's reach servos to, taught by showing: `object` held still
+/// [`GRASP_DEPTH_M`] ahead of the eye on its axis, the arm at `q`, seen through the colour
+/// features. Returns the desired features (each at depth Z* = [`GRASP_DEPTH_M`]) and the goal
+/// image's area m00*, from which a reach reads the object's depth (eq. 2.5's Z). The image is
+/// rendered in a simulation of its own, before the run: the teaching session that precedes the
+/// experiments.
+pub fn teach(
+    spec: &RobotSpec,
+    config: &Config,
+    q: &[f64],
+    object: &SceneObject,
+    binning: u32,
+) -> Result<(Vec<PointFeature>, f64), String> {
+    let camera = spec.base_pose * spec.model.link_pose(q, spec.camera_link);
+    let at = camera * Point3::new(0.0, 0.0, GRASP_DEPTH_M);
+    let mut shown = object.clone();
+    shown.position = [at.x, at.y, at.z];
+    let vision = Vision::Eye {
+        scene: Scene {
+            particles: Vec::new(),
+            moves: Vec::new(),
+            table: None,
+            objects: vec![shown],
+        },
+        binning,
+        z_star: GRASP_DEPTH_M,
+        m00_star: 0.0,
+        keep_every: None,
+        seed: 0,
+    };
+    let f = frame_at(spec, config, q, &vision)?;
+    let found = features(
+        f.image.rgb(),
+        f.image.intrinsics(),
+        &config.perception.color,
+    )
+    .map_err(|e| {
+        format!(
+            "the eye does not see '{}' in the goal image: {e}",
+            object.name
+        )
+    })?;
+    let desired = at_grasp_depth(&found.points);
+    Ok((desired, found.m00))
 }
 
 /// The features the eye measures with the arm at `q` (a check of the setup), as the

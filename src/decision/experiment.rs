@@ -501,3 +501,31 @@ pub fn es2(
         learned: w.q_entries(),
     })
 }
+
+/// What the model of a whole task learns from no knowledge in `trials` trials: the cues in ES1's
+/// case C4 order (seeded random), each trial judged to its release or sleep, every skill
+/// succeeding but for the model's process errors. A state to start an embodied run from
+/// (`robotd run --task crr-reach` loads the Q-table and episodic memory it gives).
+pub fn practise<'a>(
+    mdp: &'a Mdp,
+    semantic: &'a SemanticMemory,
+    config: &DecisionConfig,
+    trials: usize,
+    seed: u64,
+) -> Result<World<'a>, String> {
+    let mut w = World::new(mdp, semantic, config.clone(), seed)?;
+    let cues = es1_cases(trials, seed)
+        .into_iter()
+        .nth(3)
+        .map(|(_, c)| c)
+        .unwrap_or_default();
+    for cue in cues {
+        let plan = Trial {
+            cue,
+            given: Vec::new(),
+            ends_after: vec![Skill::Release, Skill::Sleep],
+        };
+        w.trial(&plan, &mut |_| true, &mut text_ear);
+    }
+    Ok(w)
+}

@@ -375,6 +375,64 @@ pub struct ImageFeatures {
     pub area: f64,
 }
 
+/// A command to the visuomotor module (CRR's VIC): servo towards the taught features, or stop
+/// and leave the arm to the other commands.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServoCommand {
+    /// When it was given (us).
+    pub stamp_us: u64,
+    /// Servo (true) or stop (false).
+    pub active: bool,
+}
+
+/// How the visuomotor module's servo stands, each period it runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServoStatus {
+    /// When (us).
+    pub stamp_us: u64,
+    /// The feature error's RMS in pixels of the camera (0 while features are lost).
+    pub error_px: f64,
+    /// Why the features are lost, if they are.
+    pub lost: Option<String>,
+}
+
+/// One act of CRR's cognitive module: the action it took in a state (decided, or the only one
+/// there was), the skill it ran and how that ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CognitiveStep {
+    /// When the skill ended (us).
+    pub stamp_us: u64,
+    /// The trial (from 1 in this run).
+    pub trial: u32,
+    /// The MDP state's id the action was taken in.
+    pub state: String,
+    /// The action's id.
+    pub action: String,
+    /// Its skill (`reach`, `release`, ...).
+    pub skill: String,
+    /// A release's location.
+    pub location: Option<u8>,
+    /// Whether the agent chose it among others.
+    pub decided: bool,
+    /// The skill's outcome (`done`, `failed`, `recalled:<id>`, ...).
+    pub outcome: String,
+    /// Why it failed, if it did.
+    pub why: Option<String>,
+}
+
+/// What the simulated experimenter said, and what it judged (section 2.5.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Said {
+    /// When it started speaking (us).
+    pub stamp_us: u64,
+    /// The trial.
+    pub trial: u32,
+    /// The word.
+    pub word: String,
+    /// What it said it about: the cue of a presentation, or the act judged and what was seen.
+    pub about: String,
+}
+
 /// A timed joint-space trajectory for some DOFs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Trajectory {
@@ -525,6 +583,10 @@ messages!(
     HeldObject,
     GazeTarget,
     ImageFeatures,
+    ServoCommand,
+    ServoStatus,
+    CognitiveStep,
+    Said,
     Trajectory,
     HandCommand,
     GripState,

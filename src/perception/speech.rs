@@ -168,6 +168,145 @@ impl Recognizer {
     }
 }
 
+/// Finds utterances in a stream of audio by their energy (a voice activity detector): an
+/// utterance starts at the first 20 ms block whose RMS exceeds `threshold`, keeps a short
+/// lead-in of the blocks before it, and ends after `trailing_ms` of quiet blocks (or at
+/// `max_ms`).
+///
+/// **Simplification.** A fixed energy threshold, enough for the simulated room, which is silent
+/// but for the experimenter's voice (`hardware/sim/microphone.rs`); a real room needs an
+/// adaptive noise floor.
+#[derive(Debug, Clone)]
+pub struct Endpointer {
+    threshold: f64,
+    trailing_ms: u64,
+    max_ms: u64,
+    rate: u32,
+    /// The utterance being heard: its samples, the stamp of its first sample, the quiet time
+    /// at its end (ms).
+    open: Option<(Vec<i16>, u64, u64)>,
+    /// The last quiet blocks before an utterance (its lead-in).
+    lead: std::collections::VecDeque<Vec<i16>>,
+}
+
+/// An utterance the endpointer found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Utterance {
+    /// Its samples.
+    pub samples: Vec<i16>,
+    /// When it ended (us).
+    pub end_us: u64,
+}
+
+/// The length of the blocks the endpointer measures (ms).
+const BLOCK_MS: u64 = 20;
+
+impl Endpointer {
+    /// An endpointer for audio at `rate` Hz: RMS `threshold` (16-bit scale), `trailing_ms` of
+    /// quiet ending an utterance, none longer than `max_ms`.
+    pub fn new(rate: u32, threshold: f64, trailing_ms: u64, max_ms: u64) -> Self {
+        Self {
+            threshold,
+            trailing_ms,
+            max_ms,
+            rate,
+            open: None,
+            lead: Default::default(),
+        }
+    }
+
+    /// Feeds `samples` whose first was recorded at `stamp_us`; returns the utterances that
+    /// ended in them.
+    pub fn feed(&mut self, stamp_us: u64, samples: &[i16]) -> Vec<Utterance> {
+        let block = (u64::from(self.rate) * BLOCK_MS / 1000).max(1) as usize;
+        let mut out = Vec::new();
+        for (i, b) in samples.chunks(block).enumerate() {
+            let t0 = stamp_us + (i * block) as u64 * 1_000_000 / u64::from(self.rate);
+            let end_us = t0 + b.len() as u64 * 1_000_000 / u64::from(self.rate);
+            let rms =
+                (b.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / b.len() as f64).sqrt();
+            let loud = rms > self.threshold;
+            match &mut self.open {
+                None if loud => {
+                    let mut v: Vec<i16> = self.lead.drain(..).flatten().collect();
+                    v.extend_from_slice(b);
+                    self.open = Some((v, t0, 0));
+                }
+                None => {
+                    self.lead.push_back(b.to_vec());
+                    if self.lead.len() > 5 {
+                        self.lead.pop_front();
+                    }
+                }
+                Some((v, start, quiet)) => {
+                    v.extend_from_slice(b);
+                    *quiet = if loud { 0 } else { *quiet + BLOCK_MS };
+                    let long = end_us.saturating_sub(*start) >= self.max_ms * 1000;
+                    if *quiet >= self.trailing_ms || long {
+                        let samples = std::mem::take(v);
+                        self.open = None;
+                        out.push(Utterance { samples, end_us });
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A [`Recognizer`] on a thread of its own (pocketsphinx's decoder may not move between
+/// threads), asked one utterance at a time and answering before the next: a node holding it
+/// can move to any thread, and what it hears does not depend on timing.
+pub struct RecognizerThread {
+    ask: std::sync::mpsc::Sender<Vec<i16>>,
+    answer: std::sync::mpsc::Receiver<Result<Option<Heard>, String>>,
+}
+
+impl RecognizerThread {
+    /// Starts the decoder for `c` on its own thread; its errors are this call's.
+    pub fn start(c: &SpeechConfig) -> Result<Self, SpeechError> {
+        let (ask, asked) = std::sync::mpsc::channel::<Vec<i16>>();
+        let (answer_tx, answer) = std::sync::mpsc::channel();
+        let (ready_tx, ready) = std::sync::mpsc::channel();
+        let c = c.clone();
+        std::thread::Builder::new()
+            .name("pocketsphinx".into())
+            .spawn(move || {
+                let rec = match Recognizer::new(&c) {
+                    Ok(r) => {
+                        let _ = ready_tx.send(Ok(()));
+                        r
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                for samples in asked {
+                    let h = rec.recognize(&samples).map_err(|e| e.to_string());
+                    if answer_tx.send(h).is_err() {
+                        break;
+                    }
+                }
+            })
+            .map_err(|e| SpeechError::Decoder(format!("cannot start its thread: {e}")))?;
+        ready
+            .recv()
+            .map_err(|_| SpeechError::Decoder("its thread ended before starting".into()))??;
+        Ok(Self { ask, answer })
+    }
+
+    /// The cue in `samples` (16 kHz mono), if one was recognised.
+    pub fn recognize(&self, samples: Vec<i16>) -> Result<Option<Heard>, String> {
+        self.ask
+            .send(samples)
+            .map_err(|_| "the recogniser's thread has ended".to_string())?;
+        self.answer
+            .recv()
+            .map_err(|_| "the recogniser's thread has ended".to_string())?
+    }
+}
+
 /// Reads a WAV file as 16 kHz mono 16-bit samples: several channels are averaged; integer
 /// and float samples of any width are scaled to 16 bits; another sample rate is an error.
 pub fn read_wav(path: &Path) -> Result<Vec<i16>, SpeechError> {
@@ -214,5 +353,23 @@ mod tests {
         let g = jsgf(&["wait".into(), "go".into()]);
         assert!(g.starts_with("#JSGF V1.0;"));
         assert!(g.contains("public <cue> = wait | go;"));
+    }
+
+    #[test]
+    fn the_endpointer_cuts_an_utterance_after_its_trailing_quiet() {
+        let rate = 16_000;
+        let mut e = Endpointer::new(rate, 500.0, 200, 3000);
+        let quiet = vec![0i16; 320 * 10];
+        let tone: Vec<i16> = (0..320 * 15)
+            .map(|i| if i % 2 == 0 { 3000 } else { -3000 })
+            .collect();
+        assert!(e.feed(0, &quiet).is_empty(), "silence is no utterance");
+        assert!(e.feed(200_000, &tone).is_empty(), "still speaking");
+        let u = e.feed(500_000, &quiet);
+        assert_eq!(u.len(), 1);
+        // 5 lead-in blocks, 15 loud, 10 quiet blocks of 20 ms (the 200 ms that end it).
+        assert_eq!(u[0].samples.len(), 320 * (5 + 15 + 10));
+        assert_eq!(u[0].end_us, 700_000);
+        assert!(e.feed(700_000, &quiet).is_empty());
     }
 }

@@ -48,6 +48,8 @@ pub struct Scorer<'a> {
     scene: &'a Scene,
     /// Every object's pose at the first observation.
     start: Vec<(String, nalgebra::Isometry3<f64>)>,
+    /// The experimenter's verdict on each trial, when it ran some ([`Scorer::set_trials`]).
+    trials: Vec<bool>,
 }
 
 /// How far an object must move for the scorer to note when it was first moved (m).
@@ -108,7 +110,14 @@ impl<'a> Scorer<'a> {
             first_moved: Vec::new(),
             scene,
             start: Vec::new(),
+            trials: Vec::new(),
         }
+    }
+
+    /// The experimenter's verdicts on its trials, in order (whether each ended with its reward),
+    /// for `trial-success-rate`.
+    pub fn set_trials(&mut self, trials: Vec<bool>) {
+        self.trials = trials;
     }
 
     /// Observes the world after a tick, every [`SCORE_PERIOD_US`] of simulated time (its own
@@ -328,6 +337,20 @@ impl<'a> Scorer<'a> {
                         faults == 0,
                         format!("{faults} fault events"),
                     ),
+                    Criterion::TrialSuccessRate { min_rate, after_trials } => {
+                        let later = self.trials.get(*after_trials..).unwrap_or(&[]);
+                        let ok = later.iter().filter(|&&t| t).count();
+                        let rate = if later.is_empty() { 0.0 } else { ok as f64 / later.len() as f64 };
+                        (
+                            "trial-success-rate",
+                            !later.is_empty() && rate >= *min_rate,
+                            format!(
+                                "{ok} of the {} trials after the first {after_trials} succeeded ({rate:.2}), at least {min_rate} needed; {} trials in all",
+                                later.len(),
+                                self.trials.len()
+                            ),
+                        )
+                    }
                 };
                 CriterionResult {
                     kind: kind.to_owned(),

@@ -10,6 +10,7 @@
 
 pub mod criteria;
 mod events;
+pub mod experimenter;
 pub mod frames;
 pub mod glance;
 pub mod nodes;
@@ -183,6 +184,50 @@ pub struct RunReport {
     pub realtime_setup: Option<crate::clock::RealtimeSetup>,
     /// One sentence saying what happened.
     pub summary: String,
+    /// CRR's trials, for a task the experimenter runs.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub experiment: Option<TrialsSummary>,
+}
+
+/// How many of the experimenter's trials ended with its reward (CRR, section 2.5.1).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrialsSummary {
+    /// Trials judged.
+    pub trials: usize,
+    /// Those that ended with the reward.
+    pub successes: usize,
+    /// successes / trials.
+    pub success_rate: f64,
+    /// The success rate over the first [`EARLY_TRIALS`] trials: near the random policy's from
+    /// no knowledge, near the learned rate when what an earlier run learned carried over.
+    pub early_success_rate: f64,
+    /// Releases the robot remembered before this run (0: it started knowing nothing).
+    pub remembered_releases: usize,
+    /// Each trial.
+    pub trial_log: Vec<experimenter::TrialVerdict>,
+}
+
+/// The trials [`TrialsSummary::early_success_rate`] counts.
+pub const EARLY_TRIALS: usize = 5;
+
+impl TrialsSummary {
+    fn of(trials: &[experimenter::TrialVerdict], prior: Option<usize>) -> Self {
+        let rate = |t: &[experimenter::TrialVerdict]| {
+            if t.is_empty() {
+                0.0
+            } else {
+                t.iter().filter(|v| v.success).count() as f64 / t.len() as f64
+            }
+        };
+        Self {
+            trials: trials.len(),
+            successes: trials.iter().filter(|v| v.success).count(),
+            success_rate: rate(trials),
+            early_success_rate: rate(&trials[..trials.len().min(EARLY_TRIALS)]),
+            remembered_releases: prior.unwrap_or(0),
+            trial_log: trials.to_vec(),
+        }
+    }
 }
 
 /// A finished run: the report and the event log.
@@ -280,9 +325,17 @@ pub fn run_task(
     let mut builder = SimBuilder::new(spec.clone(), config)
         .scene(&task.scene)
         .seed(opts.seed)
-        .camera_binning(config.run.camera_binning);
+        // CRR's eye is read as its visuomotor module reads it (and as its goal image was taught).
+        .camera_binning(if task.experiment.is_some() {
+            config.visuomotor.binning
+        } else {
+            config.run.camera_binning
+        });
     if let Some(f) = opts.fidelity {
         builder = builder.fidelity(f);
+    }
+    if task.experiment.is_some() {
+        builder = builder.camera_noise(crate::crr::servo::eye_noise());
     }
     let sim = builder.build();
     let fidelity = sim.fidelity();
@@ -306,6 +359,10 @@ pub fn run_task(
         });
     }
     let n = spec.dof_count();
+    let crr = nodes::crr_parts(data, config, &spec, &task, opts.state.as_deref(), opts.seed)
+        .map_err(RunError::Setup)?;
+    let prior_releases = crr.as_ref().map(|c| c.prior_releases);
+    let verdicts = experimenter::Verdicts::default();
     let parts = nodes::RunParts {
         body: hw.clone(),
         link: link_loop,
@@ -316,11 +373,34 @@ pub fn run_task(
         data: data.clone(),
         state: opts.state.clone(),
         seed: opts.seed,
+        crr,
     };
     let mut built = graph
         .nodes
         .iter()
-        .map(|d| nodes::build(d, &parts))
+        .map(|d| match d.spec.kind {
+            // The experimenter is part of the world: it needs the simulation itself.
+            "experimenter" => {
+                let plan = task.experiment.clone().ok_or_else(|| {
+                    format!(
+                        "node '{}': an experimenter needs a task with an [experiment]",
+                        d.name
+                    )
+                })?;
+                let ready = nodes::posture(&spec, &task, &plan.ready, "ready")?;
+                experimenter::ExperimenterNode::new(
+                    hw.clone(),
+                    &spec,
+                    plan,
+                    ready,
+                    opts.seed,
+                    verdicts.clone(),
+                )
+                .map(|e| Box::new(e) as Box<dyn crate::runtime::Node>)
+                .map_err(|e| format!("node '{}': {e}", d.name))
+            }
+            _ => nodes::build(d, &parts),
+        })
         .collect::<Result<Vec<_>, _>>()
         .map_err(RunError::Setup)?;
     let snapshots = frames::Snapshots::default();
@@ -450,6 +530,10 @@ pub fn run_task(
     } else {
         stages::stages(&graph, &node_wall_s, hw.wall_times(), wall_time_s)
     };
+    let trials: Vec<experimenter::TrialVerdict> =
+        verdicts.lock().map(|v| v.clone()).unwrap_or_default();
+    scorer.set_trials(trials.iter().map(|t| t.success).collect());
+    diagnostics.set_trials(trials.iter().map(|t| t.success).collect());
     let (results, mut tracking) = scorer.finish(&*hw, faults);
     tracking.reference = if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
         "the home posture, not commanded"
@@ -508,7 +592,12 @@ pub fn run_task(
         serde_json::json!({ "success": success, "faults": faults, "stopped": &stopped }),
     );
     let timeline = timeline::timeline(&graph, &log);
+    let experiment = task
+        .experiment
+        .as_ref()
+        .map(|_| TrialsSummary::of(&trials, prior_releases));
     let report = RunReport {
+        experiment,
         success,
         robot: spec.name.clone(),
         task: task.name.clone(),

@@ -27,6 +27,9 @@ pub const KINDS: &[NodeSpec] = &[
     crate::crr::nodes::COLOR_FEATURES_SPEC,
     crate::crr::nodes::PROJECTED_FEATURES_SPEC,
     crate::crr::nodes::IBVS_SPEC,
+    crate::crr::auditory::AUDITORY_SPEC,
+    crate::crr::cognitive::COGNITIVE_SPEC,
+    super::experimenter::EXPERIMENTER_SPEC,
     crate::ioa::nodes::PERCEPTION_SPEC,
     crate::ioa::nodes::TRACKER_SPEC,
     crate::ioa::nodes::MEMORY_SPEC,
@@ -95,6 +98,153 @@ pub struct RunParts<H> {
     pub state: Option<std::path::PathBuf>,
     /// The run's seed (for the nodes that sample: the planner).
     pub seed: u64,
+    /// CRR's modules, for a task with an `[experiment]`.
+    pub crr: Option<CrrParts>,
+}
+
+/// What CRR's modules are built from: the goal image taught, the cognitive module's knowledge
+/// and its skills.
+#[derive(Clone)]
+pub struct CrrParts {
+    /// The desired features and the goal image's area m00*.
+    pub desired: Vec<crate::visuomotor::PointFeature>,
+    pub m00_star: f64,
+    /// The cognitive cycle, with what was learned before.
+    pub mind: crate::decision::Cognition,
+    /// How its skills move the arm.
+    pub skills: crate::crr::cognitive::SkillSettings,
+    /// Skills taken without choosing.
+    pub given: Vec<crate::decision::Skill>,
+    /// The task's name (who learned the state saved).
+    pub task: String,
+    /// Trials the learned state had seen before this run (from the episodic memory).
+    pub prior_releases: usize,
+}
+
+/// CRR's parts for the task `task` (its `[experiment]`) on `spec`: the MDP and stimuli it
+/// names, the Q-table and episodic memory in `state` (carry-over), the goal image taught and
+/// the skills' settings. Errors name the file or setting.
+pub fn crr_parts(
+    data: &crate::paths::DataRoot,
+    config: &crate::config::Config,
+    spec: &crate::robot::RobotSpec,
+    task: &crate::task::TaskSpec,
+    state: Option<&std::path::Path>,
+    seed: u64,
+) -> Result<Option<CrrParts>, String> {
+    use crate::crr::servo::{GRASP_DEPTH_M, teach};
+    let Some(e) = &task.experiment else {
+        return Ok(None);
+    };
+    let mdp = crate::decision::Mdp::load(&data.tasks().join(format!("mdp/{}.toml", e.mdp)))?;
+    let sem = crate::memory::SemanticMemory::load(
+        &data.tasks().join(format!("memory/{}.toml", e.stimuli)),
+    )?;
+    let mut mind = crate::decision::Cognition::new(mdp, sem, config.decision.clone(), seed);
+    let mut prior_releases = 0;
+    if let Some(dir) = state {
+        let q = crate::decision::store::q_table_path(dir);
+        if q.exists() {
+            let f = crate::decision::store::QTableFile::load(&q)?;
+            mind.load_q(&f.entries())
+                .map_err(|m| format!("{}: {m}", q.display()))?;
+        }
+        mind.episodic = crate::memory::store::load_episodic(dir)?;
+        prior_releases = mind.episodic.episodes().len();
+    }
+    let skill_of = |s: &str| -> Result<crate::decision::Skill, String> {
+        serde_json::from_value(serde_json::Value::String(s.into()))
+            .map_err(|_| format!("[experiment] given: '{s}' is not a skill"))
+    };
+    let given = e
+        .given
+        .iter()
+        .map(|s| skill_of(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let sleep = posture(spec, task, &e.sleep, "sleep")?;
+    let ready = posture(spec, task, &e.ready, "ready")?;
+    let arm = spec
+        .arms
+        .first()
+        .ok_or_else(|| format!("robot '{}' has no arm", spec.name))?
+        .dofs
+        .clone();
+    let gripper = spec
+        .hands
+        .first()
+        .ok_or_else(|| format!("robot '{}' has no gripper ([[hands]])", spec.name))?
+        .name
+        .clone();
+    let grasp_point = spec.model.link_by_name("grasp_point").ok_or_else(|| {
+        format!(
+            "robot '{}' has no link 'grasp_point' (where a grasped object sits between the jaws)",
+            spec.name
+        )
+    })?;
+    let object = task
+        .scene
+        .objects
+        .iter()
+        .find(|o| o.name == e.object)
+        .ok_or_else(|| format!("[experiment] object '{}' is not in the scene", e.object))?;
+    let (desired, m00_star) = teach(spec, config, &ready, object, config.visuomotor.binning)?;
+    let skills = crate::crr::cognitive::SkillSettings {
+        home: ready.clone(),
+        sleep,
+        locations: e
+            .release
+            .iter()
+            .map(|p| nalgebra::Point3::from(*p))
+            .collect(),
+        arm,
+        gripper,
+        camera: spec.camera_link,
+        grasp_point,
+        taught: (GRASP_DEPTH_M, m00_star),
+        tolerance_px: config.visuomotor.tolerance_px,
+        ..crate::crr::cognitive::SkillSettings::timing()
+    };
+    crate::crr::cognitive::check_locations(spec, &skills, &ready)
+        .map_err(|m| format!("{}: [experiment] {m}", task.path.display()))?;
+    Ok(Some(CrrParts {
+        desired,
+        m00_star,
+        mind,
+        skills,
+        given,
+        task: task.name.clone(),
+        prior_releases,
+    }))
+}
+
+/// The robot's home posture with the joints `overrides` names set (the task's `what`).
+pub fn posture(
+    spec: &crate::robot::RobotSpec,
+    task: &crate::task::TaskSpec,
+    overrides: &std::collections::BTreeMap<String, f64>,
+    what: &str,
+) -> Result<Vec<f64>, String> {
+    let mut q = spec.home.clone();
+    for (j, v) in overrides {
+        let d = spec.dof(j).ok_or_else(|| {
+            format!(
+                "{}: [experiment] {what} names joint '{j}', which robot '{}' lacks",
+                task.path.display(),
+                spec.name
+            )
+        })?;
+        q[d] = *v;
+    }
+    Ok(q)
+}
+
+fn crr<'a, H>(parts: &'a RunParts<H>, def: &NodeDef) -> Result<&'a CrrParts, String> {
+    parts.crr.as_ref().ok_or_else(|| {
+        format!(
+            "node '{}': a '{}' node needs a task with an [experiment] (CRR's; see tasks/crr-reach.toml)",
+            def.name, def.spec.kind
+        )
+    })
 }
 
 fn dof(spec: &crate::robot::RobotSpec, name: &str, node: &str) -> Result<usize, String> {
@@ -228,6 +378,52 @@ pub fn build<H: Hardware + Send + 'static>(
                 spec.base_pose,
                 &parts.config.attention,
             )))
+        }
+        "color-features" => Ok(Box::new(crate::crr::nodes::ColorVision::new(
+            parts.config.perception.color,
+            None,
+            Default::default(),
+        ))),
+        "ibvs" => {
+            let c = crr(parts, def)?;
+            let v = &parts.config.visuomotor;
+            let settings = crate::crr::servo::ServoSettings {
+                lambda: v.lambda,
+                scheme: crate::visuomotor::InteractionScheme::Current,
+                joint_limits: Some((v.rho, v.beta)),
+                duration_s: f64::INFINITY,
+            };
+            let node = crate::crr::nodes::Visuomotor::new(
+                crate::crr::servo::JointLaw::new(&parts.spec),
+                c.desired.clone(),
+                settings,
+                Some((crate::crr::servo::GRASP_DEPTH_M, c.m00_star)),
+                parts.dofs,
+                Default::default(),
+            )
+            .commanded(parts.spec.camera.fx);
+            Ok(Box::new(if v.moving_target {
+                node.tracking(v.target_smoothing)
+            } else {
+                node
+            }))
+        }
+        "auditory" => Ok(Box::new(
+            crate::crr::auditory::AuditoryNode::new(&parts.config.perception.speech)
+                .map_err(|e| format!("node '{}': {e}", def.name))?,
+        )),
+        "cognitive" => {
+            let c = crr(parts, def)?;
+            let node = crate::crr::cognitive::CognitiveNode::new(
+                c.mind.clone(),
+                &parts.spec,
+                c.skills.clone(),
+                c.given.clone(),
+            );
+            Ok(Box::new(match &parts.state {
+                Some(dir) => node.saving_to(dir.clone(), &c.task),
+                None => node,
+            }))
         }
         other => Err(format!(
             "node '{}': `robotd run` cannot build a '{other}' node; the tools that drive one \

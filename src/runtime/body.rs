@@ -19,7 +19,7 @@ pub type SharedBody<H> = Arc<Mutex<H>>;
 const IN_COMMANDS: usize = 0;
 const IN_HANDS: usize = 1;
 const IN_BASE: usize = 2;
-const IN_HEAD: usize = 3;
+const IN_JOINTS: usize = 3;
 const OUT_STATES: usize = 0;
 const OUT_CAMERA: usize = 1;
 const OUT_AUDIO: usize = 2;
@@ -30,14 +30,15 @@ const OUT_FAULTS: usize = 5;
 /// The body node's ports.
 pub const BODY_SPEC: NodeSpec = NodeSpec {
     kind: "body",
-    about: "the robot: joint, hand and base commands in (and the head's joint commands, which \
-            set only the joints they name, after the others); joint states, camera, audio, grip, base pose \
+    about: "the robot: joint, hand and base commands in (and a second stream of joint commands, \
+            `joints`, which set only the joints they name, after the others: the gaze's head, \
+            CRR's PRC); joint states, camera, audio, grip, base pose \
             and faults out (every tick)",
     inputs: &[
         Port::new("commands", MsgType::JointCommand),
         Port::new("hands", MsgType::HandCommand),
         Port::new("base", MsgType::BasePose),
-        Port::new("head", MsgType::JointCommand),
+        Port::new("joints", MsgType::JointCommand),
     ],
     outputs: &[
         Port::new("states", MsgType::JointStates),
@@ -111,7 +112,7 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
                 refused.push(e.to_string());
             }
         }
-        while let Some(c) = io.pop::<JointCommand>(IN_HEAD) {
+        while let Some(c) = io.pop::<JointCommand>(IN_JOINTS) {
             if let Err(e) = hw.command(&c.targets) {
                 refused.push(e.to_string());
             }

@@ -120,6 +120,54 @@ pub enum Criterion {
     },
     /// No fault event during the run.
     NoFaults,
+    /// The experimenter's trials (`[experiment]`): at least `min_rate` of those after the first
+    /// `after_trials` ended with its reward, measured in the physics (where the ball lies).
+    TrialSuccessRate {
+        min_rate: f64,
+        #[serde(default)]
+        after_trials: usize,
+    },
+}
+
+/// CRR's experiment on the TX-40 (section 2.5.1, Fig. 2.3): what the simulated experimenter
+/// does, trial after trial, and what the robot was taught (its release locations and
+/// postures). The robot learns everything else.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    /// How many trials the experimenter runs; the run ends after the last.
+    pub trials: usize,
+    /// The order of its cues: one of ES1's cases C1-C5 (`decision::experiment::es1_cases`).
+    pub cues: String,
+    /// The object it presents (a scene object), and the containers that are the locations 1,
+    /// 2, ... (scene objects of shape `container`).
+    pub object: String,
+    pub containers: Vec<String>,
+    /// Where it holds the object: in the frame of the robot's camera in its ready posture, each coordinate
+    /// drawn uniformly between `present_min` and `present_max` (m).
+    pub present_min: [f64; 3],
+    pub present_max: [f64; 3],
+    /// How the experimenter moves the ball once presented, until the robot has reached it (m/s,
+    /// in the same eye frame; none by default).
+    #[serde(default)]
+    pub drift_m_s: [f64; 3],
+    /// The skill after whose judgement a trial ends (besides a punishment): `release`, `sleep`
+    /// and `reach`, as the experiment's plan has it.
+    pub ends_after: Vec<String>,
+    /// The MDP (`tasks/mdp/<name>.toml`) and the semantic stimuli (`tasks/memory/<name>.toml`)
+    /// the cognitive module knows.
+    pub mdp: String,
+    pub stimuli: String,
+    /// Skills the robot takes without choosing (ES2: `reach`).
+    #[serde(default)]
+    pub given: Vec<String>,
+    /// Taught to the robot: where the grasp point lets go above each location (world, m).
+    pub release: Vec<[f64; 3]>,
+    /// Taught to the robot: the posture it waits in for the object, its eye on where the
+    /// experimenter presents it (joint name to position; the rest at home).
+    pub ready: std::collections::BTreeMap<String, f64>,
+    /// Taught to the robot: its sleep posture (joint name to position; the rest at home).
+    pub sleep: std::collections::BTreeMap<String, f64>,
 }
 
 /// Where the robot starts on the floor, drawn from the run's seed: its base at `position`
@@ -205,6 +253,8 @@ struct TaskFile {
     success: Vec<Criterion>,
     #[serde(default)]
     diagnostics: Vec<Criterion>,
+    #[serde(default)]
+    experiment: Option<Experiment>,
 }
 
 /// A loaded task.
@@ -238,6 +288,8 @@ pub struct TaskSpec {
     pub demonstration: Option<PathBuf>,
     /// Where it was loaded from.
     pub path: PathBuf,
+    /// CRR's experiment, for a task the experimenter runs.
+    pub experiment: Option<Experiment>,
 }
 
 impl TaskSpec {
@@ -360,8 +412,29 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
             Criterion::FinalPose { .. } if file.script.is_none() => {
                 return Err(invalid("final-pose needs a [script]".into()));
             }
+            Criterion::TrialSuccessRate { .. } if file.experiment.is_none() => {
+                return Err(invalid("trial-success-rate needs an [experiment]".into()));
+            }
+            Criterion::TrialSuccessRate {
+                min_rate,
+                after_trials,
+            } if !(0.0..=1.0).contains(min_rate)
+                || file
+                    .experiment
+                    .as_ref()
+                    .is_some_and(|e| *after_trials >= e.trials) =>
+            {
+                return Err(invalid(format!(
+                    "trial-success-rate: min_rate = {min_rate} must be within [0, 1] and \
+                     after_trials = {after_trials} fewer than the experiment's trials"
+                )));
+            }
             _ => {}
         }
+    }
+    if let Some(e) = &file.experiment {
+        e.validate(&file.scene)
+            .map_err(|m| invalid(format!("[experiment] {m}")))?;
     }
     Ok(TaskSpec {
         name: file.name,
@@ -379,7 +452,81 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
             .demonstration
             .map(|d| path.parent().unwrap_or(Path::new(".")).join(d)),
         path: path.to_owned(),
+        experiment: file.experiment,
     })
+}
+
+impl Experiment {
+    fn validate(&self, scene: &Scene) -> Result<(), String> {
+        let object = |name: &str| scene.objects.iter().find(|o| o.name == name);
+        if !(1..=10_000).contains(&self.trials) {
+            return Err(format!("trials = {}: 1 to 10000", self.trials));
+        }
+        if !["C1", "C2", "C3", "C4", "C5"].contains(&self.cues.as_str()) {
+            return Err(format!("cues = '{}': one of ES1's cases C1-C5", self.cues));
+        }
+        if object(&self.object).is_none() {
+            return Err(format!("object '{}' is not in the scene", self.object));
+        }
+        if self.containers.is_empty() || self.containers.len() != self.release.len() {
+            return Err(format!(
+                "{} containers and {} release locations: as many of each, at least one",
+                self.containers.len(),
+                self.release.len()
+            ));
+        }
+        for c in &self.containers {
+            match object(c).map(|o| &o.shape) {
+                Some(ShapeSpec::Container { .. }) => {}
+                Some(_) => return Err(format!("'{c}' is not of shape \"container\"")),
+                None => return Err(format!("container '{c}' is not in the scene")),
+            }
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= 100.0);
+        if !self
+            .drift_m_s
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= 0.2)
+        {
+            return Err("drift_m_s: each within 0.2 m/s".into());
+        }
+        if !(finite(&self.present_min) && finite(&self.present_max))
+            || (0..3).any(|i| self.present_min[i] > self.present_max[i])
+        {
+            return Err("present_min and present_max: finite, min <= max on each axis".into());
+        }
+        if self.present_min[2] <= 0.0 {
+            return Err("present_min's z must be positive: in front of the camera".into());
+        }
+        if !self.release.iter().all(|p| finite(p))
+            || !self
+                .sleep
+                .values()
+                .chain(self.ready.values())
+                .all(|v| v.is_finite())
+        {
+            return Err("release, ready and sleep must be finite numbers".into());
+        }
+        let skills = [
+            "initialize",
+            "localize",
+            "reach",
+            "sleep",
+            "grasp",
+            "recall",
+            "release",
+            "restart",
+        ];
+        for s in self.ends_after.iter().chain(&self.given) {
+            if !skills.contains(&s.as_str()) {
+                return Err(format!(
+                    "'{s}' is not a skill; the skills are {}",
+                    skills.join(", ")
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

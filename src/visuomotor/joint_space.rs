@@ -52,6 +52,8 @@ pub struct JointLaw {
     flange: crate::model::LinkId,
     c_v_n: DMatrix<f64>,
     limits: Vec<(f64, f64)>,
+    /// Whether each DOF moves the flange (the arm's joints; a gripper's jaws do not).
+    moves_flange: Vec<bool>,
 }
 
 impl JointLaw {
@@ -65,12 +67,22 @@ impl JointLaw {
         let zero = vec![0.0; spec.dof_count()];
         let f_m_c = spec.model.link_pose(&zero, flange).inverse()
             * spec.model.link_pose(&zero, spec.camera_link);
+        let j = spec.model.link_jacobian(&zero, flange);
+        let moves_flange = (0..j.ncols())
+            .map(|c| j.column(c).iter().any(|v| v.abs() > 1e-12))
+            .collect();
         Self {
             model: spec.model.clone(),
             flange,
             c_v_n: twist_transform(&f_m_c.inverse()),
             limits: spec.model.position_limits(),
+            moves_flange,
         }
+    }
+
+    /// Whether DOF `d` moves the camera's flange (the law commands only those).
+    pub fn moves_flange(&self, d: usize) -> bool {
+        self.moves_flange.get(d).copied().unwrap_or(false)
     }
 
     /// The joint velocities at `q` for `current` features towards `desired`; also the error e
@@ -82,16 +94,43 @@ impl JointLaw {
         desired: &[PointFeature],
         settings: &ServoSettings,
     ) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
+        self.step_tracking(q, None, current, desired, settings)
+    }
+
+    /// [`JointLaw::step`] towards a target that may move: with `tracking` (the estimator, the
+    /// time in s and the measured joint velocities), eq. (2.5)'s - J_e^+ de/dt feeds the
+    /// target's estimated motion forward.
+    pub fn step_tracking(
+        &self,
+        q: &[f64],
+        tracking: Option<(&mut super::target_motion::TargetMotion, f64, &[f64])>,
+        current: &[PointFeature],
+        desired: &[PointFeature],
+        settings: &ServoSettings,
+    ) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
         let l = scheme_interaction(settings.scheme, current, desired);
         let e = feature_error(current, desired);
         let n_j = self.model.link_jacobian(q, self.flange);
         // eq. (2.10)
         let j_e = &l * &self.c_v_n * &n_j;
         // eq. (2.5), static target; the joint-limit task moves against e_s.
-        let g = settings
-            .joint_limits
-            .map(|(rho, beta)| -secondary_task(q, &self.limits, rho, beta));
-        let (qd, _) = joint_velocity(&j_e, &e, settings.lambda, None, g.as_ref());
+        // The joint-limit task on the joints that move the camera: a gripper's jaws, which do
+        // not, stay the gripper's.
+        let g = settings.joint_limits.map(|(rho, beta)| {
+            let mut g = -secondary_task(q, &self.limits, rho, beta);
+            for (d, m) in self.moves_flange.iter().enumerate() {
+                if !m {
+                    g[d] = 0.0;
+                }
+            }
+            g
+        });
+        let de_dt = tracking.and_then(|(m, t, qd_measured)| {
+            (qd_measured.len() == j_e.ncols())
+                .then(|| m.update(t, &e, &j_e, &DVector::from_column_slice(qd_measured)))
+                .flatten()
+        });
+        let (qd, _) = joint_velocity(&j_e, &e, settings.lambda, de_dt.as_ref(), g.as_ref());
         let v_cam = &self.c_v_n * &n_j * &qd;
         (qd, e, v_cam)
     }

@@ -322,6 +322,8 @@ impl SimHardware {
     /// Holds `object` (now at `pose`) by link `l` for `holder`.
     fn attach(&mut self, object: &str, l: LinkId, pose: Isometry3<f64>, holder: String) {
         let lp = self.link_world_pose(l);
+        // A hand has it now: the experimenter lets go.
+        self.world.set_held_in_place(object, false);
         self.world.set_object_held(object, true);
         self.held.retain(|(o, ..)| o != object);
         self.held
@@ -448,7 +450,7 @@ impl SimHardware {
     /// kinematic and stays put until released. Errors if there is no such object.
     pub fn hold_in_place(&mut self, object: &str) -> Result<(), String> {
         self.world
-            .set_object_held(object, true)
+            .set_held_in_place(object, true)
             .ok_or_else(|| format!("no object '{object}' in the scene"))
     }
 
@@ -459,6 +461,20 @@ impl SimHardware {
             .object_pose(object)
             .ok_or_else(|| format!("no object '{object}' in the scene"))?;
         self.world.pose_held_object(object, &pose);
+        Ok(())
+    }
+
+    /// Puts an object held in place (the experimenter's hand) at `pose` at once, without
+    /// sweeping through what lies between. Errors if there is no such object.
+    pub fn place_held_in_place(
+        &mut self,
+        object: &str,
+        pose: Isometry3<f64>,
+    ) -> Result<(), String> {
+        self.world
+            .object_pose(object)
+            .ok_or_else(|| format!("no object '{object}' in the scene"))?;
+        self.world.place_held_object(object, &pose);
         Ok(())
     }
 
@@ -505,6 +521,17 @@ impl SimHardware {
             .iter()
             .map(|(name, l, rel, _)| (name.clone(), self.link_world_pose(*l) * rel))
             .collect()
+    }
+
+    /// The robot as simulated (its base where it stands now).
+    pub fn spec(&self) -> &RobotSpec {
+        &self.spec
+    }
+
+    /// The scene as it was loaded (the objects' shapes; where they are now is
+    /// [`SimTruth::object_pose`]'s).
+    pub fn scene_spec(&self) -> &Scene {
+        &self.scene
     }
 
     /// The fidelity in use.

@@ -52,6 +52,8 @@ pub struct SimWorld {
     pub base_pose: Isometry3<f64>,
     objects: Vec<(String, RigidBodyHandle)>,
     particles: Vec<RigidBodyHandle>,
+    /// The objects the experimenter holds in place (posed; the robot passes through them).
+    in_place: Vec<RigidBodyHandle>,
 }
 
 impl std::fmt::Debug for SimWorld {
@@ -332,6 +334,7 @@ impl SimWorld {
             base_pose,
             objects,
             particles,
+            in_place: Vec::new(),
         }
     }
 
@@ -420,6 +423,55 @@ impl SimWorld {
         Some(())
     }
 
+    /// Holds `name` in place for the experimenter (`true`: kinematic and posed, and the robot's
+    /// links pass through it, a touch still measured by distance in [`Self::link_contacts`]),
+    /// or gives it back to the simulation (`false`). `None` if there is no such object.
+    ///
+    /// **Simplification.** The experimenter's hand holds the object rigidly where it is put
+    /// and gives way to the robot: the robot cannot push it, and nothing the robot does moves
+    /// it until a hand grasps it or it is let go. (The contact solver is kept out of it:
+    /// rapier does not refresh the contact of a posed body with a link of the robot's
+    /// multibody, whose stale contact stopped the jaws short of the ball.)
+    pub fn set_held_in_place(&mut self, name: &str, held: bool) -> Option<()> {
+        let (_, h) = self.objects.iter().find(|(n, _)| n == name)?;
+        let h = *h;
+        self.set_object_held(name, held)?;
+        let groups = if held {
+            InteractionGroups::new(
+                OBJECT,
+                Group::ALL.difference(ROBOT),
+                InteractionTestMode::And,
+            )
+        } else {
+            object_groups()
+        };
+        let colliders: Vec<_> = self.physics.bodies.get(h)?.colliders().to_vec();
+        for c in colliders {
+            if let Some(c) = self.physics.colliders.get_mut(c) {
+                c.set_collision_groups(groups);
+            }
+        }
+        self.in_place.retain(|&x| x != h);
+        if held {
+            self.in_place.push(h);
+        }
+        Some(())
+    }
+
+    /// Puts a held (kinematic) object at `pose` at once, as a hand carries it between two
+    /// steps: it does not sweep through what lies between (a posed move of the next step would
+    /// give it the velocity to get there, and fling what it meets).
+    pub fn place_held_object(&mut self, name: &str, pose: &Isometry3<f64>) {
+        if let Some((_, h)) = self.objects.iter().find(|(n, _)| n == name)
+            && let Some(b) = self.physics.bodies.get_mut(*h)
+        {
+            b.set_position(to_pose(pose), true);
+            b.set_next_kinematic_position(to_pose(pose));
+            b.set_linvel(Vector::ZERO, true);
+            b.set_angvel(Vector::ZERO, true);
+        }
+    }
+
     /// Poses a held (kinematic) object for the next step.
     pub fn pose_held_object(&mut self, name: &str, pose: &Isometry3<f64>) {
         if let Some((_, h)) = self.objects.iter().find(|(n, _)| n == name)
@@ -458,6 +510,31 @@ impl SimWorld {
                     .is_ok_and(|d| f64::from(d.distance) <= TOUCH_DISTANCE_M);
             if touching {
                 out.push(((link - 1) as LinkId, name.clone()));
+            }
+        }
+        // The objects held in place have no contacts with the robot: their touches measured
+        // against every link near them.
+        for &h in &self.in_place {
+            let (Some(body), Some((name, _))) = (
+                self.physics.bodies.get(h),
+                self.objects.iter().find(|(_, o)| *o == h),
+            ) else {
+                continue;
+            };
+            for &oc in body.colliders() {
+                let Some(o) = c.get(oc) else { continue };
+                for (_, l) in c.iter().filter(|(_, l)| l.user_data != 0) {
+                    let near = rapier3d::parry::query::distance(
+                        o.position(),
+                        o.shape(),
+                        l.position(),
+                        l.shape(),
+                    )
+                    .is_ok_and(|d| f64::from(d.distance) <= TOUCH_DISTANCE_M);
+                    if near {
+                        out.push(((l.user_data - 1) as LinkId, name.clone()));
+                    }
+                }
             }
         }
         out.sort();

@@ -1,0 +1,265 @@
+//! CRR's case study end to end (section 2.5, Figs. 2.2-2.7) in `robotd run --robot tx40 --task
+//! crr-reach`, on one continuous simulation: the simulated experimenter presents the red ball
+//! before the eye and says "wait" or "go" through the room; the auditory module hears it
+//! (pocketsphinx), the cognitive module decides (the task MDP, Q-learning, episodic and
+//! semantic memory), the visuomotor module servos the eye onto the ball, the gripper closes on
+//! it, the arm drops it above a container, and the experimenter judges where it lies in the
+//! physics and says "great" or "stop". What a run learned carries over to the next through the
+//! state directory. A container moved from under its release point fails the releases there.
+
+mod common;
+
+use robotd::config::Config;
+use robotd::decision::experiment::practise;
+use robotd::run::{RunOptions, run_task};
+
+/// A data root whose crr-reach task is the shipped one changed by `edit`.
+fn crr_task_with(name: &str, edit: impl FnOnce(&mut toml::Table)) -> std::path::PathBuf {
+    let dir = common::scratch(name);
+    let repo = common::repo();
+    for d in ["robots", "pipelines", "models", "config"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    std::fs::create_dir_all(dir.join("tasks")).unwrap();
+    for d in ["tasks/mdp", "tasks/memory"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    let text = std::fs::read_to_string(repo.join("tasks/crr-reach.toml")).unwrap();
+    let mut task: toml::Table = toml::from_str(&text).unwrap();
+    edit(&mut task);
+    std::fs::write(
+        dir.join("tasks/crr-reach.toml"),
+        toml::to_string(&task).unwrap(),
+    )
+    .unwrap();
+    dir
+}
+
+/// `trials` trials and success judged after the first `after`.
+fn trials(n: i64, after: i64) -> impl FnOnce(&mut toml::Table) {
+    move |t| {
+        t["experiment"]["trials"] = toml::Value::Integer(n);
+        t["success"][0]["after_trials"] = toml::Value::Integer(after);
+    }
+}
+
+/// A state directory holding what the model of the task (the same MDP, the experimenter's
+/// rules, no body) learned in `n` trials: the Q-table and the episodic memory, as a run saves
+/// them.
+fn model_learned_state(name: &str, n: usize) -> std::path::PathBuf {
+    let dir = common::scratch(name);
+    let data = common::data();
+    let mdp = robotd::decision::Mdp::load(&data.tasks().join("mdp/crr-reach.toml")).unwrap();
+    let sem = robotd::memory::SemanticMemory::load(&data.tasks().join("memory/crr-stimuli.toml"))
+        .unwrap();
+    let w = practise(&mdp, &sem, &Config::builtin().decision, n, 7).unwrap();
+    robotd::decision::store::save_q_table(&dir, &w.q_entries(), "crr-reach").unwrap();
+    robotd::memory::store::save_episodic(&dir, &w.mind.episodic).unwrap();
+    dir
+}
+
+fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
+    let tag = format!("\"event\":\"{topic}\"");
+    String::from_utf8_lossy(log)
+        .lines()
+        .filter(|l| l.contains(&tag))
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn the_robot_hears_the_cue_reaches_grasps_and_drops_the_ball_where_it_learned_to() {
+    let dir = crr_task_with("crr-carry", trials(6, 0));
+    let state = model_learned_state("crr-carry-state", 300);
+    let config = Config::builtin();
+    let opts = RunOptions {
+        seed: 3,
+        state: Some(state.clone()),
+        ..RunOptions::new("tx40", "crr-reach")
+    };
+    let out = run_task(&robotd::paths::DataRoot::at(&dir), &config, &opts).unwrap();
+    let r = &out.report;
+    let t = r.experiment.as_ref().expect("the trials' summary");
+    assert_eq!(t.trials, 6, "{:?}", r.summary);
+    assert!(t.remembered_releases > 0);
+    // What the model learned carries over: the first five trials already succeed.
+    assert!(t.early_success_rate >= 0.8, "{:#?}", t.trial_log);
+    assert!(r.success, "{}", r.summary);
+    let log = out.events.bytes();
+    // What the experimenter said reached the robot through the microphone and pocketsphinx:
+    // each word heard is one it said, heard after it said it, and most were heard (a word
+    // missed is a reward or a cue lost, as in a real room).
+    let said = messages(log, "said");
+    let heard = messages(log, "aus");
+    let cues: Vec<&str> = said
+        .iter()
+        .filter(|s| s["msg"]["about"] == "cue")
+        .map(|s| s["msg"]["word"].as_str().unwrap())
+        .collect();
+    assert_eq!(cues.len(), 6);
+    let mut next = 0;
+    for h in &heard {
+        let k = said[next..]
+            .iter()
+            .position(|s| {
+                s["msg"]["word"] == h["msg"]["cue"] && s["t_us"].as_u64() < h["t_us"].as_u64()
+            })
+            .unwrap_or_else(|| panic!("{h} was not said before it was heard: {said:?}"));
+        next += k + 1;
+    }
+    assert!(
+        heard.len() * 10 >= said.len() * 8,
+        "{} of {} heard",
+        heard.len(),
+        said.len()
+    );
+    // After "go": a reach by the servo, a grasp the grip state confirmed, a release; the ball
+    // lies in the container the robot aimed at, in the physics.
+    let steps = messages(log, "steps");
+    let done = |skill: &str| {
+        steps
+            .iter()
+            .filter(|s| s["msg"]["skill"] == skill && s["msg"]["outcome"] == "done")
+            .count()
+    };
+    let go = cues.iter().filter(|c| **c == "go").count();
+    assert!(go >= 1 && done("reach") >= go - 1 && done("grasp") >= 1 && done("release") >= 1);
+    for v in &t.trial_log {
+        if v.success && v.cue == "go" {
+            let aimed = steps
+                .iter()
+                .rev()
+                .find(|s| {
+                    s["msg"]["trial"].as_u64() <= Some(v.trial as u64 + 1)
+                        && s["msg"]["skill"] == "release"
+                })
+                .and_then(|s| s["msg"]["location"].as_u64());
+            assert!(v.landed.is_some_and(|l| l > 0), "{v:?}");
+            assert!(aimed.is_some(), "{v:?}");
+        }
+        if v.cue == "wait" && v.success {
+            assert!(
+                v.judged.iter().any(|(_, a)| a.starts_with("sleep")),
+                "{v:?}"
+            );
+        }
+    }
+    // The state it saved holds what it learned, for the next run.
+    let q =
+        robotd::decision::store::QTableFile::load(&robotd::decision::store::q_table_path(&state))
+            .unwrap();
+    assert_eq!(q.experiment, "crr-reach");
+}
+
+#[test]
+fn a_container_moved_from_under_its_release_point_fails_the_releases_there() {
+    // Container 2 stands 25 cm farther out: a ball let go above where it was lies on the
+    // floor, and the experimenter punishes it.
+    let dir = crr_task_with("crr-moved", |t| {
+        trials(6, 0)(t);
+        let objects = t["scene"]["objects"].as_array_mut().unwrap();
+        let c2 = objects
+            .iter_mut()
+            .find(|o| o["name"].as_str() == Some("container_2"))
+            .unwrap();
+        c2["position"] = toml::Value::try_from([0.30, -0.45, 0.05]).unwrap();
+    });
+    let state = model_learned_state("crr-moved-state", 300);
+    let opts = RunOptions {
+        seed: 3,
+        state: Some(state),
+        ..RunOptions::new("tx40", "crr-reach")
+    };
+    let out = run_task(
+        &robotd::paths::DataRoot::at(&dir),
+        &Config::builtin(),
+        &opts,
+    )
+    .unwrap();
+    let t = out.report.experiment.as_ref().unwrap();
+    let outside: Vec<_> = t.trial_log.iter().filter(|v| v.landed == Some(0)).collect();
+    assert!(!outside.is_empty(), "{:#?}", t.trial_log);
+    assert!(outside.iter().all(|v| !v.success));
+    assert!(!out.report.success, "{}", out.report.summary);
+    let c = &out.report.criteria[0];
+    assert!(c.kind == "trial-success-rate" && !c.passed, "{c:?}");
+}
+
+#[test]
+fn a_release_location_out_of_reach_is_refused_before_the_run() {
+    let dir = crr_task_with("crr-far", |t| {
+        t["experiment"]["release"] =
+            toml::Value::try_from(vec![[0.30, 0.20, 0.30], [1.2, -0.2, 0.3]]).unwrap();
+    });
+    let e = run_task(
+        &robotd::paths::DataRoot::at(&dir),
+        &Config::builtin(),
+        &RunOptions::new("tx40", "crr-reach"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("release location 2") && e.contains("out of the arm's reach"),
+        "{e}"
+    );
+}
+
+#[test]
+fn two_runs_with_one_seed_give_the_same_event_log() {
+    let dir = crr_task_with("crr-determinism", trials(2, 0));
+    let run = || {
+        let opts = RunOptions {
+            seed: 5,
+            ..RunOptions::new("tx40", "crr-reach")
+        };
+        run_task(
+            &robotd::paths::DataRoot::at(&dir),
+            &Config::builtin(),
+            &opts,
+        )
+        .unwrap()
+    };
+    let (a, b) = (run(), run());
+    assert!(!messages(a.events.bytes(), "steps").is_empty());
+    assert_eq!(a.events.bytes(), b.events.bytes());
+}
+
+/// The first trial's reach, with the experimenter moving the ball across the eye's view at
+/// 1.5 cm/s until the robot has reached it, and eq. (2.5)'s moving-target term on or off.
+fn reach_of_a_drifting_ball(name: &str, moving_target: bool) -> serde_json::Value {
+    let dir = crr_task_with(name, |t| {
+        trials(1, 0)(t);
+        t["experiment"]["cues"] = toml::Value::String("C1".into());
+        t["experiment"].as_table_mut().unwrap().insert(
+            "drift_m_s".into(),
+            toml::Value::try_from([0.015, 0.0, 0.0]).unwrap(),
+        );
+        t["experiment"]["ends_after"] = toml::Value::try_from(["reach"]).unwrap();
+    });
+    let state = model_learned_state(&format!("{name}-state"), 300);
+    let mut config = Config::builtin();
+    config.visuomotor.moving_target = moving_target;
+    let opts = RunOptions {
+        seed: 2,
+        state: Some(state),
+        ..RunOptions::new("tx40", "crr-reach")
+    };
+    let out = run_task(&robotd::paths::DataRoot::at(&dir), &config, &opts).unwrap();
+    messages(out.events.bytes(), "steps")
+        .into_iter()
+        .find(|s| s["msg"]["skill"] == "reach")
+        .unwrap_or_else(|| panic!("no reach: {}", out.report.summary))
+}
+
+#[test]
+fn the_moving_target_term_keeps_the_reach_on_a_ball_the_experimenter_moves() {
+    let with = reach_of_a_drifting_ball("crr-drift-on", true);
+    let without = reach_of_a_drifting_ball("crr-drift-off", false);
+    // With de/dt fed forward the servo keeps up and converges; without it the error lags behind
+    // the moving ball by about its speed over lambda, above the tolerance, until time runs out.
+    assert_eq!(with["msg"]["outcome"], "done", "{with}");
+    assert_eq!(without["msg"]["outcome"], "failed", "{without}");
+    let why = without["msg"]["why"].as_str().unwrap();
+    assert!(why.contains("did not converge"), "{why}");
+    println!("with de/dt: reached at {} us; without: {why}", with["t_us"]);
+}
