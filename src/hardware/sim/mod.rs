@@ -447,7 +447,9 @@ impl SimHardware {
     }
 
     /// Holds a scene object still where it is (an experimenter presenting it): it becomes
-    /// kinematic and stays put until released. Errors if there is no such object.
+    /// kinematic and stays put until a hand grasps it or it is released, and the robot's links
+    /// pass through it (their touches measured by distance; see `SimWorld::set_held_in_place`).
+    /// Errors if there is no such object.
     pub fn hold_in_place(&mut self, object: &str) -> Result<(), String> {
         self.world
             .set_held_in_place(object, true)

@@ -482,9 +482,9 @@ impl SimWorld {
     }
 
     /// The robot's links touching scene objects now (no more than [`TOUCH_DISTANCE_M`] apart
-    /// after the last step), as (link, object) pairs, sorted. A
-    /// held object is posed, not simulated against the hand, so its contacts with the hand do
-    /// not show here.
+    /// after the last step), as (link, object) pairs, sorted. An object a hand holds is posed,
+    /// not simulated against the hand, so its contacts with the hand do not show here; one the
+    /// experimenter holds in place does, measured against every link.
     pub fn link_contacts(&self) -> Vec<(LinkId, String)> {
         let c = &self.physics.colliders;
         let mut out: Vec<(LinkId, String)> = Vec::new();
