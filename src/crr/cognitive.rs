@@ -283,7 +283,7 @@ impl CognitiveNode {
     }
 
     /// Starts the skill of `action` (or the arm going home after a punishment).
-    fn start(&mut self, action: Option<usize>, decided: bool, now: u64) {
+    fn start(&mut self, action: Option<usize>, decided: bool) {
         let skill = action.map(|a| self.mind.mdp().skills[a]);
         let home = Goal::Posture(self.skills.home.clone());
         let phases: Vec<Phase> = match skill {
@@ -317,7 +317,6 @@ impl CognitiveNode {
             motion: None,
             settled: None,
         });
-        let _ = now;
     }
 
     /// Runs the current phase; `Some(Ok(()))` when the whole skill is done, `Some(Err(why))`
@@ -657,7 +656,7 @@ impl Node for CognitiveNode {
         if self.punished {
             // A punishment ends the trial: home first.
             self.punished = false;
-            self.start(None, false, now);
+            self.start(None, false);
             return Ok(());
         }
         let s = self.mind.state();
@@ -684,7 +683,7 @@ impl Node for CognitiveNode {
                 .iter()
                 .any(|&a| self.given.contains(&self.mind.mdp().skills[a].0));
         match self.mind.decide(&self.given) {
-            Some(a) => self.start(Some(a), decides, now),
+            Some(a) => self.start(Some(a), decides),
             None => self.new_trial(now),
         }
         Ok(())

@@ -387,7 +387,11 @@ pub fn run_task(
                         d.name
                     )
                 })?;
-                let ready = nodes::posture(&spec, &task, &plan.ready, "ready")?;
+                // The posture the cognitive module waits in, which the experimenter watches for.
+                let ready = match &parts.crr {
+                    Some(c) => c.skills.home.clone(),
+                    None => nodes::posture(&spec, &task, &plan.ready, "ready")?,
+                };
                 experimenter::ExperimenterNode::new(
                     hw.clone(),
                     &spec,

@@ -117,7 +117,7 @@ pub struct CrrParts {
     pub given: Vec<crate::decision::Skill>,
     /// The task's name (who learned the state saved).
     pub task: String,
-    /// Trials the learned state had seen before this run (from the episodic memory).
+    /// The releases episodic memory held before this run (0: it started knowing nothing).
     pub prior_releases: usize,
 }
 
