@@ -1,7 +1,12 @@
 #!/usr/bin/env bash
 # Sets up what is missing, then runs the whole test suite (unit, scenario and CLI tests).
+# cargo-nextest runs each test in a process of its own across all the test binaries at once,
+# which keeps every core busy while the long scenario tests run; without it, cargo test.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 scripts/setup.sh
 [[ -x "$HOME/.cargo/bin/cargo" ]] && export PATH="$HOME/.cargo/bin:$PATH"
-exec cargo test --locked
+if cargo nextest --version >/dev/null 2>&1; then
+    exec cargo nextest run --locked --no-fail-fast
+fi
+exec cargo test --locked --no-fail-fast

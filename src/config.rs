@@ -142,6 +142,32 @@ pub struct Config {
     pub perception: PerceptionConfig,
     /// CRR's visual servo on the TX-40.
     pub visuomotor: VisuomotorConfig,
+    /// How CRR's cognitive module carries out its skills on the TX-40.
+    pub crr: CrrConfig,
+}
+
+/// `[crr]`: the times, speeds and distances of CRR's skills on the body (the paper names the
+/// skills, section 2.5.4, but not how they move the arm: these are the choices made here).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrrConfig {
+    /// How long the feature error must stay within `visuomotor.tolerance_px` for a reach to be
+    /// done (s).
+    pub settle_s: f64,
+    /// The pre-grasp pose's distance behind the object along the tool's axis (m).
+    pub approach_m: f64,
+    /// Time allowed to reach (s), to find the object (s), for the jaws to hold it (s).
+    pub reach_timeout_s: f64,
+    pub localize_timeout_s: f64,
+    pub grip_timeout_s: f64,
+    /// The arm's speed in its joint motions (rad/s of the joint that moves most), and the
+    /// shortest motion (s).
+    pub joint_speed: f64,
+    pub min_move_s: f64,
+    /// How long the module waits for the experimenter's word after a decided act (s), and for
+    /// the cue in a listening state (s).
+    pub feedback_s: f64,
+    pub cue_s: f64,
 }
 
 /// The sections the simulated body reads, and no others: `[sim]`, `[schedule]`, `[can]` and
@@ -678,6 +704,25 @@ impl Config {
             v.binning,
             "allowed: 1 to 16",
         )?;
+        let c = &self.crr;
+        for (key, v, lo, hi) in [
+            ("crr.settle_s", c.settle_s, 0.0, 10.0),
+            ("crr.approach_m", c.approach_m, 0.0, 0.3),
+            ("crr.reach_timeout_s", c.reach_timeout_s, 0.1, 120.0),
+            ("crr.localize_timeout_s", c.localize_timeout_s, 0.1, 120.0),
+            ("crr.grip_timeout_s", c.grip_timeout_s, 0.1, 60.0),
+            ("crr.joint_speed", c.joint_speed, 0.01, 5.0),
+            ("crr.min_move_s", c.min_move_s, 0.05, 30.0),
+            ("crr.feedback_s", c.feedback_s, 0.1, 60.0),
+            ("crr.cue_s", c.cue_s, 0.1, 60.0),
+        ] {
+            check(
+                (lo..=hi).contains(&v),
+                key,
+                v,
+                &format!("allowed: {lo} to {hi}"),
+            )?;
+        }
         let a = &self.motion.approach;
         check(
             (0.1..=0.6).contains(&a.reach[0]) && (0.0..=0.4).contains(&a.reach[1]),

@@ -119,7 +119,7 @@ fn unknown_robot_and_task_list_the_available_ones() {
     let (code, _, err) = run(&["run", "--robot", "tx40", "--task", "dance"]);
     assert_eq!(code, 2);
     assert!(
-        err.contains("unknown task 'dance'; available tasks: bread-on-dish, crr-reach, hold, pour, toast, toy-in-box, toy-on-dish, tx40-sweep, water-flowers, wave"),
+        err.contains("unknown task 'dance'; available tasks: bread-on-dish, crr-es1, crr-es2, crr-reach, hold, pour, toast, toy-in-box, toy-on-dish, tx40-sweep, water-flowers, wave"),
         "{err}"
     );
     let (code, _, err) = run(&["run", "--robot", "tx40", "--task", "wave"]);

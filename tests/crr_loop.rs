@@ -15,24 +15,7 @@ use robotd::run::{RunOptions, run_task};
 
 /// A data root whose crr-reach task is the shipped one changed by `edit`.
 fn crr_task_with(name: &str, edit: impl FnOnce(&mut toml::Table)) -> std::path::PathBuf {
-    let dir = common::scratch(name);
-    let repo = common::repo();
-    for d in ["robots", "pipelines", "models", "config"] {
-        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
-    }
-    std::fs::create_dir_all(dir.join("tasks")).unwrap();
-    for d in ["tasks/mdp", "tasks/memory"] {
-        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
-    }
-    let text = std::fs::read_to_string(repo.join("tasks/crr-reach.toml")).unwrap();
-    let mut task: toml::Table = toml::from_str(&text).unwrap();
-    edit(&mut task);
-    std::fs::write(
-        dir.join("tasks/crr-reach.toml"),
-        toml::to_string(&task).unwrap(),
-    )
-    .unwrap();
-    dir
+    common::task_edited(name, "crr-reach", edit)
 }
 
 /// `trials` trials and success judged after the first `after`.
@@ -58,15 +41,6 @@ fn model_learned_state(name: &str, n: usize) -> std::path::PathBuf {
     dir
 }
 
-fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
-    let tag = format!("\"event\":\"{topic}\"");
-    String::from_utf8_lossy(log)
-        .lines()
-        .filter(|l| l.contains(&tag))
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .collect()
-}
-
 #[test]
 fn the_robot_hears_the_cue_reaches_grasps_and_drops_the_ball_where_it_learned_to() {
     let dir = crr_task_with("crr-carry", trials(6, 0));
@@ -89,8 +63,8 @@ fn the_robot_hears_the_cue_reaches_grasps_and_drops_the_ball_where_it_learned_to
     // What the experimenter said reached the robot through the microphone and pocketsphinx:
     // each word heard is one it said, heard after it said it, and most were heard (a word
     // missed is a reward or a cue lost, as in a real room).
-    let said = messages(log, "said");
-    let heard = messages(log, "aus");
+    let said = common::messages(log, "said");
+    let heard = common::messages(log, "aus");
     let cues: Vec<&str> = said
         .iter()
         .filter(|s| s["msg"]["about"] == "cue")
@@ -115,7 +89,7 @@ fn the_robot_hears_the_cue_reaches_grasps_and_drops_the_ball_where_it_learned_to
     );
     // After "go": a reach by the servo, a grasp the grip state confirmed, a release; the ball
     // lies in the container the robot aimed at, in the physics.
-    let steps = messages(log, "steps");
+    let steps = common::messages(log, "steps");
     let done = |skill: &str| {
         steps
             .iter()
@@ -220,7 +194,7 @@ fn two_runs_with_one_seed_give_the_same_event_log() {
         .unwrap()
     };
     let (a, b) = (run(), run());
-    assert!(!messages(a.events.bytes(), "steps").is_empty());
+    assert!(!common::messages(a.events.bytes(), "steps").is_empty());
     assert_eq!(a.events.bytes(), b.events.bytes());
 }
 
@@ -245,7 +219,7 @@ fn reach_of_a_drifting_ball(name: &str, moving_target: bool) -> serde_json::Valu
         ..RunOptions::new("tx40", "crr-reach")
     };
     let out = run_task(&robotd::paths::DataRoot::at(&dir), &config, &opts).unwrap();
-    messages(out.events.bytes(), "steps")
+    common::messages(out.events.bytes(), "steps")
         .into_iter()
         .find(|s| s["msg"]["skill"] == "reach")
         .unwrap_or_else(|| panic!("no reach: {}", out.report.summary))

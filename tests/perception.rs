@@ -265,7 +265,7 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
     let mut hw = robotd::hardware::SafetyLimits::new(sim);
     let mut schedule = robotd::clock::Schedule::new(config.schedule.dsp_period_us, &loops);
     let noise = CameraNoise::default();
-    assert!(hw.inner().stamped_frame(&noise, 0).is_none());
+    assert!(hw.inner().stamped_frame(&noise, 0, true).is_none());
     let mut frames = Vec::new();
     // The head turns while the camera runs; read a frame every 10 ms.
     for i in 0..=600u64 {
@@ -279,7 +279,7 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
         }
         robotd::hardware::Hardware::step(&mut hw, &tick);
         if i % 20 == 0 {
-            frames.push(hw.inner().stamped_frame(&noise, 0).unwrap());
+            frames.push(hw.inner().stamped_frame(&noise, 0, true).unwrap());
         }
     }
     // 300 ms: camera ticks at 0, 33, ..., 297 ms.

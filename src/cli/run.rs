@@ -56,7 +56,9 @@ pub struct RunArgs {
     /// The pipeline to run (default: the robot's; see `robotd graph`).
     #[arg(long, value_name = "NAME")]
     pub pipeline: Option<String>,
-    /// Write events.jsonl and report.json into this directory.
+    /// Write events.jsonl and report.json into this directory, with the figures: Fig. 7's
+    /// timeline and the camera's views for the iOA's tasks, the learning curve (learning.png)
+    /// for CRR's experiments.
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
     /// Print the report as one JSON object on the last line of stdout.
@@ -117,6 +119,9 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         for f in frames::write_frames(dir, &out.snapshots).map_err(figures)? {
             drawn.extend(f.file_name().map(|n| n.to_string_lossy().into_owned()));
         }
+        if learning_curve(&dir.join("learning.png"), &out.report).map_err(figures)? {
+            drawn.push("learning.png".to_string());
+        }
     }
     print_report(&out.report)?;
     if let (Some(dir), false) = (&a.report, drawn.is_empty()) {
@@ -130,6 +135,102 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         _ if out.report.success => 0,
         _ => EXIT_TASK_FAILED,
     })
+}
+
+/// Draws the learning curve of a run with the experimenter's trials; `false` for a run
+/// without.
+fn learning_curve(path: &std::path::Path, r: &RunReport) -> Result<bool, String> {
+    let learned = robotd::task::SessionPolicy::Learned;
+    let sessions: Vec<(
+        robotd::task::SessionPolicy,
+        &[robotd::run::experimenter::TrialVerdict],
+    )> = if r.sessions.is_empty() {
+        r.experiment
+            .iter()
+            .map(|e| (learned, e.trial_log.as_slice()))
+            .collect()
+    } else {
+        r.sessions
+            .iter()
+            .map(|s| (s.policy, s.trials.trial_log.as_slice()))
+            .collect()
+    };
+    if sessions
+        .iter()
+        .all(|(_, t)| t.iter().all(|v| v.unseen.is_some()))
+    {
+        return Ok(false);
+    }
+    robotd::run::sessions::write_learning_curve(
+        path,
+        &format!("{} on {}: the experimenter's trials", r.task, r.robot),
+        &sessions,
+    )?;
+    Ok(true)
+}
+
+/// The experimenter's trials: each session's, Table 2.1, Table 2.2.
+fn print_trials(r: &RunReport) -> Result<(), Failure> {
+    if let Some(e) = &r.experiment {
+        outln!(
+            "  trials: {} of {} rewarded ({:.2}), {:.2} in the first {}{}{}",
+            e.successes,
+            e.trials,
+            e.success_rate,
+            e.early_success_rate,
+            robotd::run::EARLY_TRIALS,
+            if e.unseen > 0 {
+                format!("; {} with the ball out of view, not counted", e.unseen)
+            } else {
+                String::new()
+            },
+            if r.sessions.is_empty() {
+                ""
+            } else {
+                " (the learned policy's sessions)"
+            }
+        );
+        for v in e.trial_log.iter().filter(|v| v.unseen.is_some()) {
+            outln!(
+                "    trial {}: not counted, the robot reports: {}",
+                v.trial,
+                v.unseen.as_deref().unwrap_or_default()
+            );
+        }
+    }
+    for s in &r.sessions {
+        outln!(
+            "  session {} / {}: {} of {} rewarded ({:.2}), simulated {:.1} s",
+            s.case,
+            s.policy.name(),
+            s.trials.successes,
+            s.trials.trials,
+            s.trials.success_rate,
+            s.sim_time_s
+        );
+    }
+    if !r.table_2_1.is_empty() {
+        outln!("  Table 2.1 (embodied):");
+        outln!("    Test   RL-S   RL-C   R-S    R-C");
+        for c in &r.table_2_1 {
+            outln!(
+                "    {:<6} {:>4} {:>6.2} {:>5} {:>6.2}",
+                c.case,
+                c.rl_successes,
+                c.rl_rate,
+                c.random_successes,
+                c.random_rate
+            );
+        }
+    }
+    if let Some(l) = r.learned.as_ref().filter(|l| !l.decisions.is_empty()) {
+        outln!("  Table 2.2 (embodied):");
+        outln!("    {:<24} {:>9}  {:>9}", "Action", "Frequency", "Q-value");
+        for d in &l.decisions {
+            outln!("    {:<24} {:>9}  {:>9.4}", d.action, d.frequency, d.q);
+        }
+    }
+    Ok(())
 }
 
 fn print_report(r: &RunReport) -> Result<(), Failure> {
@@ -236,6 +337,7 @@ fn print_report(r: &RunReport) -> Result<(), Failure> {
             .collect();
         outln!("  wall time by stage: {}", parts.join(", "));
     }
+    print_trials(r)?;
     outln!("  faults: {}", r.faults);
     let verdicts =
         |title: &str, list: &[robotd::run::criteria::CriterionResult], marks: [&str; 2]| {

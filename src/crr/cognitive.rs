@@ -23,12 +23,16 @@
 //!
 //! After a decided act the module waits up to `feedback_s` for the experimenter's word before
 //! it decides again or ends the trial: a word is the reward of the last decision. A negative
-//! word ends the trial (the arm goes home), as in the model's trial.
+//! word ends the trial (the arm goes home), as in the model's trial. A skill that fails before
+//! anything was decided (the object not in view) ends the trial too: the module reports it on
+//! `steps`, and starts over.
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 use nalgebra::{Isometry3, Point3, Vector3};
+use serde::Serialize;
 
 use crate::decision::{Cognition, Feedback, Skill};
 use crate::model::LinkId;
@@ -72,8 +76,33 @@ const OUT_PRC: usize = 1;
 const OUT_HANDS: usize = 2;
 const OUT_STEPS: usize = 3;
 
+/// What the cognitive module knew when it stopped (reported by the run).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Learned {
+    /// Table 2.2: each decision the MDP labels, how often it was made, and its Q-value.
+    pub decisions: Vec<LabelledDecision>,
+    /// Every non-zero Q-value: (state, cue heard, action, Q).
+    pub q_table: Vec<crate::decision::QEntry>,
+    /// Releases in episodic memory.
+    pub remembered_releases: usize,
+}
+
+/// One row of Table 2.2.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LabelledDecision {
+    /// The paper's name for the decision (the MDP's `labels`).
+    pub action: String,
+    /// How often it was made.
+    pub frequency: usize,
+    /// Its Q-value.
+    pub q: f64,
+}
+
+/// Where the cognitive module leaves what it learned when it stops.
+pub type LearnedSlot = Arc<Mutex<Option<Learned>>>;
+
 /// How the skills move the TX-40: its postures, the taught release locations, the gripper and
-/// the times allowed (`[crr]` in config; the locations from the task).
+/// the times allowed (`[crr]` in config; the postures and locations from the robot and the task).
 #[derive(Debug, Clone)]
 pub struct SkillSettings {
     /// The home posture (all DOFs).
@@ -91,29 +120,16 @@ pub struct SkillSettings {
     pub grasp_point: LinkId,
     /// The goal image's depth and area (Z*, m00*), for the object's depth from its area.
     pub taught: (f64, f64),
-    /// The feature error (px, RMS) a reach must stay within, and for how long (s).
+    /// The feature error (px, RMS) a reach must stay within (`visuomotor.tolerance_px`).
     pub tolerance_px: f64,
-    pub settle_s: f64,
-    /// The pre-grasp pose's distance behind the object along the tool's axis (m).
-    pub approach_m: f64,
-    /// Time allowed to reach (s), to find the object (s), for the jaws to hold (s).
-    pub reach_timeout_s: f64,
-    pub localize_timeout_s: f64,
-    pub grip_timeout_s: f64,
-    /// The arm's speed for its joint motions (rad/s of the joint that moves most) and the
-    /// shortest motion (s).
-    pub joint_speed: f64,
-    pub min_move_s: f64,
-    /// How long the module waits for the experimenter's word after a decided act (s), and for
-    /// the cue in a listening state (s).
-    pub feedback_s: f64,
-    pub cue_s: f64,
+    /// The skills' times, speeds and distances (`[crr]`).
+    pub timing: crate::config::CrrConfig,
 }
 
 impl SkillSettings {
-    /// The times, speeds and distances chosen here, with empty postures and locations (to be
-    /// filled in from the robot and the task).
-    pub fn timing() -> Self {
+    /// The times, speeds and distances of `[crr]` and the reach's tolerance, with empty
+    /// postures and locations (to be filled in from the robot and the task).
+    pub fn timing(c: &crate::config::CrrConfig, tolerance_px: f64) -> Self {
         Self {
             home: Vec::new(),
             sleep: Vec::new(),
@@ -123,16 +139,8 @@ impl SkillSettings {
             camera: 0,
             grasp_point: 0,
             taught: (0.0, 0.0),
-            tolerance_px: 2.0,
-            settle_s: 0.2,
-            approach_m: 0.07,
-            reach_timeout_s: 8.0,
-            localize_timeout_s: 5.0,
-            grip_timeout_s: 2.0,
-            joint_speed: 1.0,
-            min_move_s: 0.8,
-            feedback_s: 4.0,
-            cue_s: 3.0,
+            tolerance_px,
+            timing: *c,
         }
     }
 }
@@ -200,11 +208,15 @@ pub struct CognitiveNode {
     /// When the last decided act ended (us), and whether a word came since.
     decided_end: Option<u64>,
     word_since: bool,
+    /// Whether a decided act ended in this trial.
+    decided_in_trial: bool,
     punished: bool,
     /// The object's position estimated by the last reach (world).
     object: Option<Point3<f64>>,
     /// Where learned state is saved at the end, and under which name.
     save: Option<(PathBuf, String)>,
+    /// Where what it learned is reported at the end.
+    report: Option<LearnedSlot>,
 }
 
 impl CognitiveNode {
@@ -230,10 +242,18 @@ impl CognitiveNode {
             entered: 0,
             decided_end: None,
             word_since: false,
+            decided_in_trial: false,
             punished: false,
             object: None,
             save: None,
+            report: None,
         }
+    }
+
+    /// Leaves what it learned in `slot` when the run stops.
+    pub fn reporting_to(mut self, slot: LearnedSlot) -> Self {
+        self.report = Some(slot);
+        self
     }
 
     /// Saves the Q-table and episodic memory into `state` when the run stops, as learned by
@@ -295,7 +315,7 @@ impl CognitiveNode {
             Some((Skill::Sleep, _)) => vec![Phase::Move(Goal::Posture(self.skills.sleep.clone()))],
             Some((Skill::Grasp, _)) => vec![
                 Phase::Move(Goal::Object {
-                    behind_m: self.skills.approach_m,
+                    behind_m: self.skills.timing.approach_m,
                 }),
                 Phase::Move(Goal::Object { behind_m: 0.0 }),
                 Phase::Close,
@@ -353,10 +373,10 @@ impl CognitiveNode {
             }
             Phase::See => match io.latest::<ImageFeatures>(IN_FEATURES) {
                 Some(f) if f.lost.is_none() && f.stamp_us >= since => next(act),
-                _ if elapsed > self.skills.localize_timeout_s => {
+                _ if elapsed > self.skills.timing.localize_timeout_s => {
                     return Some(Err(format!(
                         "the object was not seen in {} s",
-                        self.skills.localize_timeout_s
+                        self.skills.timing.localize_timeout_s
                     )));
                 }
                 _ => {}
@@ -391,7 +411,7 @@ impl CognitiveNode {
                     }
                     if s.error_px <= self.skills.tolerance_px {
                         let t0 = *act.settled.get_or_insert(now);
-                        if (now - t0) as f64 * 1e-6 >= self.skills.settle_s {
+                        if (now - t0) as f64 * 1e-6 >= self.skills.timing.settle_s {
                             stop(io);
                             // Where the object is: the features' centroid at the depth its
                             // area gives, from the camera where the joints put it.
@@ -423,11 +443,11 @@ impl CognitiveNode {
                         act.settled = None;
                     }
                 }
-                if elapsed > self.skills.reach_timeout_s {
+                if elapsed > self.skills.timing.reach_timeout_s {
                     stop(io);
                     return Some(Err(format!(
                         "the servo did not converge in {} s (error {:.1} px)",
-                        self.skills.reach_timeout_s,
+                        self.skills.timing.reach_timeout_s,
                         status.map_or(f64::NAN, |s| s.error_px)
                     )));
                 }
@@ -447,10 +467,10 @@ impl CognitiveNode {
                 });
                 if holds {
                     next(act);
-                } else if elapsed > self.skills.grip_timeout_s {
+                } else if elapsed > self.skills.timing.grip_timeout_s {
                     return Some(Err(format!(
                         "the gripper held nothing after {} s",
-                        self.skills.grip_timeout_s
+                        self.skills.timing.grip_timeout_s
                     )));
                 }
             }
@@ -466,7 +486,8 @@ impl CognitiveNode {
                         .zip(&to)
                         .map(|(a, b)| (a - b).abs())
                         .fold(0.0, f64::max);
-                    let dur = (far / self.skills.joint_speed).max(self.skills.min_move_s);
+                    let dur =
+                        (far / self.skills.timing.joint_speed).max(self.skills.timing.min_move_s);
                     let act = self.act.as_mut()?;
                     act.motion = Some((from, to, dur));
                 }
@@ -517,14 +538,23 @@ impl CognitiveNode {
         if let Some(why) = &step.why {
             tracing::info!(trial = self.trial, skill = %step.skill, "failed: {why}");
         }
+        let step_failed = step.why.is_some();
         io.publish(OUT_STEPS, step);
         self.mind.outcome(a, &outcome);
         self.entered = now;
         if act.decided {
+            self.decided_in_trial = true;
             self.decided_end = Some(now);
             self.word_since = false;
         }
         if skill == Skill::Restart {
+            self.new_trial(now);
+        } else if step_failed
+            && !self.decided_in_trial
+            && self.mind.state() == self.mind.mdp().start
+        {
+            // A skill failed before any decision (the object not found): the trial cannot go
+            // on, and nothing was decided to learn from. The next trial starts over.
             self.new_trial(now);
         }
     }
@@ -535,6 +565,7 @@ impl CognitiveNode {
         self.cue = self.next_cue.take();
         self.cue_used = false;
         self.punished = false;
+        self.decided_in_trial = false;
         self.decided_end = None;
         self.object = None;
         self.entered = now;
@@ -549,8 +580,9 @@ impl CognitiveNode {
 
     /// Whether the module is still waiting for the experimenter's word on its last decision.
     fn awaiting_word(&self, now: u64) -> bool {
-        self.decided_end
-            .is_some_and(|t| !self.word_since && (now - t) as f64 * 1e-6 < self.skills.feedback_s)
+        self.decided_end.is_some_and(|t| {
+            !self.word_since && (now - t) as f64 * 1e-6 < self.skills.timing.feedback_s
+        })
     }
 }
 
@@ -661,14 +693,15 @@ impl Node for CognitiveNode {
         }
         let s = self.mind.state();
         let avail = self.mind.mdp().available(s).len();
-        if (avail != 1) && self.awaiting_word(now) {
+        // The word on the last decision is awaited before deciding again or ending the trial.
+        if (avail != 1 || self.ending()) && self.awaiting_word(now) {
             return Ok(());
         }
         if self.mind.wants_cue() {
             if let Some(c) = self.cue.take() {
                 self.mind.hear_cue(Some(&c));
                 self.cue_used = true;
-            } else if (now - self.entered) as f64 * 1e-6 >= self.skills.cue_s {
+            } else if (now - self.entered) as f64 * 1e-6 >= self.skills.timing.cue_s {
                 self.mind.hear_cue(None);
                 self.cue_used = true;
             } else {
@@ -691,6 +724,25 @@ impl Node for CognitiveNode {
 
     fn stop(&mut self, _io: &mut Io<'_>) -> Result<(), NodeError> {
         self.mind.end();
+        if let Some(slot) = &self.report {
+            let learned = Learned {
+                decisions: self
+                    .mind
+                    .labelled_decisions()
+                    .into_iter()
+                    .map(|(action, frequency, q)| LabelledDecision {
+                        action,
+                        frequency,
+                        q,
+                    })
+                    .collect(),
+                q_table: self.mind.q_entries(),
+                remembered_releases: self.mind.episodic.episodes().len(),
+            };
+            *slot
+                .lock()
+                .map_err(|_| NodeError("the learned report was poisoned".into()))? = Some(learned);
+        }
         if let Some((dir, learner)) = &self.save {
             crate::decision::store::save_q_table(dir, &self.mind.q_entries(), learner)
                 .map_err(NodeError)?;

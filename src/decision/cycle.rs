@@ -243,6 +243,16 @@ impl Cognition {
         self.chosen.get(&(state, action)).copied().unwrap_or(0)
     }
 
+    /// Table 2.2: each labelled decision (the MDP's `labels`), how often it was made, and its
+    /// Q-value.
+    pub fn labelled_decisions(&self) -> Vec<(String, usize, f64)> {
+        self.mdp
+            .labels
+            .iter()
+            .map(|(s, a, l)| (l.clone(), self.times_chosen(*s, *a), self.q_uncued(*s, *a)))
+            .collect()
+    }
+
     /// Q of `action` in `state` with no cue heard.
     pub fn q_uncued(&self, state: usize, action: usize) -> f64 {
         self.agent.q(self.key(state, None), action)

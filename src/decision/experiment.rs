@@ -77,6 +77,24 @@ pub fn es1_cases(responses: usize, seed: u64) -> Vec<(String, Vec<Cue>)> {
     ]
 }
 
+/// The names [`cue_order`] knows: ES1's five cases, and ES2's plan (every trial "go"; "wait"
+/// also names a constant order).
+pub const CUE_ORDERS: [&str; 7] = ["C1", "C2", "C3", "C4", "C5", "go", "wait"];
+
+/// The experimenter's cues for `trials` trials in the order `name` names: one of ES1's cases
+/// C1-C5 ([`es1_cases`], seeded by `seed`), or one word said at every trial ("go": ES2's plan,
+/// which assumes ES1 learned).
+pub fn cue_order(name: &str, trials: usize, seed: u64) -> Result<Vec<Cue>, String> {
+    if let Some(c) = Cue::from_word(name) {
+        return Ok(vec![c; trials]);
+    }
+    es1_cases(trials, seed)
+        .into_iter()
+        .find(|(c, _)| c == name)
+        .map(|(_, cues)| cues)
+        .ok_or_else(|| format!("no cue order '{name}': one of {}", CUE_ORDERS.join(", ")))
+}
+
 /// Whether the arm reaches the object (the decision layer alone says yes; `--embodied` asks the
 /// visual servo).
 pub type Reacher<'a> = dyn FnMut(u64) -> bool + 'a;
@@ -389,17 +407,7 @@ impl<'a> World<'a> {
     /// Table 2.2: each labelled decision (the MDP's `labels`), how often it was made, and its
     /// Q-value.
     pub fn labelled_decisions(&self) -> Vec<(String, usize, f64)> {
-        self.mdp
-            .labels
-            .iter()
-            .map(|(s, a, l)| {
-                (
-                    l.clone(),
-                    self.mind.times_chosen(*s, *a),
-                    self.mind.q_uncued(*s, *a),
-                )
-            })
-            .collect()
+        self.mind.labelled_decisions()
     }
 }
 

@@ -9,14 +9,9 @@ use super::cycle::QEntry;
 /// The format tag of the Q-table file.
 pub const Q_TABLE_FORMAT: &str = "robotd-q-table";
 
-/// What may have learned a Q-table: the model's experiments and the TX-40's run tasks.
-pub const LEARNERS: [&str; 5] = [
-    "crr-es1",
-    "crr-es2",
-    "crr-reach",
-    "crr-es1-run",
-    "crr-es2-run",
-];
+/// What may have learned a Q-table: the model's experiments (`robotd experiment`) and the
+/// TX-40's run tasks of the same names (`robotd run --task`), and the whole task.
+pub const LEARNERS: [&str; 3] = ["crr-es1", "crr-es2", "crr-reach"];
 
 /// The Q-table file in `state`.
 pub fn q_table_path(state: &Path) -> PathBuf {

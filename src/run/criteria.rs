@@ -6,9 +6,10 @@ use serde::Serialize;
 use crate::clock::Tick;
 use crate::hardware::{Hardware, SimTruth};
 use crate::robot::RobotSpec;
-use crate::task::{Criterion, ResolvedScript, Scene, ShapeSpec};
+use crate::task::{Criterion, ResolvedScript, Scene, SessionPolicy, ShapeSpec};
 
 use super::TrackingSummary;
+use super::experimenter::TrialVerdict;
 
 /// The verdict on one criterion.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -48,8 +49,8 @@ pub struct Scorer<'a> {
     scene: &'a Scene,
     /// Every object's pose at the first observation.
     start: Vec<(String, nalgebra::Isometry3<f64>)>,
-    /// The experimenter's verdict on each trial, when it ran some ([`Scorer::set_trials`]).
-    trials: Vec<bool>,
+    /// The experimenter's verdicts, when it ran trials ([`Scorer::set_sessions`]).
+    sessions: Vec<SessionTrials>,
 }
 
 /// How far an object must move for the scorer to note when it was first moved (m).
@@ -110,14 +111,14 @@ impl<'a> Scorer<'a> {
             first_moved: Vec::new(),
             scene,
             start: Vec::new(),
-            trials: Vec::new(),
+            sessions: Vec::new(),
         }
     }
 
-    /// The experimenter's verdicts on its trials, in order (whether each ended with its reward),
-    /// for `trial-success-rate`.
-    pub fn set_trials(&mut self, trials: Vec<bool>) {
-        self.trials = trials;
+    /// The experimenter's verdicts on its trials, session by session, for the trial criteria
+    /// ([`trial_criterion`]).
+    pub fn set_sessions(&mut self, sessions: Vec<SessionTrials>) {
+        self.sessions = sessions;
     }
 
     /// Observes the world after a tick, every [`SCORE_PERIOD_US`] of simulated time (its own
@@ -209,6 +210,9 @@ impl<'a> Scorer<'a> {
             .iter()
             .enumerate()
             .map(|(i, c)| {
+                if let Some(r) = trial_criterion(c, &self.sessions) {
+                    return r;
+                }
                 let (kind, passed, detail) = match c {
                     Criterion::Tracking { max_error_rad, after_s } => (
                         "tracking",
@@ -337,19 +341,11 @@ impl<'a> Scorer<'a> {
                         faults == 0,
                         format!("{faults} fault events"),
                     ),
-                    Criterion::TrialSuccessRate { min_rate, after_trials } => {
-                        let later = self.trials.get(*after_trials..).unwrap_or(&[]);
-                        let ok = later.iter().filter(|&&t| t).count();
-                        let rate = if later.is_empty() { 0.0 } else { ok as f64 / later.len() as f64 };
-                        (
-                            "trial-success-rate",
-                            !later.is_empty() && rate >= *min_rate,
-                            format!(
-                                "{ok} of the {} trials after the first {after_trials} succeeded ({rate:.2}), at least {min_rate} needed; {} trials in all",
-                                later.len(),
-                                self.trials.len()
-                            ),
-                        )
+                    // Judged above, on the trials.
+                    Criterion::TrialSuccessRate { .. }
+                    | Criterion::PolicySuccessRate { .. }
+                    | Criterion::AlternatesAfterThinking { .. } => {
+                        ("trial", false, String::new())
                     }
                 };
                 CriterionResult {
@@ -361,4 +357,120 @@ impl<'a> Scorer<'a> {
             .collect();
         (results, tracking)
     }
+}
+
+/// The trials of one session of an experiment, as the experimenter judged them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SessionTrials {
+    /// Its cue order (ES1's case, or "go").
+    pub case: String,
+    /// How the robot decided.
+    pub policy: SessionPolicy,
+    /// Each trial, in order.
+    pub verdicts: Vec<TrialVerdict>,
+}
+
+impl SessionTrials {
+    /// The trials that count: those in which the robot saw the object (one out of view is
+    /// reported, and neither learned from nor counted).
+    pub fn counted(&self) -> impl Iterator<Item = &TrialVerdict> {
+        self.verdicts.iter().filter(|v| v.unseen.is_none())
+    }
+
+    /// The share of the counted trials that ended with the experimenter's reward (0 with none).
+    pub fn success_rate(&self) -> f64 {
+        let (n, ok) = self
+            .counted()
+            .fold((0, 0), |(n, ok), v| (n + 1, ok + usize::from(v.success)));
+        if n == 0 { 0.0 } else { ok as f64 / n as f64 }
+    }
+}
+
+/// Of each session's counted trials after its first `skip`: how many meet `good`, how many
+/// there are, and the share (0 with none).
+fn after(
+    sessions: &[SessionTrials],
+    skip: usize,
+    good: impl Fn(&TrialVerdict) -> bool,
+) -> (usize, usize, f64) {
+    let (n, ok) = sessions
+        .iter()
+        .flat_map(|s| s.counted().skip(skip))
+        .fold((0, 0), |(n, ok), t| (n + 1, ok + usize::from(good(t))));
+    (ok, n, if n == 0 { 0.0 } else { ok as f64 / n as f64 })
+}
+
+/// Judges a criterion on the experimenter's trials over `sessions`; `None` for a criterion of
+/// the world's state.
+pub fn trial_criterion(c: &Criterion, sessions: &[SessionTrials]) -> Option<CriterionResult> {
+    let result = |kind: &str, passed: bool, detail: String| CriterionResult {
+        kind: kind.into(),
+        passed,
+        detail,
+    };
+    let all = sessions.iter().map(|s| s.verdicts.len()).sum::<usize>();
+    let unseen = all - sessions.iter().map(|s| s.counted().count()).sum::<usize>();
+    let unseen_note = if unseen > 0 {
+        format!("; {unseen} trials with the object out of view not counted")
+    } else {
+        String::new()
+    };
+    Some(match c {
+        Criterion::TrialSuccessRate {
+            min_rate,
+            after_trials,
+        } => {
+            let (ok, n, rate) = after(sessions, *after_trials, |t| t.success);
+            result(
+                "trial-success-rate",
+                n > 0 && rate >= *min_rate,
+                format!(
+                    "{ok} of the {n} trials after the first {after_trials} succeeded ({rate:.2}), at least {min_rate} needed; {all} trials in all{unseen_note}"
+                ),
+            )
+        }
+        Criterion::PolicySuccessRate {
+            policy,
+            min_rate,
+            max_rate,
+        } => {
+            let rates: Vec<f64> = sessions
+                .iter()
+                .filter(|s| s.policy == *policy && s.counted().next().is_some())
+                .map(SessionTrials::success_rate)
+                .collect();
+            let mean = if rates.is_empty() {
+                0.0
+            } else {
+                rates.iter().sum::<f64>() / rates.len() as f64
+            };
+            result(
+                "policy-success-rate",
+                !rates.is_empty() && (*min_rate..=*max_rate).contains(&mean),
+                format!(
+                    "the {} policy's success rate averaged {mean:.3} over {} sessions, within [{min_rate}, {max_rate}] needed{unseen_note}",
+                    policy.name(),
+                    rates.len()
+                ),
+            )
+        }
+        Criterion::AlternatesAfterThinking {
+            min_rate,
+            after_trials,
+        } => {
+            let (ok, n, rate) = after(
+                sessions,
+                *after_trials,
+                TrialVerdict::thought_and_alternated,
+            );
+            result(
+                "alternates-after-thinking",
+                n > 0 && rate >= *min_rate,
+                format!(
+                    "in {ok} of the {n} trials after the first {after_trials} the robot remembered the last release and then released into the other container ({rate:.2}), at least {min_rate} needed{unseen_note}"
+                ),
+            )
+        }
+        _ => return None,
+    })
 }

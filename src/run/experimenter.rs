@@ -13,7 +13,9 @@
 //! - a release is judged once the ball has come to rest (or after 3 s): rewarded when it lies
 //!   in a container (within its wall, below its rim) other than the one it landed in last time
 //!   in this run (the first anywhere), punished when it lies in the same one or outside them;
-//! - any act the robot reports as failed is punished.
+//! - any act the robot reports as failed is punished, but for finding the ball: when the robot
+//!   reports that it does not see it (presented out of the camera's view), the trial is not
+//!   judged, nor counted, and the ball is presented anew.
 //!
 //! A trial ends at a punishment or at the judgement of a skill in `ends_after`; the ball is
 //! then taken away, and the next trial starts once the arm is back home with its gripper empty.
@@ -27,7 +29,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
 
-use crate::decision::experiment::{Cue, es1_cases};
+use crate::decision::experiment::{Cue, cue_order};
 use crate::hardware::{Hardware, SafetyLimits, SimHardware, SimTruth, Voice, speak};
 use crate::model::LinkId;
 use crate::msg::{CognitiveStep, MsgType, Said};
@@ -67,6 +69,27 @@ pub struct TrialVerdict {
     pub success: bool,
     /// Where the ball landed at a release (a container's number; 0 for outside them).
     pub landed: Option<u8>,
+    /// The robot's acts it saw, in order (the skills announced on `steps`).
+    pub acts: Vec<String>,
+    /// Why the robot could not start: it reported that it did not see the ball (presented out
+    /// of its camera's view). Such a trial is not judged, and not counted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unseen: Option<String>,
+}
+
+impl TrialVerdict {
+    /// Whether the robot remembered the last release before releasing, and the release was
+    /// rewarded (the ball lay in the other container): ES2 learned.
+    pub fn thought_and_alternated(&self) -> bool {
+        let recall = self.acts.iter().position(|a| a == "recall");
+        let release = self.acts.iter().position(|a| a == "release");
+        self.success
+            && matches!((recall, release), (Some(t), Some(r)) if t < r)
+            && self
+                .judged
+                .last()
+                .is_some_and(|(_, a)| a.starts_with("release"))
+    }
 }
 
 /// The verdicts, shared with the run's scoring.
@@ -124,10 +147,7 @@ impl ExperimenterNode {
         seed: u64,
         verdicts: Verdicts,
     ) -> Result<Self, String> {
-        let (_, cues) = es1_cases(plan.trials, seed)
-            .into_iter()
-            .find(|(c, _)| *c == plan.cues)
-            .ok_or_else(|| format!("no cue order '{}'", plan.cues))?;
+        let cues = cue_order(&plan.cues, plan.trials, seed)?;
         let voice = Voice::default();
         let mut spoken = BTreeMap::new();
         for w in ["wait", "go", "great", "stop"] {
@@ -231,6 +251,8 @@ impl ExperimenterNode {
             judged: Vec::new(),
             success: false,
             landed: None,
+            acts: Vec::new(),
+            unseen: None,
         });
         self.active_since = io.now().us();
         self.phase = Phase::Watching;
@@ -305,7 +327,20 @@ impl ExperimenterNode {
             .unwrap_or_default();
         let failed = step.outcome == "failed";
         let skill = step.skill.as_str();
+        if let Some(v) = self.verdict.as_mut() {
+            v.acts.push(skill.to_owned());
+        }
         match skill {
+            // The robot says it cannot see the ball: the trial cannot start. Nothing is judged
+            // (the robot did nothing wrong), and the ball is presented anew in the next trial.
+            "localize" if failed => {
+                let why = step.why.unwrap_or_else(|| "the ball was not seen".into());
+                tracing::warn!(trial = self.trial, "the robot reports: {why}");
+                if let Some(v) = self.verdict.as_mut() {
+                    v.unseen = Some(why);
+                }
+                self.end_trial()
+            }
             "initialize" | "localize" | "restart" | "recall" => Ok(()),
             _ if failed => self.judge(
                 io,

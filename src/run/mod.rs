@@ -14,6 +14,7 @@ pub mod experimenter;
 pub mod frames;
 pub mod glance;
 pub mod nodes;
+pub mod sessions;
 pub mod stages;
 pub mod task_figure;
 pub mod timeline;
@@ -184,23 +185,38 @@ pub struct RunReport {
     pub realtime_setup: Option<crate::clock::RealtimeSetup>,
     /// One sentence saying what happened.
     pub summary: String,
-    /// CRR's trials, for a task the experimenter runs.
+    /// CRR's trials, for a task the experimenter runs (with sessions: the learned policy's,
+    /// pooled).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub experiment: Option<TrialsSummary>,
+    /// Each session, for an experiment run as sessions.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sessions: Vec<sessions::SessionSummary>,
+    /// Table 2.1 from the sessions: each case's successes under the learned and the random
+    /// policy.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub table_2_1: Vec<crate::decision::experiment::Es1Case>,
+    /// What the cognitive module knew at the end (Table 2.2, the Q-table), for CRR's tasks
+    /// (with sessions: the last learned session's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub learned: Option<crate::crr::cognitive::Learned>,
 }
 
 /// How many of the experimenter's trials ended with its reward (CRR, section 2.5.1).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrialsSummary {
-    /// Trials judged.
+    /// Trials judged (those in which the robot saw the ball).
     pub trials: usize,
     /// Those that ended with the reward.
     pub successes: usize,
     /// successes / trials.
     pub success_rate: f64,
-    /// The success rate over the first [`EARLY_TRIALS`] trials: near the random policy's from
-    /// no knowledge, near the learned rate when what an earlier run learned carried over.
+    /// The success rate over the first [`EARLY_TRIALS`] trials judged: near the random
+    /// policy's from no knowledge, near the learned rate when what an earlier run learned
+    /// carried over.
     pub early_success_rate: f64,
+    /// Trials in which the robot reported it could not see the ball (not judged, not counted).
+    pub unseen: usize,
     /// Releases the robot remembered before this run (0: it started knowing nothing).
     pub remembered_releases: usize,
     /// Each trial.
@@ -211,8 +227,11 @@ pub struct TrialsSummary {
 pub const EARLY_TRIALS: usize = 5;
 
 impl TrialsSummary {
-    fn of(trials: &[experimenter::TrialVerdict], prior: Option<usize>) -> Self {
-        let rate = |t: &[experimenter::TrialVerdict]| {
+    /// The summary of `trials`, the robot having remembered `prior` releases before.
+    pub fn of(trials: &[experimenter::TrialVerdict], prior: Option<usize>) -> Self {
+        let judged: Vec<&experimenter::TrialVerdict> =
+            trials.iter().filter(|v| v.unseen.is_none()).collect();
+        let rate = |t: &[&experimenter::TrialVerdict]| {
             if t.is_empty() {
                 0.0
             } else {
@@ -220,10 +239,11 @@ impl TrialsSummary {
             }
         };
         Self {
-            trials: trials.len(),
-            successes: trials.iter().filter(|v| v.success).count(),
-            success_rate: rate(trials),
-            early_success_rate: rate(&trials[..trials.len().min(EARLY_TRIALS)]),
+            trials: judged.len(),
+            successes: judged.iter().filter(|v| v.success).count(),
+            success_rate: rate(&judged),
+            early_success_rate: rate(&judged[..judged.len().min(EARLY_TRIALS)]),
+            unseen: trials.len() - judged.len(),
             remembered_releases: prior.unwrap_or(0),
             trial_log: trials.to_vec(),
         }
@@ -239,6 +259,8 @@ pub struct RunOutput {
     pub events: EventLog,
     /// The head camera's view at the moments of Fig. 8, with [`RunOptions::frames`].
     pub snapshots: Vec<frames::Snapshot>,
+    /// The experimenter's trials, for a task with an `[experiment]` (one session's).
+    pub trials: Option<criteria::SessionTrials>,
 }
 
 #[derive(Serialize)]
@@ -282,14 +304,64 @@ pub fn load_pipeline(data: &DataRoot, name: &str) -> Result<Graph, GraphError> {
     Graph::load(&path, &nodes::spec_of, &nodes::kind_names())
 }
 
-/// Runs `opts` with `config`, finding robots, tasks and pipelines under `data`.
+/// Runs `opts` with `config`, finding robots, tasks and pipelines under `data`. An experiment
+/// with `sessions` runs each session in turn, each a continuous simulation of its own
+/// ([`sessions::run_sessions`]).
 pub fn run_task(
     data: &DataRoot,
     config: &Config,
     opts: &RunOptions,
 ) -> Result<RunOutput, RunError> {
-    let mut spec = load_robot(&data.robots(), &opts.robot)?;
     let task = load_task(&data.tasks(), &opts.task)?;
+    match task.experiment.as_ref().and_then(|e| e.sessions.clone()) {
+        Some(plan) => sessions::run_sessions(data, config, opts, task, &plan),
+        None => run_session(data, config, opts, task, None),
+    }
+}
+
+/// One session of an experiment: its cue order and how the robot decides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Session {
+    /// The cue order (ES1's case).
+    pub case: String,
+    /// The policy.
+    pub policy: crate::task::SessionPolicy,
+}
+
+/// Runs `task` once: a whole run, or with `session` one session of its experiment (its cue
+/// order; its policy; from no prior knowledge, saving what it learned only when the learned
+/// policy decides).
+fn run_session(
+    data: &DataRoot,
+    config: &Config,
+    opts: &RunOptions,
+    mut task: crate::task::TaskSpec,
+    session: Option<&Session>,
+) -> Result<RunOutput, RunError> {
+    let mut spec = load_robot(&data.robots(), &opts.robot)?;
+    let mut config = config.clone();
+    let config = &mut config;
+    let policy = session.map_or(crate::task::SessionPolicy::Learned, |s| s.policy);
+    if let Some(s) = session {
+        if let Some(e) = task.experiment.as_mut() {
+            e.cues = s.case.clone();
+        }
+        if s.policy == crate::task::SessionPolicy::Random {
+            config.decision.policy = crate::decision::Policy::Random;
+        }
+    }
+    let config = &*config;
+    // A session starts from no prior knowledge (the paper's protocol); it keeps what the
+    // learned policy learned.
+    let load_state = if session.is_some() {
+        None
+    } else {
+        opts.state.clone()
+    };
+    let save_state = match session {
+        Some(s) if s.policy != crate::task::SessionPolicy::Learned => None,
+        _ => opts.state.clone(),
+    };
     if !task.robots.iter().any(|r| r == &spec.name) {
         return Err(RunError::WrongRobot {
             task: task.name.clone(),
@@ -359,9 +431,10 @@ pub fn run_task(
         });
     }
     let n = spec.dof_count();
-    let crr = nodes::crr_parts(data, config, &spec, &task, opts.state.as_deref(), opts.seed)
+    let crr = nodes::crr_parts(data, config, &spec, &task, load_state.as_deref(), opts.seed)
         .map_err(RunError::Setup)?;
     let prior_releases = crr.as_ref().map(|c| c.prior_releases);
+    let learned_slot = crr.as_ref().map(|c| c.learned.clone());
     let verdicts = experimenter::Verdicts::default();
     let parts = nodes::RunParts {
         body: hw.clone(),
@@ -371,7 +444,7 @@ pub fn run_task(
         spec: spec.clone(),
         config: config.clone(),
         data: data.clone(),
-        state: opts.state.clone(),
+        state: save_state,
         seed: opts.seed,
         crr,
     };
@@ -536,8 +609,13 @@ pub fn run_task(
     };
     let trials: Vec<experimenter::TrialVerdict> =
         verdicts.lock().map(|v| v.clone()).unwrap_or_default();
-    scorer.set_trials(trials.iter().map(|t| t.success).collect());
-    diagnostics.set_trials(trials.iter().map(|t| t.success).collect());
+    let session_trials = task.experiment.as_ref().map(|e| criteria::SessionTrials {
+        case: e.cues.clone(),
+        policy,
+        verdicts: trials.clone(),
+    });
+    scorer.set_sessions(session_trials.iter().cloned().collect());
+    diagnostics.set_sessions(session_trials.iter().cloned().collect());
     let (results, mut tracking) = scorer.finish(&*hw, faults);
     tracking.reference = if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
         "the home posture, not commanded"
@@ -600,8 +678,12 @@ pub fn run_task(
         .experiment
         .as_ref()
         .map(|_| TrialsSummary::of(&trials, prior_releases));
+    let learned = learned_slot.and_then(|l| l.lock().ok().and_then(|mut l| l.take()));
     let report = RunReport {
         experiment,
+        sessions: Vec::new(),
+        table_2_1: Vec::new(),
+        learned,
         success,
         robot: spec.name.clone(),
         task: task.name.clone(),
@@ -636,6 +718,7 @@ pub fn run_task(
         report,
         events: log,
         snapshots,
+        trials: session_trials,
     })
 }
 

@@ -119,6 +119,8 @@ pub struct CrrParts {
     pub task: String,
     /// The releases episodic memory held before this run (0: it started knowing nothing).
     pub prior_releases: usize,
+    /// What the cognitive module learned, left there when it stops.
+    pub learned: crate::crr::cognitive::LearnedSlot,
 }
 
 /// CRR's parts for the task `task` (its `[experiment]`) on `spec`: the MDP and stimuli it
@@ -201,8 +203,7 @@ pub fn crr_parts(
         camera: spec.camera_link,
         grasp_point,
         taught: (GRASP_DEPTH_M, m00_star),
-        tolerance_px: config.visuomotor.tolerance_px,
-        ..crate::crr::cognitive::SkillSettings::timing()
+        ..crate::crr::cognitive::SkillSettings::timing(&config.crr, config.visuomotor.tolerance_px)
     };
     crate::crr::cognitive::check_locations(spec, &skills, &ready)
         .map_err(|m| format!("{}: [experiment] {m}", task.path.display()))?;
@@ -214,6 +215,7 @@ pub fn crr_parts(
         given,
         task: task.name.clone(),
         prior_releases,
+        learned: Default::default(),
     }))
 }
 
@@ -419,7 +421,8 @@ pub fn build<H: Hardware + Send + 'static>(
                 &parts.spec,
                 c.skills.clone(),
                 c.given.clone(),
-            );
+            )
+            .reporting_to(c.learned.clone());
             Ok(Box::new(match &parts.state {
                 Some(dir) => node.saving_to(dir.clone(), &c.task),
                 None => node,

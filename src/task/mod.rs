@@ -127,6 +127,55 @@ pub enum Criterion {
         #[serde(default)]
         after_trials: usize,
     },
+    /// Table 2.1: the success rate of the sessions decided with `policy`, averaged over them
+    /// (every trial counts; a run without `sessions` is one session of the `learned` policy),
+    /// lies within [min_rate, max_rate].
+    PolicySuccessRate {
+        policy: SessionPolicy,
+        min_rate: f64,
+        #[serde(default = "one")]
+        max_rate: f64,
+    },
+    /// ES2 learned (Table 2.2): of the trials after the first `after_trials`, at least
+    /// `min_rate` had the robot think (decide to remember the last release) and then release the
+    /// object into the other container than last time, as the experimenter judged in the
+    /// physics.
+    AlternatesAfterThinking { min_rate: f64, after_trials: usize },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// How a session of an experiment decides (Table 2.1's two columns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SessionPolicy {
+    /// The config's `[decision]` policy: Q-learning, epsilon-greedy with Soar-RL's defaults.
+    Learned,
+    /// Uniformly random choices (the baseline of Table 2.1).
+    Random,
+}
+
+impl SessionPolicy {
+    /// The name in task files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            SessionPolicy::Learned => "learned",
+            SessionPolicy::Random => "random",
+        }
+    }
+}
+
+/// An experiment run as several sessions (ES1's Table 2.1): each cue order under each policy,
+/// each session a continuous simulation of its own from no prior knowledge.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sessions {
+    /// The cue orders (ES1's cases C1-C5), in the order run.
+    pub cases: Vec<String>,
+    /// The policies each case runs under.
+    pub policies: Vec<SessionPolicy>,
 }
 
 /// CRR's experiment on the TX-40 (section 2.5.1, Fig. 2.3): what the simulated experimenter
@@ -137,8 +186,13 @@ pub enum Criterion {
 pub struct Experiment {
     /// How many trials the experimenter runs; the run ends after the last.
     pub trials: usize,
-    /// The order of its cues: one of ES1's cases C1-C5 (`decision::experiment::es1_cases`).
+    /// The order of its cues: one of ES1's cases C1-C5 (`decision::experiment::es1_cases`),
+    /// or "go" (or "wait") at every trial (ES2's plan).
     pub cues: String,
+    /// Run as sessions instead: each of these cue orders under each policy, from no prior
+    /// knowledge (Table 2.1); `cues` is then unused.
+    #[serde(default)]
+    pub sessions: Option<Sessions>,
     /// The object it presents (a scene object), and the containers that are the locations 1,
     /// 2, ... (scene objects of shape `container`).
     pub object: String,
@@ -412,8 +466,57 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
             Criterion::FinalPose { .. } if file.script.is_none() => {
                 return Err(invalid("final-pose needs a [script]".into()));
             }
-            Criterion::TrialSuccessRate { .. } if file.experiment.is_none() => {
-                return Err(invalid("trial-success-rate needs an [experiment]".into()));
+            Criterion::TrialSuccessRate { .. }
+            | Criterion::PolicySuccessRate { .. }
+            | Criterion::AlternatesAfterThinking { .. }
+                if file.experiment.is_none() =>
+            {
+                let kind = match c {
+                    Criterion::TrialSuccessRate { .. } => "trial-success-rate",
+                    Criterion::PolicySuccessRate { .. } => "policy-success-rate",
+                    _ => "alternates-after-thinking",
+                };
+                return Err(invalid(format!("{kind} needs an [experiment]")));
+            }
+            Criterion::PolicySuccessRate {
+                min_rate, max_rate, ..
+            } if !(0.0..=1.0).contains(min_rate)
+                || !(0.0..=1.0).contains(max_rate)
+                || min_rate > max_rate =>
+            {
+                return Err(invalid(format!(
+                    "policy-success-rate: min_rate = {min_rate} and max_rate = {max_rate} must \
+                     be within [0, 1], min_rate at most max_rate"
+                )));
+            }
+            Criterion::PolicySuccessRate { policy, .. }
+                if file.experiment.as_ref().is_some_and(|e| {
+                    e.sessions
+                        .as_ref()
+                        .map_or(*policy != SessionPolicy::Learned, |s| {
+                            !s.policies.contains(policy)
+                        })
+                }) =>
+            {
+                return Err(invalid(format!(
+                    "policy-success-rate: no session of the experiment decides with the \
+                     '{}' policy",
+                    policy.name()
+                )));
+            }
+            Criterion::AlternatesAfterThinking {
+                min_rate,
+                after_trials,
+            } if !(0.0..=1.0).contains(min_rate)
+                || file
+                    .experiment
+                    .as_ref()
+                    .is_some_and(|e| *after_trials >= e.trials) =>
+            {
+                return Err(invalid(format!(
+                    "alternates-after-thinking: min_rate = {min_rate} must be within [0, 1] \
+                     and after_trials = {after_trials} fewer than the experiment's trials"
+                )));
             }
             Criterion::TrialSuccessRate {
                 min_rate,
@@ -462,8 +565,24 @@ impl Experiment {
         if !(1..=10_000).contains(&self.trials) {
             return Err(format!("trials = {}: 1 to 10000", self.trials));
         }
-        if !["C1", "C2", "C3", "C4", "C5"].contains(&self.cues.as_str()) {
-            return Err(format!("cues = '{}': one of ES1's cases C1-C5", self.cues));
+        let orders = crate::decision::experiment::CUE_ORDERS;
+        if !orders.contains(&self.cues.as_str()) {
+            return Err(format!(
+                "cues = '{}': one of {}",
+                self.cues,
+                orders.join(", ")
+            ));
+        }
+        if let Some(s) = &self.sessions {
+            if s.cases.is_empty() || s.policies.is_empty() {
+                return Err("sessions: at least one case and one policy".into());
+            }
+            if let Some(c) = s.cases.iter().find(|c| !orders.contains(&c.as_str())) {
+                return Err(format!(
+                    "sessions: case '{c}' is not a cue order; one of {}",
+                    orders.join(", ")
+                ));
+            }
         }
         if object(&self.object).is_none() {
             return Err(format!("object '{}' is not in the scene", self.object));

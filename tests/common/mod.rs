@@ -106,3 +106,37 @@ pub fn learned_state(name: &str, tasks: &[&str]) -> std::path::PathBuf {
     save_procedural(&dir, &memory).unwrap();
     dir
 }
+
+/// A data root whose task `task` is the shipped one changed by `edit` (the rest of the data
+/// linked to the repository's).
+pub fn task_edited(
+    name: &str,
+    task: &str,
+    edit: impl FnOnce(&mut toml::Table),
+) -> std::path::PathBuf {
+    let dir = scratch(name);
+    let repo = repo();
+    for d in ["robots", "pipelines", "models", "config"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    std::fs::create_dir_all(dir.join("tasks")).unwrap();
+    for d in ["tasks/mdp", "tasks/memory"] {
+        std::os::unix::fs::symlink(repo.join(d), dir.join(d)).unwrap();
+    }
+    let file = format!("tasks/{task}.toml");
+    let text = std::fs::read_to_string(repo.join(&file)).unwrap();
+    let mut t: toml::Table = toml::from_str(&text).unwrap();
+    edit(&mut t);
+    std::fs::write(dir.join(&file), toml::to_string(&t).unwrap()).unwrap();
+    dir
+}
+
+/// The messages of `topic` (or the events named so) in a run's event log.
+pub fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
+    let tag = format!("\"event\":\"{topic}\"");
+    String::from_utf8_lossy(log)
+        .lines()
+        .filter(|l| l.contains(&tag))
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .collect()
+}

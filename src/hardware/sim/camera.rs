@@ -258,6 +258,29 @@ impl RenderScene {
         noise: &CameraNoise,
         seed: u64,
     ) -> (RgbdFrame, Vec<u16>) {
+        self.trace(camera, k, noise, seed, true)
+    }
+
+    /// [`RenderScene::render`] for a colour camera: the same colours (the depth's noise is
+    /// drawn after them), no depth (`depth_mm` empty), in less time.
+    pub fn render_color(
+        &self,
+        camera: &Isometry3<f64>,
+        k: &Intrinsics,
+        noise: &CameraNoise,
+        seed: u64,
+    ) -> RgbdFrame {
+        self.trace(camera, k, noise, seed, false).0
+    }
+
+    fn trace(
+        &self,
+        camera: &Isometry3<f64>,
+        k: &Intrinsics,
+        noise: &CameraNoise,
+        seed: u64,
+        with_depth: bool,
+    ) -> (RgbdFrame, Vec<u16>) {
         let (w, h) = (k.width as usize, k.height as usize);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let gain = 1.0 + noise.light_variation * rng.random_range(-1.0..=1.0);
@@ -312,12 +335,14 @@ impl RenderScene {
                 let px = v * w + u;
                 let Some((t, i, n)) = best else { continue };
                 // Depth along the optical axis: t scales the ray whose z component is 1.
-                let z = f64::from(t);
                 let nw = Vector3::new(f64::from(n.x), f64::from(n.y), f64::from(n.z));
-                let cos_inc = (-nw.dot(&dw.normalize())).abs();
                 labels[px] = i as u16;
-                if cos_inc >= cos_max {
-                    depth[px] = z;
+                if with_depth {
+                    let z = f64::from(t);
+                    let cos_inc = (-nw.dot(&dw.normalize())).abs();
+                    if cos_inc >= cos_max {
+                        depth[px] = z;
+                    }
                 }
                 let shade = 0.35 + 0.65 * nw.dot(&light).max(0.0);
                 let col = self.items[i].color;
@@ -329,8 +354,8 @@ impl RenderScene {
             }
         }
         // Edges shadow their far side; then depth noise and millimetre quantisation.
-        let mut depth_mm = vec![0u16; w * h];
-        for v in 0..h {
+        let mut depth_mm = vec![0u16; if with_depth { w * h } else { 0 }];
+        for v in 0..if with_depth { h } else { 0 } {
             for u in 0..w {
                 let px = v * w + u;
                 let z = depth[px];

@@ -401,8 +401,14 @@ impl SimHardware {
 
     /// The latest frame of the camera's schedule (`[schedule] camera_period_us`, 33 ms): the
     /// world as it was at the last camera tick, rendered now with `noise` (seeded by the frame's
-    /// sequence number and `seed`); `None` before the first camera tick.
-    pub fn stamped_frame(&self, noise: &camera::CameraNoise, seed: u64) -> Option<StampedFrame> {
+    /// sequence number and `seed`); `None` before the first camera tick. Without `depth` (a
+    /// colour camera) the frame's `depth_mm` is empty.
+    pub fn stamped_frame(
+        &self,
+        noise: &camera::CameraNoise,
+        seed: u64,
+        depth: bool,
+    ) -> Option<StampedFrame> {
         let shot = self.shot.as_ref()?;
         let k = self.intrinsics;
         let scene = camera::RenderScene::from_scene(&self.scene, &|name| {
@@ -414,12 +420,14 @@ impl SimHardware {
         Some(StampedFrame {
             seq: shot.seq,
             stamp_s: shot.stamp_s,
-            frame: scene.render(
-                &shot.camera,
-                &k,
-                noise,
-                seed.wrapping_mul(0x9E37_79B9).wrapping_add(shot.seq),
-            ),
+            frame: {
+                let seed = seed.wrapping_mul(0x9E37_79B9).wrapping_add(shot.seq);
+                if depth {
+                    scene.render(&shot.camera, &k, noise, seed)
+                } else {
+                    scene.render_color(&shot.camera, &k, noise, seed)
+                }
+            },
         })
     }
 
@@ -684,7 +692,7 @@ impl Hardware for SimHardware {
         }
         self.delivered = Some(seq);
         let t0 = std::time::Instant::now();
-        let f = self.stamped_frame(&self.camera_noise, self.seed);
+        let f = self.stamped_frame(&self.camera_noise, self.seed, self.spec.camera.depth);
         self.wall.render_s += t0.elapsed().as_secs_f64();
         let f = f?;
         let image = if self.spec.camera.depth {
