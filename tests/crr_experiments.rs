@@ -189,7 +189,7 @@ fn a_ball_out_of_view_is_reported_and_the_trial_is_not_counted_or_learned_from()
 
 /// ES1 embodied over 20 seeds: each seed's case C4 (its own random cue order), 20 responses
 /// under each policy, each session a simulation of its own. About 50 minutes of one core (2 x 20
-/// sessions of about 80 s), so not in the default suite: `cargo test --release --test
+/// sessions of about 80 s), so not in the default suite: `cargo test --test
 /// crr_experiments -- --ignored` (the seeds run on every core).
 #[test]
 #[ignore = "50 core-minutes: run with --ignored"]

@@ -223,7 +223,12 @@ fn print_trials(r: &RunReport) -> Result<(), Failure> {
             );
         }
     }
-    if let Some(l) = r.learned.as_ref().filter(|l| !l.decisions.is_empty()) {
+    // Table 2.2 once a labelled decision was made (ES2's release decisions).
+    if let Some(l) = r
+        .learned
+        .as_ref()
+        .filter(|l| l.decisions.iter().any(|d| d.frequency > 0))
+    {
         outln!("  Table 2.2 (embodied):");
         outln!("    {:<24} {:>9}  {:>9}", "Action", "Frequency", "Q-value");
         for d in &l.decisions {
