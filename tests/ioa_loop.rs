@@ -16,19 +16,10 @@
 
 mod common;
 
+use common::messages;
 use robotd::config::Config;
 use robotd::run::{RunOptions, run_task};
 use robotd::runtime::Stop;
-
-/// The event log's messages on `topic`, as JSON.
-fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
-    let tag = format!("\"event\":\"{topic}\"");
-    String::from_utf8_lossy(log)
-        .lines()
-        .filter(|l| l.contains(&tag))
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .collect()
-}
 
 #[test]
 fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottle_back() {
