@@ -118,6 +118,18 @@ pub struct RealtimeConfig {
     pub fifo_priority: i32,
 }
 
+/// `[network]`: brain and body in two processes (`robotd body`, `robotd run --body`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkConfig {
+    /// Link cycles of wall time (10 ms on Mybot-KSR's CAN bus, 4 ms on the TX-40's controller)
+    /// a side may stay silent before the other counts it gone: the body then holds the robot
+    /// on its own, the brain ends the run. Each side says it is alive every cycle.
+    pub silence_cycles: u32,
+    /// How long the brain waits to reach the body and be welcomed (s).
+    pub connect_timeout_s: f64,
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -128,6 +140,8 @@ pub struct Config {
     pub faults: FaultConfig,
     pub run: RunConfig,
     pub realtime: RealtimeConfig,
+    /// Brain and body over the network.
+    pub network: NetworkConfig,
     /// iOA's behaviour selection: degrees of consideration, partial evaluations, procedures.
     pub reasoning: crate::reasoning::DocMotConfig,
     /// iOA's gaze state machine and head control.
@@ -960,6 +974,19 @@ impl Config {
             "realtime.spin_us",
             self.realtime.spin_us,
             "allowed: 0 to 5000 us",
+        )?;
+        check(
+            (2..=100_000).contains(&self.network.silence_cycles),
+            "network.silence_cycles",
+            self.network.silence_cycles,
+            "allowed: 2 to 100000 link cycles",
+        )?;
+        check(
+            self.network.connect_timeout_s.is_finite()
+                && (0.1..=600.0).contains(&self.network.connect_timeout_s),
+            "network.connect_timeout_s",
+            self.network.connect_timeout_s,
+            "allowed: 0.1 to 600 s",
         )?;
         Ok(())
     }

@@ -18,6 +18,7 @@ pub mod memory;
 pub mod model;
 pub mod motion;
 pub mod msg;
+pub mod net;
 pub mod paths;
 pub mod perception;
 pub mod persist;

@@ -58,6 +58,9 @@ enum LogFormat {
 enum Command {
     /// Run a task on a simulated robot and report whether it was done.
     Run(Box<cli::run::RunArgs>),
+    /// Run the body's process for a brain elsewhere (`robotd run --body`): the simulated robot
+    /// in its task's world, its topics on the network.
+    Body(cli::body::BodyArgs),
     /// Show a pipeline's graph: its nodes, their rates and the topics between them.
     Graph(cli::graph::GraphArgs),
     /// List the robots.
@@ -106,17 +109,28 @@ enum Command {
 }
 
 fn init_logging(format: LogFormat, level: &str) {
+    use tracing_subscriber::prelude::*;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .or_else(|_| tracing_subscriber::EnvFilter::try_new(level))
+        // Other crates (zenoh's transport among them) say only their warnings.
+        .or_else(|_| tracing_subscriber::EnvFilter::try_new(format!("warn,robotd={level}")))
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let lines = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_target(false);
-    match format {
-        LogFormat::Text => builder.init(),
-        LogFormat::Json => builder.json().init(),
-    }
+    let lines: Box<dyn tracing_subscriber::Layer<tracing_subscriber::Registry> + Send + Sync> =
+        match format {
+            LogFormat::Text => lines.boxed(),
+            LogFormat::Json => lines.json().boxed(),
+        };
+    // The body says when it refused a brain's credentials, which Zenoh logs only as debug.
+    let refusals = robotd::net::session::RefusalLog.with_filter(
+        tracing_subscriber::filter::Targets::new()
+            .with_target(robotd::net::session::AUTH_TARGET, tracing::Level::DEBUG),
+    );
+    tracing_subscriber::registry()
+        .with(lines.with_filter(filter))
+        .with(refusals)
+        .init();
 }
 
 /// The platform's directory for robotd's state ($XDG_STATE_HOME/robotd on Linux); `./state`
@@ -166,6 +180,7 @@ fn main() -> ExitCode {
     let had_state = ctx.state.exists();
     let result: Result<u8, Failure> = match &cli.command {
         Command::Run(a) => cli::run::run(&ctx, a),
+        Command::Body(a) => cli::body::run(&ctx, a),
         Command::Graph(a) => cli::graph::run(&ctx, a),
         Command::Robots(a) => cli::robots::run(&ctx, a),
         Command::Tasks(a) => cli::tasks::run(&ctx, a),

@@ -21,6 +21,7 @@ macro_rules! out {
 
 pub mod art;
 pub mod behaviors;
+pub mod body;
 pub mod dataset;
 pub mod decision;
 pub mod demo;

@@ -29,6 +29,10 @@ pub enum FidelityArg {
     The nodes and topics come from the robot's pipeline (pipelines/<name>.toml; see `robotd \
     graph`). Ctrl-C, SIGTERM or SIGHUP stop the run cleanly: the nodes stop, the report and \
     event log are written, and robotd exits 130 (SIGINT), 143 (SIGTERM) or 129 (SIGHUP).\n\n\
+    --body tcp/HOST:PORT runs the brain here and the body in `robotd body` there (lockstep \
+    only): the brain drives the tick, and the event log is the one a single process writes. \
+    If the body falls silent for [network] silence_cycles link cycles, the run ends with a \
+    report and exit 1.\n\n\
     Exit status: 0 the task was done, 1 it ran but was not done, 2 bad input."
 )]
 pub struct RunArgs {
@@ -64,6 +68,14 @@ pub struct RunArgs {
     /// Print the report as one JSON object on the last line of stdout.
     #[arg(long)]
     pub json: bool,
+    /// Run the brain against the body of `robotd body` at this endpoint (tcp/HOST:PORT)
+    /// instead of simulating the world here: same nodes, same event log, the body's topics on
+    /// the network as robotd/<robot>/<topic>.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub body: Option<String>,
+    /// With --body: the credentials to present, a file whose first line is user:password.
+    #[arg(long, value_name = "FILE", requires = "body")]
+    pub auth: Option<PathBuf>,
 }
 
 /// Runs `robotd run`.
@@ -80,7 +92,21 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
     };
     let interrupt = Interrupt::install()
         .map_err(|e| bad_input(format!("run: cannot install the signal handlers: {e}")))?;
+    let body = match &a.body {
+        Some(e) => Some(robotd::run::RemoteBody {
+            endpoint: robotd::net::Endpoint::parse(e)
+                .map_err(|e| bad_input(format!("--body: {e}")))?,
+            auth: a
+                .auth
+                .as_deref()
+                .map(robotd::net::LinkAuth::load)
+                .transpose()
+                .map_err(bad_input)?,
+        }),
+        None => None,
+    };
     let opts = RunOptions {
+        body,
         seed: a.seed,
         realtime: a.realtime,
         duration_s: a.duration,

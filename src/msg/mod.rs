@@ -97,6 +97,12 @@ pub enum Fault {
     SafeHold { reason: String },
     /// More frames were queued than the bus could send in a cycle.
     BusOverrun { backlog: usize },
+    /// A message from the network that could not be read (malformed, truncated, of another
+    /// format version, or on a key that carries no such message) was dropped.
+    MessageDropped { key: String, reason: String },
+    /// The brain fell silent for longer than the body's bound: the body holds every joint
+    /// where it is, on its own.
+    BrainSilent { silent_ms: u64 },
 }
 
 /// A fault with the time it happened.

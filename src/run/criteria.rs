@@ -12,7 +12,7 @@ use super::TrackingSummary;
 use super::experimenter::TrialVerdict;
 
 /// The verdict on one criterion.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct CriterionResult {
     /// The criterion's kind.
     pub kind: String,

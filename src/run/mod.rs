@@ -8,6 +8,8 @@
 //! joint trajectory (or holding the home posture), and a task that needs a part this build lacks
 //! is reported as not done, with the parts it lacks named.
 
+pub mod body_server;
+mod brain;
 pub mod criteria;
 mod events;
 pub mod experimenter;
@@ -18,6 +20,7 @@ pub mod sessions;
 pub mod stages;
 pub mod task_figure;
 pub mod timeline;
+pub mod world;
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -30,13 +33,13 @@ pub use events::EventLog;
 
 use crate::clock::Schedule;
 use crate::config::Config;
-use crate::hardware::{Hardware, LinkStats, SafetyLimits, SimBuilder, SimTruth};
+use crate::hardware::{LinkStats, SafetyLimits};
 use crate::paths::DataRoot;
 use crate::robot::{Fidelity, RobotError, load_robot};
 use crate::runtime::realtime::NodeLateness;
 use crate::runtime::signal::Interrupt;
 use crate::runtime::{Graph, GraphError, Lockstep, Stop};
-use crate::task::{ResolvedScript, TaskError, load_task};
+use crate::task::{TaskError, load_task};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -63,6 +66,17 @@ pub struct RunOptions {
     /// Keep the head camera's view at the six moments of Fig. 8 ([`frames`]), when the
     /// pipeline has the iOA's perception.
     pub frames: bool,
+    /// The body's process to run against (`--body`), instead of simulating the world here.
+    pub body: Option<RemoteBody>,
+}
+
+/// Where the body's process listens, and how to authenticate to it.
+#[derive(Debug, Clone)]
+pub struct RemoteBody {
+    /// Its endpoint.
+    pub endpoint: crate::net::Endpoint,
+    /// The credentials to present.
+    pub auth: Option<crate::net::LinkAuth>,
 }
 
 impl RunOptions {
@@ -79,6 +93,7 @@ impl RunOptions {
             interrupt: Interrupt::never(),
             state: None,
             frames: false,
+            body: None,
         }
     }
 }
@@ -273,17 +288,6 @@ struct StartEvent<'a> {
     pipeline: &'a str,
 }
 
-#[derive(Serialize)]
-struct StateEvent<'a> {
-    /// True joint positions (rad).
-    q: &'a [f64],
-    /// Scene objects' positions (m), by name.
-    objects: std::collections::BTreeMap<&'a str, [f64; 3]>,
-    /// The walking base's true pose, x, y, z (m) and heading (rad), for a body that walks.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    base: Option<[f64; 4]>,
-}
-
 /// Loads the pipeline `name` and checks it against the node kinds of [`nodes`].
 pub fn load_pipeline(data: &DataRoot, name: &str) -> Result<Graph, GraphError> {
     let path = data.pipelines().join(format!("{name}.toml"));
@@ -338,7 +342,7 @@ fn run_session(
     mut task: crate::task::TaskSpec,
     session: Option<&Session>,
 ) -> Result<RunOutput, RunError> {
-    let mut spec = load_robot(&data.robots(), &opts.robot)?;
+    let spec = load_robot(&data.robots(), &opts.robot)?;
     let mut config = config.clone();
     let config = &mut config;
     let policy = session.map_or(crate::task::SessionPolicy::Learned, |s| s.policy);
@@ -362,26 +366,11 @@ fn run_session(
         Some(s) if s.policy != crate::task::SessionPolicy::Learned => None,
         _ => opts.state.clone(),
     };
-    if !task.robots.iter().any(|r| r == &spec.name) {
-        return Err(RunError::WrongRobot {
-            task: task.name.clone(),
-            robot: spec.name.clone(),
-            allowed: task.robots.clone(),
-        });
-    }
     let duration_s = opts.duration_s.unwrap_or(task.duration_s);
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 3600.0) {
         return Err(RunError::Duration(duration_s));
     }
-    let script = match &task.script {
-        Some(s) => s
-            .resolve(&spec.model, &spec.home)
-            .map_err(|message| RunError::Script {
-                path: task.path.clone(),
-                message,
-            })?,
-        None => ResolvedScript::hold(&spec.home),
-    };
+    let world::Prepared { spec, script } = world::prepare(spec, &task, config, opts.seed)?;
     let missing: Vec<&'static str> = task.missing_parts().iter().map(|p| p.name()).collect();
     let pipeline = opts
         .pipeline
@@ -390,31 +379,43 @@ fn run_session(
         .unwrap_or_else(|| spec.pipeline.clone());
     let mut graph = load_pipeline(data, &pipeline)?;
 
-    check_faults(&spec, config)?;
-    if let Some(start) = &task.start {
-        spec.base_pose = start.draw(&spec.base_pose, opts.seed);
-    }
-    let mut builder = SimBuilder::new(spec.clone(), config)
-        .scene(&task.scene)
-        .seed(opts.seed)
-        // CRR's eye is read as its visuomotor module reads it (and as its goal image was taught).
-        .camera_binning(if task.experiment.is_some() {
-            config.visuomotor.binning
-        } else {
-            config.run.camera_binning
-        });
-    if let Some(f) = opts.fidelity {
-        builder = builder.fidelity(f);
-    }
-    if task.experiment.is_some() {
-        builder = builder.camera_noise(crate::crr::servo::eye_noise());
-    }
-    let sim = builder.build();
-    let fidelity = sim.fidelity();
-    let loops = sim.schedule_loops(config);
-    let link_loop = sim.link_loop();
+    // The world: simulated here, or by the body's process at the other end of a link.
+    let (world, fidelity, loops, link_loop) = match &opts.body {
+        None => {
+            let sim = world::build_sim(&spec, &task, config, opts.seed, opts.fidelity);
+            let fidelity = sim.fidelity();
+            let loops = sim.schedule_loops(config);
+            let link_loop = sim.link_loop();
+            (
+                World::Local(Arc::new(Mutex::new(SafetyLimits::new(sim)))),
+                fidelity,
+                loops,
+                link_loop,
+            )
+        }
+        Some(remote) => {
+            if task.experiment.is_some() {
+                return Err(RunError::Setup(format!(
+                    "--body: task '{}' has an experimenter, which is part of the simulated world; a run with a remote body takes tasks without an [experiment] (wave, hold, pour)",
+                    task.name
+                )));
+            }
+            if opts.realtime {
+                return Err(RunError::Setup(
+                    "--body runs in lockstep only: --realtime over the network is not built yet"
+                        .into(),
+                ));
+            }
+            let c = brain::connect(remote, config, &spec, &task, opts, &graph)?;
+            (
+                World::Remote(c.link, c.reports),
+                c.fidelity,
+                c.loops,
+                c.link_loop,
+            )
+        }
+    };
     graph.check_rates(&loops, link_loop)?;
-    let hw = Arc::new(Mutex::new(SafetyLimits::new(sim)));
     let schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let tick_us = schedule.tick_us();
     let ticks = ((duration_s * 1e6) / tick_us as f64).round() as u64;
@@ -437,7 +438,7 @@ fn run_session(
     let learned_slot = crr.as_ref().map(|c| c.learned.clone());
     let verdicts = experimenter::Verdicts::default();
     let parts = nodes::RunParts {
-        body: hw.clone(),
+        body: world.local().cloned(),
         link: link_loop,
         script: script.clone(),
         dofs: n,
@@ -451,9 +452,9 @@ fn run_session(
     let mut built = graph
         .nodes
         .iter()
-        .map(|d| match d.spec.kind {
+        .map(|d| match (d.spec.kind, &world) {
             // The experimenter is part of the world: it needs the simulation itself.
-            "experimenter" => {
+            ("experimenter", World::Local(hw)) => {
                 let plan = task.experiment.clone().ok_or_else(|| {
                     format!(
                         "node '{}': an experimenter needs a task with an [experiment]",
@@ -475,6 +476,15 @@ fn run_session(
                 )
                 .map(|e| Box::new(e) as Box<dyn crate::runtime::Node>)
                 .map_err(|e| format!("node '{}': {e}", d.name))
+            }
+            ("body", World::Remote(link, reports)) => {
+                let (inputs, outputs) = brain::body_topics(&graph, d);
+                Ok(Box::new(crate::runtime::RemoteBodyNode::new(
+                    link.clone(),
+                    inputs,
+                    outputs,
+                    reports.clone(),
+                )) as Box<dyn crate::runtime::Node>)
             }
             _ => nodes::build(d, &parts),
         })
@@ -512,37 +522,19 @@ fn run_session(
             pipeline: &graph.name,
         },
     );
-    let mut scorer = criteria::Scorer::new(&task.success, &spec, &script, &task.scene);
-    let mut diagnostics = criteria::Scorer::new(&task.diagnostics, &spec, &script, &task.scene);
-    let sample_every = config.run.state_sample_ms * 1000;
+    let mut referee = world::Referee::new(&task, &spec, &script, config);
     let progress_every = (config.run.progress_every_s * 1e6) as u64;
     let wall = Instant::now();
     let mut observe = |tick: &crate::clock::Tick, log: &mut EventLog| {
-        let Ok(hw) = hw.lock() else { return };
-        scorer.observe(tick, &*hw);
-        diagnostics.observe(tick, &*hw);
-        if sample_every > 0 && tick.now.us().is_multiple_of(sample_every) {
-            let objects = task
-                .scene
-                .objects
-                .iter()
-                .filter_map(|o| {
-                    let p = hw.object_pose(&o.name)?.translation.vector;
-                    Some((o.name.as_str(), [p.x, p.y, p.z]))
-                })
-                .collect();
-            log.push(
-                tick.now.us(),
-                "state",
-                StateEvent {
-                    q: hw.true_positions(),
-                    objects,
-                    base: hw.base_pose().map(|b| {
-                        let t = b.translation.vector;
-                        [t.x, t.y, t.z, b.rotation.euler_angles().2]
-                    }),
-                },
-            );
+        let sample = match &world {
+            World::Local(hw) => {
+                let Ok(hw) = hw.lock() else { return };
+                referee.observe(tick, &*hw)
+            }
+            World::Remote(_, reports) => brain::sample_at(reports, tick.index),
+        };
+        if let Some(sample) = sample {
+            log.push(tick.now.us(), "state", sample);
         }
         if progress_every > 0 && tick.now.us() > 0 && tick.now.us().is_multiple_of(progress_every) {
             let w = wall.elapsed().as_secs_f64();
@@ -598,15 +590,6 @@ fn run_session(
     let faults = faults as usize;
     let mut log = events;
     let sim_time_s = ticks_run.saturating_sub(1) as f64 * tick_us as f64 * 1e-6;
-    let wall_time_s = wall.elapsed().as_secs_f64();
-    let hw = hw
-        .lock()
-        .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
-    let stages = if node_wall_s.is_empty() {
-        Vec::new()
-    } else {
-        stages::stages(&graph, &node_wall_s, hw.wall_times(), wall_time_s)
-    };
     let trials: Vec<experimenter::TrialVerdict> =
         verdicts.lock().map(|v| v.clone()).unwrap_or_default();
     let session_trials = task.experiment.as_ref().map(|e| criteria::SessionTrials {
@@ -614,25 +597,37 @@ fn run_session(
         policy,
         verdicts: trials.clone(),
     });
-    scorer.set_sessions(session_trials.iter().cloned().collect());
-    diagnostics.set_sessions(session_trials.iter().cloned().collect());
-    let (results, mut tracking) = scorer.finish(&*hw, faults);
-    tracking.reference = if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
-        "the home posture, not commanded"
-    } else if task.script.is_some() {
-        "the task's script"
-    } else {
-        "the home posture"
+    let sessions: Vec<criteria::SessionTrials> = session_trials.iter().cloned().collect();
+    let (verdict, stopped) = match &world {
+        World::Local(hw) => {
+            let hw = hw
+                .lock()
+                .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
+            (referee.finish(&*hw, faults, sessions), stopped)
+        }
+        World::Remote(link, _) => brain::finish(link, faults, stopped)?,
     };
-    let (diagnosed, _) = diagnostics.finish(&*hw, faults);
+    let wall_time_s = wall.elapsed().as_secs_f64();
+    let stages = if node_wall_s.is_empty() {
+        Vec::new()
+    } else {
+        stages::stages(&graph, &node_wall_s, verdict.sim_wall, wall_time_s)
+    };
+    let results = verdict.criteria.clone();
+    let tracking = verdict.tracking_summary(
+        if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
+            "the home posture, not commanded"
+        } else if task.script.is_some() {
+            "the task's script"
+        } else {
+            "the home posture"
+        },
+    );
+    let diagnosed = verdict.diagnostics.clone();
     let all_passed = results.iter().all(|r| r.passed);
     let finished = stopped.is_finished();
     // A simulation gone to NaN or infinity can pass no task, whatever its criteria compute.
-    let diverged = hw
-        .true_positions()
-        .iter()
-        .position(|q| !q.is_finite())
-        .map(|d| spec.model.dof_joint(d).name.clone());
+    let diverged = verdict.diverged.clone();
     let success = all_passed && missing.is_empty() && finished && diverged.is_none();
     let summary = if let Some(joint) = &diverged {
         format!(
@@ -700,7 +695,7 @@ fn run_session(
         criteria: results,
         diagnostics: diagnosed,
         faults,
-        link: hw.link_stats(),
+        link: verdict.link.stats(),
         tracking,
         pipeline: graph.name.clone(),
         stopped,
@@ -720,6 +715,25 @@ fn run_session(
         snapshots,
         trials: session_trials,
     })
+}
+
+/// Where a run's world is: simulated in this process, or at the other end of a link.
+enum World {
+    /// The simulation, shared by the body's node, the experimenter and the referee.
+    Local(crate::runtime::SharedBody<SafetyLimits<crate::hardware::SimHardware>>),
+    /// The body's process, with the referee's samples it sent.
+    Remote(crate::runtime::SharedLink, crate::runtime::WorldReports),
+}
+
+impl World {
+    fn local(
+        &self,
+    ) -> Option<&crate::runtime::SharedBody<SafetyLimits<crate::hardware::SimHardware>>> {
+        match self {
+            World::Local(hw) => Some(hw),
+            World::Remote(..) => None,
+        }
+    }
 }
 
 /// Checks `[faults]` against the robot's link: CAN faults need a CAN bus, and a dead node must

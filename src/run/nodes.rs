@@ -80,8 +80,8 @@ impl Node for ScriptNode {
 
 /// What a run's nodes are built from.
 pub struct RunParts<H> {
-    /// The body.
-    pub body: SharedBody<H>,
+    /// The body, when it is simulated in this process.
+    pub body: Option<SharedBody<H>>,
     /// The loop on which the body's link exchanges commands and states.
     pub link: LoopKind,
     /// The task's script.
@@ -264,7 +264,10 @@ pub fn build<H: Hardware + Send + 'static>(
     parts: &RunParts<H>,
 ) -> Result<Box<dyn Node>, String> {
     match def.spec.kind {
-        "body" => Ok(Box::new(BodyNode::new(parts.body.clone(), parts.link))),
+        "body" => match &parts.body {
+            Some(b) => Ok(Box::new(BodyNode::new(b.clone(), parts.link))),
+            None => Err(format!("node '{}': no body in this process", def.name)),
+        },
         "joint-script" => Ok(Box::new(ScriptNode::new(parts.script.clone(), parts.dofs))),
         "doc-mot" => Ok(Box::new(
             crate::ioa::nodes::DocMotNode::new(&parts.config.reasoning, parts.state.as_deref())

@@ -36,6 +36,14 @@ impl Harness {
         }
     }
 
+    /// Binds only the outputs `bound[i]` says are bound (a node may skip the work of an
+    /// unbound one, such as rendering a camera frame nobody reads).
+    pub fn with_bound(mut self, bound: Vec<bool>) -> Self {
+        self.bound = bound;
+        self.bound.resize(self.spec.outputs.len(), false);
+        self
+    }
+
     /// Delivers `msg` on input `port` (by name); an error if the port does not exist or takes
     /// another type.
     pub fn feed(&mut self, port: &str, msg: Msg) -> Result<(), String> {
@@ -56,15 +64,15 @@ impl Harness {
         Ok(())
     }
 
-    fn call(&mut self, tick: Tick, start: bool) -> Result<Vec<(String, Msg)>, NodeError> {
+    fn call(&mut self, tick: Tick, phase: u8) -> Result<Vec<(String, Msg)>, NodeError> {
         let mut out = Vec::new();
         let mut stop = None;
         {
             let mut io = Io::new(tick, &mut self.inboxes, &self.bound, &mut out, &mut stop);
-            if start {
-                self.node.start(&mut io)?;
-            } else {
-                self.node.process(&mut io)?;
+            match phase {
+                0 => self.node.start(&mut io)?,
+                1 => self.node.process(&mut io)?,
+                _ => self.node.stop(&mut io)?,
             }
         }
         for b in &mut self.inboxes {
@@ -80,7 +88,18 @@ impl Harness {
     pub fn start(&mut self) -> Result<Vec<(String, Msg)>, NodeError> {
         self.started = true;
         let t = Tick::start();
-        self.call(t, true)
+        self.call(t, 0)
+    }
+
+    /// Stops the node at the last tick run, returning what it published.
+    pub fn stop(&mut self) -> Result<Vec<(String, Msg)>, NodeError> {
+        let t = self.last.unwrap_or_else(Tick::start);
+        self.call(t, 2)
+    }
+
+    /// The index of the tick [`Harness::tick`] runs next.
+    pub fn next_index(&self) -> u64 {
+        self.last.map_or(0, |t| t.index + 1)
     }
 
     /// Runs the node at the next tick, returning the tick and what it published (by port
@@ -93,7 +112,7 @@ impl Harness {
         };
         let t = self.schedule.next_tick();
         self.last = Some(t);
-        out.extend(self.call(t, false)?);
+        out.extend(self.call(t, 1)?);
         Ok((t, out))
     }
 

@@ -28,6 +28,10 @@ pub struct Lockstep<'a> {
     last: Option<Tick>,
     /// Wall time each node has spent in its calls (s): for the report, never in the log.
     wall: Vec<f64>,
+    /// The index of the last tick [`Lockstep::run`] will run.
+    last_index: Option<u64>,
+    /// Each loop's period in ticks.
+    loop_ticks: Vec<(crate::clock::LoopKind, u64)>,
 }
 
 impl<'a> Lockstep<'a> {
@@ -35,6 +39,11 @@ impl<'a> Lockstep<'a> {
     /// `graph.nodes` in the same order (a node may borrow what outlives the executor).
     pub fn new(graph: Graph, schedule: Schedule, nodes: Vec<Box<dyn Node + 'a>>) -> Self {
         let w = Wiring::of(&graph);
+        let loop_ticks = schedule
+            .loops()
+            .iter()
+            .map(|&(k, p)| (k, (p / schedule.tick_us()).max(1)))
+            .collect();
         Self {
             inboxes: w.inboxes,
             bound_out: w.bound_out,
@@ -48,7 +57,46 @@ impl<'a> Lockstep<'a> {
             out: Vec::new(),
             last: None,
             wall: Vec::new(),
+            last_index: None,
+            loop_ticks,
         }
+    }
+
+    /// The lookahead of node `i` at `tick` ([`Io::quiet_ticks`]): 1 if another node runs in
+    /// this tick (its loop fires, an on-input node has news, or news waits on a delayed topic), else the
+    /// ticks until another node's loop fires next, within the run's last tick.
+    fn quiet_ticks(&self, i: usize, tick: &Tick) -> u64 {
+        if !self.deferred.is_empty() {
+            return 1;
+        }
+        let mut quiet = u64::MAX;
+        for (j, n) in self.graph.nodes.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            match n.rate {
+                Rate::Loop(l) => {
+                    if tick.fires(l) {
+                        return 1;
+                    }
+                    if let Some(&(_, p)) = self.loop_ticks.iter().find(|(k, _)| *k == l) {
+                        let next = p * (tick.index / p + 1);
+                        quiet = quiet.min(next - tick.index);
+                    }
+                }
+                // News wakes an on-input node; a node on a loop reads it when the loop fires.
+                Rate::OnInput => {
+                    if self.inboxes[j].iter().any(|b| b.fresh) {
+                        return 1;
+                    }
+                }
+                Rate::Link => {}
+            }
+        }
+        if let Some(last) = self.last_index {
+            quiet = quiet.min(last.saturating_sub(tick.index) + 1);
+        }
+        quiet.max(1)
     }
 
     /// Wall time each node has spent in its `start`, `process` and `stop` calls so far (s), in
@@ -86,6 +134,11 @@ impl<'a> Lockstep<'a> {
 
     fn call(&mut self, i: usize, tick: Tick, phase: Phase) -> Result<(), Stop> {
         let mut stop_req = None;
+        let quiet = if matches!(phase, Phase::Process) && self.nodes[i].wants_lookahead() {
+            self.quiet_ticks(i, &tick)
+        } else {
+            1
+        };
         let r = {
             let mut io = Io::new(
                 tick,
@@ -93,7 +146,8 @@ impl<'a> Lockstep<'a> {
                 &self.bound_out[i],
                 &mut self.out,
                 &mut stop_req,
-            );
+            )
+            .with_quiet_ticks(quiet);
             let node = &mut self.nodes[i];
             let t0 = std::time::Instant::now();
             let r = match phase {
@@ -195,6 +249,8 @@ impl<'a> Lockstep<'a> {
         interrupted: &dyn Fn() -> Option<i32>,
         observe: &mut dyn FnMut(&Tick, &mut EventLog),
     ) -> Stop {
+        let first = self.last.map_or(0, |t| t.index + 1);
+        self.last_index = Some((first + ticks).saturating_sub(1));
         let mut why = self.start().err();
         if why.is_none() {
             for _ in 0..ticks {

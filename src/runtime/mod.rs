@@ -15,6 +15,7 @@ mod harness;
 mod lockstep;
 mod node;
 pub mod realtime;
+pub mod remote_body;
 pub mod signal;
 
 pub use body::{BODY_SPEC, BodyNode, SharedBody};
@@ -22,6 +23,7 @@ pub use graph::{Graph, GraphError, NodeDef, TopicDef, TopicKind};
 pub use harness::Harness;
 pub use lockstep::Lockstep;
 pub use node::{Inbox, Io, Node, NodeError, NodeSpec, Port, Rate};
+pub use remote_body::{RemoteBodyNode, SharedLink, WorldReports};
 
 /// Why a run ended.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

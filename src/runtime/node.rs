@@ -102,6 +102,11 @@ pub trait Node: Send {
     fn stop(&mut self, _io: &mut Io<'_>) -> Result<(), NodeError> {
         Ok(())
     }
+    /// Whether the node uses [`Io::quiet_ticks`] (the executor computes it only for those that
+    /// do).
+    fn wants_lookahead(&self) -> bool {
+        false
+    }
 }
 
 /// What one input port holds: the newest message, and for a command topic the queue of those
@@ -139,6 +144,7 @@ pub struct Io<'a> {
     outputs_bound: &'a [bool],
     out: &'a mut Vec<(usize, Msg)>,
     stop: &'a mut Option<StopRequest>,
+    quiet: u64,
 }
 
 impl<'a> Io<'a> {
@@ -156,7 +162,22 @@ impl<'a> Io<'a> {
             outputs_bound,
             out,
             stop,
+            quiet: 1,
         }
+    }
+
+    /// The view, told that the rest of the graph stays quiet for `ticks` ticks.
+    pub fn with_quiet_ticks(mut self, ticks: u64) -> Self {
+        self.quiet = ticks.max(1);
+        self
+    }
+
+    /// The executor's lookahead, for a node that [`Node::wants_lookahead`]: how many ticks from
+    /// this one on (this one included) no other node of the graph will run unless this node
+    /// publishes something. At least 1; 1 when another node runs in this tick, or when the
+    /// executor does not look ahead (real time).
+    pub fn quiet_ticks(&self) -> u64 {
+        self.quiet
     }
 
     /// The tick being run.

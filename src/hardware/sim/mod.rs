@@ -57,7 +57,7 @@ pub trait SimTruth {
 }
 
 /// Where the simulator's wall time went (s).
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SimWallTimes {
     /// Rendering the camera's frames.
     pub render_s: f64,

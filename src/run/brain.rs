@@ -1,0 +1,280 @@
+//! The brain's side of a run whose body is another process (`robotd run --body`): the
+//! greeting, the checks of the body's answer against what the brain expects, the referee's
+//! samples as they arrive, and the verdict at the end.
+
+use std::time::Duration;
+
+use super::RunError;
+use super::world::{StateSample, WorldVerdict};
+use crate::clock::LoopKind;
+use crate::config::Config;
+use crate::net::keys::Side;
+use crate::net::{Hello, Keys, Link, Payload, Received, Welcome};
+use crate::robot::{Fidelity, LinkSpec, RobotSpec};
+use crate::runtime::{Graph, NodeDef, SharedLink, Stop, TopicKind, WorldReports};
+use crate::task::TaskSpec;
+
+/// A body reached and greeted.
+pub struct Connected {
+    /// The link to it.
+    pub link: SharedLink,
+    /// Where its referee's samples arrive.
+    pub reports: WorldReports,
+    /// What it simulates at.
+    pub fidelity: Fidelity,
+    /// Its schedule's loops, and the loop of its command link.
+    pub loops: Vec<(LoopKind, u64)>,
+    pub link_loop: LoopKind,
+}
+
+/// The wall time of one cycle of `spec`'s command link (us): the heartbeat's period, and the
+/// unit of `[network] silence_cycles`.
+pub fn link_cycle_us(spec: &RobotSpec, config: &Config) -> u64 {
+    match spec.link {
+        LinkSpec::Can { .. } => config.schedule.can_cycle_us,
+        LinkSpec::Controller => config.schedule.controller_period_us,
+    }
+}
+
+/// The link of `side` for `spec` over `session`, with the heartbeat and bound of `config`.
+pub fn link(
+    session: zenoh::Session,
+    spec: &RobotSpec,
+    config: &Config,
+    side: Side,
+) -> Result<Link, RunError> {
+    let cycle = Duration::from_micros(link_cycle_us(spec, config));
+    Link::new(
+        session,
+        Keys::new(&spec.name),
+        side,
+        cycle,
+        cycle * config.network.silence_cycles,
+    )
+    .map_err(|e| RunError::Setup(e.to_string()))
+}
+
+/// The topics bound to the body node `def`'s ports: each input's (with whether it is a command
+/// topic, which the body queues), each output's.
+pub fn body_topics(graph: &Graph, def: &NodeDef) -> (Vec<Option<String>>, Vec<Option<String>>) {
+    let name = |t: &Option<usize>| t.map(|t| graph.topics[t].name.clone());
+    (
+        def.inputs.iter().map(name).collect(),
+        def.outputs.iter().map(name).collect(),
+    )
+}
+
+/// Reaches the body at `remote`, greets it for `task` and checks its welcome.
+pub fn connect(
+    remote: &super::RemoteBody,
+    config: &Config,
+    spec: &RobotSpec,
+    task: &TaskSpec,
+    opts: &super::RunOptions,
+    graph: &Graph,
+) -> Result<Connected, RunError> {
+    let setup = |e: crate::net::NetError| RunError::Setup(e.to_string());
+    let timeout_ms = (config.network.connect_timeout_s * 1e3) as u64;
+    let session =
+        crate::net::session::open_brain(&remote.endpoint, remote.auth.as_ref(), timeout_ms)
+            .map_err(setup)?;
+    let mut link = link(session, spec, config, Side::Brain)?;
+    let def = graph
+        .nodes
+        .iter()
+        .find(|d| d.spec.kind == "body")
+        .ok_or_else(|| {
+            RunError::Setup(format!(
+                "--body: pipeline '{}' has no body node to run remotely",
+                graph.name
+            ))
+        })?;
+    let (inputs, outputs) = body_topics(graph, def);
+    let queued = def
+        .inputs
+        .iter()
+        .map(|t| t.is_some_and(|t| graph.topics[t].kind == TopicKind::Command))
+        .collect();
+    // A message on an output wakes the brain if an on-input node reads its topic.
+    let wakes =
+        def.outputs
+            .iter()
+            .map(|t| {
+                t.is_some_and(|t| {
+                    graph.nodes.iter().any(|n| {
+                        n.rate == crate::runtime::Rate::OnInput && n.inputs.contains(&Some(t))
+                    })
+                })
+            })
+            .collect();
+    let hello = Hello {
+        wakes,
+        robot: spec.name.clone(),
+        task: task.name.clone(),
+        seed: opts.seed,
+        fidelity: opts.fidelity.map(|f| f.name().to_owned()),
+        pipeline: graph.name.clone(),
+        inputs,
+        queued,
+        outputs,
+    };
+    // The body may take a while to build the world; its heartbeat says it is there.
+    link.reset_silence();
+    link.send(Payload::Hello(hello)).map_err(setup)?;
+    let deadline = std::time::Instant::now() + Duration::from_millis(timeout_ms.max(1));
+    let welcome = loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Err(RunError::Setup(format!(
+                "--body {}: no welcome within {:.1} s ([network] connect_timeout_s)",
+                remote.endpoint, config.network.connect_timeout_s
+            )));
+        }
+        match link.try_recv_for(left).map_err(setup)? {
+            Some(Received::Control {
+                from,
+                payload: Payload::Welcome(w),
+            }) => {
+                link.set_peer(Some(from));
+                break w;
+            }
+            Some(Received::Control {
+                payload: Payload::Refused { to, why },
+                ..
+            }) if to == link.id() => {
+                return Err(RunError::Setup(format!(
+                    "--body {}: the body refused: {why}",
+                    remote.endpoint
+                )));
+            }
+            _ => {}
+        }
+    };
+    let (fidelity, loops, link_loop) = check_welcome(&welcome, spec, config)?;
+    if let Some(t_us) = welcome.was_held {
+        tracing::warn!(
+            "the body had gone to a safe hold at t = {:.2} s, its last brain having fallen silent; it now follows this one",
+            t_us as f64 * 1e-6
+        );
+    }
+    Ok(Connected {
+        link: std::sync::Arc::new(std::sync::Mutex::new(link)),
+        reports: WorldReports::default(),
+        fidelity,
+        loops,
+        link_loop,
+    })
+}
+
+/// The body's fidelity, its schedule's loops and its command link's loop.
+type BodySchedule = (Fidelity, Vec<(LoopKind, u64)>, LoopKind);
+
+/// The welcome's fidelity and schedule, if they are what the brain can run with.
+fn check_welcome(
+    w: &Welcome,
+    spec: &RobotSpec,
+    config: &Config,
+) -> Result<BodySchedule, RunError> {
+    let bad = |m: String| RunError::Setup(format!("--body: {m}"));
+    if w.robot != spec.name || w.dofs != spec.dof_count() {
+        return Err(bad(format!(
+            "the body is {} with {} joints, the brain was started for {} with {}",
+            w.robot,
+            w.dofs,
+            spec.name,
+            spec.dof_count()
+        )));
+    }
+    let tick = config.schedule.dsp_period_us;
+    if w.tick_us != tick {
+        return Err(bad(format!(
+            "the body ticks every {} us, the brain every {tick} us: give both the same [schedule]",
+            w.tick_us
+        )));
+    }
+    let kind = |name: &str| {
+        LoopKind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                bad(format!(
+                    "the body names a loop '{name}' this robotd does not know"
+                ))
+            })
+    };
+    let mut loops = Vec::new();
+    for (name, p) in &w.loops {
+        if *p < tick || p % tick != 0 {
+            return Err(bad(format!(
+                "the body's loop '{name}' has a period of {p} us, not a multiple of the {tick} us tick"
+            )));
+        }
+        loops.push((kind(name)?, *p));
+    }
+    let fidelity = [Fidelity::Actuator, Fidelity::FullDynamics]
+        .into_iter()
+        .find(|f| f.name() == w.fidelity)
+        .ok_or_else(|| {
+            bad(format!(
+                "the body simulates at an unknown fidelity '{}'",
+                w.fidelity
+            ))
+        })?;
+    Ok((fidelity, loops, kind(&w.link_loop)?))
+}
+
+/// The referee's state sample for tick `index`, if the body sent one.
+pub fn sample_at(reports: &WorldReports, index: u64) -> Option<StateSample> {
+    let mut r = reports.lock().ok()?;
+    while r.front().is_some_and(|(k, _)| *k < index) {
+        r.pop_front();
+    }
+    if r.front().is_some_and(|(k, _)| *k == index) {
+        let (_, bytes) = r.pop_front()?;
+        return crate::net::wire::decode(&bytes).ok();
+    }
+    None
+}
+
+/// Asks the body for the referee's verdict, `faults` fault events having been counted. A body
+/// that is gone leaves a verdict that says so, and the run's stop names it.
+pub fn finish(
+    link: &SharedLink,
+    faults: usize,
+    stopped: Stop,
+) -> Result<(WorldVerdict, Stop), RunError> {
+    let lost = |why: String, stopped: Stop| {
+        let stopped = if stopped.is_finished() {
+            Stop::NodeFailed {
+                node: "body".into(),
+                error: why.clone(),
+            }
+        } else {
+            stopped
+        };
+        Ok((WorldVerdict::lost(&why), stopped))
+    };
+    let Ok(mut link) = link.lock() else {
+        return lost("the link's lock was poisoned by a panic".into(), stopped);
+    };
+    if let Err(e) = link.send(Payload::Finish {
+        faults: faults as u64,
+    }) {
+        return lost(e.to_string(), stopped);
+    }
+    loop {
+        match link.recv() {
+            Ok(Received::Control {
+                payload: Payload::Verdict(bytes),
+                ..
+            }) => {
+                return match crate::net::wire::decode::<WorldVerdict>(&bytes) {
+                    Ok(v) => Ok((v, stopped)),
+                    Err(e) => lost(format!("the body's verdict cannot be read: {e}"), stopped),
+                };
+            }
+            Ok(_) => {}
+            Err(e) => return lost(e.to_string(), stopped),
+        }
+    }
+}
