@@ -111,8 +111,15 @@ enum Command {
 fn init_logging(format: LogFormat, level: &str) {
     use tracing_subscriber::prelude::*;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        // Other crates (zenoh's transport among them) say only their warnings.
-        .or_else(|_| tracing_subscriber::EnvFilter::try_new(format!("warn,robotd={level}")))
+        // Other crates (zenoh's transport among them) say no more than their warnings.
+        .or_else(|_| {
+            let others = if matches!(level, "error" | "off") {
+                level
+            } else {
+                "warn"
+            };
+            tracing_subscriber::EnvFilter::try_new(format!("{others},robotd={level}"))
+        })
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let lines = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)

@@ -81,6 +81,9 @@ struct Session {
     faults_topic: Option<String>,
     tick_us: u64,
     served: Served,
+    /// The welcome, said again if the brain says its hello again before it starts.
+    welcome: Option<Welcome>,
+    started: bool,
 }
 
 /// Serves brains until `--once` is satisfied or a signal arrives; `on_served` sees each run.
@@ -114,9 +117,11 @@ pub fn serve(
                 continue;
             }
         };
+        let mut session = session;
         let welcome = welcome(&spec, config, &session, held_since.take())?;
-        link.send(Payload::Welcome(welcome))
+        link.send(Payload::Welcome(welcome.clone()))
             .map_err(|e| RunError::Setup(e.to_string()))?;
+        session.welcome = Some(welcome);
         tracing::info!(
             "a brain greeted the body: task {}, seed {}",
             hello.task,
@@ -244,6 +249,8 @@ fn open_session(
             held_speed_rad_s: None,
             success: None,
         },
+        welcome: None,
+        started: false,
     })
 }
 
@@ -359,7 +366,14 @@ fn run_session(
                 }
             }
             Received::Control { payload, .. } => match payload {
+                // The brain had not heard the welcome yet.
+                Payload::Hello(_) if !s.started => {
+                    if let Some(w) = &s.welcome {
+                        link.send(Payload::Welcome(w.clone())).map_err(net)?;
+                    }
+                }
                 Payload::Start => {
+                    s.started = true;
                     let out = s.harness.start().map_err(|e| RunError::Setup(e.0))?;
                     let sent = send_out(link, &s, out).map_err(net)?
                         + send_faults(link, &s, &mut dropped).map_err(net)?;

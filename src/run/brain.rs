@@ -118,24 +118,34 @@ pub fn connect(
         queued,
         outputs,
     };
-    // The body may take a while to build the world; its heartbeat says it is there.
-    link.reset_silence();
-    link.send(Payload::Hello(hello)).map_err(setup)?;
+    // The hello is said again until it is answered: the body may not know of this brain's
+    // subscription yet, and it may take a while to build the world (its heartbeat says it is
+    // there, but only its answer counts).
     let deadline = std::time::Instant::now() + Duration::from_millis(timeout_ms.max(1));
+    let mut said: Option<std::time::Instant> = None;
     let welcome = loop {
-        let left = deadline.saturating_duration_since(std::time::Instant::now());
-        if left.is_zero() {
+        let now = std::time::Instant::now();
+        if now >= deadline {
             return Err(RunError::Setup(format!(
-                "--body {}: no welcome within {:.1} s ([network] connect_timeout_s)",
-                remote.endpoint, config.network.connect_timeout_s
+                "--body {}: no body of {} answered within {:.1} s ([network] connect_timeout_s); is the body there `robotd body --robot {}`?",
+                remote.endpoint, spec.name, config.network.connect_timeout_s, spec.name
             )));
         }
-        match link.try_recv_for(left).map_err(setup)? {
+        if said.is_none_or(|t| now.duration_since(t) >= Duration::from_millis(250)) {
+            link.send(Payload::Hello(hello.clone())).map_err(setup)?;
+            said = Some(now);
+        }
+        link.reset_silence();
+        match link
+            .try_recv_for(Duration::from_millis(50))
+            .map_err(setup)?
+        {
             Some(Received::Control {
                 from,
                 payload: Payload::Welcome(w),
             }) => {
                 link.set_peer(Some(from));
+                link.reset_silence();
                 break w;
             }
             Some(Received::Control {
@@ -170,11 +180,7 @@ pub fn connect(
 type BodySchedule = (Fidelity, Vec<(LoopKind, u64)>, LoopKind);
 
 /// The welcome's fidelity and schedule, if they are what the brain can run with.
-fn check_welcome(
-    w: &Welcome,
-    spec: &RobotSpec,
-    config: &Config,
-) -> Result<BodySchedule, RunError> {
+fn check_welcome(w: &Welcome, spec: &RobotSpec, config: &Config) -> Result<BodySchedule, RunError> {
     let bad = |m: String| RunError::Setup(format!("--body: {m}"));
     if w.robot != spec.name || w.dofs != spec.dof_count() {
         return Err(bad(format!(

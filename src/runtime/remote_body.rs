@@ -105,11 +105,7 @@ impl RemoteBodyNode {
 
     /// Sends `ask` and gathers the body's messages until its answer; the messages by output
     /// port, the answer, and the faults to raise for what could not be read.
-    fn exchange(
-        &self,
-        ask: Payload,
-        t_us: u64,
-    ) -> Result<Exchanged, NodeError> {
+    fn exchange(&self, ask: Payload, t_us: u64) -> Result<Exchanged, NodeError> {
         let mut link = self.lock()?;
         link.send(ask).map_err(net)?;
         let mut msgs = Vec::new();

@@ -1,0 +1,485 @@
+//! Brain and body in two processes over Zenoh, on loopback: `robotd body` and
+//! `robotd run --body`. Each test gives its body a port of its own.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+/// A loopback port nobody listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+/// A child process killed when the test ends, however it ends.
+struct Proc(Option<Child>);
+
+impl Proc {
+    /// kill -9.
+    fn kill(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            c.kill().expect("kill -9");
+        }
+    }
+
+    /// Waits for it to end: its exit code.
+    fn wait(&mut self) -> Option<i32> {
+        self.0
+            .as_mut()
+            .and_then(|c| c.wait().ok())
+            .and_then(|s| s.code())
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn robotd(state: &Path, level: &str) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_robotd"));
+    c.env("ROBOTD_DATA", common::repo())
+        .env("ROBOTD_STATE", state)
+        .env_remove("RUST_LOG")
+        .args(["--log-level", level]);
+    c
+}
+
+/// `robotd body` for `robot` at a fresh endpoint, with `extra` arguments; its endpoint.
+fn body(robot: &str, extra: &[&str]) -> (Proc, String) {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let child = robotd(&common::scratch("network-body-state"), "warn")
+        .args([
+            "body", "--robot", robot, "--once", "--json", "--listen", &endpoint,
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("robotd body starts");
+    (Proc(Some(child)), endpoint)
+}
+
+/// Waits for a process to end: (exit code, stdout, stderr).
+fn finish(mut p: Proc) -> (i32, String, String) {
+    let child = p.0.take().expect("running");
+    let o = child.wait_with_output().expect("the process ends");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A brain running `task` against `endpoint` in the background, its progress on stderr every
+/// 0.5 s of simulated time; returns once it has simulated `until_s` seconds.
+fn brain_running(state: &Path, endpoint: &str, task: &str, until_s: f64, extra: &[&str]) -> Proc {
+    let mut child = robotd(state, "info")
+        .args([
+            "run",
+            "--robot",
+            "mybot-ksr",
+            "--task",
+            task,
+            "--body",
+            endpoint,
+        ])
+        .args(["--set", "run.progress_every_s=0.5"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the brain starts");
+    let err = child.stderr.take().expect("piped");
+    let mut lines = BufReader::new(err).lines();
+    let want = format!("t = {until_s:.1} s");
+    loop {
+        match lines.next() {
+            Some(Ok(l)) if l.contains(&want) => break,
+            Some(Ok(_)) => {}
+            _ => panic!("the brain ended before simulating {until_s} s"),
+        }
+    }
+    // Keep draining its stderr so that it never blocks on a full pipe.
+    std::thread::spawn(move || for _ in lines {});
+    Proc(Some(child))
+}
+
+/// Runs one task in one process and split across a body and a brain: both event logs.
+fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u8>, String) {
+    let dir = common::scratch(&format!("network-both-{task}"));
+    fn copy_dir(from: &Path, to: &Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            if e.file_type().unwrap().is_dir() {
+                copy_dir(&e.path(), &to.join(e.file_name()));
+            } else {
+                std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+            }
+        }
+    }
+    // Each run learns link strengths into its state: each starts from a copy.
+    let copy = |name: &str| -> PathBuf {
+        let to = dir.join(name);
+        std::fs::create_dir_all(&to).unwrap();
+        if let Some(s) = state {
+            copy_dir(s, &to);
+        }
+        to
+    };
+    let run = |state: &Path, report: &Path, body: Option<&str>| {
+        let mut c = robotd(state, "error");
+        c.args(["run", "--robot", "mybot-ksr", "--task", task])
+            .args(args)
+            .arg("--report")
+            .arg(report);
+        if let Some(b) = body {
+            c.args(["--body", b]);
+        }
+        let o = c.output().expect("robotd runs");
+        assert!(
+            o.status.code() == Some(0) || o.status.code() == Some(1),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read(report.join("events.jsonl")).expect("the event log")
+    };
+    let one = run(&copy("state-one"), &dir.join("one"), None);
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let two = run(&copy("state-two"), &dir.join("two"), Some(&endpoint));
+    let (code, out, err) = finish(b);
+    assert_eq!(code, 0, "{out}{err}");
+    (one, two, out)
+}
+
+#[test]
+fn a_wave_split_across_two_processes_logs_what_one_process_logs() {
+    let (one, two, served) = both_ways("wave", &["--seed", "3"], None);
+    assert!(one.len() > 10_000, "the log has content");
+    assert!(one == two, "the split run's event log differs");
+    // The body was asked for stretches of ticks, not for every tick.
+    let s: serde_json::Value = serde_json::from_str(served.trim()).unwrap();
+    assert_eq!(s["ended"], "finished");
+    assert!(
+        s["steps"].as_u64().unwrap() * 4 < s["ticks"].as_u64().unwrap(),
+        "{s}"
+    );
+}
+
+#[test]
+fn a_pour_split_across_two_processes_logs_what_one_process_logs() {
+    // Camera frames (RGB-D), perception, memory, the walk: four seconds of the pour.
+    let state = common::learned_state("network-pour", &["pour"]);
+    let (one, two, _) = both_ways("pour", &["--seed", "1", "--duration", "4"], Some(&state));
+    assert!(
+        common::messages(&one, "table_scene").len() > 5,
+        "the robot saw the table"
+    );
+    assert!(one == two, "the split run's event log differs");
+}
+
+#[test]
+fn a_brain_killed_mid_run_leaves_the_body_holding_the_robot_still() {
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let state = common::scratch("network-brain-killed");
+    // Mid-wave: the arm is moving when the brain dies.
+    let mut brain = brain_running(&state, &endpoint, "wave", 1.0, &["--duration", "100"]);
+    brain.kill();
+    let (code, out, err) = finish(b);
+    assert_eq!(code, 1, "--once and the brain fell silent: {out}{err}");
+    let s: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON line");
+    assert_eq!(s["ended"], "safe hold", "{s}");
+    assert!(err.contains("safe hold at t ="), "{err}");
+    let speed = s["held_speed_rad_s"].as_f64().expect("measured");
+    assert!(
+        speed < 0.01,
+        "a joint still moves at {speed} rad/s after 1 s of holding"
+    );
+}
+
+#[test]
+fn a_body_killed_mid_run_ends_the_brain_with_a_report_and_exit_1() {
+    let (mut b, endpoint) = body("mybot-ksr", &[]);
+    let dir = common::scratch("network-body-killed");
+    let report = dir.join("report");
+    let brain = brain_running(
+        &dir,
+        &endpoint,
+        "wave",
+        1.0,
+        &["--duration", "100", "--report", report.to_str().unwrap()],
+    );
+    b.kill();
+    let (code, _, err) = finish(brain);
+    assert_eq!(code, 1, "{err}");
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["success"], false);
+    assert_eq!(r["stopped"]["stop"], "node-failed", "{}", r["stopped"]);
+    assert_eq!(r["stopped"]["node"], "body");
+    assert!(
+        r["summary"].as_str().unwrap().contains("said nothing"),
+        "{}",
+        r["summary"]
+    );
+    assert!(
+        r["criteria"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["kind"] == "body-reachable" && c["passed"] == false)
+    );
+}
+
+#[test]
+fn wrong_credentials_are_refused_and_logged() {
+    let dir = common::scratch("network-auth");
+    let good = dir.join("good.txt");
+    let bad = dir.join("bad.txt");
+    std::fs::write(&good, "robotd:s3cret\n").unwrap();
+    std::fs::write(&bad, "robotd:guess\n").unwrap();
+    let (b, endpoint) = body("mybot-ksr", &["--auth", good.to_str().unwrap()]);
+    let o = robotd(&dir, "error")
+        .args([
+            "run",
+            "--robot",
+            "mybot-ksr",
+            "--task",
+            "wave",
+            "--body",
+            &endpoint,
+        ])
+        .args(["--auth", bad.to_str().unwrap()])
+        .args(["--set", "network.connect_timeout_s=2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot reach the body"));
+    // The right ones are let in.
+    let o = robotd(&dir, "error")
+        .args([
+            "run",
+            "--robot",
+            "mybot-ksr",
+            "--task",
+            "wave",
+            "--body",
+            &endpoint,
+        ])
+        .args([
+            "--auth",
+            good.to_str().unwrap(),
+            "--duration",
+            "0.5",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    // Half a second of the wave, too short for its final pose: it ran, and was not done.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let r: serde_json::Value =
+        serde_json::from_str(out.lines().last().unwrap_or_default()).expect("a JSON report");
+    assert_eq!(r["stopped"]["stop"], "finished", "{out}");
+    let (code, _, err) = finish(b);
+    assert_eq!(code, 0);
+    assert!(
+        err.contains("refused a peer: its credentials are wrong"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_second_brain_is_refused_and_a_body_of_another_robot_is_not_driven() {
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let dir = common::scratch("network-second-brain");
+    let _first = brain_running(&dir, &endpoint, "wave", 0.5, &["--duration", "100"]);
+    let o = robotd(&dir, "error")
+        .args([
+            "run",
+            "--robot",
+            "mybot-ksr",
+            "--task",
+            "wave",
+            "--body",
+            &endpoint,
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("another brain commands this body"), "{err}");
+    drop(b);
+
+    let (tx40, endpoint) = body("tx40", &[]);
+    let o = robotd(&dir, "error")
+        .args([
+            "run",
+            "--robot",
+            "mybot-ksr",
+            "--task",
+            "wave",
+            "--body",
+            &endpoint,
+        ])
+        .args(["--set", "network.connect_timeout_s=3"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no body of mybot-ksr answered"), "{err}");
+    drop(tx40);
+}
+
+#[test]
+fn garbage_on_a_command_key_is_dropped_with_a_fault_and_the_run_goes_on() {
+    use zenoh::Wait;
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let dir = common::scratch("network-garbage");
+    let report = dir.join("report");
+    let mut brain = brain_running(
+        &dir,
+        &endpoint,
+        "wave",
+        0.5,
+        &["--duration", "3", "--report", report.to_str().unwrap()],
+    );
+    let ep = robotd::net::Endpoint::parse(&endpoint).unwrap();
+    let stranger = robotd::net::session::open_brain(&ep, None, 5000).expect("a peer connects");
+    for bytes in [
+        b"not robotd".to_vec(),
+        robotd::net::wire::encode(&"a string, not a message"),
+        vec![b'R', b'D', 9, 0, 0xa0],
+    ] {
+        stranger
+            .put("robotd/mybot-ksr/joint_commands", bytes)
+            .wait()
+            .unwrap();
+    }
+    let code = brain.wait();
+    assert!(matches!(code, Some(0) | Some(1)), "{code:?}");
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["stopped"]["stop"], "finished", "{}", r["stopped"]);
+    let events = std::fs::read(report.join("events.jsonl")).unwrap();
+    let dropped = String::from_utf8_lossy(&events)
+        .lines()
+        .filter(|l| l.contains("\"message-dropped\""))
+        .count();
+    assert!(dropped >= 3, "{dropped} message-dropped faults in the log");
+    let (code, _, _) = finish(b);
+    assert_eq!(code, 0);
+}
+
+#[test]
+fn the_safe_hold_stops_a_joint_the_brain_left_moving() {
+    // A brain of this test's own, speaking the protocol: it sets the waist turning at
+    // 0.2 rad/s (a velocity target, which the joint keeps until told otherwise), steps a
+    // little, and falls silent. Without the hold, the waist would go on turning.
+    use robotd::msg::{JointCommand, JointTarget, Msg};
+    use robotd::net::keys::Side;
+    use robotd::net::{Hello, Keys, Link, Payload, Received};
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let spec = common::robot("mybot-ksr");
+    let waist = spec
+        .model
+        .dof_names()
+        .position(|n| n == "waist_yaw")
+        .unwrap();
+    let ep = robotd::net::Endpoint::parse(&endpoint).unwrap();
+    let session = robotd::net::session::open_brain(&ep, None, 10_000).expect("connects");
+    let beat = std::time::Duration::from_millis(10);
+    let mut link = Link::new(
+        session,
+        Keys::new("mybot-ksr"),
+        Side::Brain,
+        beat,
+        beat * 500,
+    )
+    .unwrap();
+    let hello = Hello {
+        robot: "mybot-ksr".into(),
+        task: "hold".into(),
+        seed: 0,
+        fidelity: None,
+        pipeline: "posture".into(),
+        inputs: vec![Some("joint_commands".into()), None, None, None],
+        queued: vec![true, false, false, false],
+        outputs: vec![
+            Some("joint_states".into()),
+            None,
+            None,
+            None,
+            None,
+            Some("faults".into()),
+        ],
+        wakes: vec![false; 6],
+    };
+    // Until the body answers (it may not know of this subscriber yet).
+    let mut welcomed = false;
+    for _ in 0..100 {
+        link.send(Payload::Hello(hello.clone())).unwrap();
+        if let Ok(Some(Received::Control {
+            payload: Payload::Welcome(_),
+            ..
+        })) = link.try_recv_for(std::time::Duration::from_millis(100))
+        {
+            welcomed = true;
+            break;
+        }
+    }
+    assert!(welcomed, "the body welcomed the test's brain");
+    let last_speed = std::cell::Cell::new(0.0);
+    let answer = |link: &mut Link| loop {
+        match link.recv().expect("the body answers") {
+            Received::Control { payload, .. } => break payload,
+            Received::Topic { msg, .. } => {
+                if let Msg::JointStates(s) = msg {
+                    last_speed.set(s.velocity[waist]);
+                }
+            }
+            Received::Garbage { why, .. } => panic!("{why}"),
+        }
+    };
+    link.send(Payload::Start).unwrap();
+    assert!(matches!(answer(&mut link), Payload::Started { .. }));
+    let mut targets = vec![None; spec.dof_count()];
+    targets[waist] = Some(JointTarget::Velocity(0.2));
+    link.publish(
+        "joint_commands",
+        &Msg::JointCommand(JointCommand { targets }),
+    )
+    .unwrap();
+    // Half a second of simulated time, 100 ticks a step.
+    for k in 0..10 {
+        link.send(Payload::Step {
+            from_tick: k * 100,
+            ticks: 100,
+        })
+        .unwrap();
+        assert!(matches!(answer(&mut link), Payload::Stepped(_)));
+    }
+    assert!(
+        last_speed.get() > 0.1,
+        "the waist turns at {} rad/s before the brain falls silent",
+        last_speed.get()
+    );
+    drop(link);
+    let (code, out, err) = finish(b);
+    assert_eq!(code, 1, "{out}{err}");
+    let s: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON line");
+    assert_eq!(s["ended"], "safe hold", "{s}");
+    let speed = s["held_speed_rad_s"].as_f64().expect("measured");
+    assert!(
+        speed < 0.01,
+        "a joint still moves at {speed} rad/s after 1 s of holding"
+    );
+}
