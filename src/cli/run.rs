@@ -333,6 +333,18 @@ fn print_report(r: &RunReport) -> Result<(), Failure> {
     } else {
         outln!("  controller link: {} cycles", l.cycles);
     }
+    if let Some(n) = &r.network {
+        outln!(
+            "  body at {}: {} round trips for {} ticks ({:.1} ticks each), round trip p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+            n.body,
+            n.round_trips,
+            n.ticks,
+            n.ticks as f64 / n.round_trips.max(1) as f64,
+            n.p50_ms,
+            n.p99_ms,
+            n.max_ms
+        );
+    }
     if let Some(s) = &r.realtime_setup {
         outln!(
             "  realtime: SCHED_FIFO priority {}, memory {}",

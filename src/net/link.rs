@@ -134,6 +134,7 @@ impl Link {
         self.session
             .put(key, bytes)
             .congestion_control(CongestionControl::Block)
+            .express(true)
             .wait()
             .map_err(|e| NetError::Protocol(format!("cannot send on {key}: {e}")))
     }

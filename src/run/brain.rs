@@ -14,6 +14,45 @@ use crate::robot::{Fidelity, LinkSpec, RobotSpec};
 use crate::runtime::{Graph, NodeDef, SharedLink, Stop, TopicKind, WorldReports};
 use crate::task::TaskSpec;
 
+/// The link to the body as the report gives it: how many round trips the run took and how
+/// long they were (wall time, from the step request to the body's answer: the network both
+/// ways and the body stepping its stretch of ticks).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct NetworkSummary {
+    /// The body's endpoint.
+    pub body: String,
+    /// Step requests answered, and the ticks they covered.
+    pub round_trips: u64,
+    pub ticks: u64,
+    /// Round trip (ms): median, 99th percentile, largest.
+    pub p50_ms: f64,
+    pub p99_ms: f64,
+    pub max_ms: f64,
+}
+
+impl NetworkSummary {
+    /// The summary of `trips` to `body`.
+    pub fn of(body: &crate::net::Endpoint, trips: &crate::runtime::RoundTrips) -> Self {
+        let mut s = trips.step_us.clone();
+        s.sort_unstable();
+        let pct = |p: f64| {
+            if s.is_empty() {
+                0.0
+            } else {
+                f64::from(s[((s.len() - 1) as f64 * p).round() as usize]) / 1e3
+            }
+        };
+        Self {
+            body: body.to_string(),
+            round_trips: s.len() as u64,
+            ticks: trips.ticks,
+            p50_ms: pct(0.5),
+            p99_ms: pct(0.99),
+            max_ms: s.last().map_or(0.0, |&m| f64::from(m) / 1e3),
+        }
+    }
+}
+
 /// A body reached and greeted.
 pub struct Connected {
     /// The link to it.

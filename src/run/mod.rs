@@ -9,7 +9,7 @@
 //! is reported as not done, with the parts it lacks named.
 
 pub mod body_server;
-mod brain;
+pub mod brain;
 pub mod criteria;
 mod events;
 pub mod experimenter;
@@ -192,6 +192,9 @@ pub struct RunReport {
     /// Where the wall time went, by stage (lockstep runs; measured, so not reproducible).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<stages::StageTime>,
+    /// The link to the body's process, with `--body`: its round trips (measured).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub network: Option<brain::NetworkSummary>,
     /// Each node's lateness with `--realtime`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<Vec<NodeLateness>>,
@@ -408,7 +411,12 @@ fn run_session(
             }
             let c = brain::connect(remote, config, &spec, &task, opts, &graph)?;
             (
-                World::Remote(c.link, c.reports),
+                World::Remote(
+                    c.link,
+                    c.reports,
+                    Default::default(),
+                    remote.endpoint.clone(),
+                ),
                 c.fidelity,
                 c.loops,
                 c.link_loop,
@@ -477,13 +485,14 @@ fn run_session(
                 .map(|e| Box::new(e) as Box<dyn crate::runtime::Node>)
                 .map_err(|e| format!("node '{}': {e}", d.name))
             }
-            ("body", World::Remote(link, reports)) => {
+            ("body", World::Remote(link, reports, trips, _)) => {
                 let (inputs, outputs) = brain::body_topics(&graph, d);
                 Ok(Box::new(crate::runtime::RemoteBodyNode::new(
                     link.clone(),
                     inputs,
                     outputs,
                     reports.clone(),
+                    trips.clone(),
                 )) as Box<dyn crate::runtime::Node>)
             }
             _ => nodes::build(d, &parts),
@@ -531,7 +540,7 @@ fn run_session(
                 let Ok(hw) = hw.lock() else { return };
                 referee.observe(tick, &*hw)
             }
-            World::Remote(_, reports) => brain::sample_at(reports, tick.index),
+            World::Remote(_, reports, ..) => brain::sample_at(reports, tick.index),
         };
         if let Some(sample) = sample {
             log.push(tick.now.us(), "state", sample);
@@ -605,7 +614,7 @@ fn run_session(
                 .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
             (referee.finish(&*hw, faults, sessions), stopped)
         }
-        World::Remote(link, _) => brain::finish(link, faults, stopped)?,
+        World::Remote(link, ..) => brain::finish(link, faults, stopped)?,
     };
     let wall_time_s = wall.elapsed().as_secs_f64();
     let stages = if node_wall_s.is_empty() {
@@ -674,7 +683,15 @@ fn run_session(
         .as_ref()
         .map(|_| TrialsSummary::of(&trials, prior_releases));
     let learned = learned_slot.and_then(|l| l.lock().ok().and_then(|mut l| l.take()));
+    let network = match &world {
+        World::Remote(_, _, trips, endpoint) => trips
+            .lock()
+            .ok()
+            .map(|t| brain::NetworkSummary::of(endpoint, &t)),
+        World::Local(_) => None,
+    };
     let report = RunReport {
+        network,
         experiment,
         sessions: Vec::new(),
         table_2_1: Vec::new(),
@@ -721,8 +738,14 @@ fn run_session(
 enum World {
     /// The simulation, shared by the body's node, the experimenter and the referee.
     Local(crate::runtime::SharedBody<SafetyLimits<crate::hardware::SimHardware>>),
-    /// The body's process, with the referee's samples it sent.
-    Remote(crate::runtime::SharedLink, crate::runtime::WorldReports),
+    /// The body's process, with the referee's samples it sent, the link's round trips and
+    /// the body's endpoint.
+    Remote(
+        crate::runtime::SharedLink,
+        crate::runtime::WorldReports,
+        crate::runtime::SharedRoundTrips,
+        crate::net::Endpoint,
+    ),
 }
 
 impl World {

@@ -23,7 +23,7 @@ pub use graph::{Graph, GraphError, NodeDef, TopicDef, TopicKind};
 pub use harness::Harness;
 pub use lockstep::Lockstep;
 pub use node::{Inbox, Io, Node, NodeError, NodeSpec, Port, Rate};
-pub use remote_body::{RemoteBodyNode, SharedLink, WorldReports};
+pub use remote_body::{RemoteBodyNode, RoundTrips, SharedLink, SharedRoundTrips, WorldReports};
 
 /// Why a run ended.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

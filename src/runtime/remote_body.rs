@@ -23,6 +23,19 @@ pub type SharedLink = Arc<Mutex<Link>>;
 /// The world's reports the body sent with its steps, as (tick, bytes), oldest first.
 pub type WorldReports = Arc<Mutex<VecDeque<(u64, Vec<u8>)>>>;
 
+/// How the link's round trips went: each step's wall time from the request to the answer
+/// (us), and the ticks it covered. Measured, so never in the event log.
+#[derive(Debug, Clone, Default)]
+pub struct RoundTrips {
+    /// Each step's round trip (us): the network both ways and the body's stepping.
+    pub step_us: Vec<u32>,
+    /// Ticks stepped in all.
+    pub ticks: u64,
+}
+
+/// The round trips, shared with the run that reports them.
+pub type SharedRoundTrips = Arc<Mutex<RoundTrips>>;
+
 const OUT_FAULTS: usize = 5;
 
 /// What an exchange brought: the body's messages by output port, its answer, and the faults
@@ -36,6 +49,7 @@ pub struct RemoteBodyNode {
     inputs: Vec<Option<String>>,
     outputs: Vec<Option<String>>,
     world: WorldReports,
+    trips: SharedRoundTrips,
     /// The last tick the body has stepped.
     stepped: Option<u64>,
     /// The body's messages of the ticks still to come, by tick, soonest first.
@@ -44,18 +58,20 @@ pub struct RemoteBodyNode {
 
 impl RemoteBodyNode {
     /// The proxy over `link`, its ports bound to `inputs` and `outputs` (topic names), putting
-    /// the world's reports into `world`.
+    /// the world's reports into `world` and its round trips into `trips`.
     pub fn new(
         link: SharedLink,
         inputs: Vec<Option<String>>,
         outputs: Vec<Option<String>>,
         world: WorldReports,
+        trips: SharedRoundTrips,
     ) -> Self {
         Self {
             link,
             inputs,
             outputs,
             world,
+            trips,
             stepped: None,
             pending: VecDeque::new(),
         }
@@ -190,6 +206,7 @@ impl Node for RemoteBodyNode {
         self.send_inputs(io, false)?;
         if self.stepped.is_none_or(|s| s < t) {
             let ticks = io.quiet_ticks();
+            let asked = std::time::Instant::now();
             let (msgs, answer, faults) = self.exchange(
                 Payload::Step {
                     from_tick: t,
@@ -223,6 +240,11 @@ impl Node for RemoteBodyNode {
                 w.extend(world.into_iter().map(|(k, b)| (k, b.into_vec())));
             }
             self.stepped = Some(last_tick);
+            if let Ok(mut r) = self.trips.lock() {
+                r.step_us
+                    .push(asked.elapsed().as_micros().min(u128::from(u32::MAX)) as u32);
+                r.ticks += last_tick - t + 1;
+            }
             // Faults about what could not be read are this tick's; the body's messages belong
             // to the ticks that made them.
             Self::publish_all(io, Vec::new(), faults);
