@@ -113,6 +113,23 @@ fn brain_running(state: &Path, endpoint: &str, task: &str, until_s: f64, extra: 
     Proc(Some(child))
 }
 
+/// The first line where two event logs differ, both ways, for a failure's message.
+fn first_difference(a: &[u8], b: &[u8]) -> String {
+    let (a, b) = (String::from_utf8_lossy(a), String::from_utf8_lossy(b));
+    for (i, (x, y)) in a.lines().zip(b.lines()).enumerate() {
+        if x != y {
+            let cut = |s: &str| s.chars().take(400).collect::<String>();
+            return format!(
+                "line {}:\n one process: {}\n split:       {}",
+                i + 1,
+                cut(x),
+                cut(y)
+            );
+        }
+    }
+    format!("{} lines against {}", a.lines().count(), b.lines().count())
+}
+
 /// Runs one task in one process and split across a body and a brain: both event logs.
 fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u8>, String) {
     let dir = common::scratch(&format!("network-both-{task}"));
@@ -165,7 +182,7 @@ fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u
 fn a_wave_split_across_two_processes_logs_what_one_process_logs() {
     let (one, two, served) = both_ways("wave", &["--seed", "3"], None);
     assert!(one.len() > 10_000, "the log has content");
-    assert!(one == two, "the split run's event log differs");
+    assert!(one == two, "{}", first_difference(&one, &two));
     // The body was asked for stretches of ticks, not for every tick.
     let s: serde_json::Value = serde_json::from_str(served.trim()).unwrap();
     assert_eq!(s["ended"], "finished");
@@ -184,7 +201,7 @@ fn a_pour_split_across_two_processes_logs_what_one_process_logs() {
         common::messages(&one, "table_scene").len() > 5,
         "the robot saw the table"
     );
-    assert!(one == two, "the split run's event log differs");
+    assert!(one == two, "{}", first_difference(&one, &two));
 }
 
 #[test]
@@ -350,21 +367,30 @@ fn garbage_on_a_command_key_is_dropped_with_a_fault_and_the_run_goes_on() {
         &endpoint,
         "wave",
         0.5,
-        &["--duration", "3", "--report", report.to_str().unwrap()],
+        &["--duration", "10", "--report", report.to_str().unwrap()],
     );
     let ep = robotd::net::Endpoint::parse(&endpoint).unwrap();
     let stranger = robotd::net::session::open_brain(&ep, None, 5000).expect("a peer connects");
-    for bytes in [
+    // Until the run ends: the stranger's first puts may go before it knows who subscribes.
+    let garbage = [
         b"not robotd".to_vec(),
         robotd::net::wire::encode(&"a string, not a message"),
         vec![b'R', b'D', 9, 0, 0xa0],
-    ] {
+    ];
+    let mut code = None;
+    for k in 0..3000 {
         stranger
-            .put("robotd/mybot-ksr/joint_commands", bytes)
+            .put("robotd/mybot-ksr/joint_commands", garbage[k % 3].clone())
             .wait()
             .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        if let Some(Ok(Some(s))) = brain.0.as_mut().map(|c| c.try_wait()) {
+            code = s.code();
+            break;
+        }
     }
-    let code = brain.wait();
+    let code = code.or_else(|| brain.wait());
+
     assert!(matches!(code, Some(0) | Some(1)), "{code:?}");
     let r: serde_json::Value =
         serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
@@ -482,4 +508,34 @@ fn the_safe_hold_stops_a_joint_the_brain_left_moving() {
         speed < 0.01,
         "a joint still moves at {speed} rad/s after 1 s of holding"
     );
+}
+
+#[test]
+fn a_split_run_goes_in_real_time_one_tick_a_round_trip() {
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let dir = common::scratch("network-realtime");
+    let o = robotd(&dir, "error")
+        .args([
+            "run",
+            "--robot",
+            "mybot-ksr",
+            "--task",
+            "wave",
+            "--body",
+            &endpoint,
+        ])
+        .args(["--realtime", "--duration", "1", "--json"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let r: serde_json::Value =
+        serde_json::from_str(out.lines().last().unwrap_or_default()).expect("a JSON report");
+    assert_eq!(r["stopped"]["stop"], "finished", "{out}");
+    // The real-time executor does not look ahead: every tick is a round trip.
+    let n = &r["network"];
+    assert_eq!(n["round_trips"], n["ticks"], "{n}");
+    assert_eq!(n["ticks"], 2001, "{n}");
+    assert!(r["realtime"].is_array(), "each node's lateness is reported");
+    let (code, _, _) = finish(b);
+    assert_eq!(code, 0);
 }

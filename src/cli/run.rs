@@ -29,8 +29,8 @@ pub enum FidelityArg {
     The nodes and topics come from the robot's pipeline (pipelines/<name>.toml; see `robotd \
     graph`). Ctrl-C, SIGTERM or SIGHUP stop the run cleanly: the nodes stop, the report and \
     event log are written, and robotd exits 130 (SIGINT), 143 (SIGTERM) or 129 (SIGHUP).\n\n\
-    --body tcp/HOST:PORT runs the brain here and the body in `robotd body` there (lockstep \
-    only): the brain drives the tick, and the event log is the one a single process writes. \
+    --body tcp/HOST:PORT runs the brain here and the body in `robotd body` there: the brain \
+    drives the tick, and in lockstep the event log is the one a single process writes. \
     If the body falls silent for [network] silence_cycles link cycles, the run ends with a \
     report and exit 1.\n\n\
     Exit status: 0 the task was done, 1 it ran but was not done, 2 bad input."

@@ -18,6 +18,9 @@ use super::session::NetError;
 use super::wire::{self, WireMsg};
 use crate::msg::Msg;
 
+/// Messages the subscriber holds before Zenoh waits for the reader.
+const QUEUE: usize = 1 << 14;
+
 /// What [`Link::recv`] got from the peer.
 #[derive(Debug)]
 pub enum Received {
@@ -57,6 +60,8 @@ impl Link {
     ) -> Result<Self, NetError> {
         let sub = session
             .declare_subscriber(keys.all())
+            // Room for seconds of the peer's heartbeats while this side is busy elsewhere.
+            .with(zenoh::handlers::FifoChannel::new(QUEUE))
             .allowed_origin(Locality::Remote)
             .wait()
             .map_err(|e| NetError::Open {
@@ -163,6 +168,18 @@ impl Link {
         self.recv_within(None)
     }
 
+    /// As [`Link::recv`], but an answer must come within `within` even while the peer's
+    /// heartbeat says it is alive (a peer that lives but does not answer is stuck).
+    pub fn recv_answer(&mut self, within: Duration) -> Result<Received, NetError> {
+        match self.recv_within(Some(Instant::now() + within)) {
+            Err(NetError::Protocol(m)) if m.is_empty() => Err(NetError::Stuck {
+                peer: self.side.peer().name(),
+                waited_ms: within.as_millis() as u64,
+            }),
+            r => r,
+        }
+    }
+
     /// As [`Link::recv`], but giving up after `wait` with `Ok(None)` when that comes first.
     pub fn try_recv_for(&mut self, wait: Duration) -> Result<Option<Received>, NetError> {
         match self.recv_within(Some(Instant::now() + wait)) {
@@ -176,24 +193,28 @@ impl Link {
         let peer = self.side.peer();
         let peer_id = self.peer;
         loop {
+            // What is queued is read before any silence is declared: a side busy elsewhere
+            // (building its nodes) finds the peer's heartbeats waiting.
             let now = Instant::now();
-            let deadline = self.heard + self.bound;
-            if now >= deadline {
-                return Err(NetError::Silent {
-                    peer: peer.name(),
-                    silent_ms: self.bound.as_millis() as u64,
-                });
-            }
-            let mut wait = deadline - now;
+            let mut wait = (self.heard + self.bound).saturating_duration_since(now);
             if let Some(u) = until {
-                if now >= u {
-                    return Err(NetError::Protocol(String::new()));
-                }
-                wait = wait.min(u - now);
+                wait = wait.min(u.saturating_duration_since(now));
             }
             let sample = match self.sub.recv_timeout(wait) {
                 Ok(Some(s)) => s,
-                Ok(None) => continue,
+                Ok(None) => {
+                    let now = Instant::now();
+                    if now >= self.heard + self.bound {
+                        return Err(NetError::Silent {
+                            peer: peer.name(),
+                            silent_ms: self.bound.as_millis() as u64,
+                        });
+                    }
+                    if until.is_some_and(|u| now >= u) {
+                        return Err(NetError::Protocol(String::new()));
+                    }
+                    continue;
+                }
                 Err(e) => return Err(NetError::Protocol(format!("the link closed: {e}"))),
             };
             let key = sample.key_expr().as_str().to_owned();

@@ -33,6 +33,9 @@ pub enum NetError {
     /// The peer stopped answering.
     #[error("the {peer} said nothing for {silent_ms} ms (its bound): it is gone")]
     Silent { peer: &'static str, silent_ms: u64 },
+    /// The peer is alive (its heartbeat goes on) but answered nothing.
+    #[error("the {peer} is alive but answered nothing for {waited_ms} ms: it is stuck")]
+    Stuck { peer: &'static str, waited_ms: u64 },
     /// The peer answered, but not as the protocol says.
     #[error("{0}")]
     Protocol(String),

@@ -81,6 +81,8 @@ struct Session {
     faults_topic: Option<String>,
     tick_us: u64,
     served: Served,
+    /// Messages dropped so far (the log says the first ones, then every thousandth).
+    drops: u64,
     /// The welcome, said again if the brain says its hello again before it starts.
     welcome: Option<Welcome>,
     started: bool,
@@ -251,6 +253,7 @@ fn open_session(
         },
         welcome: None,
         started: false,
+        drops: 0,
     })
 }
 
@@ -323,7 +326,10 @@ fn run_session(
         let now_us = s.harness.next_index().saturating_sub(1) * s.tick_us;
         match got {
             Received::Garbage { key, why } => {
-                tracing::warn!("dropped a message on {key}: {why}");
+                s.drops += 1;
+                if s.drops <= 10 || s.drops.is_multiple_of(1000) {
+                    tracing::warn!("dropped a message on {key} ({} so far): {why}", s.drops);
+                }
                 dropped.push(FaultEvent {
                     t_us: now_us,
                     fault: Fault::MessageDropped { key, reason: why },

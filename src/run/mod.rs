@@ -403,12 +403,6 @@ fn run_session(
                     task.name
                 )));
             }
-            if opts.realtime {
-                return Err(RunError::Setup(
-                    "--body runs in lockstep only: --realtime over the network is not built yet"
-                        .into(),
-                ));
-            }
             let c = brain::connect(remote, config, &spec, &task, opts, &graph)?;
             (
                 World::Remote(

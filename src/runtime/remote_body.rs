@@ -38,6 +38,13 @@ pub type SharedRoundTrips = Arc<Mutex<RoundTrips>>;
 
 const OUT_FAULTS: usize = 5;
 
+/// How many of the link's silence bounds the body may take to answer a request while its
+/// heartbeat goes on (5 s with `[network] silence_cycles = 50`).
+const ANSWER_BOUNDS: u32 = 10;
+
+/// Dropped messages logged one by one; after these, every thousandth.
+const LOGGED_DROPS: u64 = 10;
+
 /// What an exchange brought: the body's messages by output port, its answer, and the faults
 /// to raise for what could not be read.
 type Exchanged = (Vec<(usize, Msg)>, Payload, Vec<FaultEvent>);
@@ -52,6 +59,8 @@ pub struct RemoteBodyNode {
     trips: SharedRoundTrips,
     /// The last tick the body has stepped.
     stepped: Option<u64>,
+    /// Messages dropped so far (for the log's rate).
+    drops: u64,
     /// The body's messages of the ticks still to come, by tick, soonest first.
     pending: VecDeque<(u64, Vec<(usize, Msg)>)>,
 }
@@ -73,6 +82,7 @@ impl RemoteBodyNode {
             world,
             trips,
             stepped: None,
+            drops: 0,
             pending: VecDeque::new(),
         }
     }
@@ -124,10 +134,12 @@ impl RemoteBodyNode {
     fn exchange(&self, ask: Payload, t_us: u64) -> Result<Exchanged, NodeError> {
         let mut link = self.lock()?;
         link.send(ask).map_err(net)?;
+        // The body steps a stretch of ticks in far less; longer, and it is stuck.
+        let within = link.bound() * ANSWER_BOUNDS;
         let mut msgs = Vec::new();
         let mut faults = Vec::new();
         loop {
-            match link.recv().map_err(net)? {
+            match link.recv_answer(within).map_err(net)? {
                 Received::Topic { topic, msg, .. } => {
                     match self
                         .outputs
@@ -156,12 +168,15 @@ impl RemoteBodyNode {
         }
     }
 
-    fn publish_all(io: &mut Io<'_>, msgs: Vec<(usize, Msg)>, faults: Vec<FaultEvent>) {
+    fn publish_all(&mut self, io: &mut Io<'_>, msgs: Vec<(usize, Msg)>, faults: Vec<FaultEvent>) {
         for (port, m) in msgs {
             io.publish(port, m);
         }
         for f in faults {
-            tracing::warn!(fault = ?f.fault, "dropped a message from the network");
+            self.drops += 1;
+            if self.drops <= LOGGED_DROPS || self.drops.is_multiple_of(1000) {
+                tracing::warn!(fault = ?f.fault, dropped = self.drops, "dropped a message from the network");
+            }
             io.publish(OUT_FAULTS, f);
         }
     }
@@ -197,7 +212,7 @@ impl Node for RemoteBodyNode {
             Payload::Started { sent } => expect_sent("start", sent, msgs.len())?,
             other => return Err(unexpected("started", &other)),
         }
-        Self::publish_all(io, msgs, faults);
+        self.publish_all(io, msgs, faults);
         Ok(())
     }
 
@@ -247,7 +262,7 @@ impl Node for RemoteBodyNode {
             }
             // Faults about what could not be read are this tick's; the body's messages belong
             // to the ticks that made them.
-            Self::publish_all(io, Vec::new(), faults);
+            self.publish_all(io, Vec::new(), faults);
             let mut msgs = msgs.into_iter();
             for (k, n) in sent {
                 self.pending
@@ -256,7 +271,7 @@ impl Node for RemoteBodyNode {
         }
         while self.pending.front().is_some_and(|(k, _)| *k <= t) {
             if let Some((_, msgs)) = self.pending.pop_front() {
-                Self::publish_all(io, msgs, Vec::new());
+                self.publish_all(io, msgs, Vec::new());
             }
         }
         Ok(())
@@ -269,7 +284,7 @@ impl Node for RemoteBodyNode {
             Payload::Stopped { sent } => expect_sent("stop", sent, msgs.len())?,
             other => return Err(unexpected("stopped", &other)),
         }
-        Self::publish_all(io, msgs, faults);
+        self.publish_all(io, msgs, faults);
         Ok(())
     }
 
