@@ -143,18 +143,28 @@ fn json_string(s: &str) -> String {
     serde_json::to_string(s).expect("strings serialise")
 }
 
+/// Sets Zenoh's `key` to `value` (JSON5) in `c`; an error names the flag and endpoint it came
+/// from.
+fn setting(
+    c: &mut zenoh::Config,
+    key: &str,
+    value: String,
+    flag: &str,
+    endpoint: &Endpoint,
+) -> Result<(), NetError> {
+    c.insert_json5(key, &value).map_err(|e| NetError::Open {
+        what: format!("{flag} {endpoint}"),
+        message: e.to_string(),
+    })
+}
+
 /// The body's session, listening at `listen`; beyond loopback only with `auth`.
 pub fn open_body(listen: &Endpoint, auth: Option<&LinkAuth>) -> Result<zenoh::Session, NetError> {
     if !listen.is_loopback() && auth.is_none() {
         return Err(NetError::Unauthenticated(listen.to_string()));
     }
     let mut c = base_config();
-    let set = |c: &mut zenoh::Config, k: &str, v: String| {
-        c.insert_json5(k, &v).map_err(|e| NetError::Open {
-            what: format!("--listen {listen}"),
-            message: e.to_string(),
-        })
-    };
+    let set = |c: &mut zenoh::Config, k: &str, v: String| setting(c, k, v, "--listen", listen);
     set(
         &mut c,
         "listen/endpoints",
@@ -181,12 +191,7 @@ pub fn open_brain(
     timeout_ms: u64,
 ) -> Result<zenoh::Session, NetError> {
     let mut c = base_config();
-    let set = |c: &mut zenoh::Config, k: &str, v: String| {
-        c.insert_json5(k, &v).map_err(|e| NetError::Open {
-            what: format!("--body {body}"),
-            message: e.to_string(),
-        })
-    };
+    let set = |c: &mut zenoh::Config, k: &str, v: String| setting(c, k, v, "--body", body);
     set(
         &mut c,
         "connect/endpoints",
