@@ -111,7 +111,7 @@ pub fn serve(
         let Some((from, hello)) = wait_for_hello(&mut link, &opts.interrupt)? else {
             return Ok(ServeEnd::Signal(opts.interrupt.signal().unwrap_or(2)));
         };
-        let session = match open_session(data, config, &spec, from, &hello) {
+        let (mut session, task, prepared) = match open_session(data, config, &spec, from, &hello) {
             Ok(s) => s,
             Err(why) => {
                 tracing::warn!("refused a brain's hello: {why}");
@@ -119,7 +119,6 @@ pub fn serve(
                 continue;
             }
         };
-        let mut session = session;
         let welcome = welcome(&spec, config, &session, held_since.take())?;
         link.send(Payload::Welcome(welcome.clone()))
             .map_err(|e| RunError::Setup(e.to_string()))?;
@@ -131,8 +130,6 @@ pub fn serve(
         );
         link.set_peer(Some(from));
         link.reset_silence();
-        let task = load_task(&data.tasks(), &hello.task)?;
-        let prepared = world::prepare(spec.clone(), &task, config, hello.seed)?;
         let mut referee = Referee::new(&task, &prepared.spec, &prepared.script, config);
         let (served, held) = run_session(&mut link, session, &mut referee, &opts.interrupt)?;
         link.set_peer(None);
@@ -174,14 +171,15 @@ fn wait_for_hello(
     }
 }
 
-/// The world a hello asks for, or why the body refuses it.
+/// The world a hello asks for, with its task and the task made ready for the robot (for the
+/// referee), or why the body refuses it.
 fn open_session(
     data: &DataRoot,
     config: &Config,
     spec: &RobotSpec,
     brain: u64,
     hello: &Hello,
-) -> Result<Session, String> {
+) -> Result<(Session, crate::task::TaskSpec, world::Prepared), String> {
     if hello.robot != spec.name {
         return Err(format!(
             "this body is {}, the brain was started for {}",
@@ -233,7 +231,7 @@ fn open_session(
         .iter()
         .position(|p| p.name == "faults")
         .and_then(|i| hello.outputs[i].clone());
-    Ok(Session {
+    let session = Session {
         brain,
         hw,
         harness,
@@ -254,7 +252,8 @@ fn open_session(
         welcome: None,
         started: false,
         drops: 0,
-    })
+    };
+    Ok((session, task, prepared))
 }
 
 fn welcome(
@@ -484,7 +483,6 @@ fn hold(link: &mut Link, s: &mut Session, silent_ms: u64, interrupt: &Interrupt)
         "safe hold at t = {:.2} s: the brain said nothing for {silent_ms} ms; every joint holds where it is",
         t_us as f64 * 1e-6
     );
-    let mut speed = None;
     if let Ok(mut hw) = s.hw.lock() {
         let targets: Vec<Option<JointTarget>> = hw
             .sensors()
@@ -519,13 +517,12 @@ fn hold(link: &mut Link, s: &mut Session, silent_ms: u64, interrupt: &Interrupt)
             let _ = send_out(link, s, out);
         }
     }
-    if let Ok(hw) = s.hw.lock() {
-        speed = hw
-            .true_velocities()
+    let speed = s.hw.lock().ok().and_then(|hw| {
+        hw.true_velocities()
             .iter()
             .map(|v| v.abs())
-            .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))));
-    }
+            .reduce(f64::max)
+    });
     s.served.held_speed_rad_s = speed;
     tracing::warn!(
         "safe hold: after 1 s the fastest joint moves at {:.4} rad/s",
