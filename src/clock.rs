@@ -138,6 +138,28 @@ impl Schedule {
         &self.loops
     }
 
+    /// Moves on to tick `index` without running the ticks between: the next tick is
+    /// `index`'s (a node run only at the ticks its loop fires, or a run resumed mid-way). A
+    /// schedule never goes back: an `index` already passed leaves it where it is.
+    pub fn skip_to(&mut self, index: u64) {
+        self.next_index = self.next_index.max(index);
+    }
+
+    /// The moment nodes start: the next tick's index and time, before any loop fires ([`Tick::start`]
+    /// for a run from time zero; a later one for a run that resumes).
+    pub fn start_tick(&self) -> Tick {
+        Tick {
+            index: self.next_index,
+            now: SimTime(self.next_index * self.tick_us),
+            fired: 0,
+        }
+    }
+
+    /// The index of the tick [`Schedule::next_tick`] gives next.
+    pub fn next_index(&self) -> u64 {
+        self.next_index
+    }
+
     /// The next tick.
     pub fn next_tick(&mut self) -> Tick {
         let index = self.next_index;
@@ -230,5 +252,27 @@ mod tests {
             .collect();
         assert_eq!(cam, vec![0, 33_000, 66_000, 99_000]);
         assert!(!ticks[1].fires(LoopKind::Physics));
+    }
+
+    #[test]
+    fn a_schedule_skipped_ahead_starts_and_fires_as_one_that_ran_there() {
+        let loops = [(LoopKind::Dsp, 500), (LoopKind::CanCycle, 10_000)];
+        let mut ran = Schedule::new(500, &loops);
+        let walked: Vec<Tick> = (0..45).map(|_| ran.next_tick()).collect();
+        let mut skipped = Schedule::new(500, &loops);
+        assert_eq!(skipped.start_tick(), Tick::start());
+        skipped.skip_to(40);
+        let start = skipped.start_tick();
+        assert_eq!((start.index, start.now.us()), (40, 20_000));
+        assert!(
+            !start.fires(LoopKind::Dsp),
+            "nothing fires when nodes start"
+        );
+        let next: Vec<Tick> = (0..5).map(|_| skipped.next_tick()).collect();
+        assert_eq!(next, walked[40..]);
+        assert!(next[0].fires(LoopKind::CanCycle));
+        // It never goes back.
+        skipped.skip_to(3);
+        assert_eq!(skipped.next_index(), 45);
     }
 }

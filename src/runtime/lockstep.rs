@@ -202,9 +202,10 @@ impl<'a> Lockstep<'a> {
         Ok(())
     }
 
-    /// Starts every node, in order, at time zero.
+    /// Starts every node, in order, at the schedule's start ([`Schedule::start_tick`]: time
+    /// zero, or the tick a resumed run takes over at).
     pub fn start(&mut self) -> Result<(), Stop> {
-        let tick = Tick::start();
+        let tick = self.schedule.start_tick();
         for k in 0..self.graph.order.len() {
             let i = self.graph.order[k];
             self.call(i, tick, Phase::Start)?;
@@ -249,7 +250,7 @@ impl<'a> Lockstep<'a> {
         interrupted: &dyn Fn() -> Option<i32>,
         observe: &mut dyn FnMut(&Tick, &mut EventLog),
     ) -> Stop {
-        let first = self.last.map_or(0, |t| t.index + 1);
+        let first = self.schedule.next_index();
         self.last_index = Some((first + ticks).saturating_sub(1));
         let mut why = self.start().err();
         if why.is_none() {
@@ -276,7 +277,7 @@ impl<'a> Lockstep<'a> {
     /// failure, if any.
     pub fn stop_nodes(&mut self) -> Option<Stop> {
         self.flush_deferred();
-        let tick = self.last.unwrap_or_else(Tick::start);
+        let tick = self.last.unwrap_or_else(|| self.schedule.start_tick());
         let mut first = None;
         for k in 0..self.graph.order.len() {
             let i = self.graph.order[k];

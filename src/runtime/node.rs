@@ -211,6 +211,22 @@ impl<'a> Io<'a> {
         }
     }
 
+    /// What input `port` brought since the node's last call, to pass on unread (a proxy of a
+    /// node that runs elsewhere): every queued message of a command topic, or the newest of a
+    /// sensor topic if it is fresh.
+    pub fn take_news(&mut self, port: usize) -> Vec<Msg> {
+        let Some(inbox) = self.inputs.get_mut(port) else {
+            return Vec::new();
+        };
+        if inbox.queued {
+            inbox.queue.drain(..).map(|m| (*m).clone()).collect()
+        } else if inbox.fresh {
+            inbox.latest.iter().map(|m| (**m).clone()).collect()
+        } else {
+            Vec::new()
+        }
+    }
+
     /// Whether output `port` is bound to a topic (publishing on an unbound one is dropped;
     /// a node may skip costly work nobody reads, such as rendering a camera frame).
     pub fn is_bound(&self, port: usize) -> bool {

@@ -280,7 +280,7 @@ pub fn run(
         graph,
     });
     let tick_us = schedule.tick_us();
-    let zero = Tick::start();
+    let zero = schedule.start_tick();
 
     // Start every node in order, on this thread.
     let mut nodes: Vec<Option<Box<dyn Node>>> = nodes.into_iter().map(Some).collect();
@@ -344,7 +344,7 @@ pub fn run(
             break;
         }
         let tick = schedule.next_tick();
-        let due = start + Duration::from_micros(tick.now.us());
+        let due = start + Duration::from_micros(tick.now.us() - zero.now.us());
         wait_until(due, spin);
         for &i in &shared.graph.order {
             let def = &shared.graph.nodes[i];
