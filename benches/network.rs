@@ -13,7 +13,7 @@ use robotd::msg::{
     CameraFrame, CameraImage, Intrinsics, JointCommand, JointTarget, Msg, RgbdFrame,
 };
 use robotd::net::keys::Side;
-use robotd::net::{Endpoint, Hello, Keys, Link, Payload, Received};
+use robotd::net::{Endpoint, Keys, Link, Payload, Received};
 use robotd::paths::DataRoot;
 
 fn free_endpoint() -> Endpoint {
@@ -61,24 +61,10 @@ fn round_trip(c: &mut Criterion) {
         let _ = robotd::run::body_server::serve(&data, &config, &opts, &mut |_| {});
     });
     let mut link = brain_link(&ep);
-    let hello = Hello {
-        robot: "mybot-ksr".into(),
-        task: "hold".into(),
-        seed: 0,
-        fidelity: None,
-        pipeline: "posture".into(),
-        inputs: vec![Some("joint_commands".into()), None, None, None],
-        queued: vec![true, false, false, false],
-        outputs: vec![
-            Some("joint_states".into()),
-            None,
-            None,
-            None,
-            None,
-            Some("faults".into()),
-        ],
-        wakes: vec![false; 6],
-    };
+    // The posture pipeline's hello: the body's joint commands in, its states and faults out.
+    let graph =
+        robotd::run::load_pipeline(&DataRoot::at(env!("CARGO_MANIFEST_DIR")), "posture").unwrap();
+    let hello = robotd::run::brain::hello(&graph, "mybot-ksr", "hold", 0, None, None).unwrap();
     let welcomed = (0..200).any(|_| {
         link.send(Payload::Hello(hello.clone())).unwrap();
         matches!(

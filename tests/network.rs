@@ -130,8 +130,14 @@ fn first_difference(a: &[u8], b: &[u8]) -> String {
     format!("{} lines against {}", a.lines().count(), b.lines().count())
 }
 
-/// Runs one task in one process and split across a body and a brain: both event logs.
-fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u8>, String) {
+/// Runs one task of `robot` in one process and split across a body and a brain: both event
+/// logs, and the body's account of what it served.
+fn both_ways(
+    robot: &str,
+    task: &str,
+    args: &[&str],
+    state: Option<&Path>,
+) -> (Vec<u8>, Vec<u8>, String) {
     let dir = common::scratch(&format!("network-both-{task}"));
     fn copy_dir(from: &Path, to: &Path) {
         std::fs::create_dir_all(to).unwrap();
@@ -155,7 +161,7 @@ fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u
     };
     let run = |state: &Path, report: &Path, body: Option<&str>| {
         let mut c = robotd(state, "error");
-        c.args(["run", "--robot", "mybot-ksr", "--task", task])
+        c.args(["run", "--robot", robot, "--task", task])
             .args(args)
             .arg("--report")
             .arg(report);
@@ -171,7 +177,7 @@ fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u
         std::fs::read(report.join("events.jsonl")).expect("the event log")
     };
     let one = run(&copy("state-one"), &dir.join("one"), None);
-    let (b, endpoint) = body("mybot-ksr", &[]);
+    let (b, endpoint) = body(robot, &[]);
     let two = run(&copy("state-two"), &dir.join("two"), Some(&endpoint));
     let (code, out, err) = finish(b);
     assert_eq!(code, 0, "{out}{err}");
@@ -180,7 +186,7 @@ fn both_ways(task: &str, args: &[&str], state: Option<&Path>) -> (Vec<u8>, Vec<u
 
 #[test]
 fn a_wave_split_across_two_processes_logs_what_one_process_logs() {
-    let (one, two, served) = both_ways("wave", &["--seed", "3"], None);
+    let (one, two, served) = both_ways("mybot-ksr", "wave", &["--seed", "3"], None);
     assert!(one.len() > 10_000, "the log has content");
     assert!(one == two, "{}", first_difference(&one, &two));
     // The body was asked for stretches of ticks, not for every tick.
@@ -196,12 +202,158 @@ fn a_wave_split_across_two_processes_logs_what_one_process_logs() {
 fn a_pour_split_across_two_processes_logs_what_one_process_logs() {
     // Camera frames (RGB-D), perception, memory, the walk: four seconds of the pour.
     let state = common::learned_state("network-pour", &["pour"]);
-    let (one, two, _) = both_ways("pour", &["--seed", "1", "--duration", "4"], Some(&state));
+    let (one, two, _) = both_ways(
+        "mybot-ksr",
+        "pour",
+        &["--seed", "1", "--duration", "4"],
+        Some(&state),
+    );
     assert!(
         common::messages(&one, "table_scene").len() > 5,
         "the robot saw the table"
     );
     assert!(one == two, "{}", first_difference(&one, &two));
+}
+
+#[test]
+fn a_crr_trial_split_across_two_processes_logs_what_one_process_logs() {
+    // The experimenter, part of the world, runs in the body's process: it presents the ball,
+    // speaks into the microphone and judges, at the ticks it would in one process.
+    let (one, two, served) = both_ways(
+        "tx40",
+        "crr-reach",
+        &["--seed", "2", "--duration", "12"],
+        None,
+    );
+    let said = common::messages(&one, "said");
+    assert!(
+        said.iter()
+            .any(|m| m["msg"]["word"] == "great" || m["msg"]["word"] == "stop"),
+        "the experimenter judged an act: {said:?}"
+    );
+    assert!(
+        !common::messages(&one, "aus").is_empty(),
+        "the robot heard the cue"
+    );
+    assert!(one == two, "{}", first_difference(&one, &two));
+    let s: serde_json::Value = serde_json::from_str(served.trim()).unwrap();
+    assert_eq!(s["ended"], "finished", "{s}");
+}
+
+/// Reads a process's stderr lines into a channel, so that a test can wait for one while the
+/// process goes on.
+fn stderr_lines(p: &mut Proc) -> std::sync::mpsc::Receiver<String> {
+    let err = p.0.as_mut().and_then(|c| c.stderr.take()).expect("piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Waits (at most a minute) for a line containing `what`.
+fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, what: &str) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match lines.recv_timeout(left) {
+            Ok(l) if l.contains(what) => return,
+            Ok(_) => {}
+            Err(_) => panic!("no line saying '{what}' came"),
+        }
+    }
+}
+
+#[test]
+fn a_brain_that_comes_back_resumes_the_held_world_where_it_was() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let dir = common::scratch("network-resume");
+    // Not --once: the body serves one brain after another.
+    let mut b = Proc(Some(
+        robotd(&dir, "warn")
+            .args([
+                "body",
+                "--robot",
+                "mybot-ksr",
+                "--json",
+                "--listen",
+                &endpoint,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("robotd body starts"),
+    ));
+    let body_log = stderr_lines(&mut b);
+    let brain = |extra: &[&str], report: &Path| {
+        robotd(&dir, "warn")
+            .args(["run", "--robot", "mybot-ksr", "--task", "wave"])
+            .args(["--duration", "20", "--body", &endpoint, "--report"])
+            .arg(report)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // Nothing is held yet: there is nothing to resume.
+    let o = brain(&["--resume"], &dir.join("nothing"));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("holds no world to resume"), "{err}");
+
+    // Mid-wave, the brain dies; the body holds.
+    let mut first = brain_running(&dir, &endpoint, "wave", 1.0, &["--duration", "20"]);
+    first.kill();
+    wait_for_line(&body_log, "safe hold: after 1 s");
+    // A brain for another world may not take this one over...
+    let o = brain(&["--resume", "--seed", "7"], &dir.join("other"));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("holds the world of task wave"), "{err}");
+    // ... the same one does, at the body's time, and runs to the task's end.
+    let report = dir.join("resumed");
+    let o = brain(&["--resume"], &report);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{err}");
+    assert!(err.contains("had gone to a safe hold"), "{err}");
+    let log = std::fs::read(report.join("events.jsonl")).unwrap();
+    let start: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&log).lines().next().unwrap()).unwrap();
+    let at = start["resumed_at_us"]
+        .as_u64()
+        .expect("the run says it resumed");
+    assert!(at >= 2_000_000, "killed after 1 s, then held 1 s: {start}");
+    assert_eq!(start["t_us"].as_u64(), Some(at));
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["stopped"]["stop"], "finished", "{}", r["stopped"]);
+    assert!(
+        (r["sim_time_s"].as_f64().unwrap() - 20.0).abs() < 1e-6,
+        "{}",
+        r["sim_time_s"]
+    );
+    assert!((r["resumed_at_s"].as_f64().unwrap() - at as f64 * 1e-6).abs() < 1e-9);
+    // The robot it took over stood still where the hold had left it, mid-wave, not at home
+    // (where a new world would start).
+    let states = common::messages(&log, "joint_states");
+    let held = &states[0]["msg"];
+    let home = common::robot("mybot-ksr").home;
+    let q: Vec<f64> = serde_json::from_value(held["position"].clone()).unwrap();
+    let qd: Vec<f64> = serde_json::from_value(held["velocity"].clone()).unwrap();
+    let off_home = q
+        .iter()
+        .zip(&home)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let speed = qd.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    assert!(
+        off_home > 0.05,
+        "the arm is mid-wave, {off_home} rad from home"
+    );
+    assert!(speed < 0.01, "the held robot moves at {speed} rad/s");
 }
 
 #[test]
@@ -412,7 +564,7 @@ fn the_safe_hold_stops_a_joint_the_brain_left_moving() {
     // little, and falls silent. Without the hold, the waist would go on turning.
     use robotd::msg::{JointCommand, JointTarget, Msg};
     use robotd::net::keys::Side;
-    use robotd::net::{Hello, Keys, Link, Payload, Received};
+    use robotd::net::{Keys, Link, Payload, Received};
     let (b, endpoint) = body("mybot-ksr", &[]);
     let spec = common::robot("mybot-ksr");
     let waist = spec
@@ -431,24 +583,13 @@ fn the_safe_hold_stops_a_joint_the_brain_left_moving() {
         beat * 500,
     )
     .unwrap();
-    let hello = Hello {
-        robot: "mybot-ksr".into(),
-        task: "hold".into(),
-        seed: 0,
-        fidelity: None,
-        pipeline: "posture".into(),
-        inputs: vec![Some("joint_commands".into()), None, None, None],
-        queued: vec![true, false, false, false],
-        outputs: vec![
-            Some("joint_states".into()),
-            None,
-            None,
-            None,
-            None,
-            Some("faults".into()),
-        ],
-        wakes: vec![false; 6],
-    };
+    // The posture pipeline's hello: the body's joint commands in, its states and faults out.
+    let graph = robotd::run::load_pipeline(
+        &robotd::paths::DataRoot::at(env!("CARGO_MANIFEST_DIR")),
+        "posture",
+    )
+    .unwrap();
+    let hello = robotd::run::brain::hello(&graph, "mybot-ksr", "hold", 0, None, None).unwrap();
     // Until the body answers (it may not know of this subscriber yet).
     let mut welcomed = false;
     for _ in 0..100 {

@@ -16,11 +16,15 @@ use super::{ConfigArgs, Context, EXIT_TASK_FAILED, Failure, bad_input};
     rapier simulation, later a real robot's driver behind the same trait. A brain greets it \
     (robotd run --robot R --task T --body tcp/HOST:PORT); the body builds that task's world, \
     drawn from the brain's seed, steps it as the brain's ticks ask, and referees the run on \
-    the simulator's truth. It obeys one brain at a time and refuses a second.\n\n\
+    the simulator's truth. The world's other parts run here too: CRR's experimenter, who \
+    presents the ball, speaks and judges, at the ticks the brain's graph would run it. It \
+    obeys one brain at a time and refuses a second.\n\n\
     Every topic it exchanges is on the network as robotd/<robot>/<topic> (CBOR; docs/network.md): \
     any Zenoh peer may subscribe to robotd/<robot>/** and watch.\n\n\
     If the brain falls silent for [network] silence_cycles link cycles, the body holds every \
-    joint where it is on its own, says so on its fault topic, and waits for a brain again.\n\n\
+    joint where it is on its own, says so on its fault topic, and waits for a brain again, \
+    keeping the held world: `robotd run ... --body E --resume`, with the same task, seed and \
+    pipeline, takes it over at the body's time; any other brain gets a new world.\n\n\
     It listens on loopback unless --listen says otherwise; beyond loopback it requires \
     --auth FILE (lines user:password, Zenoh's user/password authentication).\n\n\
     Examples:\n  robotd body --robot mybot-ksr\n  \
@@ -39,7 +43,8 @@ pub struct BodyArgs {
     /// The brains' credentials, lines user:password (required beyond loopback).
     #[arg(long, value_name = "FILE")]
     pub auth: Option<PathBuf>,
-    /// Serve one brain's run, then exit.
+    /// Serve one brain's run, then exit (a run held after its brain fell silent counts; an
+    /// experiment of several sessions is a run each).
     #[arg(long)]
     pub once: bool,
     /// Print each run served as one JSON object per line.

@@ -32,7 +32,8 @@ pub enum FidelityArg {
     --body tcp/HOST:PORT runs the brain here and the body in `robotd body` there: the brain \
     drives the tick, and in lockstep the event log is the one a single process writes. \
     If the body falls silent for [network] silence_cycles link cycles, the run ends with a \
-    report and exit 1.\n\n\
+    report and exit 1. If the brain falls silent, the body holds every joint where it is; \
+    `--body E --resume` takes that held world over at its time.\n\n\
     Exit status: 0 the task was done, 1 it ran but was not done, 2 bad input."
 )]
 pub struct RunArgs {
@@ -76,6 +77,11 @@ pub struct RunArgs {
     /// With --body: the credentials to present, a file whose first line is user:password.
     #[arg(long, value_name = "FILE", requires = "body")]
     pub auth: Option<PathBuf>,
+    /// With --body: take over the world the body holds after a safe hold (its last brain
+    /// fell silent), at the body's time, instead of starting a new one. Give the same task,
+    /// seed and pipeline as the brain that fell silent; the run goes on to the task's end.
+    #[arg(long, requires = "body")]
+    pub resume: bool,
 }
 
 /// Runs `robotd run`.
@@ -102,6 +108,7 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
                 .map(robotd::net::LinkAuth::load)
                 .transpose()
                 .map_err(bad_input)?,
+            resume: a.resume,
         }),
         None => None,
     };
@@ -273,12 +280,21 @@ fn print_report(r: &RunReport) -> Result<(), Failure> {
         r.fidelity,
         r.pipeline
     );
-    outln!(
-        "  simulated {:.2} s in {:.2} s ({:.1}x real time)",
-        r.sim_time_s,
-        r.wall_time_s,
-        r.real_time_factor
-    );
+    match r.resumed_at_s {
+        Some(from) => outln!(
+            "  resumed the body's held world at t = {:.2} s; simulated to {:.2} s in {:.2} s ({:.1}x real time)",
+            from,
+            r.sim_time_s,
+            r.wall_time_s,
+            r.real_time_factor
+        ),
+        None => outln!(
+            "  simulated {:.2} s in {:.2} s ({:.1}x real time)",
+            r.sim_time_s,
+            r.wall_time_s,
+            r.real_time_factor
+        ),
+    }
     outln!(
         "  tracking of {}: largest error {:.4} rad ({}), rms {:.5} rad",
         r.tracking.reference,

@@ -270,29 +270,11 @@ impl Link {
                 (_, other) => {
                     return Ok(Received::Garbage {
                         key,
-                        why: format!("a {} where a topic's message belongs", payload_name(&other)),
+                        why: format!("a {} where a topic's message belongs", other.name()),
                     });
                 }
             }
         }
-    }
-}
-
-fn payload_name(p: &Payload) -> &'static str {
-    match p {
-        Payload::Hello(_) => "hello",
-        Payload::Welcome(_) => "welcome",
-        Payload::Refused { .. } => "refusal",
-        Payload::Start => "start",
-        Payload::Started { .. } => "started",
-        Payload::Step { .. } => "step",
-        Payload::Stepped(_) => "stepped",
-        Payload::Stop => "stop",
-        Payload::Stopped { .. } => "stopped",
-        Payload::Finish { .. } => "finish",
-        Payload::Verdict(_) => "verdict",
-        Payload::Alive => "heartbeat",
-        Payload::Topic(_) => "topic message",
     }
 }
 

@@ -18,6 +18,6 @@ pub mod wire;
 
 pub use keys::Keys;
 pub use link::{Link, Received};
-pub use protocol::{Hello, Payload, Stepped, Welcome};
+pub use protocol::{Hello, NodeCall, Payload, SessionHello, Stepped, StopAsk, Welcome, WorldNode};
 pub use session::{Endpoint, LinkAuth, NetError};
 pub use wire::{FORMAT_VERSION, WireError};

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize, de::DeserializeOwned};
 use crate::msg::{CameraFrame, CameraImage, ColorFrame, Intrinsics, Msg, RgbdFrame};
 
 /// The format version this build writes and reads.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 
 const MAGIC: [u8; 2] = *b"RD";
 
@@ -215,9 +215,15 @@ mod tests {
             decode::<WireMsg>(b"hello"),
             Err(WireError::NotOurs { .. })
         ));
-        let mut v2 = good.clone();
-        v2[2] = 2;
-        assert_eq!(decode::<WireMsg>(&v2), Err(WireError::Version { got: 2 }));
+        // Another version, older or newer, is refused by its number.
+        for other in [FORMAT_VERSION - 1, FORMAT_VERSION + 1] {
+            let mut v = good.clone();
+            v[2..4].copy_from_slice(&other.to_le_bytes());
+            assert_eq!(
+                decode::<WireMsg>(&v),
+                Err(WireError::Version { got: other })
+            );
+        }
         for cut in [5, good.len() / 2, good.len() - 1] {
             assert!(matches!(
                 decode::<WireMsg>(&good[..cut]),

@@ -3,15 +3,22 @@
 //! for the room the robot is in), and runs the body's node on it tick by tick as the brain
 //! asks, refereeing the run on the simulator's truth. It obeys one brain at a time.
 //!
+//! The world's other nodes (CRR's experimenter, which reads and moves the simulation) run here
+//! too, each when the brain's executor would run it.
+//!
 //! If the brain falls silent for longer than `[network] silence_cycles`, the body commands
-//! every joint to hold where it is, says so on its fault topic, and keeps the simulation
-//! running in real time, held, until a brain greets it again (and is told of the hold).
+//! every joint to hold where it is, says so on its fault topic, and runs the held simulation
+//! in real time for a second. It keeps the held world: a brain that says a hello resuming it
+//! (`robotd run --body E --resume`) takes it over at the body's time; any other hello builds a
+//! new world. Either way the brain is told of the hold.
 
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use super::criteria::SessionTrials;
+use super::experimenter::{EXPERIMENTER_SPEC, ExperimenterNode, Verdicts};
 use super::world::{self, Referee};
 use super::{RunError, brain};
 use crate::clock::Schedule;
@@ -19,12 +26,15 @@ use crate::config::Config;
 use crate::hardware::{Hardware, JointTarget, SafetyLimits, SimHardware, SimTruth};
 use crate::msg::{Fault, FaultEvent, Msg};
 use crate::net::keys::Side;
-use crate::net::{Endpoint, Hello, Link, LinkAuth, NetError, Payload, Received, Stepped, Welcome};
+use crate::net::{
+    Endpoint, Hello, Link, LinkAuth, NetError, NodeCall, Payload, Received, Stepped, StopAsk,
+    Welcome,
+};
 use crate::paths::DataRoot;
 use crate::robot::{Fidelity, RobotSpec, load_robot};
 use crate::runtime::signal::Interrupt;
-use crate::runtime::{BODY_SPEC, BodyNode, Harness};
-use crate::task::load_task;
+use crate::runtime::{BODY_SPEC, BodyNode, Harness, Port};
+use crate::task::{SessionPolicy, TaskSpec, load_task};
 
 /// How to serve.
 #[derive(Debug, Clone)]
@@ -50,6 +60,9 @@ pub struct Served {
     /// Ticks stepped, and step requests answered.
     pub ticks: u64,
     pub steps: u64,
+    /// The tick this brain took the world over at, when it resumed a held one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_at: Option<u64>,
     /// How the run ended: "finished" (the brain asked for the verdict), or "safe hold" (the
     /// brain fell silent).
     pub ended: String,
@@ -70,11 +83,27 @@ pub enum ServeEnd {
     Signal(i32),
 }
 
+/// A node of the world beside the body, run when the brain asks.
+struct WorldNodeRun {
+    name: String,
+    harness: Harness,
+    outputs_spec: &'static [Port],
+    inputs_spec: &'static [Port],
+    inputs: Vec<Option<String>>,
+    outputs: Vec<Option<String>>,
+}
+
 /// The world of one brain's run.
 struct Session {
     brain: u64,
+    /// The hello that built it (a resuming hello must match it).
+    hello: Hello,
     hw: Arc<Mutex<SafetyLimits<SimHardware>>>,
     harness: Harness,
+    world_nodes: Vec<WorldNodeRun>,
+    /// The experimenter's verdicts, and the session they belong to (CRR).
+    verdicts: Verdicts,
+    experiment: Option<(String, SessionPolicy)>,
     inputs: Vec<Option<String>>,
     outputs: Vec<Option<String>>,
     wakes: Vec<bool>,
@@ -106,11 +135,24 @@ pub fn serve(
         spec.name,
         opts.listen
     );
+    // A hello that came while the body held a world, and was not for that world.
+    let mut next: Option<(u64, Hello)> = None;
     let mut held_since: Option<u64> = None;
     loop {
-        let Some((from, hello)) = wait_for_hello(&mut link, &opts.interrupt)? else {
-            return Ok(ServeEnd::Signal(opts.interrupt.signal().unwrap_or(2)));
+        let (from, hello) = match next.take() {
+            Some(h) => h,
+            None => match wait_for_hello(&mut link, &opts.interrupt)? {
+                Some(h) => h,
+                None => return Ok(ServeEnd::Signal(opts.interrupt.signal().unwrap_or(2))),
+            },
         };
+        if hello.resume {
+            let why =
+                "this body holds no world to resume: start the run without --resume".to_string();
+            tracing::warn!("refused a brain's hello: {why}");
+            let _ = link.send(Payload::Refused { to: from, why });
+            continue;
+        }
         let (mut session, task, prepared) = match open_session(data, config, &spec, from, &hello) {
             Ok(s) => s,
             Err(why) => {
@@ -119,30 +161,132 @@ pub fn serve(
                 continue;
             }
         };
-        let welcome = welcome(&spec, config, &session, held_since.take())?;
-        link.send(Payload::Welcome(welcome.clone()))
-            .map_err(|e| RunError::Setup(e.to_string()))?;
-        session.welcome = Some(welcome);
+        greet(
+            &mut link,
+            &spec,
+            config,
+            &mut session,
+            from,
+            held_since.take(),
+            None,
+        )?;
         tracing::info!(
             "a brain greeted the body: task {}, seed {}",
             hello.task,
             hello.seed
         );
-        link.set_peer(Some(from));
-        link.reset_silence();
         let mut referee = Referee::new(&task, &prepared.spec, &prepared.script, config);
-        let (served, held) = run_session(&mut link, session, &mut referee, &opts.interrupt)?;
-        link.set_peer(None);
-        if let Some(t) = held {
-            held_since = Some(t);
+        // One brain's run of this world, then, after a safe hold, each brain's that resumes it.
+        loop {
+            let held = run_session(&mut link, &mut session, &mut referee, &opts.interrupt)?;
+            link.set_peer(None);
+            on_served(&session.served);
+            if let Some(sig) = opts.interrupt.signal() {
+                return Ok(ServeEnd::Signal(sig));
+            }
+            if opts.once {
+                return Ok(ServeEnd::Once);
+            }
+            let Some(t) = held else { break };
+            match wait_for_resume(&mut link, &session, &opts.interrupt)? {
+                Resume::Signal => {
+                    return Ok(ServeEnd::Signal(opts.interrupt.signal().unwrap_or(2)));
+                }
+                Resume::Other(from, hello) => {
+                    held_since = Some(t);
+                    next = Some((from, *hello));
+                    break;
+                }
+                Resume::Resumed(from) => {
+                    let at = session.harness.next_index();
+                    for w in &mut session.world_nodes {
+                        w.harness.skip_to(at);
+                    }
+                    session.started = false;
+                    session.served.ticks = 0;
+                    session.served.steps = 0;
+                    session.served.ended.clear();
+                    session.served.held_speed_rad_s = None;
+                    session.served.success = None;
+                    session.served.resumed_at = Some(at);
+                    greet(
+                        &mut link,
+                        &spec,
+                        config,
+                        &mut session,
+                        from,
+                        Some(t),
+                        Some(at),
+                    )?;
+                    tracing::info!(
+                        "a brain resumed the held world at t = {:.2} s",
+                        (at * session.tick_us) as f64 * 1e-6
+                    );
+                }
+            }
         }
-        on_served(&served);
-        if let Some(sig) = opts.interrupt.signal() {
-            return Ok(ServeEnd::Signal(sig));
+    }
+}
+
+/// Welcomes brain `from` to `session`'s world (telling it of a safe hold at `was_held`, and
+/// the tick it resumes at), and makes it the peer whose silence counts.
+fn greet(
+    link: &mut Link,
+    spec: &RobotSpec,
+    config: &Config,
+    session: &mut Session,
+    from: u64,
+    was_held: Option<u64>,
+    resumes_at: Option<u64>,
+) -> Result<(), RunError> {
+    let mut w = welcome(spec, config, session, was_held)?;
+    w.resumes_at = resumes_at;
+    link.send(Payload::Welcome(w.clone()))
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    session.welcome = Some(w);
+    session.brain = from;
+    link.set_peer(Some(from));
+    link.reset_silence();
+    Ok(())
+}
+
+/// What came while the body held a world.
+enum Resume {
+    /// A brain resuming it.
+    Resumed(u64),
+    /// Another brain's hello, for a new world.
+    Other(u64, Box<Hello>),
+    /// A signal.
+    Signal,
+}
+
+/// Waits, holding `session`'s world, for a brain: one that resumes it (the same hello, but for
+/// `resume`), or one that starts anew. A resuming hello for another world is refused.
+fn wait_for_resume(
+    link: &mut Link,
+    session: &Session,
+    interrupt: &Interrupt,
+) -> Result<Resume, RunError> {
+    loop {
+        let Some((from, hello)) = wait_for_hello(link, interrupt)? else {
+            return Ok(Resume::Signal);
+        };
+        if !hello.resume {
+            return Ok(Resume::Other(from, Box::new(hello)));
         }
-        if opts.once {
-            return Ok(ServeEnd::Once);
+        let held = Hello {
+            resume: true,
+            ..session.hello.clone()
+        };
+        if hello == held {
+            return Ok(Resume::Resumed(from));
         }
+        let why = format!(
+            "the body holds the world of task {} (seed {}, pipeline {}); a brain resuming it must be started as that one was",
+            session.hello.task, session.hello.seed, session.hello.pipeline
+        );
+        tracing::warn!("refused a brain's hello: {why}");
+        let _ = link.send(Payload::Refused { to: from, why });
     }
 }
 
@@ -199,13 +343,19 @@ fn open_session(
             hello.outputs.len()
         ));
     }
-    let task = load_task(&data.tasks(), &hello.task).map_err(|e| e.to_string())?;
-    if task.experiment.is_some() {
-        return Err(format!(
-            "task '{}' has an experimenter, which the body does not run over the network",
-            task.name
-        ));
-    }
+    let mut task = load_task(&data.tasks(), &hello.task).map_err(|e| e.to_string())?;
+    let experiment = match (&mut task.experiment, &hello.session) {
+        (Some(e), Some(s)) => {
+            e.cues = s.cues.clone();
+            let policy = [SessionPolicy::Learned, SessionPolicy::Random]
+                .into_iter()
+                .find(|p| p.name() == s.policy)
+                .ok_or_else(|| format!("unknown policy '{}'", s.policy))?;
+            Some((s.cues.clone(), policy))
+        }
+        (Some(e), None) => Some((e.cues.clone(), SessionPolicy::Learned)),
+        (None, _) => None,
+    };
     let fidelity = match &hello.fidelity {
         None => None,
         Some(f) => Some(
@@ -224,6 +374,22 @@ fn open_session(
     let tick_us = schedule.tick_us();
     let hw = Arc::new(Mutex::new(SafetyLimits::new(sim)));
     let node = BodyNode::new(hw.clone(), link_loop);
+    let verdicts = Verdicts::default();
+    let world_nodes = hello
+        .world_nodes
+        .iter()
+        .map(|w| {
+            world_node(
+                w,
+                &task,
+                &prepared.spec,
+                &hw,
+                hello.seed,
+                &verdicts,
+                &schedule,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let harness = Harness::new(Box::new(node), BODY_SPEC, schedule, &hello.queued)
         .with_bound(hello.outputs.iter().map(Option::is_some).collect());
     let faults_topic = BODY_SPEC
@@ -233,8 +399,12 @@ fn open_session(
         .and_then(|i| hello.outputs[i].clone());
     let session = Session {
         brain,
+        hello: hello.clone(),
         hw,
         harness,
+        world_nodes,
+        verdicts,
+        experiment,
         inputs: hello.inputs.clone(),
         outputs: hello.outputs.clone(),
         wakes: hello.wakes.clone(),
@@ -245,6 +415,7 @@ fn open_session(
             seed: hello.seed,
             ticks: 0,
             steps: 0,
+            resumed_at: None,
             ended: String::new(),
             held_speed_rad_s: None,
             success: None,
@@ -254,6 +425,63 @@ fn open_session(
         drops: 0,
     };
     Ok((session, task, prepared))
+}
+
+/// The world node `w` a hello names, built on the world's simulation `hw`.
+fn world_node(
+    w: &crate::net::WorldNode,
+    task: &TaskSpec,
+    spec: &RobotSpec,
+    hw: &Arc<Mutex<SafetyLimits<SimHardware>>>,
+    seed: u64,
+    verdicts: &Verdicts,
+    schedule: &Schedule,
+) -> Result<WorldNodeRun, String> {
+    let (node, ports): (Box<dyn crate::runtime::Node>, _) = match w.kind.as_str() {
+        "experimenter" => {
+            let plan = task.experiment.clone().ok_or_else(|| {
+                format!(
+                    "node '{}': an experimenter needs a task with an [experiment], and '{}' has none",
+                    w.name, task.name
+                )
+            })?;
+            // The posture the robot rests in between trials, which the experimenter watches for.
+            let ready = super::nodes::posture(spec, task, &plan.ready, "ready")?;
+            let e = ExperimenterNode::new(hw.clone(), spec, plan, ready, seed, verdicts.clone())
+                .map_err(|e| format!("node '{}': {e}", w.name))?;
+            (Box::new(e), EXPERIMENTER_SPEC)
+        }
+        other => {
+            return Err(format!(
+                "node '{}' is of kind '{other}', which the body does not run (it runs: {})",
+                w.name,
+                brain::WORLD_KINDS.join(", ")
+            ));
+        }
+    };
+    if w.inputs.len() != ports.inputs.len()
+        || w.queued.len() != ports.inputs.len()
+        || w.outputs.len() != ports.outputs.len()
+    {
+        return Err(format!(
+            "the hello binds {} inputs and {} outputs of node '{}'; a {} has {} and {}",
+            w.inputs.len(),
+            w.outputs.len(),
+            w.name,
+            ports.kind,
+            ports.inputs.len(),
+            ports.outputs.len()
+        ));
+    }
+    Ok(WorldNodeRun {
+        name: w.name.clone(),
+        harness: Harness::new(node, ports, schedule.clone(), &w.queued)
+            .with_bound(w.outputs.iter().map(Option::is_some).collect()),
+        outputs_spec: ports.outputs,
+        inputs_spec: ports.inputs,
+        inputs: w.inputs.clone(),
+        outputs: w.outputs.clone(),
+    })
 }
 
 fn welcome(
@@ -278,17 +506,29 @@ fn welcome(
             .collect(),
         link_loop: sim.link_loop().name().to_owned(),
         was_held,
+        resumes_at: None,
     })
 }
 
-/// Sends the node's messages on their topics; how many were sent.
+/// Sends the body node's messages on their topics; how many were sent.
 fn send_out(link: &Link, s: &Session, out: Vec<(String, Msg)>) -> Result<u32, NetError> {
+    publish(link, BODY_SPEC.outputs, &s.outputs, out)
+}
+
+/// Sends a node's messages, by its output ports `ports`, on the topics bound to them;
+/// how many were sent.
+fn publish(
+    link: &Link,
+    ports: &[Port],
+    topics: &[Option<String>],
+    out: Vec<(String, Msg)>,
+) -> Result<u32, NetError> {
     let mut sent = 0;
     for (port, msg) in out {
-        let Some(i) = BODY_SPEC.outputs.iter().position(|p| p.name == port) else {
+        let Some(i) = ports.iter().position(|p| p.name == port) else {
             continue;
         };
-        if let Some(topic) = &s.outputs[i] {
+        if let Some(topic) = &topics[i] {
             link.publish(topic, &msg)?;
             sent += 1;
         }
@@ -296,29 +536,29 @@ fn send_out(link: &Link, s: &Session, out: Vec<(String, Msg)>) -> Result<u32, Ne
     Ok(sent)
 }
 
-/// Serves one brain's run; what was served, and the time of a safe hold if the brain fell
-/// silent.
+/// Serves one brain's run (what was served goes into `s.served`); the time of a safe hold if
+/// the brain fell silent.
 fn run_session(
     link: &mut Link,
-    mut s: Session,
+    s: &mut Session,
     referee: &mut Referee<'_>,
     interrupt: &Interrupt,
-) -> Result<(Served, Option<u64>), RunError> {
+) -> Result<Option<u64>, RunError> {
     let net = |e: NetError| RunError::Setup(e.to_string());
     // Faults about what the body could not read, sent with its next answer.
     let mut dropped: Vec<FaultEvent> = Vec::new();
     loop {
         if interrupt.signal().is_some() {
             s.served.ended = "interrupted".into();
-            return Ok((s.served, None));
+            return Ok(None);
         }
         let got = match link.try_recv_for(Duration::from_millis(100)) {
             Ok(Some(r)) => r,
             Ok(None) => continue,
             Err(NetError::Silent { silent_ms, .. }) => {
-                let t = hold(link, &mut s, silent_ms, interrupt);
+                let t = hold(link, s, referee, silent_ms, interrupt);
                 s.served.ended = "safe hold".into();
-                return Ok((s.served, Some(t)));
+                return Ok(Some(t));
             }
             Err(e) => return Err(net(e)),
         };
@@ -341,15 +581,7 @@ fn run_session(
                     );
                     continue;
                 }
-                let port = s
-                    .inputs
-                    .iter()
-                    .position(|t| t.as_deref() == Some(topic.as_str()))
-                    .map(|i| BODY_SPEC.inputs[i].name);
-                let fed = match port {
-                    Some(p) => s.harness.feed(p, msg),
-                    None => Err(format!("topic '{topic}' is not one the body reads")),
-                };
+                let fed = feed(s, &topic, msg);
                 if let Err(why) = fed {
                     tracing::warn!("dropped a message on {topic}: {why}");
                     dropped.push(FaultEvent {
@@ -380,8 +612,8 @@ fn run_session(
                 Payload::Start => {
                     s.started = true;
                     let out = s.harness.start().map_err(|e| RunError::Setup(e.0))?;
-                    let sent = send_out(link, &s, out).map_err(net)?
-                        + send_faults(link, &s, &mut dropped).map_err(net)?;
+                    let sent = send_out(link, s, out).map_err(net)?
+                        + send_faults(link, s, &mut dropped).map_err(net)?;
                     link.send(Payload::Started { sent }).map_err(net)?;
                 }
                 Payload::Step { from_tick, ticks } => {
@@ -416,9 +648,9 @@ fn run_session(
                                 .position(|p| p.name == port)
                                 .is_some_and(|i| s.wakes[i])
                         });
-                        let mut n = send_out(link, &s, out).map_err(net)?;
+                        let mut n = send_out(link, s, out).map_err(net)?;
                         if k == 1 {
-                            n += send_faults(link, &s, &mut dropped).map_err(net)?;
+                            n += send_faults(link, s, &mut dropped).map_err(net)?;
                         }
                         if n > 0 {
                             sent.push((tick.index, n));
@@ -437,15 +669,28 @@ fn run_session(
                     }))
                     .map_err(net)?;
                 }
+                Payload::Run { node, call, tick } => {
+                    let (sent, stop, failed) = run_world_node(link, s, &node, call, tick)?;
+                    link.send(Payload::Ran { sent, stop, failed })
+                        .map_err(net)?;
+                }
                 Payload::Stop => {
                     let out = s.harness.stop().map_err(|e| RunError::Setup(e.0))?;
-                    let sent = send_out(link, &s, out).map_err(net)?
-                        + send_faults(link, &s, &mut dropped).map_err(net)?;
+                    let sent = send_out(link, s, out).map_err(net)?
+                        + send_faults(link, s, &mut dropped).map_err(net)?;
                     link.send(Payload::Stopped { sent }).map_err(net)?;
                 }
                 Payload::Finish { faults } => {
+                    let sessions = match &s.experiment {
+                        Some((case, policy)) => vec![SessionTrials {
+                            case: case.clone(),
+                            policy: *policy,
+                            verdicts: s.verdicts.lock().map(|v| v.clone()).unwrap_or_default(),
+                        }],
+                        None => Vec::new(),
+                    };
                     let verdict = match s.hw.lock() {
-                        Ok(hw) => referee.finish(&*hw, faults as usize, Vec::new()),
+                        Ok(hw) => referee.finish(&*hw, faults as usize, sessions),
                         Err(_) => world::WorldVerdict::lost("the body's lock was poisoned"),
                     };
                     s.served.success = Some(verdict.criteria.iter().all(|c| c.passed));
@@ -454,12 +699,74 @@ fn run_session(
                     )))
                     .map_err(net)?;
                     s.served.ended = "finished".into();
-                    return Ok((s.served, None));
+                    return Ok(None);
                 }
                 _ => {}
             },
         }
     }
+}
+
+/// Delivers a message of `topic` from the brain to every port of the body's node and the
+/// world's nodes that reads it; an error if none does, or a reader takes another type.
+fn feed(s: &mut Session, topic: &str, msg: Msg) -> Result<(), String> {
+    let mut read = false;
+    let reads = |bound: &[Option<String>]| {
+        bound
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.as_deref() == Some(topic))
+            .map(|(i, _)| i)
+            .collect::<Vec<_>>()
+    };
+    for i in reads(&s.inputs) {
+        s.harness.feed(BODY_SPEC.inputs[i].name, msg.clone())?;
+        read = true;
+    }
+    for w in &mut s.world_nodes {
+        for i in reads(&w.inputs) {
+            w.harness.feed(w.inputs_spec[i].name, msg.clone())?;
+            read = true;
+        }
+    }
+    if read {
+        Ok(())
+    } else {
+        Err(format!("topic '{topic}' is not one the body reads"))
+    }
+}
+
+/// What a world node's call gave: messages sent, its request to end the run, its failure.
+type Ran = (u32, Option<StopAsk>, Option<String>);
+
+/// Makes `call` of the world node `name` at `tick` and sends what it published.
+fn run_world_node(
+    link: &Link,
+    s: &mut Session,
+    name: &str,
+    call: NodeCall,
+    tick: u64,
+) -> Result<Ran, RunError> {
+    let Some(w) = s.world_nodes.iter_mut().find(|w| w.name == name) else {
+        let why = format!("the brain asked to run node '{name}', which is not one of this world's");
+        return Ok((0, None, Some(why)));
+    };
+    let out = match call {
+        NodeCall::Start => w.harness.start(),
+        NodeCall::Process => w.harness.tick_at(tick).map(|(_, out)| out),
+        NodeCall::Stop => w.harness.stop(),
+    };
+    let out = match out {
+        Ok(out) => out,
+        Err(e) => return Ok((0, None, Some(e.0))),
+    };
+    let sent = publish(link, w.outputs_spec, &w.outputs, out)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    let stop = w.harness.take_stop_request().map(|r| StopAsk {
+        why: r.why,
+        complete: r.complete,
+    });
+    Ok((sent, stop, None))
 }
 
 /// Sends the faults of messages the body dropped; how many.
@@ -475,9 +782,16 @@ fn send_faults(link: &Link, s: &Session, dropped: &mut Vec<FaultEvent>) -> Resul
 }
 
 /// The safe hold: every joint commanded to where it is, the fault said on the fault topic,
-/// and the simulation run on in real time, held, for a second (or until a signal), the
-/// fastest true joint speed then measured. Returns the simulated time of the hold.
-fn hold(link: &mut Link, s: &mut Session, silent_ms: u64, interrupt: &Interrupt) -> u64 {
+/// and the simulation run on in real time, held and refereed, for a second (or until a
+/// signal), the fastest true joint speed then measured. The world's other nodes (the
+/// experimenter) pause. Returns the simulated time of the hold.
+fn hold(
+    link: &mut Link,
+    s: &mut Session,
+    referee: &mut Referee<'_>,
+    silent_ms: u64,
+    interrupt: &Interrupt,
+) -> u64 {
     let t_us = s.harness.next_index().saturating_sub(1) * s.tick_us;
     tracing::warn!(
         "safe hold at t = {:.2} s: the brain said nothing for {silent_ms} ms; every joint holds where it is",
@@ -512,7 +826,11 @@ fn hold(link: &mut Link, s: &mut Session, silent_ms: u64, interrupt: &Interrupt)
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
         }
-        if let Ok((_, out)) = s.harness.tick() {
+        if let Ok((tick, out)) = s.harness.tick() {
+            // The referee scores the held world too (a run resumed is scored whole).
+            if let Ok(hw) = s.hw.lock() {
+                referee.observe(&tick, &*hw);
+            }
             // Watchers see the held robot's states; nobody answers them.
             let _ = send_out(link, s, out);
         }

@@ -64,6 +64,8 @@ pub struct Connected {
     /// Its schedule's loops, and the loop of its command link.
     pub loops: Vec<(LoopKind, u64)>,
     pub link_loop: LoopKind,
+    /// The tick at which the run takes over the world the body held, if it resumes one.
+    pub resumes_at: Option<u64>,
 }
 
 /// The wall time of one cycle of `spec`'s command link (us): the heartbeat's period, and the
@@ -103,21 +105,35 @@ pub fn body_topics(graph: &Graph, def: &NodeDef) -> (Vec<Option<String>>, Vec<Op
     )
 }
 
-/// Reaches the body at `remote`, greets it for `task` and checks its welcome.
-pub fn connect(
-    remote: &super::RemoteBody,
-    config: &Config,
-    spec: &RobotSpec,
-    task: &TaskSpec,
-    opts: &super::RunOptions,
+/// The kinds of node that are part of the simulated world, not of the brain: with a remote
+/// body, the body's process runs them beside the body ([`crate::net::WorldNode`]).
+pub const WORLD_KINDS: &[&str] = &["experimenter"];
+
+/// The topics bound to `def`'s inputs with whether each is a command topic (queued), and its
+/// outputs' topics.
+type Bound = (Vec<Option<String>>, Vec<bool>, Vec<Option<String>>);
+
+fn bound(graph: &Graph, def: &NodeDef) -> Bound {
+    let (inputs, outputs) = body_topics(graph, def);
+    let queued = def
+        .inputs
+        .iter()
+        .map(|t| t.is_some_and(|t| graph.topics[t].kind == TopicKind::Command))
+        .collect();
+    (inputs, queued, outputs)
+}
+
+/// What a brain running `graph` says to greet a body for `task` (its world drawn from
+/// `seed`, simulated at `fidelity` or the body's own, an experiment's `session`): the topics of
+/// the body node's ports, which of its outputs wake the brain, and the world's other nodes.
+pub fn hello(
     graph: &Graph,
-) -> Result<Connected, RunError> {
-    let setup = |e: crate::net::NetError| RunError::Setup(e.to_string());
-    let timeout_ms = (config.network.connect_timeout_s * 1e3) as u64;
-    let session =
-        crate::net::session::open_brain(&remote.endpoint, remote.auth.as_ref(), timeout_ms)
-            .map_err(setup)?;
-    let mut link = link(session, spec, config, Side::Brain)?;
+    robot: &str,
+    task: &str,
+    seed: u64,
+    fidelity: Option<Fidelity>,
+    session: Option<crate::net::SessionHello>,
+) -> Result<Hello, RunError> {
     let def = graph
         .nodes
         .iter()
@@ -128,12 +144,7 @@ pub fn connect(
                 graph.name
             ))
         })?;
-    let (inputs, outputs) = body_topics(graph, def);
-    let queued = def
-        .inputs
-        .iter()
-        .map(|t| t.is_some_and(|t| graph.topics[t].kind == TopicKind::Command))
-        .collect();
+    let (inputs, queued, outputs) = bound(graph, def);
     // A message on an output wakes the brain if an on-input node reads its topic.
     let wakes =
         def.outputs
@@ -146,17 +157,62 @@ pub fn connect(
                 })
             })
             .collect();
-    let hello = Hello {
+    let world_nodes = graph
+        .nodes
+        .iter()
+        .filter(|d| WORLD_KINDS.contains(&d.spec.kind))
+        .map(|d| {
+            let (inputs, queued, outputs) = bound(graph, d);
+            crate::net::WorldNode {
+                name: d.name.clone(),
+                kind: d.spec.kind.to_owned(),
+                inputs,
+                queued,
+                outputs,
+            }
+        })
+        .collect();
+    Ok(Hello {
         wakes,
-        robot: spec.name.clone(),
-        task: task.name.clone(),
-        seed: opts.seed,
-        fidelity: opts.fidelity.map(|f| f.name().to_owned()),
+        robot: robot.to_owned(),
+        task: task.to_owned(),
+        seed,
+        fidelity: fidelity.map(|f| f.name().to_owned()),
         pipeline: graph.name.clone(),
         inputs,
         queued,
         outputs,
-    };
+        world_nodes,
+        session,
+        resume: false,
+    })
+}
+
+/// Reaches the body at `remote`, greets it for `task` and checks its welcome.
+pub fn connect(
+    remote: &super::RemoteBody,
+    config: &Config,
+    spec: &RobotSpec,
+    task: &TaskSpec,
+    opts: &super::RunOptions,
+    graph: &Graph,
+    session: Option<crate::net::SessionHello>,
+) -> Result<Connected, RunError> {
+    let setup = |e: crate::net::NetError| RunError::Setup(e.to_string());
+    let timeout_ms = (config.network.connect_timeout_s * 1e3) as u64;
+    let mut hello = hello(
+        graph,
+        &spec.name,
+        &task.name,
+        opts.seed,
+        opts.fidelity,
+        session,
+    )?;
+    hello.resume = remote.resume;
+    let session =
+        crate::net::session::open_brain(&remote.endpoint, remote.auth.as_ref(), timeout_ms)
+            .map_err(setup)?;
+    let mut link = link(session, spec, config, Side::Brain)?;
     // The hello is said again until it is answered: the body may not know of this brain's
     // subscription yet, and it may take a while to build the world (its heartbeat says it is
     // there, but only its answer counts).
@@ -206,12 +262,25 @@ pub fn connect(
             t_us as f64 * 1e-6
         );
     }
+    if hello.resume && welcome.resumes_at.is_none() {
+        return Err(RunError::Setup(format!(
+            "--body {} --resume: the body welcomed a new world instead of resuming one",
+            remote.endpoint
+        )));
+    }
+    if let Some(k) = welcome.resumes_at {
+        tracing::warn!(
+            "resuming the body's held world at t = {:.2} s (this brain starts with no memory of the run so far)",
+            (k * config.schedule.dsp_period_us) as f64 * 1e-6
+        );
+    }
     Ok(Connected {
         link: std::sync::Arc::new(std::sync::Mutex::new(link)),
         reports: WorldReports::default(),
         fidelity,
         loops,
         link_loop,
+        resumes_at: welcome.resumes_at,
     })
 }
 

@@ -27,7 +27,7 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{RngExt, SeedableRng};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::decision::experiment::{Cue, cue_order};
 use crate::hardware::{Hardware, SafetyLimits, SimHardware, SimTruth, Voice, speak};
@@ -57,7 +57,7 @@ const SETTLE_S: f64 = 3.0;
 const IDLE_TRIAL_S: f64 = 60.0;
 
 /// What happened in one trial, as the experimenter saw it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialVerdict {
     /// The trial (from 1).
     pub trial: u32,
@@ -73,7 +73,7 @@ pub struct TrialVerdict {
     pub acts: Vec<String>,
     /// Why the robot could not start: it reported that it did not see the ball (presented out
     /// of its camera's view). Such a trial is not judged, and not counted.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unseen: Option<String>,
 }
 

@@ -77,6 +77,8 @@ pub struct RemoteBody {
     pub endpoint: crate::net::Endpoint,
     /// The credentials to present.
     pub auth: Option<crate::net::LinkAuth>,
+    /// Take over the world the body holds after a safe hold, at its time (`--resume`).
+    pub resume: bool,
 }
 
 impl RunOptions {
@@ -164,8 +166,12 @@ pub struct RunReport {
     pub seed: u64,
     /// Simulation fidelity.
     pub fidelity: &'static str,
-    /// Simulated time (s).
+    /// Simulated time (s): the world's time at the end.
     pub sim_time_s: f64,
+    /// For a run that took over a held world (`--resume`): the world's time it started at (s).
+    /// It simulated from there to `sim_time_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_at_s: Option<f64>,
     /// Wall-clock time (s).
     pub wall_time_s: f64,
     /// Simulated over wall-clock time.
@@ -289,6 +295,9 @@ struct StartEvent<'a> {
     fidelity: &'a str,
     dofs: usize,
     pipeline: &'a str,
+    /// For a run that took over a held world (`--resume`): when (us).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    resumed_at_us: Option<u64>,
 }
 
 /// Loads the pipeline `name` and checks it against the node kinds of [`nodes`].
@@ -382,7 +391,9 @@ fn run_session(
         .unwrap_or_else(|| spec.pipeline.clone());
     let mut graph = load_pipeline(data, &pipeline)?;
 
-    // The world: simulated here, or by the body's process at the other end of a link.
+    // The world: simulated here, or by the body's process at the other end of a link (which
+    // may hand over a world it held, at its time).
+    let mut resumes_at: Option<u64> = None;
     let (world, fidelity, loops, link_loop) = match &opts.body {
         None => {
             let sim = world::build_sim(&spec, &task, config, opts.seed, opts.fidelity);
@@ -397,13 +408,12 @@ fn run_session(
             )
         }
         Some(remote) => {
-            if task.experiment.is_some() {
-                return Err(RunError::Setup(format!(
-                    "--body: task '{}' has an experimenter, which is part of the simulated world; a run with a remote body takes tasks without an [experiment] (wave, hold, pour)",
-                    task.name
-                )));
-            }
-            let c = brain::connect(remote, config, &spec, &task, opts, &graph)?;
+            let session = task.experiment.as_ref().map(|e| crate::net::SessionHello {
+                cues: e.cues.clone(),
+                policy: policy.name().to_owned(),
+            });
+            let c = brain::connect(remote, config, &spec, &task, opts, &graph, session)?;
+            resumes_at = c.resumes_at;
             (
                 World::Remote(
                     c.link,
@@ -418,9 +428,17 @@ fn run_session(
         }
     };
     graph.check_rates(&loops, link_loop)?;
-    let schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
+    let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let tick_us = schedule.tick_us();
     let ticks = ((duration_s * 1e6) / tick_us as f64).round() as u64;
+    let first = resumes_at.unwrap_or(0);
+    if first > ticks {
+        return Err(RunError::Setup(format!(
+            "--resume: the held world is at t = {:.2} s, past the run's {duration_s:.2} s",
+            (first * tick_us) as f64 * 1e-6
+        )));
+    }
+    schedule.skip_to(first);
     // A run shorter than one command cycle commands nothing, and would pass a task by standing
     // still for no time at all.
     let link_us = loops
@@ -479,6 +497,16 @@ fn run_session(
                 .map(|e| Box::new(e) as Box<dyn crate::runtime::Node>)
                 .map_err(|e| format!("node '{}': {e}", d.name))
             }
+            // ... and with a remote body, the body's process runs it.
+            (kind, World::Remote(link, ..)) if brain::WORLD_KINDS.contains(&kind) => {
+                let (inputs, outputs) = brain::body_topics(&graph, d);
+                Ok(Box::new(crate::runtime::RemoteWorldNode::new(
+                    d.name.clone(),
+                    link.clone(),
+                    inputs,
+                    outputs,
+                )) as Box<dyn crate::runtime::Node>)
+            }
             ("body", World::Remote(link, reports, trips, _)) => {
                 let (inputs, outputs) = brain::body_topics(&graph, d);
                 Ok(Box::new(crate::runtime::RemoteBodyNode::new(
@@ -514,7 +542,7 @@ fn run_session(
 
     let mut start_log = EventLog::default();
     start_log.push(
-        0,
+        first * tick_us,
         "run-start",
         StartEvent {
             robot: &spec.name,
@@ -523,6 +551,7 @@ fn run_session(
             fidelity: fidelity.name(),
             dofs: n,
             pipeline: &graph.name,
+            resumed_at_us: resumes_at.map(|k| k * tick_us),
         },
     );
     let mut referee = world::Referee::new(&task, &spec, &script, config);
@@ -561,7 +590,7 @@ fn run_session(
             graph.clone(),
             schedule,
             built,
-            ticks + 1,
+            ticks + 1 - first,
             Duration::from_micros(config.realtime.spin_us),
             &interrupted,
             &mut observe,
@@ -577,14 +606,14 @@ fn run_session(
             out.stop,
             log,
             faults,
-            out.ticks,
+            first + out.ticks,
             Some(out.lateness),
             Some(setup),
         )
     } else {
         let mut exec = Lockstep::new(graph.clone(), schedule, built);
         *exec.log_mut() = start_log;
-        let stopped = exec.run(ticks + 1, &interrupted, &mut observe);
+        let stopped = exec.run(ticks + 1 - first, &interrupted, &mut observe);
         let faults = faults_topic.as_ref().map_or(0, |f| exec.count(f));
         let ran = exec.last_tick().map_or(0, |t| t.index + 1);
         node_wall_s = exec.node_wall_s();
@@ -593,16 +622,18 @@ fn run_session(
     let faults = faults as usize;
     let mut log = events;
     let sim_time_s = ticks_run.saturating_sub(1) as f64 * tick_us as f64 * 1e-6;
-    let trials: Vec<experimenter::TrialVerdict> =
-        verdicts.lock().map(|v| v.clone()).unwrap_or_default();
-    let session_trials = task.experiment.as_ref().map(|e| criteria::SessionTrials {
-        case: e.cues.clone(),
-        policy,
-        verdicts: trials.clone(),
-    });
-    let sessions: Vec<criteria::SessionTrials> = session_trials.iter().cloned().collect();
     let (verdict, stopped) = match &world {
         World::Local(hw) => {
+            let sessions: Vec<criteria::SessionTrials> = task
+                .experiment
+                .as_ref()
+                .map(|e| criteria::SessionTrials {
+                    case: e.cues.clone(),
+                    policy,
+                    verdicts: verdicts.lock().map(|v| v.clone()).unwrap_or_default(),
+                })
+                .into_iter()
+                .collect();
             let hw = hw
                 .lock()
                 .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
@@ -610,11 +641,24 @@ fn run_session(
         }
         World::Remote(link, ..) => brain::finish(link, faults, stopped)?,
     };
+    // The experimenter's trials, as the referee has them (from this process or the body's).
+    let trials = verdict.trials.clone();
+    let session_trials = task.experiment.as_ref().map(|e| criteria::SessionTrials {
+        case: e.cues.clone(),
+        policy,
+        verdicts: trials.clone(),
+    });
     let wall_time_s = wall.elapsed().as_secs_f64();
     let stages = if node_wall_s.is_empty() {
         Vec::new()
     } else {
-        stages::stages(&graph, &node_wall_s, verdict.sim_wall, wall_time_s)
+        stages::stages(
+            &graph,
+            &node_wall_s,
+            verdict.sim_wall,
+            wall_time_s,
+            matches!(world, World::Remote(..)),
+        )
     };
     let results = verdict.criteria.clone();
     let tracking = verdict.tracking_summary(
@@ -696,9 +740,10 @@ fn run_session(
         seed: opts.seed,
         fidelity: fidelity.name(),
         sim_time_s,
+        resumed_at_s: resumes_at.map(|k| (k * tick_us) as f64 * 1e-6),
         wall_time_s,
         real_time_factor: if wall_time_s > 0.0 {
-            sim_time_s / wall_time_s
+            (sim_time_s - (first * tick_us) as f64 * 1e-6) / wall_time_s
         } else {
             f64::INFINITY
         },

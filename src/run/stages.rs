@@ -35,13 +35,15 @@ fn stage_of(kind: &str) -> &str {
 
 /// The stages of a run of `graph` that took `wall_s` in all, its nodes `node_wall_s` each (in
 /// the graph's order) and the simulator `sim`: the body node's time is split into the
-/// simulator's rendering and physics and the rest (the CAN bus and the motor loops); what no
-/// node took is the executor's (routing, scoring, the event log). Largest first.
+/// simulator's rendering and physics and the rest (the CAN bus and the motor loops, and with
+/// a `remote` body, in another process, the network's round trips); what no node took is the
+/// executor's (routing, scoring, the event log). Largest first.
 pub fn stages(
     graph: &Graph,
     node_wall_s: &[f64],
     sim: SimWallTimes,
     wall_s: f64,
+    remote: bool,
 ) -> Vec<StageTime> {
     let mut out: Vec<StageTime> = Vec::new();
     let mut add =
@@ -68,7 +70,12 @@ pub fn stages(
                 "simulator: actuators and rapier".into(),
             );
             let rest = (w - sim.render_s - sim.physics_s).max(0.0);
-            add("CAN bus and motor loops", rest, d.name.clone());
+            let stage = if remote {
+                "network, CAN bus and motor loops"
+            } else {
+                "CAN bus and motor loops"
+            };
+            add(stage, rest, d.name.clone());
         } else {
             add(stage_of(d.spec.kind), w, d.name.clone());
         }
@@ -104,7 +111,7 @@ mod tests {
             render_s: 4.0,
             physics_s: 3.0,
         };
-        let s = stages(&graph, &walls, sim, total);
+        let s = stages(&graph, &walls, sim, total, false);
         let of = |name: &str| s.iter().find(|x| x.stage == name).unwrap().wall_s;
         assert_eq!(of("render"), 4.0);
         assert_eq!(of("physics"), 3.0);
@@ -116,5 +123,10 @@ mod tests {
         let shares: f64 = s.iter().map(|x| x.share).sum();
         assert!((shares - 1.0).abs() < 1e-12);
         assert!(s.windows(2).all(|w| w[0].wall_s >= w[1].wall_s));
+        // With the body in another process, its rest includes the network.
+        let s = stages(&graph, &walls, sim, total, true);
+        assert!(s.iter().all(|x| x.stage != "CAN bus and motor loops"));
+        let of = |name: &str| s.iter().find(|x| x.stage == name).unwrap().wall_s;
+        assert_eq!(of("network, CAN bus and motor loops"), 3.0);
     }
 }

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::criteria::{self, CriterionResult, SessionTrials};
+use super::experimenter::TrialVerdict;
 use super::{RunError, TrackingSummary};
 use crate::clock::Tick;
 use crate::config::Config;
@@ -158,6 +159,9 @@ pub struct WorldVerdict {
     pub diverged: Option<String>,
     /// The simulator's wall time (render, physics).
     pub sim_wall: SimWallTimes,
+    /// The experimenter's trials (CRR), in order.
+    #[serde(default)]
+    pub trials: Vec<TrialVerdict>,
 }
 
 impl WorldVerdict {
@@ -179,6 +183,7 @@ impl WorldVerdict {
             link: LinkTraffic::of(&LinkStats::default()),
             diverged: None,
             sim_wall: SimWallTimes::default(),
+            trials: Vec::new(),
         }
     }
 
@@ -254,6 +259,7 @@ impl<'a> Referee<'a> {
         faults: usize,
         sessions: Vec<SessionTrials>,
     ) -> WorldVerdict {
+        let trials = sessions.iter().flat_map(|s| s.verdicts.clone()).collect();
         self.scorer.set_sessions(sessions.clone());
         self.diagnostics.set_sessions(sessions);
         let (criteria, tracking) = self.scorer.finish(hw, faults);
@@ -273,6 +279,7 @@ impl<'a> Referee<'a> {
                 .position(|q| !q.is_finite())
                 .map(|d| self.spec.model.dof_joint(d).name.clone()),
             sim_wall: hw.wall_times(),
+            trials,
         }
     }
 }

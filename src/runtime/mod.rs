@@ -16,14 +16,16 @@ mod lockstep;
 mod node;
 pub mod realtime;
 pub mod remote_body;
+pub mod remote_world;
 pub mod signal;
 
 pub use body::{BODY_SPEC, BodyNode, SharedBody};
 pub use graph::{Graph, GraphError, NodeDef, TopicDef, TopicKind};
 pub use harness::Harness;
 pub use lockstep::Lockstep;
-pub use node::{Inbox, Io, Node, NodeError, NodeSpec, Port, Rate};
+pub use node::{Inbox, Io, Node, NodeError, NodeSpec, Port, Rate, StopRequest};
 pub use remote_body::{RemoteBodyNode, RoundTrips, SharedLink, SharedRoundTrips, WorldReports};
+pub use remote_world::RemoteWorldNode;
 
 /// Why a run ended.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

@@ -47,7 +47,7 @@ const LOGGED_DROPS: u64 = 10;
 
 /// What an exchange brought: the body's messages by output port, its answer, and the faults
 /// to raise for what could not be read.
-type Exchanged = (Vec<(usize, Msg)>, Payload, Vec<FaultEvent>);
+pub(super) type Exchanged = (Vec<(usize, Msg)>, Payload, Vec<FaultEvent>);
 
 /// The brain's proxy of the body.
 pub struct RemoteBodyNode {
@@ -129,45 +129,6 @@ impl RemoteBodyNode {
         Ok(())
     }
 
-    /// Sends `ask` and gathers the body's messages until its answer; the messages by output
-    /// port, the answer, and the faults to raise for what could not be read.
-    fn exchange(&self, ask: Payload, t_us: u64) -> Result<Exchanged, NodeError> {
-        let mut link = self.lock()?;
-        link.send(ask).map_err(net)?;
-        // The body steps a stretch of ticks in far less; longer, and it is stuck.
-        let within = link.bound() * ANSWER_BOUNDS;
-        let mut msgs = Vec::new();
-        let mut faults = Vec::new();
-        loop {
-            match link.recv_answer(within).map_err(net)? {
-                Received::Topic { topic, msg, .. } => {
-                    match self
-                        .outputs
-                        .iter()
-                        .position(|o| o.as_deref() == Some(&topic))
-                    {
-                        Some(port) => msgs.push((port, msg)),
-                        // The brain's own topics echo nothing: this is another publisher's.
-                        None if self.inputs.iter().any(|i| i.as_deref() == Some(&topic)) => {}
-                        None => {
-                            faults.push(dropped(t_us, &topic, "not a topic the body publishes"))
-                        }
-                    }
-                }
-                Received::Garbage { key, why } => faults.push(dropped(t_us, &key, &why)),
-                Received::Control {
-                    payload: Payload::Refused { to, why },
-                    ..
-                } => {
-                    if to == link.id() {
-                        return Err(NodeError(format!("the body refused: {why}")));
-                    }
-                }
-                Received::Control { payload, .. } => return Ok((msgs, payload, faults)),
-            }
-        }
-    }
-
     fn publish_all(&mut self, io: &mut Io<'_>, msgs: Vec<(usize, Msg)>, faults: Vec<FaultEvent>) {
         for (port, m) in msgs {
             io.publish(port, m);
@@ -182,7 +143,49 @@ impl RemoteBodyNode {
     }
 }
 
-fn net(e: NetError) -> NodeError {
+/// Sends `ask` over `link` and gathers the body's messages until its answer: the messages on
+/// `outputs` (topic names) by port, the answer, and the faults to raise for what could not be
+/// read (a message on a topic that is neither an output nor one of `inputs`, the brain's own).
+pub(super) fn exchange(
+    link: &SharedLink,
+    inputs: &[Option<String>],
+    outputs: &[Option<String>],
+    ask: Payload,
+    t_us: u64,
+) -> Result<Exchanged, NodeError> {
+    let mut link = link
+        .lock()
+        .map_err(|_| NodeError("the link's lock was poisoned by a panic".into()))?;
+    link.send(ask).map_err(net)?;
+    // The body steps a stretch of ticks in far less; longer, and it is stuck.
+    let within = link.bound() * ANSWER_BOUNDS;
+    let mut msgs = Vec::new();
+    let mut faults = Vec::new();
+    loop {
+        match link.recv_answer(within).map_err(net)? {
+            Received::Topic { topic, msg, .. } => {
+                match outputs.iter().position(|o| o.as_deref() == Some(&topic)) {
+                    Some(port) => msgs.push((port, msg)),
+                    // The brain's own topics echo nothing: this is another publisher's.
+                    None if inputs.iter().any(|i| i.as_deref() == Some(&topic)) => {}
+                    None => faults.push(dropped(t_us, &topic, "not a topic the body publishes")),
+                }
+            }
+            Received::Garbage { key, why } => faults.push(dropped(t_us, &key, &why)),
+            Received::Control {
+                payload: Payload::Refused { to, why },
+                ..
+            } => {
+                if to == link.id() {
+                    return Err(NodeError(format!("the body refused: {why}")));
+                }
+            }
+            Received::Control { payload, .. } => return Ok((msgs, payload, faults)),
+        }
+    }
+}
+
+pub(super) fn net(e: NetError) -> NodeError {
     NodeError(format!("the body's link: {e}"))
 }
 
@@ -196,7 +199,7 @@ fn dropped(t_us: u64, key: &str, why: &str) -> FaultEvent {
     }
 }
 
-fn expect_sent(what: &str, sent: u32, got: usize) -> Result<(), NodeError> {
+pub(super) fn expect_sent(what: &str, sent: u32, got: usize) -> Result<(), NodeError> {
     if sent as usize != got {
         return Err(NodeError(format!(
             "the body sent {sent} messages with its {what}, {got} arrived: the link lost or reordered some"
@@ -207,7 +210,8 @@ fn expect_sent(what: &str, sent: u32, got: usize) -> Result<(), NodeError> {
 
 impl Node for RemoteBodyNode {
     fn start(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
-        let (msgs, answer, faults) = self.exchange(Payload::Start, 0)?;
+        let (msgs, answer, faults) =
+            exchange(&self.link, &self.inputs, &self.outputs, Payload::Start, 0)?;
         match answer {
             Payload::Started { sent } => expect_sent("start", sent, msgs.len())?,
             other => return Err(unexpected("started", &other)),
@@ -222,7 +226,10 @@ impl Node for RemoteBodyNode {
         if self.stepped.is_none_or(|s| s < t) {
             let ticks = io.quiet_ticks();
             let asked = std::time::Instant::now();
-            let (msgs, answer, faults) = self.exchange(
+            let (msgs, answer, faults) = exchange(
+                &self.link,
+                &self.inputs,
+                &self.outputs,
                 Payload::Step {
                     from_tick: t,
                     ticks,
@@ -279,7 +286,13 @@ impl Node for RemoteBodyNode {
 
     fn stop(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         self.send_inputs(io, true)?;
-        let (msgs, answer, faults) = self.exchange(Payload::Stop, io.now().us())?;
+        let (msgs, answer, faults) = exchange(
+            &self.link,
+            &self.inputs,
+            &self.outputs,
+            Payload::Stop,
+            io.now().us(),
+        )?;
         match answer {
             Payload::Stopped { sent } => expect_sent("stop", sent, msgs.len())?,
             other => return Err(unexpected("stopped", &other)),
@@ -293,16 +306,9 @@ impl Node for RemoteBodyNode {
     }
 }
 
-fn unexpected(wanted: &str, got: &Payload) -> NodeError {
+pub(super) fn unexpected(wanted: &str, got: &Payload) -> NodeError {
     NodeError(format!(
-        "the body answered {} where '{wanted}' was due",
-        match got {
-            Payload::Welcome(_) => "a welcome",
-            Payload::Verdict(_) => "a verdict",
-            Payload::Started { .. } => "'started'",
-            Payload::Stepped(_) => "'stepped'",
-            Payload::Stopped { .. } => "'stopped'",
-            _ => "something else",
-        }
+        "the body answered '{}' where '{wanted}' was due",
+        got.name()
     ))
 }
