@@ -53,6 +53,21 @@ fn robotd(state: &Path, level: &str) -> Command {
     c
 }
 
+/// `robotd run` of the wave on Mybot-KSR against the body at `endpoint`, logging errors only.
+fn wave_brain(state: &Path, endpoint: &str) -> Command {
+    let mut c = robotd(state, "error");
+    c.args([
+        "run",
+        "--robot",
+        "mybot-ksr",
+        "--task",
+        "wave",
+        "--body",
+        endpoint,
+    ]);
+    c
+}
+
 /// `robotd body` for `robot` at a fresh endpoint, with `extra` arguments; its endpoint.
 fn body(robot: &str, extra: &[&str]) -> (Proc, String) {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
@@ -417,16 +432,7 @@ fn wrong_credentials_are_refused_and_logged() {
     std::fs::write(&good, "robotd:s3cret\n").unwrap();
     std::fs::write(&bad, "robotd:guess\n").unwrap();
     let (b, endpoint) = body("mybot-ksr", &["--auth", good.to_str().unwrap()]);
-    let o = robotd(&dir, "error")
-        .args([
-            "run",
-            "--robot",
-            "mybot-ksr",
-            "--task",
-            "wave",
-            "--body",
-            &endpoint,
-        ])
+    let o = wave_brain(&dir, &endpoint)
         .args(["--auth", bad.to_str().unwrap()])
         .args(["--set", "network.connect_timeout_s=2"])
         .output()
@@ -434,16 +440,7 @@ fn wrong_credentials_are_refused_and_logged() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot reach the body"));
     // The right ones are let in.
-    let o = robotd(&dir, "error")
-        .args([
-            "run",
-            "--robot",
-            "mybot-ksr",
-            "--task",
-            "wave",
-            "--body",
-            &endpoint,
-        ])
+    let o = wave_brain(&dir, &endpoint)
         .args([
             "--auth",
             good.to_str().unwrap(),
@@ -471,34 +468,14 @@ fn a_second_brain_is_refused_and_a_body_of_another_robot_is_not_driven() {
     let (b, endpoint) = body("mybot-ksr", &[]);
     let dir = common::scratch("network-second-brain");
     let _first = brain_running(&dir, &endpoint, "wave", 0.5, &["--duration", "100"]);
-    let o = robotd(&dir, "error")
-        .args([
-            "run",
-            "--robot",
-            "mybot-ksr",
-            "--task",
-            "wave",
-            "--body",
-            &endpoint,
-        ])
-        .output()
-        .unwrap();
+    let o = wave_brain(&dir, &endpoint).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("another brain commands this body"), "{err}");
     drop(b);
 
     let (tx40, endpoint) = body("tx40", &[]);
-    let o = robotd(&dir, "error")
-        .args([
-            "run",
-            "--robot",
-            "mybot-ksr",
-            "--task",
-            "wave",
-            "--body",
-            &endpoint,
-        ])
+    let o = wave_brain(&dir, &endpoint)
         .args(["--set", "network.connect_timeout_s=3"])
         .output()
         .unwrap();
@@ -655,16 +632,7 @@ fn the_safe_hold_stops_a_joint_the_brain_left_moving() {
 fn a_split_run_goes_in_real_time_one_tick_a_round_trip() {
     let (b, endpoint) = body("mybot-ksr", &[]);
     let dir = common::scratch("network-realtime");
-    let o = robotd(&dir, "error")
-        .args([
-            "run",
-            "--robot",
-            "mybot-ksr",
-            "--task",
-            "wave",
-            "--body",
-            &endpoint,
-        ])
+    let o = wave_brain(&dir, &endpoint)
         .args(["--realtime", "--duration", "1", "--json"])
         .output()
         .unwrap();

@@ -74,6 +74,22 @@ pub struct Served {
     pub success: Option<bool>,
 }
 
+impl Served {
+    /// A run of `task` with `seed` about to be served: nothing stepped yet.
+    fn new(task: &str, seed: u64) -> Self {
+        Self {
+            task: task.to_owned(),
+            seed,
+            ticks: 0,
+            steps: 0,
+            resumed_at: None,
+            ended: String::new(),
+            held_speed_rad_s: None,
+            success: None,
+        }
+    }
+}
+
 /// Why the body stopped serving.
 #[derive(Debug)]
 pub enum ServeEnd {
@@ -203,12 +219,10 @@ pub fn serve(
                         w.harness.skip_to(at);
                     }
                     session.started = false;
-                    session.served.ticks = 0;
-                    session.served.steps = 0;
-                    session.served.ended.clear();
-                    session.served.held_speed_rad_s = None;
-                    session.served.success = None;
-                    session.served.resumed_at = Some(at);
+                    session.served = Served {
+                        resumed_at: Some(at),
+                        ..Served::new(&session.served.task, session.served.seed)
+                    };
                     greet(
                         &mut link,
                         &spec,
@@ -410,16 +424,7 @@ fn open_session(
         wakes: hello.wakes.clone(),
         faults_topic,
         tick_us,
-        served: Served {
-            task: task.name.clone(),
-            seed: hello.seed,
-            ticks: 0,
-            steps: 0,
-            resumed_at: None,
-            ended: String::new(),
-            held_speed_rad_s: None,
-            success: None,
-        },
+        served: Served::new(&task.name, hello.seed),
         welcome: None,
         started: false,
         drops: 0,
