@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Sets up what is missing, then runs the whole test suite (unit, scenario and CLI tests).
 # cargo-nextest runs each test in a process of its own across all the test binaries at once,
-# which keeps every core busy while the long scenario tests run; without it, cargo test.
+# which keeps every core busy while the long scenario tests run; without it, cargo test. The
+# feature `rerun` is on, so the .rrd recordings are tested too.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 scripts/setup.sh
 [[ -x "$HOME/.cargo/bin/cargo" ]] && export PATH="$HOME/.cargo/bin:$PATH"
 if cargo nextest --version >/dev/null 2>&1; then
-    exec cargo nextest run --locked --no-fail-fast
+    exec cargo nextest run --locked --no-fail-fast --features rerun
 fi
-exec cargo test --locked --no-fail-fast
+exec cargo test --locked --no-fail-fast --features rerun

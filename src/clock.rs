@@ -57,6 +57,11 @@ impl LoopKind {
         1 << (self as u8)
     }
 
+    /// The loop of name `name` ([`LoopKind::name`]), if there is one.
+    pub fn named(name: &str) -> Option<LoopKind> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// The loop's name in reports.
     pub fn name(self) -> &'static str {
         match self {

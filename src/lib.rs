@@ -28,4 +28,5 @@ pub mod robot;
 pub mod run;
 pub mod runtime;
 pub mod task;
+pub mod viewer;
 pub mod visuomotor;

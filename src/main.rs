@@ -58,6 +58,9 @@ enum LogFormat {
 enum Command {
     /// Run a task on a simulated robot and report whether it was done.
     Run(Box<cli::run::RunArgs>),
+    /// Run the brain of a recorded run (`robotd run --record DIR`) again on the messages its
+    /// world sent, and say whether every message it publishes comes out as recorded.
+    Replay(cli::replay::ReplayArgs),
     /// Run the body's process for a brain elsewhere (`robotd run --body`): the simulated robot
     /// in its task's world, its topics on the network.
     Body(cli::body::BodyArgs),
@@ -188,6 +191,7 @@ fn main() -> ExitCode {
     let result: Result<u8, Failure> = match &cli.command {
         Command::Run(a) => cli::run::run(&ctx, a),
         Command::Body(a) => cli::body::run(&ctx, a),
+        Command::Replay(a) => cli::replay::run(&ctx, a),
         Command::Graph(a) => cli::graph::run(&ctx, a),
         Command::Robots(a) => cli::robots::run(&ctx, a),
         Command::Tasks(a) => cli::tasks::run(&ctx, a),

@@ -773,6 +773,7 @@ fn teach_and_interrupt(state: &Path, realtime: bool, after: u64) -> (Stop, u64, 
             std::time::Duration::from_micros(50),
             &interrupted,
             &mut |_, _| {},
+            Vec::new(),
         )
         .unwrap();
         (out.stop, out.log.bytes().to_vec())

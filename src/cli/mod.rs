@@ -33,6 +33,7 @@ pub mod learn;
 pub mod memory;
 pub mod perceive;
 pub mod plan;
+pub mod replay;
 pub mod robots;
 pub mod run;
 pub mod servo;

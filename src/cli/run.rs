@@ -34,6 +34,8 @@ pub enum FidelityArg {
     If the body falls silent for [network] silence_cycles link cycles, the run ends with a \
     report and exit 1. If the brain falls silent, the body holds every joint where it is; \
     `--body E --resume` takes that held world over at its time.\n\n\
+    --record DIR keeps every message for `robotd replay DIR`, which runs the brain again on \
+    what its world sent and says whether every decision came out the same.\n\n\
     Exit status: 0 the task was done, 1 it ran but was not done, 2 bad input."
 )]
 pub struct RunArgs {
@@ -82,6 +84,19 @@ pub struct RunArgs {
     /// seed and pipeline as the brain that fell silent; the run goes on to the task's end.
     #[arg(long, requires = "body")]
     pub resume: bool,
+    /// Record every message of every topic into DIR/recording.cbor.gz (with the config and the
+    /// learned state the brain's nodes loaded), for `robotd replay DIR`. Lockstep runs only.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// Write a rerun recording of the run to FILE (.rrd; open it with `rerun FILE`): the robot,
+    /// the camera with what was seen, the gaze, the behaviour chosen with every E(b), on the
+    /// simulation's timeline. Needs a build with the feature `rerun`.
+    #[arg(long, value_name = "FILE", conflicts_with = "rerun_connect")]
+    pub rerun: Option<PathBuf>,
+    /// Stream the same live to a rerun viewer listening at URL (rerun's default is
+    /// rerun+http://127.0.0.1:9876/proxy). A viewer that does not answer is a warning.
+    #[arg(long, value_name = "URL")]
+    pub rerun_connect: Option<String>,
 }
 
 /// Runs `robotd run`.
@@ -125,6 +140,8 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         interrupt,
         state: Some(ctx.state.clone()),
         frames: a.report.is_some(),
+        record: a.record.clone(),
+        rerun: rerun_sink(a.rerun.as_ref(), a.rerun_connect.as_ref()),
         ..RunOptions::new(&a.robot, &a.task)
     };
     tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
@@ -160,6 +177,13 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
     if let (Some(dir), false) = (&a.report, drawn.is_empty()) {
         outln!("  figures in {}: {}", dir.display(), drawn.join(", "));
     }
+    if let Some(dir) = &a.record {
+        outln!(
+            "  recorded in {}: `robotd replay {}` runs the brain again on it",
+            dir.join(robotd::run::recording::FILE).display(),
+            dir.display()
+        );
+    }
     if a.json {
         outln!("{}", serde_json::to_string(&out.report).map_err(bad_input)?);
     }
@@ -168,6 +192,16 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         _ if out.report.success => 0,
         _ => EXIT_TASK_FAILED,
     })
+}
+
+/// The rerun recording `--rerun FILE` or `--rerun-connect URL` asks for.
+pub fn rerun_sink(
+    file: Option<&PathBuf>,
+    url: Option<&String>,
+) -> Option<robotd::viewer::RerunSink> {
+    use robotd::viewer::RerunSink;
+    file.map(|f| RerunSink::File(f.clone()))
+        .or_else(|| url.map(|u| RerunSink::Connect(u.clone())))
 }
 
 /// Draws the learning curve of a run with the experimenter's trials; `false` for a run

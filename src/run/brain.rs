@@ -299,32 +299,8 @@ fn check_welcome(w: &Welcome, spec: &RobotSpec, config: &Config) -> Result<BodyS
             spec.dof_count()
         )));
     }
-    let tick = config.schedule.dsp_period_us;
-    if w.tick_us != tick {
-        return Err(bad(format!(
-            "the body ticks every {} us, the brain every {tick} us: give both the same [schedule]",
-            w.tick_us
-        )));
-    }
-    let kind = |name: &str| {
-        LoopKind::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                bad(format!(
-                    "the body names a loop '{name}' this robotd does not know"
-                ))
-            })
-    };
-    let mut loops = Vec::new();
-    for (name, p) in &w.loops {
-        if *p < tick || p % tick != 0 {
-            return Err(bad(format!(
-                "the body's loop '{name}' has a period of {p} us, not a multiple of the {tick} us tick"
-            )));
-        }
-        loops.push((kind(name)?, *p));
-    }
+    let (loops, link_loop) = schedule_loops(config, w.tick_us, &w.loops, &w.link_loop)
+        .map_err(|m| bad(format!("the body {m}")))?;
     let fidelity = [Fidelity::Actuator, Fidelity::FullDynamics]
         .into_iter()
         .find(|f| f.name() == w.fidelity)
@@ -334,7 +310,39 @@ fn check_welcome(w: &Welcome, spec: &RobotSpec, config: &Config) -> Result<BodyS
                 w.fidelity
             ))
         })?;
-    Ok((fidelity, loops, kind(&w.link_loop)?))
+    Ok((fidelity, loops, link_loop))
+}
+
+/// The loops of a schedule named by another process or a recording, as (name, period in us),
+/// ticking every `tick_us`, and its command link's loop `link`, if this robotd can run them
+/// with `config`: the same tick, known loops, periods that are multiples of the tick. An error
+/// says which, to follow "the body" or "the recording".
+pub(crate) fn schedule_loops(
+    config: &Config,
+    tick_us: u64,
+    named: &[(String, u64)],
+    link: &str,
+) -> Result<(Vec<(LoopKind, u64)>, LoopKind), String> {
+    let tick = config.schedule.dsp_period_us;
+    if tick_us != tick {
+        return Err(format!(
+            "ticks every {tick_us} us, the brain every {tick} us: give both the same [schedule]"
+        ));
+    }
+    let kind = |name: &str| {
+        LoopKind::named(name)
+            .ok_or_else(|| format!("names a loop '{name}' this robotd does not know"))
+    };
+    let mut loops = Vec::new();
+    for (name, p) in named {
+        if *p < tick || p % tick != 0 {
+            return Err(format!(
+                "has a loop '{name}' with a period of {p} us, not a multiple of the {tick} us tick"
+            ));
+        }
+        loops.push((kind(name)?, *p));
+    }
+    Ok((loops, kind(link)?))
 }
 
 /// The referee's state sample for tick `index`, if the body sent one.

@@ -16,6 +16,8 @@ pub mod experimenter;
 pub mod frames;
 pub mod glance;
 pub mod nodes;
+pub mod recording;
+pub mod replay;
 pub mod sessions;
 pub mod stages;
 pub mod task_figure;
@@ -68,6 +70,10 @@ pub struct RunOptions {
     pub frames: bool,
     /// The body's process to run against (`--body`), instead of simulating the world here.
     pub body: Option<RemoteBody>,
+    /// Record every message into this directory, for `robotd replay` ([`recording`]).
+    pub record: Option<PathBuf>,
+    /// Log the run for rerun's viewer ([`crate::viewer`]): to a file, or live.
+    pub rerun: Option<crate::viewer::RerunSink>,
 }
 
 /// Where the body's process listens, and how to authenticate to it.
@@ -96,6 +102,8 @@ impl RunOptions {
             state: None,
             frames: false,
             body: None,
+            record: None,
+            rerun: None,
         }
     }
 }
@@ -136,6 +144,12 @@ pub enum RunError {
     /// A node could not be built, or the executor could not start.
     #[error("{0}")]
     Setup(String),
+    /// A recording that cannot be made for this run, or written.
+    #[error("--record: {0}")]
+    Record(String),
+    /// A rerun recording that cannot be made.
+    #[error("{0}")]
+    Rerun(String),
 }
 
 /// How closely the joints followed the script.
@@ -329,6 +343,26 @@ pub fn run_task(
     opts: &RunOptions,
 ) -> Result<RunOutput, RunError> {
     let task = load_task(&data.tasks(), &opts.task)?;
+    if opts.record.is_some() {
+        if opts.realtime {
+            return Err(RunError::Record(
+                "a run in real time cannot be replayed message for message (its nodes' timing \
+                 is the wall clock's); record it in lockstep, without --realtime"
+                    .into(),
+            ));
+        }
+        if task
+            .experiment
+            .as_ref()
+            .is_some_and(|e| e.sessions.is_some())
+        {
+            return Err(RunError::Record(format!(
+                "task '{}' runs as sessions, each a simulation of its own; record one trial's \
+                 run instead (task crr-reach)",
+                task.name
+            )));
+        }
+    }
     match task.experiment.as_ref().and_then(|e| e.sessions.clone()) {
         Some(plan) => sessions::run_sessions(data, config, opts, task, &plan),
         None => run_session(data, config, opts, task, None),
@@ -452,8 +486,52 @@ fn run_session(
         });
     }
     let n = spec.dof_count();
+    // The recording starts with what the brain's nodes are built from, the learned state they
+    // load read before they load it.
+    let recorder = match &opts.record {
+        Some(dir) => Some(Arc::new(Mutex::new(
+            recording::RecordingWriter::create(
+                dir,
+                recording::Header {
+                    format: recording::FORMAT,
+                    robotd: env!("CARGO_PKG_VERSION").into(),
+                    robot: spec.name.clone(),
+                    task: task.name.clone(),
+                    seed: opts.seed,
+                    pipeline: pipeline.clone(),
+                    duration_s,
+                    config: serde_json::to_string(config)
+                        .map_err(|e| RunError::Record(format!("the config: {e}")))?,
+                    tick_us,
+                    loops: loops
+                        .iter()
+                        .map(|&(k, p)| (k.name().to_owned(), p))
+                        .collect(),
+                    link_loop: link_loop.name().to_owned(),
+                    first_tick: first,
+                    ticks: ticks + 1 - first,
+                    replayed: graph
+                        .nodes
+                        .iter()
+                        .filter(|d| {
+                            d.spec.kind == "body" || brain::WORLD_KINDS.contains(&d.spec.kind)
+                        })
+                        .map(|d| d.name.clone())
+                        .collect(),
+                    state: load_state
+                        .as_deref()
+                        .map(recording::snapshot_state)
+                        .transpose()
+                        .map_err(|e| RunError::Record(e.to_string()))?,
+                },
+            )
+            .map_err(|e| RunError::Record(e.to_string()))?,
+        ))),
+        None => None,
+    };
     let crr = nodes::crr_parts(data, config, &spec, &task, load_state.as_deref(), opts.seed)
         .map_err(RunError::Setup)?;
+    let viewer = open_viewer(&opts.rerun, &graph, &spec, &task, crr.as_ref())?;
     let prior_releases = crr.as_ref().map(|c| c.prior_releases);
     let learned_slot = crr.as_ref().map(|c| c.learned.clone());
     let verdicts = experimenter::Verdicts::default();
@@ -566,6 +644,12 @@ fn run_session(
             World::Remote(_, reports, ..) => brain::sample_at(reports, tick.index),
         };
         if let Some(sample) = sample {
+            #[cfg(feature = "rerun")]
+            if let Some(v) = &viewer
+                && let Ok(mut v) = v.lock()
+            {
+                v.world(tick.now.secs(), &sample.objects);
+            }
             log.push(tick.now.us(), "state", sample);
         }
         if progress_every > 0 && tick.now.us() > 0 && tick.now.us().is_multiple_of(progress_every) {
@@ -594,6 +678,7 @@ fn run_session(
             Duration::from_micros(config.realtime.spin_us),
             &interrupted,
             &mut observe,
+            viewer_taps(&viewer),
         )
         .map_err(|e| RunError::Setup(format!("the real-time executor cannot start: {e}")))?;
         let faults = faults_topic
@@ -612,13 +697,32 @@ fn run_session(
         )
     } else {
         let mut exec = Lockstep::new(graph.clone(), schedule, built);
+        if let Some(w) = &recorder {
+            exec = exec.with_tap(Box::new(recording::RecordingTap(w.clone())));
+        }
+        for tap in viewer_taps(&viewer) {
+            exec = exec.with_tap(tap);
+        }
         *exec.log_mut() = start_log;
         let stopped = exec.run(ticks + 1 - first, &interrupted, &mut observe);
+        if let Some(w) = &recorder {
+            let last = exec.last_tick().map_or(first, |t| t.index);
+            w.lock()
+                .map_err(|_| RunError::Record("the recording's lock was poisoned".into()))?
+                .finish(last, stopped.clone())
+                .map_err(|e| RunError::Record(e.to_string()))?;
+        }
         let faults = faults_topic.as_ref().map_or(0, |f| exec.count(f));
         let ran = exec.last_tick().map_or(0, |t| t.index + 1);
         node_wall_s = exec.node_wall_s();
         (stopped, exec.log().clone(), faults, ran, None, None)
     };
+    #[cfg(feature = "rerun")]
+    if let Some(v) = &viewer
+        && let Ok(v) = v.lock()
+    {
+        v.flush();
+    }
     let faults = faults as usize;
     let mut log = events;
     let sim_time_s = ticks_run.saturating_sub(1) as f64 * tick_us as f64 * 1e-6;
@@ -771,6 +875,74 @@ fn run_session(
         snapshots,
         trials: session_trials,
     })
+}
+
+/// The run's rerun recording, shared by its tap and the referee's samples.
+#[cfg(feature = "rerun")]
+type SharedViewer = Option<Arc<Mutex<crate::viewer::rerun::Viewer>>>;
+/// Without the feature, nothing (`--rerun` was refused).
+#[cfg(not(feature = "rerun"))]
+type SharedViewer = Option<std::convert::Infallible>;
+
+/// Opens the rerun recording `sink` (`None` when it asks for none, or when the viewer
+/// it names does not answer).
+fn open_viewer(
+    sink: &Option<crate::viewer::RerunSink>,
+    graph: &Graph,
+    spec: &crate::robot::RobotSpec,
+    task: &crate::task::TaskSpec,
+    crr: Option<&nodes::CrrParts>,
+) -> Result<SharedViewer, RunError> {
+    let Some(sink) = sink else {
+        return Ok(None);
+    };
+    #[cfg(feature = "rerun")]
+    {
+        let setup = crate::viewer::rerun::ViewerSetup {
+            model: spec.model.clone(),
+            base_pose: spec.base_pose,
+            camera_link: spec.camera_link,
+            hands: spec
+                .hands
+                .iter()
+                .map(|h| (h.name.clone(), h.palm))
+                .collect(),
+            scene: task.scene.clone(),
+            desired_features: crr.map(|c| c.desired.iter().map(|f| [f.x, f.y]).collect()),
+            body_nodes: graph
+                .nodes
+                .iter()
+                .filter(|d| d.spec.kind == "body")
+                .map(|d| d.name.clone())
+                .collect(),
+        };
+        Ok(crate::viewer::rerun::Viewer::open(sink, setup)
+            .map_err(RunError::Rerun)?
+            .map(|v| Arc::new(Mutex::new(v))))
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        let _ = (sink, graph, spec, task, crr);
+        Err(RunError::Rerun(crate::viewer::unavailable()))
+    }
+}
+
+/// The taps of the run's rerun recording.
+fn viewer_taps(viewer: &SharedViewer) -> Vec<Box<dyn crate::runtime::Tap>> {
+    #[cfg(feature = "rerun")]
+    {
+        viewer
+            .iter()
+            .map(|v| {
+                Box::new(crate::viewer::rerun::ViewerTap(v.clone())) as Box<dyn crate::runtime::Tap>
+            })
+            .collect()
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        let _ = viewer;
+        Vec::new()
+    }
 }
 
 /// Where a run's world is: simulated in this process, or at the other end of a link.

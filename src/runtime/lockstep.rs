@@ -8,6 +8,7 @@ use std::sync::Arc;
 
 use super::graph::Graph;
 use super::node::{Inbox, Io, Node, Rate};
+use super::tap::{Phase, Published, Tap};
 use super::{Stop, Wiring};
 use crate::clock::{Schedule, Tick};
 use crate::msg::Msg;
@@ -32,6 +33,8 @@ pub struct Lockstep<'a> {
     last_index: Option<u64>,
     /// Each loop's period in ticks.
     loop_ticks: Vec<(crate::clock::LoopKind, u64)>,
+    /// What sees every message routed.
+    taps: Vec<Box<dyn Tap + 'a>>,
 }
 
 impl<'a> Lockstep<'a> {
@@ -59,7 +62,14 @@ impl<'a> Lockstep<'a> {
             wall: Vec::new(),
             last_index: None,
             loop_ticks,
+            taps: Vec::new(),
         }
+    }
+
+    /// The executor, with `tap` seeing every message it routes ([`Tap`]).
+    pub fn with_tap(mut self, tap: Box<dyn Tap + 'a>) -> Self {
+        self.taps.push(tap);
+        self
     }
 
     /// The lookahead of node `i` at `tick` ([`Io::quiet_ticks`]): 1 if another node runs in
@@ -169,15 +179,16 @@ impl<'a> Lockstep<'a> {
             node: name.clone(),
             error: e.0,
         })?;
-        self.route(i, tick)?;
+        self.route(i, tick, phase)?;
         match stop_req {
             Some(r) => Err(r.into_stop(self.graph.nodes[i].name.clone())),
             None => Ok(()),
         }
     }
 
-    fn route(&mut self, i: usize, tick: Tick) -> Result<(), Stop> {
+    fn route(&mut self, i: usize, tick: Tick, phase: Phase) -> Result<(), Stop> {
         let def = &self.graph.nodes[i];
+        let mut tapped = Ok(());
         for (port, msg) in self.out.drain(..) {
             let Some(t) = def.outputs.get(port).copied().flatten() else {
                 continue;
@@ -190,6 +201,24 @@ impl<'a> Lockstep<'a> {
             if topic.log {
                 self.log.push_msg(tick.now.us(), &topic.name, &msg);
             }
+            if tapped.is_ok() {
+                let p = Published {
+                    phase,
+                    tick,
+                    node: &def.name,
+                    topic: &topic.name,
+                    msg: &msg,
+                };
+                for tap in &mut self.taps {
+                    if let Err(why) = tap.publish(&p) {
+                        tapped = Err(Stop::Requested {
+                            node: tap.name().to_owned(),
+                            why,
+                        });
+                        break;
+                    }
+                }
+            }
             let m = Arc::new(msg);
             if topic.delay {
                 self.deferred.push((t, m));
@@ -199,7 +228,7 @@ impl<'a> Lockstep<'a> {
                 }
             }
         }
-        Ok(())
+        tapped
     }
 
     /// Starts every node, in order, at the schedule's start ([`Schedule::start_tick`]: time
@@ -291,11 +320,4 @@ impl<'a> Lockstep<'a> {
         self.flush_deferred();
         first
     }
-}
-
-#[derive(Clone, Copy)]
-enum Phase {
-    Start,
-    Process,
-    Stop,
 }

@@ -17,7 +17,9 @@ mod node;
 pub mod realtime;
 pub mod remote_body;
 pub mod remote_world;
+pub mod replay;
 pub mod signal;
+pub mod tap;
 
 pub use body::{BODY_SPEC, BodyNode, SharedBody};
 pub use graph::{Graph, GraphError, NodeDef, TopicDef, TopicKind};
@@ -26,9 +28,10 @@ pub use lockstep::Lockstep;
 pub use node::{Inbox, Io, Node, NodeError, NodeSpec, Port, Rate, StopRequest};
 pub use remote_body::{RemoteBodyNode, RoundTrips, SharedLink, SharedRoundTrips, WorldReports};
 pub use remote_world::RemoteWorldNode;
+pub use tap::{Phase, Published, Tap};
 
 /// Why a run ended.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "stop", rename_all = "kebab-case")]
 pub enum Stop {
     /// Every tick asked for was run.

@@ -41,10 +41,8 @@ impl std::str::FromStr for Rate {
         match s {
             "link" => Ok(Rate::Link),
             "on-input" => Ok(Rate::OnInput),
-            _ => LoopKind::ALL
-                .iter()
-                .find(|k| k.name() == s)
-                .map(|&k| Rate::Loop(k))
+            _ => LoopKind::named(s)
+                .map(Rate::Loop)
                 .ok_or_else(|| format!("unknown rate '{s}'; a rate is {}", Rate::NAMES)),
         }
     }

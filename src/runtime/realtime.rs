@@ -18,6 +18,7 @@ use tokio::sync::watch;
 
 use super::graph::Graph;
 use super::node::{Inbox, Io, Node, Rate};
+use super::tap::{Phase, Published, Tap};
 use super::{Stop, Wiring};
 use crate::clock::{LoopKind, Schedule, Tick};
 use crate::msg::Msg;
@@ -73,6 +74,8 @@ struct Shared {
     /// Wakers of on-input nodes (tasks), by node; emptied at the end, which ends those tasks.
     on_input: Mutex<Vec<Option<watch::Sender<Option<Wake>>>>>,
     log: Mutex<EventLog>,
+    /// What sees every message routed ([`Tap`]).
+    taps: Mutex<Vec<Box<dyn Tap>>>,
     counts: Vec<AtomicU64>,
     failure: Mutex<Option<Stop>>,
 }
@@ -86,7 +89,7 @@ impl Shared {
         }
     }
 
-    fn route(&self, node: usize, tick: Tick, out: &mut Vec<(usize, Msg)>) {
+    fn route(&self, node: usize, tick: Tick, phase: Phase, out: &mut Vec<(usize, Msg)>) {
         let def = &self.graph.nodes[node];
         for (port, msg) in out.drain(..) {
             let Some(t) = def.outputs.get(port).copied().flatten() else {
@@ -102,6 +105,23 @@ impl Shared {
                 && let Ok(mut l) = self.log.lock()
             {
                 l.push_msg(tick.now.us(), &topic.name, &msg);
+            }
+            if let Ok(mut taps) = self.taps.lock() {
+                let p = Published {
+                    phase,
+                    tick,
+                    node: &def.name,
+                    topic: &topic.name,
+                    msg: &msg,
+                };
+                for tap in taps.iter_mut() {
+                    if let Err(why) = tap.publish(&p) {
+                        self.fail(Stop::Requested {
+                            node: tap.name().to_owned(),
+                            why,
+                        });
+                    }
+                }
             }
             let m = Arc::new(msg);
             for &(n, p) in &self.subs[t] {
@@ -121,7 +141,7 @@ impl Shared {
     }
 
     /// Runs one phase of node `i`; `false` if the node failed.
-    fn call(&self, i: usize, node: &mut dyn Node, tick: Tick, phase: u8) -> bool {
+    fn call(&self, i: usize, node: &mut dyn Node, tick: Tick, phase: Phase) -> bool {
         let mut out = Vec::new();
         let mut stop_req = None;
         // The node works on a snapshot of its inboxes, taken under the lock (the queues handed
@@ -150,9 +170,9 @@ impl Shared {
                 &mut stop_req,
             );
             match phase {
-                0 => node.start(&mut io),
-                1 => node.process(&mut io),
-                _ => node.stop(&mut io),
+                Phase::Start => node.start(&mut io),
+                Phase::Process => node.process(&mut io),
+                Phase::Stop => node.stop(&mut io),
             }
         };
         // Commands the node did not take stay queued, ahead of those that came meanwhile.
@@ -172,7 +192,7 @@ impl Shared {
             });
             return false;
         }
-        self.route(i, tick, &mut out);
+        self.route(i, tick, phase, &mut out);
         if let Some(r) = stop_req {
             self.fail(r.into_stop(name.clone()));
         }
@@ -218,7 +238,8 @@ impl Recorder {
 /// Runs `graph` (rates checked) on `schedule` in real time for `ticks` ticks, or until a signal
 /// (`interrupted`), a node failure or a node's request; `observe` sees every tick on the clock
 /// thread after the inline nodes ran. `spin` is how long before each due time the clock stops
-/// sleeping and spins.
+/// sleeping and spins. `taps` see every message routed, from whichever thread routes it.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     graph: Graph,
     schedule: Schedule,
@@ -227,6 +248,7 @@ pub fn run(
     spin: Duration,
     interrupted: &dyn Fn() -> Option<i32>,
     observe: &mut dyn FnMut(&Tick, &mut EventLog),
+    taps: Vec<Box<dyn Tap>>,
 ) -> Result<RealtimeOutcome, std::io::Error> {
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().max(1));
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -276,6 +298,7 @@ pub fn run(
         subs: w.subs,
         on_input: Mutex::new(on_input),
         log: Mutex::new(EventLog::default()),
+        taps: Mutex::new(taps),
         failure: Mutex::new(None),
         graph,
     });
@@ -286,7 +309,7 @@ pub fn run(
     let mut nodes: Vec<Option<Box<dyn Node>>> = nodes.into_iter().map(Some).collect();
     for &i in &shared.graph.order {
         if let Some(n) = nodes[i].as_mut() {
-            shared.call(i, n.as_mut(), zero, 0);
+            shared.call(i, n.as_mut(), zero, Phase::Start);
         }
     }
 
@@ -318,11 +341,11 @@ pub fn run(
                 last = Some(w.tick.index);
                 tick = w.tick;
                 rec.record(w.due);
-                if !sh.call(i, node.as_mut(), w.tick, 1) {
+                if !sh.call(i, node.as_mut(), w.tick, Phase::Process) {
                     break;
                 }
             }
-            sh.call(i, node.as_mut(), tick, 2);
+            sh.call(i, node.as_mut(), tick, Phase::Stop);
             (i, rec)
         }));
     }
@@ -357,7 +380,7 @@ pub fn run(
             }
             if let Some(n) = nodes[i].as_mut() {
                 inline_rec[i].record(due);
-                shared.call(i, n.as_mut(), tick, 1);
+                shared.call(i, n.as_mut(), tick, Phase::Process);
             } else if let Some(w) = &wakers[i] {
                 w.send_replace(Some(Wake { tick, due }));
             }
@@ -393,7 +416,7 @@ pub fn run(
     }
     for &i in &shared.graph.order {
         if let Some(n) = nodes[i].as_mut() {
-            shared.call(i, n.as_mut(), last_tick, 2);
+            shared.call(i, n.as_mut(), last_tick, Phase::Stop);
         }
     }
     let g = &shared.graph;
