@@ -343,6 +343,17 @@ pub fn run_task(
     opts: &RunOptions,
 ) -> Result<RunOutput, RunError> {
     let task = load_task(&data.tasks(), &opts.task)?;
+    let sessions = task
+        .experiment
+        .as_ref()
+        .is_some_and(|e| e.sessions.is_some());
+    if opts.rerun.is_some() && sessions {
+        return Err(RunError::Rerun(format!(
+            "--rerun: task '{}' runs as sessions, each a simulation of its own; look at one \
+             trial's run instead (task crr-reach)",
+            task.name
+        )));
+    }
     if opts.record.is_some() {
         if opts.realtime {
             return Err(RunError::Record(
@@ -351,11 +362,7 @@ pub fn run_task(
                     .into(),
             ));
         }
-        if task
-            .experiment
-            .as_ref()
-            .is_some_and(|e| e.sessions.is_some())
-        {
+        if sessions {
             return Err(RunError::Record(format!(
                 "task '{}' runs as sessions, each a simulation of its own; record one trial's \
                  run instead (task crr-reach)",
