@@ -309,11 +309,6 @@ impl RecordingWriter {
         }
         Ok(self.path.clone())
     }
-
-    /// The messages written so far.
-    pub fn messages(&self) -> u64 {
-        self.messages
-    }
 }
 
 impl Drop for RecordingWriter {

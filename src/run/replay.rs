@@ -75,7 +75,7 @@ pub struct ReplayReport {
 /// Replays the recording in `dir`, with robots, tasks and pipelines from `data`.
 pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<ReplayReport, RunError> {
     let wall = Instant::now();
-    let rec = Recording::read(dir).map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut rec = Recording::read(dir).map_err(|e| RunError::Setup(e.to_string()))?;
     let h = &rec.header;
     let at = |m: String| RunError::Setup(format!("{}: {m}", rec.path.display()));
     let config: Config = serde_json::from_str(&h.config)
@@ -152,7 +152,8 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
     let mut expected = Vec::new();
     let mut inputs: Vec<(String, Vec<_>)> =
         h.replayed.iter().map(|n| (n.clone(), Vec::new())).collect();
-    for m in rec.messages.iter().cloned() {
+    // Moved out, not copied: a recording's messages are mostly camera frames.
+    for m in std::mem::take(&mut rec.messages) {
         if replayed(&m.node) {
             if let Some((_, v)) = inputs.iter_mut().find(|(n, _)| *n == m.node) {
                 fed += 1;

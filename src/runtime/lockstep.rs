@@ -209,15 +209,7 @@ impl<'a> Lockstep<'a> {
                     topic: &topic.name,
                     msg: &msg,
                 };
-                for tap in &mut self.taps {
-                    if let Err(why) = tap.publish(&p) {
-                        tapped = Err(Stop::Requested {
-                            node: tap.name().to_owned(),
-                            why,
-                        });
-                        break;
-                    }
-                }
+                tapped = super::tap::publish_all(&mut self.taps, &p);
             }
             let m = Arc::new(msg);
             if topic.delay {

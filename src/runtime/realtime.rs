@@ -114,13 +114,8 @@ impl Shared {
                     topic: &topic.name,
                     msg: &msg,
                 };
-                for tap in taps.iter_mut() {
-                    if let Err(why) = tap.publish(&p) {
-                        self.fail(Stop::Requested {
-                            node: tap.name().to_owned(),
-                            why,
-                        });
-                    }
+                if let Err(stop) = super::tap::publish_all(&mut taps, &p) {
+                    self.fail(stop);
                 }
             }
             let m = Arc::new(msg);

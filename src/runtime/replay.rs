@@ -102,13 +102,14 @@ impl ReplayNode {
                 }
                 break;
             }
-            let r = self.queue.pop_front().expect("a front");
+            // Every record's topic is one of the ports' (checked in `new`).
             let port = self
                 .ports
                 .iter()
-                .position(|p| p.as_deref() == Some(r.topic.as_str()))
-                .expect("checked in new");
-            io.publish(port, r.msg);
+                .position(|p| p.as_deref() == Some(r.topic.as_str()));
+            if let (Some(port), Some(r)) = (port, self.queue.pop_front()) {
+                io.publish(port, r.msg);
+            }
         }
         Ok(())
     }

@@ -41,3 +41,18 @@ pub trait Tap: Send {
     /// a recording that cannot be written, or a replay that diverged.
     fn publish(&mut self, p: &Published<'_>) -> Result<(), String>;
 }
+
+/// Shows `p` to every tap in turn; the first error ends the run as a request named after the
+/// tap that gave it (the later taps do not see `p`).
+pub(crate) fn publish_all<'t>(
+    taps: &mut [Box<dyn Tap + 't>],
+    p: &Published<'_>,
+) -> Result<(), super::Stop> {
+    for tap in taps {
+        tap.publish(p).map_err(|why| super::Stop::Requested {
+            node: tap.name().to_owned(),
+            why,
+        })?;
+    }
+    Ok(())
+}

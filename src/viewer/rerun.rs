@@ -77,7 +77,6 @@ pub struct Viewer {
     q: Vec<f64>,
     /// What each text topic said last (to log only changes).
     said: BTreeMap<String, String>,
-    objects_logged: bool,
 }
 
 fn v3(p: &Point3<f64>) -> [f32; 3] {
@@ -148,7 +147,6 @@ impl Viewer {
             camera: None,
             q: Vec::new(),
             said: BTreeMap::new(),
-            objects_logged: false,
             setup,
         };
         v.log_static();
@@ -158,7 +156,7 @@ impl Viewer {
     /// The robot's shapes, the table and the objects' shapes: logged once, for all time.
     fn log_static(&mut self) {
         let rec = &self.rec;
-        for (li, link) in self.setup.model.links.iter().enumerate() {
+        for link in &self.setup.model.links {
             for (k, s) in link.collisions.iter().enumerate() {
                 let path = format!("world/robot/{}/shape{k}", link.name);
                 let _ = rec.log_static(path.as_str(), &transform(&s.origin));
@@ -180,7 +178,6 @@ impl Viewer {
                     }
                 };
             }
-            let _ = li;
         }
         if let Some(t) = &self.setup.scene.table {
             let _ = rec.log_static(
@@ -216,9 +213,6 @@ impl Viewer {
                 ),
             };
         }
-        if let Some(d) = &self.setup.desired_features {
-            self.said.insert("desired".into(), format!("{d:?}"));
-        }
     }
 
     fn at(&self, t_s: f64) {
@@ -235,7 +229,6 @@ impl Viewer {
                 &Transform3D::from_translation(p.map(|v| v as f32)),
             );
         }
-        self.objects_logged = true;
     }
 
     /// Logs one message published on the executor.
