@@ -134,6 +134,65 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
         (0.2..0.45).contains(&local[0]) && (-0.35..-0.05).contains(&local[1]),
         "the bottle is at {local:?} from the pelvis"
     );
+    // The walk's footsteps are published once, as it sets out: left and right alternate, each
+    // lands no earlier than the one before, and the last two stand either side of where the
+    // base ended. While it walks, and only then, the ZMP is published; on one foot it stays
+    // within that foot's sole (0.22 m by 0.11 m, its centre 3 cm ahead of the ankle).
+    let footsteps = messages(log, "footsteps");
+    assert_eq!(footsteps.len(), 1, "{footsteps:?}");
+    assert_eq!(footsteps[0]["t_us"], walk[0]["t_us"]);
+    let steps = footsteps[0]["msg"]["steps"].as_array().unwrap();
+    assert!(steps.len() > 4, "{steps:?}");
+    for w in steps.windows(2) {
+        assert_ne!(w[0]["foot"], w[1]["foot"], "{steps:?}");
+        assert!(
+            w[0]["t_land_s"].as_f64() <= w[1]["t_land_s"].as_f64(),
+            "{steps:?}"
+        );
+    }
+    let xy = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
+    let (a, b) = (
+        xy(&steps[steps.len() - 2]["position"]),
+        xy(&steps[steps.len() - 1]["position"]),
+    );
+    let mid = [(a[0] + b[0]) / 2.0 - b1[0], (a[1] + b[1]) / 2.0 - b1[1]];
+    assert!(
+        mid[0].hypot(mid[1]) < 0.05,
+        "the last steps' midpoint is {mid:?} off the base"
+    );
+    let zmp = messages(log, "zmp");
+    let (walk_from, walk_to) = (walk[0]["t_us"].as_u64(), walk[1]["t_us"].as_u64());
+    assert!(zmp.len() > 100, "{} ZMP samples", zmp.len());
+    assert!(
+        zmp.iter()
+            .all(|z| (walk_from..=walk_to).contains(&z["t_us"].as_u64()))
+    );
+    let mut one_foot = 0;
+    for z in &zmp {
+        let support = &z["msg"]["support"];
+        if support[0] == support[1] {
+            continue;
+        }
+        one_foot += 1;
+        let foot = if support[0] == true { "left" } else { "right" };
+        let t = (z["t_us"].as_u64().unwrap() - walk_from.unwrap()) as f64 * 1e-6;
+        let stand = steps
+            .iter()
+            .rfind(|s| s["foot"] == foot && s["t_land_s"].as_f64().unwrap() <= t + 1e-9)
+            .unwrap();
+        let (p, ankle, yaw) = (
+            xy(&z["msg"]["zmp"]),
+            xy(&stand["position"]),
+            stand["yaw"].as_f64().unwrap(),
+        );
+        let (d, (s, c)) = ([p[0] - ankle[0], p[1] - ankle[1]], yaw.sin_cos());
+        let sole = [c * d[0] + s * d[1] - 0.03, -s * d[0] + c * d[1]];
+        assert!(
+            sole[0].abs() <= 0.11 && sole[1].abs() <= 0.055,
+            "at {t:.2} s of the walk, the ZMP is {sole:?} from the {foot} sole's centre"
+        );
+    }
+    assert!(one_foot > 100, "{one_foot} ZMP samples on one foot");
     // The perceived situation says so too: the upper body is within reach (s1 < 0.6 m).
     let situations = messages(log, "situation");
     let s1 = situations
@@ -191,6 +250,84 @@ fn the_robot_looks_around_recalls_the_pour_walks_grasps_pours_and_puts_the_bottl
         .filter(|l| l.starts_with("r_"))
         .collect();
     assert!(earned.len() >= 2, "{first_held}");
+    // The grasp's RRT* path is published when the arm sets out and at each edge it commits to:
+    // each from where the arm is commanded at that tick, timed from 0, all to the one
+    // pre-grasp, which the arm's commands reach when the last plan's time has run.
+    let plans = messages(log, "plan");
+    assert!(!plans.is_empty(), "no planned path");
+    let commands = messages(log, "joint_commands");
+    let arm_at = |t_us: &serde_json::Value, dofs: &[usize]| -> Option<Vec<f64>> {
+        let c = commands.iter().find(|c| &c["t_us"] == t_us)?;
+        dofs.iter()
+            .map(|&d| c["msg"]["targets"][d]["value"].as_f64())
+            .collect()
+    };
+    let dofs_of = |p: &serde_json::Value| -> Vec<usize> {
+        let dofs = p["msg"]["dofs"].as_array().unwrap().iter();
+        dofs.map(|d| d.as_u64().unwrap() as usize).collect()
+    };
+    let goal = plans[0]["msg"]["points"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap();
+    for p in &plans {
+        let dofs = dofs_of(p);
+        let points = p["msg"]["points"].as_array().unwrap();
+        let times: Vec<f64> = p["msg"]["times"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t.as_f64().unwrap())
+            .collect();
+        assert_eq!(times.len(), points.len(), "{p}");
+        assert_eq!(times[0], 0.0, "{p}");
+        assert!(times.windows(2).all(|w| w[0] < w[1]), "{p}");
+        assert_eq!(points.last().unwrap(), goal, "{p}");
+        let at = arm_at(&p["t_us"], &dofs).unwrap_or_else(|| panic!("no arm command with {p}"));
+        let from: Vec<f64> = points[0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let off = at
+            .iter()
+            .zip(&from)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            off < 1e-3,
+            "the plan at {} starts {off} rad off the arm",
+            p["t_us"]
+        );
+    }
+    let last = plans.last().unwrap();
+    let arrive_us = last["t_us"].as_u64().unwrap()
+        + (last["msg"]["times"]
+            .as_array()
+            .unwrap()
+            .last()
+            .unwrap()
+            .as_f64()
+            .unwrap()
+            * 1e6) as u64;
+    let dofs = dofs_of(last);
+    let reached = commands
+        .iter()
+        .find(|c| {
+            let q = dofs
+                .iter()
+                .map(|&d| c["msg"]["targets"][d]["value"].as_f64());
+            q.zip(goal.as_array().unwrap())
+                .all(|(a, g)| a.is_some_and(|a| (a - g.as_f64().unwrap()).abs() < 1e-6))
+        })
+        .unwrap_or_else(|| panic!("the arm was never commanded to the planned pre-grasp"));
+    let late = reached["t_us"].as_u64().unwrap() as f64 - arrive_us as f64;
+    assert!(
+        late.abs() < 50_000.0,
+        "reached the pre-grasp {late} us after the plan's end"
+    );
     // Then the sequencing serves the next procedures, each carried out to done, in Fig. 7's
     // order: move, then pour's tilt and pour, then the put down's move.
     let tl = &out.report.timeline;

@@ -62,6 +62,13 @@ fn a_pour_recorded_for_rerun_holds_the_robot_the_camera_what_was_seen_and_the_be
         "/world/gaze",
         // The task recalled (at 5.25 s, once the red bottle is seen).
         "/topics/task",
+        // The walk that begins then: its planned footsteps, and the ZMP with its path.
+        "/world/footsteps",
+        "/world/zmp",
+        "/world/zmp/path",
+        // The CAN bus's load in each cycle.
+        "/topics/can_bus/load",
+        "/topics/can_bus/frames",
         // The behaviour chosen with each E(b), and the tracking errors as time series.
         "/topics/behaviour",
         "/topics/joint_states/tracking_error/neck_yaw",
@@ -76,6 +83,53 @@ fn a_pour_recorded_for_rerun_holds_the_robot_the_camera_what_was_seen_and_the_be
             .iter()
             .any(|e| e.starts_with("/topics/behaviour/E/")),
         "no E(b) series: {entities:?}"
+    );
+}
+
+#[test]
+fn a_planned_path_is_drawn_in_the_world_where_the_arm_would_take_the_wrist() {
+    use robotd::clock::Tick;
+    use robotd::msg::{JointStates, Msg, Trajectory};
+    use robotd::runtime::{Phase, Published};
+    use robotd::viewer::rerun::{Viewer, ViewerSetup};
+
+    let spec = common::robot("mybot-ksr");
+    let arm = &spec.arms[0];
+    let setup = ViewerSetup::for_robot(&spec, &["body".into()]);
+    let dir = common::scratch("viewer-plan");
+    let rrd = dir.join("plan.rrd");
+    let mut viewer = Viewer::open(&RerunSink::File(rrd.clone()), setup)
+        .unwrap()
+        .unwrap();
+    let n = spec.model.dof_count();
+    let states = Msg::JointStates(JointStates {
+        stamp_us: 0,
+        position: vec![0.0; n],
+        velocity: vec![0.0; n],
+    });
+    let plan = Msg::Trajectory(Trajectory {
+        dofs: arm.dofs.clone(),
+        times: vec![0.0, 1.0],
+        points: vec![vec![0.0; arm.dofs.len()], vec![0.3; arm.dofs.len()]],
+    });
+    for (node, topic, msg) in [
+        ("body", "joint_states", &states),
+        ("behaviours", "plan", &plan),
+    ] {
+        viewer.message(&Published {
+            phase: Phase::Process,
+            tick: Tick::start(),
+            node,
+            topic,
+            msg,
+        });
+    }
+    viewer.flush();
+    drop(viewer);
+    let entities = entities_in(&rrd).unwrap();
+    assert!(
+        entities.iter().any(|e| e == "/world/plan"),
+        "no planned path: {entities:?}"
     );
 }
 

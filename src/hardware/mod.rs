@@ -18,7 +18,7 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::clock::{SimTime, Tick};
-use crate::msg::{AudioChunk, CameraFrame, GripState, HandCommand};
+use crate::msg::{AudioChunk, BusLoad, CameraFrame, GripState, HandCommand};
 use crate::robot::RobotSpec;
 
 pub use crate::msg::{Fault, FaultEvent, JointTarget};
@@ -79,6 +79,9 @@ pub struct LinkStats {
     pub bus_load_max: f64,
     /// Bits in the busiest cycle (CAN only).
     pub bits_max: u64,
+    /// The traffic of the last cycle that ended (CAN only).
+    #[serde(skip)]
+    pub last_cycle: Option<BusLoad>,
 }
 
 /// A robot body: simulated, or (one day) real.

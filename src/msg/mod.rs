@@ -502,6 +502,61 @@ pub struct BasePose {
     pub pose: Pose,
 }
 
+/// One footstep of a planned walk, in the world frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Footstep {
+    /// Which foot: "left" or "right".
+    pub foot: String,
+    /// Where its ankle stands on the floor (m, world).
+    pub position: [f64; 3],
+    /// The foot's heading about the vertical (rad, world).
+    pub yaw: f64,
+    /// When it lands, from the walk's start (s); the two standing feet land at 0.
+    pub t_land_s: f64,
+}
+
+/// The footsteps the walking pattern generator planned for a walk (iOA's approach), published
+/// when the walk begins: the two feet it starts on, then every step to the goal stance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Footsteps {
+    /// When the walk began (us).
+    pub stamp_us: u64,
+    /// The steps in the order they land.
+    pub steps: Vec<Footstep>,
+}
+
+/// The walk's balance this cycle, in the world frame: the cart-table model's ZMP and its
+/// reference (on the floor), the centre of mass the preview control places, and which feet
+/// are on the floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Zmp {
+    /// When (us).
+    pub stamp_us: u64,
+    /// The ZMP (m, world, on the floor).
+    pub zmp: [f64; 3],
+    /// The ZMP reference the footsteps set (m, world, on the floor).
+    pub zmp_ref: [f64; 3],
+    /// The centre of mass (m, world).
+    pub com: [f64; 3],
+    /// Whether the left and the right foot stand on the floor.
+    pub support: [bool; 2],
+}
+
+/// The CAN bus's traffic in the cycle that just ended (iOA's 10 ms bus to the DSP nodes).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BusLoad {
+    /// When the cycle ended (us).
+    pub stamp_us: u64,
+    /// Frames that went on the wire in the cycle.
+    pub frames: u32,
+    /// Frames lost in the cycle (fault injection).
+    pub dropped: u32,
+    /// Bits they occupied, stuffing included.
+    pub bits: u64,
+    /// The share of the cycle's time the bus was busy, 0 to 1.
+    pub load: f64,
+}
+
 /// Declares the message enum: each type, its variant and its name in pipeline files.
 macro_rules! messages {
     ($($ty:ident),* $(,)?) => {
@@ -597,6 +652,9 @@ messages!(
     HandCommand,
     GripState,
     BasePose,
+    Footsteps,
+    Zmp,
+    BusLoad,
     FaultEvent,
 );
 

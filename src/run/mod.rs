@@ -905,23 +905,16 @@ fn open_viewer(
     };
     #[cfg(feature = "rerun")]
     {
+        let body: Vec<String> = graph
+            .nodes
+            .iter()
+            .filter(|d| d.spec.kind == "body")
+            .map(|d| d.name.clone())
+            .collect();
         let setup = crate::viewer::rerun::ViewerSetup {
-            model: spec.model.clone(),
-            base_pose: spec.base_pose,
-            camera_link: spec.camera_link,
-            hands: spec
-                .hands
-                .iter()
-                .map(|h| (h.name.clone(), h.palm))
-                .collect(),
             scene: task.scene.clone(),
             desired_features: crr.map(|c| c.desired.iter().map(|f| [f.x, f.y]).collect()),
-            body_nodes: graph
-                .nodes
-                .iter()
-                .filter(|d| d.spec.kind == "body")
-                .map(|d| d.name.clone())
-                .collect(),
+            ..crate::viewer::rerun::ViewerSetup::for_robot(spec, &body)
         };
         Ok(crate::viewer::rerun::Viewer::open(sink, setup)
             .map_err(RunError::Rerun)?

@@ -140,6 +140,7 @@ impl LinkTraffic {
             bus_load_mean: self.bus_load_mean,
             bus_load_max: self.bus_load_max,
             bits_max: self.bits_max,
+            last_cycle: None,
         }
     }
 }

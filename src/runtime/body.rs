@@ -1,8 +1,8 @@
 //! The body as a node: it takes joint and hand commands, steps the [`Hardware`] behind it
 //! every tick of the schedule, and publishes what the body measures (joint states when the link
-//! delivers them, grip and base pose at the link's cycle, camera frames at the camera's, audio as it comes, faults). The hardware is
-//! shared so that the run's scoring can read the simulator's truth after each tick: the brain's
-//! nodes only ever see the topics.
+//! delivers them; grip, base pose and the CAN bus's load at the link's cycle; camera frames at
+//! the camera's; audio as it comes; faults). The hardware is shared so that the run's scoring
+//! can read the simulator's truth after each tick: the brain's nodes only ever see the topics.
 
 use std::sync::{Arc, Mutex, MutexGuard};
 
@@ -26,14 +26,15 @@ const OUT_AUDIO: usize = 2;
 const OUT_GRIP: usize = 3;
 const OUT_BASE: usize = 4;
 const OUT_FAULTS: usize = 5;
+const OUT_BUS: usize = 6;
 
 /// The body node's ports.
 pub const BODY_SPEC: NodeSpec = NodeSpec {
     kind: "body",
     about: "the robot: joint, hand and base commands in (and a second stream of joint commands, \
             `joints`, which set only the joints they name, after the others: the gaze's head, \
-            CRR's PRC); joint states, camera, audio, grip, base pose \
-            and faults out (every tick)",
+            CRR's PRC); joint states, camera, audio, grip, base pose, \
+            faults and the CAN bus's load per cycle out (every tick)",
     inputs: &[
         Port::new("commands", MsgType::JointCommand),
         Port::new("hands", MsgType::HandCommand),
@@ -47,6 +48,7 @@ pub const BODY_SPEC: NodeSpec = NodeSpec {
         Port::new("grip", MsgType::GripState),
         Port::new("base", MsgType::BasePose),
         Port::new("faults", MsgType::FaultEvent),
+        Port::new("bus", MsgType::BusLoad),
     ],
 };
 
@@ -158,6 +160,11 @@ impl<H: Hardware + Send> Node for BodyNode<H> {
                         pose: Pose::from(&p),
                     },
                 );
+            }
+            if io.is_bound(OUT_BUS)
+                && let Some(load) = hw.link_stats().last_cycle
+            {
+                io.publish(OUT_BUS, load);
             }
         }
         if io.is_bound(OUT_CAMERA)

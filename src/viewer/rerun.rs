@@ -14,7 +14,11 @@
 //! - the behaviour chosen, with every candidate's E(b) as a time series; the situation s1..s4;
 //!   procedures, statuses, cues, the experimenter's words and faults as text;
 //! - CRR's feature points (current, on the image, and desired) and the feature error;
-//! - the walking base's pose and path.
+//! - the walking base's pose and path; the walk's planned footsteps as soles on the floor, and
+//!   its ZMP, ZMP reference and centre of mass, with the ZMP's path;
+//! - the grasp's planned RRT* path (a trajectory), drawn where forward kinematics puts its
+//!   wrist; the executed path is the hand's;
+//! - the CAN bus's load and frames per cycle as time series.
 //!
 //! Throttled to [`POSE_HZ`] for the robot's pose and the tracking errors, so a 2 kHz schedule
 //! does not log 2000 poses a second.
@@ -60,6 +64,26 @@ pub struct ViewerSetup {
     pub body_nodes: Vec<String>,
 }
 
+impl ViewerSetup {
+    /// The setup for `robot` in an empty scene, with no desired features and `body` the node
+    /// whose measurements pose it.
+    pub fn for_robot(robot: &crate::robot::RobotSpec, body: &[String]) -> Self {
+        Self {
+            model: robot.model.clone(),
+            base_pose: robot.base_pose,
+            camera_link: robot.camera_link,
+            hands: robot
+                .hands
+                .iter()
+                .map(|h| (h.name.clone(), h.palm))
+                .collect(),
+            scene: Scene::default(),
+            desired_features: None,
+            body_nodes: body.to_vec(),
+        }
+    }
+}
+
 /// A run's rerun recording.
 pub struct Viewer {
     rec: RecordingStream,
@@ -72,6 +96,8 @@ pub struct Viewer {
     /// Each hand's path so far, and the base's.
     paths: Vec<Vec<[f32; 3]>>,
     base_path: Vec<[f32; 3]>,
+    /// The ZMP's path since the walk's footsteps were planned.
+    zmp_path: Vec<[f32; 3]>,
     /// The camera's topic, its intrinsics, and the last joint positions.
     camera: Option<(String, Intrinsics)>,
     q: Vec<f64>,
@@ -144,6 +170,7 @@ impl Viewer {
             targets: vec![None; n],
             paths: vec![Vec::new(); setup.hands.len()],
             base_path: Vec::new(),
+            zmp_path: Vec::new(),
             camera: None,
             q: Vec::new(),
             said: BTreeMap::new(),
@@ -456,6 +483,62 @@ impl Viewer {
                     })
                     .collect();
                 let _ = rec.log(format!("world/{topic}"), &LineStrips3D::new([strip]));
+            }
+            Msg::Footsteps(f) => {
+                // The soles where the feet will stand, left blue and right red.
+                let sole = crate::motion::walking::Sole::default();
+                let yaws: Vec<UnitQuaternion<f64>> = f
+                    .steps
+                    .iter()
+                    .map(|s| UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), s.yaw))
+                    .collect();
+                let centers = f.steps.iter().zip(&yaws).map(|(s, r)| {
+                    let c = Point3::from(s.position) + r * nalgebra::Vector3::x() * sole.x_offset;
+                    [c.x as f32, c.y as f32, 0.002]
+                });
+                let _ = rec.log(
+                    format!("world/{topic}"),
+                    &Boxes3D::from_centers_and_half_sizes(
+                        centers,
+                        f.steps
+                            .iter()
+                            .map(|_| [sole.half_length as f32, sole.half_width as f32, 0.002]),
+                    )
+                    .with_quaternions(yaws.iter().map(quat))
+                    .with_colors(f.steps.iter().map(|s| {
+                        if s.foot == "left" {
+                            [60, 110, 220]
+                        } else {
+                            [220, 70, 60]
+                        }
+                    }))
+                    .with_labels(
+                        f.steps
+                            .iter()
+                            .map(|s| format!("{} {:.2} s", s.foot, s.t_land_s)),
+                    ),
+                );
+                self.zmp_path.clear();
+            }
+            Msg::Zmp(z) => {
+                self.zmp_path.push(z.zmp.map(|v| v as f32));
+                let _ = rec.log(
+                    format!("world/{topic}"),
+                    &Points3D::new([z.zmp, z.zmp_ref, z.com].map(|p| p.map(|v| v as f32)))
+                        .with_radii([0.012, 0.008, 0.02])
+                        .with_labels(["ZMP", "ZMP ref", "CoM"]),
+                );
+                let _ = rec.log(
+                    format!("world/{topic}/path"),
+                    &LineStrips3D::new([self.zmp_path.clone()]),
+                );
+            }
+            Msg::BusLoad(b) => {
+                let _ = rec.log(format!("topics/{topic}/load"), &Scalars::single(b.load));
+                let _ = rec.log(
+                    format!("topics/{topic}/frames"),
+                    &Scalars::single(f64::from(b.frames)),
+                );
             }
             Msg::AudioChunk(_) => {}
         }

@@ -11,6 +11,7 @@ use crate::hardware::dsp::JointServo;
 use crate::hardware::{
     Fault, FaultEvent, JointState, JointTarget, JointTargets, LinkStats, SensorFrame,
 };
+use crate::msg::BusLoad;
 use crate::robot::{LinkSpec, RobotSpec};
 
 #[derive(Debug, Clone)]
@@ -198,6 +199,13 @@ impl SimLink {
                         can.stats.bus_load_max = can.stats.bus_load_max.max(load);
                         can.load_sum += load;
                         can.stats.bus_load_mean = can.load_sum / can.stats.cycles as f64;
+                        can.stats.last_cycle = Some(BusLoad {
+                            stamp_us: now_us,
+                            frames: s.frames,
+                            dropped: s.dropped,
+                            bits: s.bits,
+                            load,
+                        });
                     }
                     if can.bus.backlog() > 0 {
                         faults.push(FaultEvent {

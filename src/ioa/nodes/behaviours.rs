@@ -39,11 +39,11 @@ use crate::motion::bend::{Bend, waist_towards};
 use crate::motion::learned::LearnedMotion;
 use crate::motion::legs::Legs;
 use crate::motion::planning::rrt_star::RrtStarSettings;
-use crate::motion::walking::{Gait, Stance, WalkingPattern};
+use crate::motion::walking::{Foot, Gait, Stance, WalkingPattern};
 use crate::msg::{
-    BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, Fault, FaultEvent, GripState,
-    HandAction, HandCommand, HeldObject, JointCommand, JointStates, JointTarget, MsgType, Pose,
-    RecalledTask, TableScene, TrackedObjects,
+    BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, Fault, FaultEvent, Footstep,
+    Footsteps, GripState, HandAction, HandCommand, HeldObject, JointCommand, JointStates,
+    JointTarget, MsgType, Pose, RecalledTask, TableScene, TrackedObjects, Zmp,
 };
 use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
@@ -54,7 +54,8 @@ pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
     about: "iOA's behaviour generation: carries out the chosen primitive behaviour (approach: \
             the walking pattern to a stance within reach of the target; grasp: RRT* to a \
             pre-grasp, in, the hand closed until it holds; move and put down: the held object \
-            carried upright; tilt and pour: the learned pour, morphed) and reports its status",
+            carried upright; tilt and pour: the learned pour, morphed) and reports its status; \
+            publishes the grasp's RRT* path, the walk's footsteps and its ZMP",
     inputs: &[
         Port::new("behaviour", MsgType::ChosenBehaviour),
         Port::new("task", MsgType::RecalledTask),
@@ -71,6 +72,9 @@ pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
         Port::new("status", MsgType::BehaviourStatus),
         Port::new("hands", MsgType::HandCommand),
         Port::new("held", MsgType::HeldObject),
+        Port::new("plan", MsgType::Trajectory),
+        Port::new("footsteps", MsgType::Footsteps),
+        Port::new("zmp", MsgType::Zmp),
     ],
 };
 
@@ -87,6 +91,9 @@ const OUT_BASE: usize = 1;
 const OUT_STATUS: usize = 2;
 const OUT_HANDS: usize = 3;
 const OUT_HELD: usize = 4;
+const OUT_PLAN: usize = 5;
+const OUT_FOOTSTEPS: usize = 6;
+const OUT_ZMP: usize = 7;
 
 /// The settings of the behaviours with an object in the hand, and the learned pour.
 pub struct Manipulation {
@@ -419,7 +426,10 @@ impl BehavioursNode {
         let t = io.now().secs();
         let seed = self.seed.wrapping_add(self.grasps as u64);
         match Grasp::begin(&input, &self.grasp_config, &self.rrt, t, seed) {
-            Ok(g) => {
+            Ok(mut g) => {
+                if let Some(plan) = g.take_planned() {
+                    io.publish(OUT_PLAN, plan);
+                }
                 let p = target.position;
                 Self::hand(io, &g.hand, HandAction::Open);
                 Self::status(
@@ -464,6 +474,9 @@ impl BehavioursNode {
             &self.rrt,
             self.seed,
         );
+        if let Some(plan) = g.take_planned() {
+            io.publish(OUT_PLAN, plan);
+        }
         let (procedure, hand, dofs) = (procedure.clone(), g.hand.clone(), g.dofs.clone());
         match step {
             Step::Arm(q) => {
@@ -802,12 +815,31 @@ impl BehavioursNode {
                 p[1]
             ),
         );
+        let floor = Isometry3::from_parts(
+            Translation3::new(here.x, here.y, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), here.yaw),
+        );
+        let footsteps = Footsteps {
+            stamp_us: io.now().us(),
+            steps: pattern
+                .steps
+                .iter()
+                .map(|f| Footstep {
+                    foot: match f.foot {
+                        Foot::Left => "left",
+                        Foot::Right => "right",
+                    }
+                    .to_owned(),
+                    position: on_floor(&floor, [f.x, f.y]),
+                    yaw: here.yaw + f.yaw,
+                    t_land_s: f.t_land.max(0.0),
+                })
+                .collect(),
+        };
+        io.publish(OUT_FOOTSTEPS, footsteps);
         self.walk = Some(Walk {
             pattern,
-            floor: Isometry3::from_parts(
-                Translation3::new(here.x, here.y, 0.0),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), here.yaw),
-            ),
+            floor,
             goal,
             procedure: procedure.to_string(),
             t0: io.now().secs(),
@@ -849,6 +881,16 @@ impl BehavioursNode {
         };
         let pose = self.legs.pose(&s);
         io.publish(
+            OUT_ZMP,
+            Zmp {
+                stamp_us: io.now().us(),
+                zmp: on_floor(&walk.floor, s.zmp),
+                zmp_ref: on_floor(&walk.floor, s.zmp_ref),
+                com: (walk.floor * nalgebra::Point3::from(s.com)).into(),
+                support: s.support,
+            },
+        );
+        io.publish(
             OUT_BASE,
             BasePose {
                 stamp_us: io.now().us(),
@@ -867,6 +909,11 @@ impl BehavioursNode {
         io.publish(OUT_COMMANDS, JointCommand { targets });
         true
     }
+}
+
+/// A point `p` on the floor of a walk's frame `floor`, in the world.
+fn on_floor(floor: &Isometry3<f64>, p: [f64; 2]) -> [f64; 3] {
+    (floor * nalgebra::Point3::new(p[0], p[1], 0.0)).into()
 }
 
 impl Node for BehavioursNode {

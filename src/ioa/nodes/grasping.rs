@@ -137,6 +137,8 @@ pub struct Grasp {
     improved: Vec<(f64, f64, usize)>,
     /// The arm's last command.
     pub q: Vec<f64>,
+    /// The path to the pre-grasp as planned when it last changed, not yet taken.
+    planned: Option<crate::msg::Trajectory>,
 }
 
 /// What a grasp does this cycle.
@@ -241,6 +243,7 @@ impl Grasp {
             plans: 0,
             improved: Vec::new(),
             q: q0.clone(),
+            planned: None,
         };
         g.plan_to_pregrasp(&q0, config, rrt, t, seed)?;
         Ok(g)
@@ -329,6 +332,9 @@ impl Grasp {
             &[from.to_vec(), end.clone()],
             config.speed_scale,
         )?;
+        let mut path = vec![from.to_vec()];
+        path.extend(plan.remaining_path());
+        self.planned = Some(self.planned_path(&path, config.speed_scale)?);
         self.phase = Phase::ToPregrasp(Box::new(Driving {
             plan: Some(plan.detach()),
             keep,
@@ -339,6 +345,21 @@ impl Grasp {
             first_cost,
         }));
         Ok(())
+    }
+
+    /// The RRT* path to the pre-grasp, timed, if it changed since this was last asked: when
+    /// the arm sets out, and at each edge it commits to (the best path ahead then, which the
+    /// planner may have improved), from the start of the edge being driven.
+    pub fn take_planned(&mut self) -> Option<crate::msg::Trajectory> {
+        self.planned.take()
+    }
+
+    fn planned_path(
+        &self,
+        path: &[Vec<f64>],
+        speed_scale: f64,
+    ) -> Result<crate::msg::Trajectory, String> {
+        planned_path(&self.palm, &self.dofs, path, speed_scale)
     }
 
     /// How the paths to the pre-grasp improved while the arm moved: for each plan, its cost
@@ -369,6 +390,14 @@ impl Grasp {
                             &[d.end.clone(), next.clone()],
                             config.speed_scale,
                         )?;
+                        let mut path = vec![d.end.clone()];
+                        path.extend(plan.remaining_path());
+                        self.planned = Some(planned_path(
+                            &self.palm,
+                            &self.dofs,
+                            &path,
+                            config.speed_scale,
+                        )?);
                         d.t0 = t;
                         d.end = next;
                     }
@@ -505,6 +534,26 @@ pub fn perceived_scene(table: &[[f64; 3]], objects: &[&TrackedObject]) -> Planni
         .map(|o| (o.class.clone(), o.position, o.half_extents))
         .collect();
     PlanningScene::from_perceived(table, TABLE_THICKNESS, &objects, OBJECT_MARGIN)
+}
+
+/// The path of the arm's `dofs` through `path`, each edge timed as the arm drives it (from rest
+/// to rest, [`timed`]).
+fn planned_path(
+    chain: &Chain,
+    dofs: &[usize],
+    path: &[Vec<f64>],
+    speed_scale: f64,
+) -> Result<crate::msg::Trajectory, String> {
+    let mut times = vec![0.0];
+    for w in path.windows(2) {
+        let edge = timed(chain, w, speed_scale)?;
+        times.push(times.last().copied().unwrap_or(0.0) + edge.duration());
+    }
+    Ok(crate::msg::Trajectory {
+        dofs: dofs.to_vec(),
+        times,
+        points: path.to_vec(),
+    })
 }
 
 /// `path` timed within `speed_scale` of the joints' speed limits.
