@@ -332,9 +332,13 @@ impl Grasp {
             &[from.to_vec(), end.clone()],
             config.speed_scale,
         )?;
-        let mut path = vec![from.to_vec()];
-        path.extend(plan.remaining_path());
-        self.planned = Some(self.planned_path(&path, config.speed_scale)?);
+        self.planned = Some(planned_path(
+            &self.palm,
+            &self.dofs,
+            from,
+            plan.remaining_path(),
+            config.speed_scale,
+        )?);
         self.phase = Phase::ToPregrasp(Box::new(Driving {
             plan: Some(plan.detach()),
             keep,
@@ -352,14 +356,6 @@ impl Grasp {
     /// planner may have improved), from the start of the edge being driven.
     pub fn take_planned(&mut self) -> Option<crate::msg::Trajectory> {
         self.planned.take()
-    }
-
-    fn planned_path(
-        &self,
-        path: &[Vec<f64>],
-        speed_scale: f64,
-    ) -> Result<crate::msg::Trajectory, String> {
-        planned_path(&self.palm, &self.dofs, path, speed_scale)
     }
 
     /// How the paths to the pre-grasp improved while the arm moved: for each plan, its cost
@@ -390,12 +386,11 @@ impl Grasp {
                             &[d.end.clone(), next.clone()],
                             config.speed_scale,
                         )?;
-                        let mut path = vec![d.end.clone()];
-                        path.extend(plan.remaining_path());
                         self.planned = Some(planned_path(
                             &self.palm,
                             &self.dofs,
-                            &path,
+                            &d.end,
+                            plan.remaining_path(),
                             config.speed_scale,
                         )?);
                         d.t0 = t;
@@ -536,14 +531,16 @@ pub fn perceived_scene(table: &[[f64; 3]], objects: &[&TrackedObject]) -> Planni
     PlanningScene::from_perceived(table, TABLE_THICKNESS, &objects, OBJECT_MARGIN)
 }
 
-/// The path of the arm's `dofs` through `path`, each edge timed as the arm drives it (from rest
-/// to rest, [`timed`]).
+/// The path of the arm's `dofs` from `from` through the waypoints `ahead`, each edge timed as
+/// the arm drives it (from rest to rest, [`timed`]).
 fn planned_path(
     chain: &Chain,
     dofs: &[usize],
-    path: &[Vec<f64>],
+    from: &[f64],
+    ahead: Vec<Vec<f64>>,
     speed_scale: f64,
 ) -> Result<crate::msg::Trajectory, String> {
+    let path: Vec<Vec<f64>> = std::iter::once(from.to_vec()).chain(ahead).collect();
     let mut times = vec![0.0];
     for w in path.windows(2) {
         let edge = timed(chain, w, speed_scale)?;
@@ -552,7 +549,7 @@ fn planned_path(
     Ok(crate::msg::Trajectory {
         dofs: dofs.to_vec(),
         times,
-        points: path.to_vec(),
+        points: path,
     })
 }
 
