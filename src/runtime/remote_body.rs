@@ -180,6 +180,13 @@ pub(super) fn exchange(
                     return Err(NodeError(format!("the body refused: {why}")));
                 }
             }
+            // A welcome again: the body's answer to a hello said again before the first was
+            // answered (the brain says it every 250 ms until welcomed, and a body building a
+            // large world may take longer); it answers nothing asked since.
+            Received::Control {
+                payload: Payload::Welcome(_),
+                ..
+            } => {}
             Received::Control { payload, .. } => return Ok((msgs, payload, faults)),
         }
     }
