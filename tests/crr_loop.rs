@@ -65,6 +65,15 @@ fn the_robot_hears_the_cue_reaches_grasps_and_drops_the_ball_where_it_learned_to
     // missed is a reward or a cue lost, as in a real room).
     let said = common::messages(log, "said");
     let heard = common::messages(log, "aus");
+    // The cognitive module told the auditory module what to listen for (AUC), once, as it
+    // started: its MDP's cues and the spoken stimuli of semantic memory. All heard is of them.
+    let auc = common::messages(log, "auc");
+    assert_eq!(auc.len(), 1, "{auc:?}");
+    assert_eq!(auc[0]["t_us"], 0);
+    assert_eq!(
+        auc[0]["msg"]["words"],
+        serde_json::json!(["wait", "go", "stop", "great"])
+    );
     let cues: Vec<&str> = said
         .iter()
         .filter(|s| s["msg"]["about"] == "cue")

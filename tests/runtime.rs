@@ -330,10 +330,11 @@ fn robotd_graph_draws_text_dot_and_json() {
     );
     assert_eq!(code, 0);
     assert!(out.starts_with("digraph \"crr\""));
-    // Fig. 2.2's paths: AUS and VIS into the cognitive module, VIC out of it to the
-    // visuomotor module, whose joint velocities go to the body.
+    // Fig. 2.2's paths: AUS and VIS into the cognitive module, AUC out of it to the auditory
+    // module and VIC to the visuomotor module, whose joint velocities go to the body.
     for edge in [
         "\"auditory\" -> \"cognitive\" [label=\"aus (HeardCue)\"]",
+        "\"cognitive\" -> \"auditory\" [label=\"auc (AuditoryCommand)\", style=dashed]",
         "\"visual\" -> \"cognitive\" [label=\"vis (ImageFeatures)\"]",
         "\"cognitive\" -> \"visuomotor\" [label=\"vic (ServoCommand)\"]",
     ] {

@@ -190,3 +190,81 @@ fn the_experiment_with_spoken_cues_matches_the_text_cue_path() {
     };
     assert_eq!(run(&["--speech"]), run(&[]));
 }
+
+/// The auditory module of the CRR graph listens for the words its auditory command (AUC) names:
+/// before any command it hears nothing, and the same spoken word is heard as itself only when
+/// the command's grammar holds it.
+#[test]
+fn the_auditory_module_listens_for_the_words_its_command_names() {
+    use robotd::clock::Schedule;
+    use robotd::crr::auditory::{AUDITORY_SPEC, AuditoryNode};
+    use robotd::msg::{AudioChunk, AuditoryCommand, Msg};
+    use robotd::runtime::Harness;
+
+    let said = speak("great", &Voice::default()).unwrap();
+    // What the module hears of "great" after the commands `commands`, fed in 20 ms blocks and
+    // then half a second of silence.
+    let hear = |commands: &[&[&str]]| -> Vec<String> {
+        let node = AuditoryNode::new(&Config::builtin().perception.speech).unwrap();
+        let mut h = Harness::new(
+            Box::new(node),
+            AUDITORY_SPEC,
+            Schedule::new(20_000, &[]),
+            &[true, true],
+        );
+        h.start().unwrap();
+        for words in commands {
+            let words = words.iter().map(|w| w.to_string()).collect();
+            h.feed("command", Msg::AuditoryCommand(AuditoryCommand { words }))
+                .unwrap();
+        }
+        let mut heard = Vec::new();
+        let samples: Vec<i16> = said
+            .iter()
+            .copied()
+            .chain(std::iter::repeat_n(0, 8000))
+            .collect();
+        for (k, block) in samples.chunks(320).enumerate() {
+            let chunk = AudioChunk {
+                stamp_us: k as u64 * 20_000,
+                sample_rate_hz: 16_000,
+                samples: block.to_vec(),
+            };
+            h.feed("audio", Msg::AudioChunk(chunk)).unwrap();
+            let (_, out) = h.tick().unwrap();
+            for (_, m) in out {
+                if let Msg::HeardCue(c) = m {
+                    heard.push(c.cue);
+                }
+            }
+        }
+        heard
+    };
+    assert_eq!(
+        hear(&[]),
+        Vec::<String>::new(),
+        "no grammar before the first AUC"
+    );
+    assert_eq!(hear(&[&["great", "stop"]]), ["great"]);
+    let closed = hear(&[&["wait", "go"]]);
+    assert!(!closed.contains(&"great".to_string()), "{closed:?}");
+    // A later command replaces the grammar.
+    assert_eq!(hear(&[&["wait", "go"], &["stop", "great"]]), ["great"]);
+    // A word the dictionary lacks is the command's error, named.
+    let node = AuditoryNode::new(&Config::builtin().perception.speech).unwrap();
+    let mut h = Harness::new(
+        Box::new(node),
+        AUDITORY_SPEC,
+        Schedule::new(20_000, &[]),
+        &[true, true],
+    );
+    h.start().unwrap();
+    let words = vec!["go".to_string(), "qzxv".to_string()];
+    h.feed("command", Msg::AuditoryCommand(AuditoryCommand { words }))
+        .unwrap();
+    let e = h.tick().unwrap_err().0;
+    assert!(
+        e.contains("AUC") && e.contains("'qzxv' is not in the dictionary"),
+        "{e}"
+    );
+}

@@ -38,8 +38,8 @@ use crate::decision::{Cognition, Feedback, Skill};
 use crate::model::LinkId;
 use crate::motion::learned::profile::min_jerk;
 use crate::msg::{
-    CognitiveStep, GripState, HandAction, HandCommand, HeardCue, ImageFeatures, JointCommand,
-    JointStates, JointTarget, MsgType, ServoCommand, ServoStatus,
+    AuditoryCommand, CognitiveStep, GripState, HandAction, HandCommand, HeardCue, ImageFeatures,
+    JointCommand, JointStates, JointTarget, MsgType, ServoCommand, ServoStatus,
 };
 use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
@@ -63,6 +63,7 @@ pub const COGNITIVE_SPEC: NodeSpec = NodeSpec {
         Port::new("prc", MsgType::JointCommand),
         Port::new("hands", MsgType::HandCommand),
         Port::new("steps", MsgType::CognitiveStep),
+        Port::new("auc", MsgType::AuditoryCommand),
     ],
 };
 
@@ -75,6 +76,7 @@ const OUT_VIC: usize = 0;
 const OUT_PRC: usize = 1;
 const OUT_HANDS: usize = 2;
 const OUT_STEPS: usize = 3;
+const OUT_AUC: usize = 4;
 
 /// What the cognitive module knew when it stopped (reported by the run).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -639,8 +641,15 @@ pub fn check_locations(spec: &RobotSpec, skills: &SkillSettings, q: &[f64]) -> R
 }
 
 impl Node for CognitiveNode {
-    fn start(&mut self, _io: &mut Io<'_>) -> Result<(), NodeError> {
+    fn start(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         self.mind.begin();
+        // AUC: the auditory module listens for the words this mind can use when heard.
+        io.publish(
+            OUT_AUC,
+            AuditoryCommand {
+                words: self.mind.heard_words(),
+            },
+        );
         Ok(())
     }
 

@@ -95,6 +95,24 @@ impl Cognition {
         &self.mdp
     }
 
+    /// The words this cycle can use when heard, what the auditory module is to listen for
+    /// (CRR's AUC): the MDP's cues, then the auditory stimuli semantic memory knows, each once.
+    pub fn heard_words(&self) -> Vec<String> {
+        let mut words: Vec<String> = Vec::new();
+        let stimuli = self
+            .semantic
+            .stimuli()
+            .iter()
+            .filter(|s| s.modality == crate::memory::Modality::Auditory)
+            .map(|s| &s.name);
+        for w in self.mdp.cues.iter().chain(stimuli) {
+            if !words.contains(w) {
+                words.push(w.clone());
+            }
+        }
+        words
+    }
+
     /// The current state.
     pub fn state(&self) -> usize {
         self.state

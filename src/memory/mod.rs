@@ -12,4 +12,4 @@ pub mod store;
 pub use art::{ArtError, ChannelParams, FusionArt, Norm, Resonance};
 pub use episodic::{Episode, EpisodicMemory};
 pub use procedural::{ProceduralConfig, ProceduralMemory, Recall, Situation};
-pub use semantic::{SemanticMemory, Stimulus, Valence};
+pub use semantic::{Modality, SemanticMemory, Stimulus, Valence};

@@ -155,6 +155,14 @@ pub struct HeardCue {
     pub score: i32,
 }
 
+/// What the auditory module listens for (CRR's AUC, the cognitive module's auditory command):
+/// the words its grammar accepts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AuditoryCommand {
+    /// The words, each one utterance (pocketsphinx's grammar accepts exactly one of them).
+    pub words: Vec<String>,
+}
+
 /// An object perceived on the table (iOA's perception: cluster, box, CNN class and colour).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SeenObject {
@@ -634,6 +642,7 @@ messages!(
     CameraFrame,
     AudioChunk,
     HeardCue,
+    AuditoryCommand,
     TableScene,
     TrackedObjects,
     RecalledTask,

@@ -1,6 +1,8 @@
 //! CRR's auditory module (section 2.5.1): the experimenter's spoken cues recognised from 16 kHz
 //! mono audio by CMU pocketsphinx (Debian's library and its en-us acoustic model), restricted to
-//! a JSGF grammar of the cue words built from `[perception.speech]`.
+//! a JSGF grammar of the cue words: those of `[perception.speech]` for `robotd hear` and
+//! `robotd experiment`, those the cognitive module's auditory command (AUC) names in the CRR
+//! graph (`crr/auditory.rs`).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -15,6 +17,20 @@ pub struct SpeechConfig {
     pub hmm: PathBuf,
     /// The pronunciation dictionary.
     pub dict: PathBuf,
+}
+
+impl SpeechConfig {
+    /// Checks that the acoustic model's files and the dictionary exist (pocketsphinx cannot
+    /// start without them, and aborts rather than saying so).
+    pub fn check_model(&self) -> Result<(), SpeechError> {
+        let needed = ["mdef", "means", "variances", "transition_matrices"];
+        for p in std::iter::once(self.dict.clone()).chain(needed.iter().map(|f| self.hmm.join(f))) {
+            if !p.is_file() {
+                return Err(SpeechError::Model(p));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The sample rate the acoustic model expects (Hz).
@@ -85,13 +101,7 @@ impl Recognizer {
         if c.cues.is_empty() {
             return Err(SpeechError::NoCues);
         }
-        // The acoustic model's files pocketsphinx cannot start without.
-        let needed = ["mdef", "means", "variances", "transition_matrices"];
-        for p in std::iter::once(c.dict.clone()).chain(needed.iter().map(|f| c.hmm.join(f))) {
-            if !p.is_file() {
-                return Err(SpeechError::Model(p));
-            }
-        }
+        c.check_model()?;
         let dict =
             crate::persist::read_text(&c.dict).map_err(|_| SpeechError::Model(c.dict.clone()))?;
         for w in &c.cues {

@@ -449,6 +449,7 @@ impl Viewer {
             Msg::RecalledTask(_)
             | Msg::BehaviourStatus(_)
             | Msg::HeardCue(_)
+            | Msg::AuditoryCommand(_)
             | Msg::CognitiveStep(_)
             | Msg::Said(_)
             | Msg::HandCommand(_)
