@@ -297,6 +297,16 @@ impl RenderScene {
         let table: Vec<f64> = (0..4096).map(|_| gaussian(&mut rng)).collect();
         let draw =
             move |rng: &mut rand_chacha::ChaCha8Rng| table[(rng.random::<u32>() & 4095) as usize];
+        // Per item, what its bounding-sphere test needs of the frame: the centre from the
+        // camera, its squared length and the squared radius.
+        let spheres: Vec<(Vector, f32, f32)> = self
+            .items
+            .iter()
+            .map(|it| {
+                let oc = Vector::new(it.centre[0], it.centre[1], it.centre[2]) - origin;
+                (oc, oc.dot(oc), it.radius * it.radius)
+            })
+            .collect();
         for v in 0..h {
             for u in 0..w {
                 // The pixel's ray in the optical frame, then the world.
@@ -316,11 +326,12 @@ impl RenderScene {
                         }
                         continue;
                     }
-                    // Bounding sphere test along the (unnormalised) ray.
-                    let oc = Vector::new(it.centre[0], it.centre[1], it.centre[2]) - origin;
-                    let t_c = oc.dot(dir) / dd;
-                    let d2 = oc.dot(oc) - t_c * t_c * dd;
-                    if d2 > it.radius * it.radius {
+                    // Bounding sphere test along the (unnormalised) ray: the centre's squared
+                    // distance from the ray, |oc|^2 - (oc.d)^2 / |d|^2, against r^2, both
+                    // sides times |d|^2 (no division per item).
+                    let (oc, oc2, r2) = spheres[i];
+                    let b = oc.dot(dir);
+                    if oc2 * dd - b * b > r2 * dd {
                         continue;
                     }
                     let lo = it.to_local.point([origin.x, origin.y, origin.z]);
