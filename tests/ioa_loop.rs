@@ -577,15 +577,18 @@ fn run_changed_pour_with(
 
 #[test]
 fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
-    // The experimenter moves the bowl 10 cm to the robot's left at 10 s, while it walks.
-    let out = run_changed_pour("bowl-moved", bowl_moved(10.0, [0.0, 0.1, 0.0]));
+    // The experimenter moves the bowl 10 cm at 10 s, while the robot walks: to the robot's left
+    // and nearer it (straight to the left would put it into the yellow bottle, a move the task
+    // loader refuses).
+    let by = [-0.05, 0.0866, 0.0];
+    let out = run_changed_pour("bowl-moved", bowl_moved(10.0, by));
     let log = out.events.bytes();
     // Perception saw it move: the bowl as perceived before 10 s and in the 8 s after, while
     // the robot walks up (the median of its sightings: seen from afar, 20 pixels wide, and
     // nearer at the image's edge, where less of it is in view, its centre wanders by a few
     // centimetres).
-    let bowl_y = |from_us: u64, to_us: u64| -> f64 {
-        let mut ys: Vec<f64> = messages(log, "table_scene")
+    let bowl_at = |from_us: u64, to_us: u64| -> [f64; 2] {
+        let seen: Vec<[f64; 2]> = messages(log, "table_scene")
             .iter()
             .filter(|s| (from_us..to_us).contains(&s["t_us"].as_u64().unwrap()))
             .flat_map(|s| {
@@ -594,19 +597,28 @@ fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
                     .unwrap()
                     .iter()
                     .filter(|o| o["class"] == "bowl")
-                    .map(|o| o["position"][1].as_f64().unwrap())
+                    .map(|o| {
+                        let p = &o["position"];
+                        [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()]
+                    })
                     .collect::<Vec<_>>()
             })
             .collect();
-        assert!(ys.len() >= 3, "the bowl seen {} times", ys.len());
-        ys.sort_by(f64::total_cmp);
-        ys[ys.len() / 2]
+        assert!(seen.len() >= 3, "the bowl seen {} times", seen.len());
+        std::array::from_fn(|k| {
+            let mut v: Vec<f64> = seen.iter().map(|p| p[k]).collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        })
     };
-    let (before, after) = (bowl_y(0, 10_000_000), bowl_y(10_000_000, 18_000_000));
+    let (before, after) = (bowl_at(0, 10_000_000), bowl_at(10_000_000, 18_000_000));
+    let off =
+        ((after[0] - before[0] - by[0]).powi(2) + (after[1] - before[1] - by[1]).powi(2)).sqrt();
     assert!(
-        (0.05..0.15).contains(&(after - before)),
-        "perceived at y = {before:.3}, then {after:.3}"
+        off < 0.05,
+        "perceived at {before:.3?}, then {after:.3?}: {off:.3} m off the move {by:?}"
     );
+    eprintln!("perceived at {before:.3?}, then {after:.3?}: {off:.3} m off the move");
     // The pour is done, in the physics: every criterion passes (the bowl judged where the
     // experimenter put it), and the run ended itself with every procedure complete.
     assert!(

@@ -286,6 +286,7 @@ impl Scene {
                 ));
             }
         }
+        self.check_moves()?;
         for f in &self.particles {
             let positive = |v: f64| v.is_finite() && v > 0.0;
             if !((1..=MAX_PARTICLES).contains(&f.count) && positive(f.radius) && positive(f.mass)) {
@@ -356,6 +357,29 @@ impl SceneObject {
 const OVERLAP_M: f64 = 1e-3;
 
 impl Scene {
+    /// Refuses a move that puts its object into another, where the objects were placed
+    /// (moves in time order, each from where the earlier ones left it): a teleport into an
+    /// object would shove that one away, which is not what a moved object stands for.
+    fn check_moves(&self) -> Result<(), String> {
+        let mut order: Vec<&SceneMove> = self.moves.iter().collect();
+        order.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        let mut moved = self.clone();
+        for m in order {
+            if let Some(o) = moved.objects.iter_mut().find(|o| o.name == m.object) {
+                for (p, d) in o.position.iter_mut().zip(m.by) {
+                    *p += d;
+                }
+            }
+            moved.check_overlaps().map_err(|e| {
+                format!(
+                    "[[scene.moves]] of '{}' at {} s by ({}, {}, {}) m: {e}",
+                    m.object, m.at_s, m.by[0], m.by[1], m.by[2]
+                )
+            })?;
+        }
+        Ok(())
+    }
+
     /// Refuses two objects placed into each other (at their stated positions, before jitter).
     fn check_overlaps(&self) -> Result<(), String> {
         for (i, a) in self.objects.iter().enumerate() {
@@ -430,6 +454,36 @@ mod tests {
         // On top of it.
         s.objects[1].position = [0.4, 0.0, 0.8 + 0.11 + 0.09 + 0.002];
         s.validate().unwrap();
+    }
+
+    /// A move that puts its object into another is refused, naming the move and both objects;
+    /// one that stops short passes, and a later move back out of the way counts from there.
+    #[test]
+    fn a_move_into_another_object_is_refused() {
+        let mut s = scene(BOTTLE, 30);
+        let mut other = s.objects[0].clone();
+        other.name = "bowl".into();
+        other.position = [0.55, 0.0, 0.8];
+        s.objects.push(other);
+        let step = |at_s: f64, dx: f64| SceneMove {
+            object: "bowl".into(),
+            at_s,
+            by: [dx, 0.0, 0.0],
+        };
+        s.moves = vec![step(10.0, -0.1)];
+        let e = s.validate().unwrap_err();
+        assert!(
+            e.contains("[[scene.moves]] of 'bowl' at 10 s")
+                && e.contains("'bottle' and 'bowl' overlap"),
+            "{e}"
+        );
+        s.moves = vec![step(10.0, -0.08)];
+        s.validate().unwrap();
+        // The second move counts from where the first left the bowl.
+        s.moves = vec![step(12.0, -0.04), step(10.0, 0.05)];
+        s.validate().unwrap();
+        s.moves = vec![step(12.0, -0.04), step(10.0, -0.05)];
+        assert!(s.validate().unwrap_err().contains("at 12 s"));
     }
 
     fn scene(shape: ShapeSpec, count: u32) -> Scene {
