@@ -49,12 +49,26 @@ fn perceived(task: &str, seed: u64, classifier: &mut Classifier) -> Vec<String> 
     classes
 }
 
-fn check_recall(memory: &ProceduralMemory, task: &str, actions: &[String]) {
-    let config = Config::builtin();
-    let model = config.perception.cnn.model_path(common::data().path());
-    let mut classifier = Classifier::load(&model).unwrap();
-    for seed in 0..50 {
-        let p = perceived(task, seed, &mut classifier);
+/// What the camera saw of each task's 50 seeded scenes, each scene perceived once however often
+/// a memory is asked to recall from it (perception does not depend on the memory).
+#[derive(Default)]
+struct Seen(std::collections::HashMap<String, Vec<Vec<String>>>);
+
+impl Seen {
+    fn scenes(&mut self, task: &str) -> &[Vec<String>] {
+        self.0.entry(task.to_string()).or_insert_with(|| {
+            let config = Config::builtin();
+            let model = config.perception.cnn.model_path(common::data().path());
+            let mut classifier = Classifier::load(&model).unwrap();
+            (0..50)
+                .map(|seed| perceived(task, seed, &mut classifier))
+                .collect()
+        })
+    }
+}
+
+fn check_recall(memory: &ProceduralMemory, task: &str, actions: &[String], seen: &mut Seen) {
+    for (seed, p) in seen.scenes(task).iter().enumerate() {
         let classes: Vec<&str> = p.iter().map(String::as_str).collect();
         let r = memory
             .recall(&classes)
@@ -75,14 +89,15 @@ fn five_tasks_are_recalled_with_their_procedures_and_a_sixth_does_not_disturb_th
         ["grasp", "move", "pour", "put down"],
         "iOA Fig. 7"
     );
+    let mut seen = Seen::default();
     for (t, a) in FIVE.iter().zip(&orders) {
-        check_recall(&memory, t, a);
+        check_recall(&memory, t, a, &mut seen);
     }
     let before = memory.clone();
     let sixth = learn(&mut memory, "toy-on-dish");
-    check_recall(&memory, "toy-on-dish", &sixth);
+    check_recall(&memory, "toy-on-dish", &sixth, &mut seen);
     for (t, a) in FIVE.iter().zip(&orders) {
-        check_recall(&memory, t, a);
+        check_recall(&memory, t, a, &mut seen);
     }
     // Stability: the old nodes' weights did not move.
     for j in 0..before.f2().len() {
