@@ -204,7 +204,8 @@ fn the_auditory_module_listens_for_the_words_its_command_names() {
     let said = speak("great", &Voice::default()).unwrap();
     // What the module hears of "great" after the commands `commands`, fed in 20 ms blocks and
     // then half a second of silence.
-    let hear = |commands: &[&[&str]]| -> Vec<String> {
+    // The module alone, started, its audio and command inputs queued.
+    let auditory = || {
         let node = AuditoryNode::new(&Config::builtin().perception.speech).unwrap();
         let mut h = Harness::new(
             Box::new(node),
@@ -213,6 +214,10 @@ fn the_auditory_module_listens_for_the_words_its_command_names() {
             &[true, true],
         );
         h.start().unwrap();
+        h
+    };
+    let hear = |commands: &[&[&str]]| -> Vec<String> {
+        let mut h = auditory();
         for words in commands {
             let words = words.iter().map(|w| w.to_string()).collect();
             h.feed("command", Msg::AuditoryCommand(AuditoryCommand { words }))
@@ -251,14 +256,7 @@ fn the_auditory_module_listens_for_the_words_its_command_names() {
     // A later command replaces the grammar.
     assert_eq!(hear(&[&["wait", "go"], &["stop", "great"]]), ["great"]);
     // A word the dictionary lacks is the command's error, named.
-    let node = AuditoryNode::new(&Config::builtin().perception.speech).unwrap();
-    let mut h = Harness::new(
-        Box::new(node),
-        AUDITORY_SPEC,
-        Schedule::new(20_000, &[]),
-        &[true, true],
-    );
-    h.start().unwrap();
+    let mut h = auditory();
     let words = vec!["go".to_string(), "qzxv".to_string()];
     h.feed("command", Msg::AuditoryCommand(AuditoryCommand { words }))
         .unwrap();
