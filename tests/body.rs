@@ -245,7 +245,9 @@ fn the_experimenter_moves_an_object_and_what_is_inside_it_at_its_time() {
     scene.moves = vec![robotd::task::SceneMove {
         object: "red_bottle".into(),
         at_s: 0.5,
-        by: [0.0, 0.1, 0.0],
+        // Away from the bowl (towards it, 10 cm would put the bottle into the bowl, a move the
+        // task loader refuses).
+        by: [0.0, -0.1, 0.0],
     }];
     scene.validate().unwrap();
     let spec = common::robot("mybot-ksr");
@@ -267,7 +269,7 @@ fn the_experimenter_moves_an_object_and_what_is_inside_it_at_its_time() {
     rig.run(0.35);
     let moved = bottle(&rig) - before;
     assert!(
-        (moved.y - 0.1).abs() < 0.01 && moved.x.abs() < 0.01,
+        (moved.y + 0.1).abs() < 0.01 && moved.x.abs() < 0.01,
         "{moved:?}"
     );
     // The balls went with it: each is within the bottle's radius of its axis.
