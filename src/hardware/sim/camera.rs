@@ -307,7 +307,25 @@ impl RenderScene {
                 (oc, oc.dot(oc), it.radius * it.radius)
             })
             .collect();
+        // Per item, the pixels its bounding sphere may cover (a conservative window): a pixel
+        // outside it skips the item, which the sphere test would have rejected anyway.
+        let windows: Vec<PixelWindow> = self
+            .items
+            .iter()
+            .map(|it| PixelWindow::of_sphere(it, camera, k))
+            .collect();
+        // The camera's centre in each item's frame, where every ray starts.
+        let local_origins: Vec<[f32; 3]> = self
+            .items
+            .iter()
+            .map(|it| it.to_local.point([origin.x, origin.y, origin.z]))
+            .collect();
+        let mut row_items = Vec::with_capacity(self.items.len());
         for v in 0..h {
+            // The items whose window meets this row, in the items' order (ties go to the
+            // earlier item, as when every item was tested).
+            row_items.clear();
+            row_items.extend((0..self.items.len()).filter(|&i| windows[i].rows(v)));
             for u in 0..w {
                 // The pixel's ray in the optical frame, then the world.
                 let dc = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
@@ -315,7 +333,11 @@ impl RenderScene {
                 let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
                 let mut best: Option<(f32, usize, Vector)> = None;
                 let dd = dir.dot(dir);
-                for (i, it) in self.items.iter().enumerate() {
+                for &i in &row_items {
+                    if !windows[i].columns(u) {
+                        continue;
+                    }
+                    let it = &self.items[i];
                     let max_t = best.map_or(f32::MAX, |b| b.0);
                     if let Hit::Floor = it.hit {
                         if dir.z < 0.0 && origin.z > 0.0 {
@@ -334,9 +356,8 @@ impl RenderScene {
                     if oc2 * dd - b * b > r2 * dd {
                         continue;
                     }
-                    let lo = it.to_local.point([origin.x, origin.y, origin.z]);
                     let ld = it.to_local.vector([dir.x, dir.y, dir.z]);
-                    if let Some((t, n)) = hit_local(&it.hit, lo, ld)
+                    if let Some((t, n)) = hit_local(&it.hit, local_origins[i], ld)
                         && t < max_t
                     {
                         let nw = it.to_local.vector_to_world(n);
@@ -401,30 +422,96 @@ impl RenderScene {
     }
 }
 
+/// The pixels (inclusive ranges of columns and rows) where an item may be seen: its bounding
+/// sphere's projection, widened by [`PixelWindow::MARGIN`] pixels for rounding, or the whole
+/// image when the sphere reaches the camera's plane (and for the floor).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PixelWindow {
+    u: (i64, i64),
+    v: (i64, i64),
+}
+
+impl PixelWindow {
+    /// Pixels added on every side of the projected sphere.
+    const MARGIN: f64 = 2.0;
+
+    fn of_sphere(it: &RenderItem, camera: &Isometry3<f64>, k: &Intrinsics) -> Self {
+        let whole = Self {
+            u: (i64::MIN, i64::MAX),
+            v: (i64::MIN, i64::MAX),
+        };
+        let r = f64::from(it.radius);
+        if !r.is_finite() {
+            return whole;
+        }
+        let c = Vector3::new(
+            f64::from(it.centre[0]),
+            f64::from(it.centre[1]),
+            f64::from(it.centre[2]),
+        );
+        let p = camera.inverse_transform_vector(&(c - camera.translation.vector));
+        // 1 % of the radius and a millimetre of room: nearer the camera's plane than that, the
+        // projection's bounds grow without bound, and the window is the whole image.
+        if p.z < -r - 1e-3 {
+            // Wholly behind the camera: no ray meets it ahead.
+            return Self {
+                u: (1, 0),
+                v: (1, 0),
+            };
+        }
+        if p.z <= r * 1.01 + 1e-3 {
+            return whole;
+        }
+        // The planes through the camera's centre tangent to the sphere bound its silhouette:
+        // along x, slopes x/z = (p_x p_z -+ r sqrt(p_x^2 + p_z^2 - r^2)) / (p_z^2 - r^2).
+        let bounds = |q: f64, f: f64, c0: f64| {
+            let d = p.z * p.z - r * r;
+            let s = r * (q * q + p.z * p.z - r * r).sqrt();
+            let (lo, hi) = ((q * p.z - s) / d, (q * p.z + s) / d);
+            (
+                (c0 + f * lo - Self::MARGIN).floor() as i64,
+                (c0 + f * hi + Self::MARGIN).ceil() as i64,
+            )
+        };
+        Self {
+            u: bounds(p.x, k.fx, k.cx),
+            v: bounds(p.y, k.fy, k.cy),
+        }
+    }
+
+    #[inline]
+    fn rows(&self, v: usize) -> bool {
+        (self.v.0..=self.v.1).contains(&(v as i64))
+    }
+
+    #[inline]
+    fn columns(&self, u: usize) -> bool {
+        (self.u.0..=self.u.1).contains(&(u as i64))
+    }
+}
+
 /// The first hit of a ray with a box centred at the origin from outside (slab method), with the
 /// normal of the face hit.
 fn ray_box(o: [f32; 3], d: [f32; 3], he: [f32; 3]) -> Option<(f32, [f32; 3])> {
-    let lo = [-he[0], -he[1], -he[2]];
-    let hi = he;
     let mut t0 = 0.0f32;
     let mut t1 = f32::MAX;
     let mut axis = 0;
     let mut sign = 0.0;
     for k in 0..3 {
         if d[k].abs() < 1e-12 {
-            if o[k] < lo[k] || o[k] > hi[k] {
+            if o[k].abs() > he[k] {
                 return None;
             }
             continue;
         }
-        let (mut a, mut b) = ((lo[k] - o[k]) / d[k], (hi[k] - o[k]) / d[k]);
-        let mut s = -d[k].signum();
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        if d[k] < 0.0 {
-            s = 1.0;
-        }
+        // The slab's near face is the one the ray meets first: -he along a positive direction,
+        // +he along a negative one, whose outward normal faces the ray.
+        let (near, far, s) = if d[k] > 0.0 {
+            (-he[k], he[k], -1.0)
+        } else {
+            (he[k], -he[k], 1.0)
+        };
+        let (a, b) = ((near - o[k]) / d[k], (far - o[k]) / d[k]);
         if a > t0 {
             t0 = a;
             axis = k;
@@ -448,4 +535,91 @@ pub fn gaussian(rng: &mut impl rand::Rng) -> f64 {
     let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(centre: [f32; 3], radius: f32) -> RenderItem {
+        RenderItem {
+            hit: Hit::Sphere(radius),
+            to_local: Frame32::world_to_local(&Isometry3::translation(
+                f64::from(centre[0]),
+                f64::from(centre[1]),
+                f64::from(centre[2]),
+            )),
+            name: "ball".into(),
+            class: "toy".into(),
+            centre,
+            radius,
+            color: [1.0, 0.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn every_pixel_a_bounding_sphere_covers_lies_in_its_window() {
+        // A camera 1 m up, looking along world x and down 30 degrees; items around, before and
+        // behind it, some reaching its plane.
+        let k = Intrinsics {
+            fx: 120.0,
+            fy: 110.0,
+            cx: 40.5,
+            cy: 29.5,
+            width: 80,
+            height: 60,
+        };
+        let look = nalgebra::UnitQuaternion::face_towards(
+            &Vector3::new(0.866, 0.0, -0.5),
+            &Vector3::new(0.0, 0.0, -1.0),
+        );
+        // face_towards gives z along the view and y along `up`: the optical frame's y points
+        // down, so `up` is the world's down.
+        let camera = Isometry3::from_parts(nalgebra::Translation3::new(0.0, 0.0, 1.0), look);
+        let mut items = Vec::new();
+        for (i, x) in [-0.5f32, 0.05, 0.2, 0.6, 1.5, 3.0].iter().enumerate() {
+            for y in [-1.0f32, -0.2, 0.0, 0.15, 0.8] {
+                for z in [0.0f32, 0.5, 0.9, 1.2] {
+                    items.push(sphere([*x, y, z], 0.03 + 0.05 * i as f32));
+                }
+            }
+        }
+        let origin = camera.translation.vector;
+        let origin = Vector::new(origin.x as f32, origin.y as f32, origin.z as f32);
+        let cam_r = camera.rotation.to_rotation_matrix().into_inner();
+        let (mut covered, mut narrowed) = (0usize, 0usize);
+        for it in &items {
+            let window = PixelWindow::of_sphere(it, &camera, &k);
+            let full = window.u.0 == i64::MIN;
+            if !full && (window.u.1 - window.u.0 + 1) * (window.v.1 - window.v.0 + 1) < 80 * 60 {
+                narrowed += 1;
+            }
+            let oc = Vector::new(it.centre[0], it.centre[1], it.centre[2]) - origin;
+            let (oc2, r2) = (oc.dot(oc), it.radius * it.radius);
+            for v in 0..60usize {
+                for u in 0..80usize {
+                    // The pixel's ray and sphere test, as `trace` computes them.
+                    let dc = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+                    let dw = cam_r * dc;
+                    let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
+                    // The ray meets the sphere ahead of the camera (what any hit needs).
+                    let (dd, b) = (dir.dot(dir), oc.dot(dir));
+                    let disc = b * b - dd * (oc2 - r2);
+                    if disc < 0.0 || b + disc.sqrt() <= 0.0 {
+                        continue;
+                    }
+                    covered += 1;
+                    assert!(
+                        window.rows(v) && window.columns(u),
+                        "pixel ({u}, {v}) of the sphere at {:?} r {} is outside {window:?}",
+                        it.centre,
+                        it.radius
+                    );
+                }
+            }
+        }
+        // The check saw pixels covered, and windows smaller than the image.
+        assert!(covered > 1000, "{covered}");
+        assert!(narrowed > 20, "{narrowed} of {}", items.len());
+    }
 }
