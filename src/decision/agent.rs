@@ -192,4 +192,37 @@ mod tests {
         b.update(2, 1, -4.0, None);
         assert!((b.q(2, 1) + 1.2).abs() < 1e-12);
     }
+
+    /// The Q-value of one terminal decision judged `judgements` times in order (true: rewarded
+    /// with `reward`, false: punished with `punishment`), from 0, at Soar-RL's learning rate.
+    fn judged(judgements: &[bool], reward: f64, punishment: f64) -> f64 {
+        let mut a = Agent::new(1, 1, cfg(Algorithm::QLearning));
+        for &good in judgements {
+            a.update(0, 0, if good { reward } else { punishment }, None);
+        }
+        a.q(0, 0)
+    }
+
+    #[test]
+    fn table_2_2s_release_values_are_a_learning_rate_of_0_3_on_judgements_worth_7_6() {
+        // CRR's Table 2.2 gives four release rows whose values follow exactly from Q-learning at
+        // 0.3 with each judgement a terminal target of +7.6 or -7.6 (to the table's 4 decimals):
+        let paper = |judgements: &[bool]| judged(judgements, 7.6, -7.6);
+        // think-release-loc-2-B (and -1-A), rewarded 7 times: 7.6 (1 - 0.7^7) = 6.9741.
+        assert!((paper(&[true; 7]) - 6.9741).abs() < 5e-5);
+        // think-release-loc-2-A, punished once: -2.2800.
+        assert!((paper(&[false]) + 2.28).abs() < 5e-5);
+        // release-loc-2, twice: punished, then rewarded: 0.6840.
+        assert!((paper(&[false, true]) - 0.684).abs() < 5e-5);
+        // release-loc-1, three times: rewarded twice, then punished: 0.4332.
+        assert!((paper(&[true, true, false]) - 0.4332).abs() < 5e-5);
+        // The rewards its Fig. 2.4 states, +2 and -4, which robotd's MDP file carries, give
+        // other values for the same judgements: no one scale maps them onto the table, since
+        // the table's punishment weighs as much as its reward.
+        let stated = |judgements: &[bool]| judged(judgements, 2.0, -4.0);
+        assert!((stated(&[true; 7]) - 1.8353).abs() < 5e-5);
+        assert!((stated(&[false]) + 1.2).abs() < 5e-5);
+        assert!((stated(&[false, true]) + 0.24).abs() < 5e-5);
+        assert!((stated(&[true, true, false]) + 0.486).abs() < 5e-5);
+    }
 }
