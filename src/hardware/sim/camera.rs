@@ -331,7 +331,9 @@ impl RenderScene {
                 let dc = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
                 let dw = cam_r * dc;
                 let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
-                let mut best: Option<(f32, usize, Vector)> = None;
+                // The nearest hit: its distance, item and normal in the item's frame (turned
+                // into the world's once, for the hit that stays nearest).
+                let mut best: Option<(f32, usize, [f32; 3])> = None;
                 let dd = dir.dot(dir);
                 for &i in &row_items {
                     if !windows[i].columns(u) {
@@ -343,7 +345,7 @@ impl RenderScene {
                         if dir.z < 0.0 && origin.z > 0.0 {
                             let t = -origin.z / dir.z;
                             if t < max_t {
-                                best = Some((t, i, Vector::new(0.0, 0.0, 1.0)));
+                                best = Some((t, i, [0.0, 0.0, 1.0]));
                             }
                         }
                         continue;
@@ -360,14 +362,17 @@ impl RenderScene {
                     if let Some((t, n)) = hit_local(&it.hit, local_origins[i], ld)
                         && t < max_t
                     {
-                        let nw = it.to_local.vector_to_world(n);
-                        best = Some((t, i, Vector::new(nw[0], nw[1], nw[2])));
+                        best = Some((t, i, n));
                     }
                 }
                 let px = v * w + u;
                 let Some((t, i, n)) = best else { continue };
+                let n = match self.items[i].hit {
+                    Hit::Floor => n,
+                    _ => self.items[i].to_local.vector_to_world(n),
+                };
                 // Depth along the optical axis: t scales the ray whose z component is 1.
-                let nw = Vector3::new(f64::from(n.x), f64::from(n.y), f64::from(n.z));
+                let nw = Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
                 labels[px] = i as u16;
                 if with_depth {
                     let z = f64::from(t);
