@@ -1,6 +1,8 @@
 //! The simulated RGB-D camera: colour and depth by ray casting the scene's shapes (analytic
 //! ray-box, ray-cylinder and ray-sphere intersections in each shape's frame) through a pinhole, with the depth noise of a structured-light sensor and variation in
-//! lighting and colour.
+//! lighting and colour. A pixel tests only the items whose bounding sphere it may see: each
+//! item's window of pixels is cut, once a frame, by the planes through the camera's centre that
+//! touch the sphere.
 //!
 //! Depth noise (Khoshelham and Elberink, "Accuracy and resolution of Kinect depth data", 2012):
 //! a standard deviation growing with the square of the depth, sigma(z) = k z^2 (k = 1.425e-3
