@@ -430,8 +430,9 @@ impl RenderScene {
 }
 
 /// The pixels (inclusive ranges of columns and rows) where an item may be seen: its bounding
-/// sphere's projection, widened by [`PixelWindow::MARGIN`] pixels for rounding, or the whole
-/// image when the sphere reaches the camera's plane (and for the floor).
+/// sphere's projection, widened by [`PixelWindow::MARGIN`] pixels for rounding; the whole image
+/// when the sphere reaches the camera's plane (and for the floor), none when it lies wholly
+/// behind the camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct PixelWindow {
     u: (i64, i64),
@@ -457,8 +458,6 @@ impl PixelWindow {
             f64::from(it.centre[2]),
         );
         let p = camera.inverse_transform_vector(&(c - camera.translation.vector));
-        // 1 % of the radius and a millimetre of room: nearer the camera's plane than that, the
-        // projection's bounds grow without bound, and the window is the whole image.
         if p.z < -r - 1e-3 {
             // Wholly behind the camera: no ray meets it ahead.
             return Self {
@@ -466,6 +465,8 @@ impl PixelWindow {
                 v: (1, 0),
             };
         }
+        // 1 % of the radius and a millimetre of room: nearer the camera's plane than that, the
+        // projection's bounds grow without bound, and the window is the whole image.
         if p.z <= r * 1.01 + 1e-3 {
             return whole;
         }
