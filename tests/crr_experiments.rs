@@ -188,11 +188,11 @@ fn a_ball_out_of_view_is_reported_and_the_trial_is_not_counted_or_learned_from()
 }
 
 /// ES1 embodied over 20 seeds: each seed's case C4 (its own random cue order), 20 responses
-/// under each policy, each session a simulation of its own. About 50 minutes of one core (2 x 20
-/// sessions of about 80 s), so not in the default suite: `cargo test --test
+/// under each policy, each session a simulation of its own. About 28 minutes of one core in a
+/// test build (827 s on two, 2026-12-24), so not in the default suite: `cargo test --test
 /// crr_experiments -- --ignored` (the seeds run on every core).
 #[test]
-#[ignore = "50 core-minutes: run with --ignored"]
+#[ignore = "28 core-minutes: run with --ignored"]
 fn es1_embodied_over_20_seeds_the_learned_policy_succeeds_in_at_least_0_85_and_random_in_0_35_to_0_65()
  {
     let dir = common::task_edited("crr-es1-seeds", "crr-es1", |t| {
