@@ -47,6 +47,9 @@ pub struct SimConfig {
     pub physics_step_us: u64,
     /// rapier solver iterations per step.
     pub solver_iterations: usize,
+    /// How far apart two shapes may be and still get a predicted contact from rapier (m):
+    /// rapier's `normalized_prediction_distance` at a length unit of 1 m.
+    pub contact_prediction_m: f64,
     /// Gravitational acceleration (m/s^2).
     pub gravity: f64,
     /// Whether the actuator model feeds the links' inertial coupling (off-diagonal inverse
@@ -900,6 +903,13 @@ impl Config {
             "allowed: 1 to 50",
         )?;
         check(
+            sim.contact_prediction_m.is_finite()
+                && (0.001..=0.05).contains(&sim.contact_prediction_m),
+            "sim.contact_prediction_m",
+            sim.contact_prediction_m,
+            "allowed: 0.001 to 0.05 m",
+        )?;
+        check(
             sim.gravity.is_finite() && (0.0..=20.0).contains(&sim.gravity),
             "sim.gravity",
             sim.gravity,
@@ -1045,6 +1055,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("multiple of"), "{msg}");
+        let msg = Config::load(None, &["sim.contact_prediction_m=0".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("0.001 to 0.05 m"), "{msg}");
         let msg = Config::load(None, &["motion.pour.lead_m=0.5".into()])
             .unwrap_err()
             .to_string();

@@ -225,6 +225,7 @@ impl SimBuilder {
             c.sim.gravity,
             world_dt,
             c.sim.solver_iterations,
+            c.sim.contact_prediction_m,
             &mut rng,
         );
         let plant = match fidelity {

@@ -138,12 +138,17 @@ impl SimWorld {
         gravity: f64,
         dt: f64,
         solver_iterations: usize,
+        contact_prediction_m: f64,
         rng: &mut ChaCha8Rng,
     ) -> Self {
         let mut physics = PhysicsWorld::new();
         physics.gravity = rapier3d::math::Vector::new(0.0, 0.0, -gravity as f32);
         physics.integration_parameters.dt = dt as f32;
         physics.integration_parameters.num_solver_iterations = solver_iterations;
+        // At rapier's length unit of 1 m, the prediction distance is in metres.
+        physics
+            .integration_parameters
+            .normalized_prediction_distance = contact_prediction_m as f32;
 
         let statics = InteractionGroups::new(STATIC, OBJECT, InteractionTestMode::And);
         let floor = physics.bodies.insert(
