@@ -322,16 +322,21 @@ impl RenderScene {
             .iter()
             .map(|it| it.to_local.point([origin.x, origin.y, origin.z]))
             .collect();
+        // Each pixel's ray in the world is cam_r (x_u, y_v, 1): the column's part, cam_r's first
+        // column times x_u, is worked out once a frame, the row's once a row.
+        let column_parts: Vec<Vector3<f64>> = (0..w)
+            .map(|u| cam_r.column(0) * ((u as f64 - k.cx) / k.fx))
+            .collect();
         let mut row_items = Vec::with_capacity(self.items.len());
         for v in 0..h {
             // The items whose window meets this row, in the items' order (ties go to the
             // earlier item, as when every item was tested).
             row_items.clear();
             row_items.extend((0..self.items.len()).filter(|&i| windows[i].rows(v)));
-            for u in 0..w {
-                // The pixel's ray in the optical frame, then the world.
-                let dc = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
-                let dw = cam_r * dc;
+            let row_part = cam_r.column(1) * ((v as f64 - k.cy) / k.fy);
+            for (u, column_part) in column_parts.iter().enumerate() {
+                // The pixel's ray in the world.
+                let dw = ray_direction(column_part, &row_part, &cam_r);
                 let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
                 // The nearest hit: its distance, item and normal in the item's frame (turned
                 // into the world's once, for the hit that stays nearest).
@@ -376,12 +381,8 @@ impl RenderScene {
                 // Depth along the optical axis: t scales the ray whose z component is 1.
                 let nw = Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
                 labels[px] = i as u16;
-                if with_depth {
-                    let z = f64::from(t);
-                    let cos_inc = (-nw.dot(&dw.normalize())).abs();
-                    if cos_inc >= cos_max {
-                        depth[px] = z;
-                    }
+                if with_depth && seen_within(&nw, &dw, cos_max) {
+                    depth[px] = f64::from(t);
                 }
                 let shade = 0.35 + 0.65 * nw.dot(&light).max(0.0);
                 let col = self.items[i].color;
@@ -426,6 +427,42 @@ impl RenderScene {
             },
             labels,
         )
+    }
+}
+
+/// The ray `cam_r (x, y, 1)` from its column's part `cam_r[:, 0] x` and its row's part
+/// `cam_r[:, 1] y`, summed as nalgebra sums the product `cam_r * Vector3::new(x, y, 1.0)`,
+/// so that the ray is bit for bit the product's.
+#[inline]
+fn ray_direction(
+    column_part: &Vector3<f64>,
+    row_part: &Vector3<f64>,
+    cam_r: &nalgebra::Matrix3<f64>,
+) -> Vector3<f64> {
+    Vector3::new(
+        column_part.x + row_part.x + cam_r[(0, 2)],
+        column_part.y + row_part.y + cam_r[(1, 2)],
+        column_part.z + row_part.z + cam_r[(2, 2)],
+    )
+}
+
+/// Whether a surface of normal `n` is seen along `d` within the incidence whose cosine is
+/// `cos_max`: |n . d| / |d| >= cos_max. Decided on the squares, with no square root or
+/// division, unless the two sides are within a part in 10^9 of each other; there it is
+/// decided as `(-n . d/|d|).abs() >= cos_max`, so the answer is always that expression's.
+#[inline]
+fn seen_within(n: &Vector3<f64>, d: &Vector3<f64>, cos_max: f64) -> bool {
+    if cos_max <= 0.0 {
+        return true;
+    }
+    let a = n.dot(d);
+    let (lhs, rhs) = (a * a, cos_max * cos_max * d.norm_squared());
+    if lhs > rhs * (1.0 + 1e-9) {
+        true
+    } else if lhs < rhs * (1.0 - 1e-9) {
+        false
+    } else {
+        (-n.dot(&d.normalize())).abs() >= cos_max
     }
 }
 
