@@ -1,5 +1,7 @@
 //! The table plane: RANSAC (Fischler and Bolles 1981) over the depth cloud, refined by least
-//! squares on its inliers.
+//! squares on its inliers. Each hypothesis is scored on a fixed random subset of the cloud, as
+//! many hypotheses as the best one's inlier ratio calls for at the confidence asked (at most
+//! `iterations`), and a hypothesis stops being scored once it can no longer beat the best.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 use rand::{RngExt, SeedableRng};
@@ -136,10 +138,20 @@ pub fn fit_plane(pts: &[Point3<f64>], s: &PlaneSettings) -> Option<(Plane, Vec<u
         }
         let n = n / len;
         let d = -n.dot(&a.coords);
-        let score = subset
-            .iter()
-            .filter(|&&i| (n.dot(&pts[i].coords) + d).abs() < s.threshold_m)
-            .count();
+        // Scored in blocks, and dropped once it can no longer beat the best so far (kept only
+        // when strictly better): the result is the one scoring every point gives.
+        let mut score = 0;
+        let mut unscored = m;
+        for block in subset.chunks(64) {
+            score += block
+                .iter()
+                .filter(|&&i| (n.dot(&pts[i].coords) + d).abs() < s.threshold_m)
+                .count();
+            unscored -= block.len();
+            if best.as_ref().is_some_and(|b| score + unscored <= b.0) {
+                break;
+            }
+        }
         if best.as_ref().is_none_or(|b| score > b.0) {
             best = Some((score, n, d));
             needed = needed.min(hypotheses_needed(score as f64 / m as f64, s.confidence));
