@@ -603,6 +603,40 @@ mod tests {
     }
 
     #[test]
+    fn the_incidence_test_on_squares_answers_as_the_normalised_expression() {
+        // Random normals and rays, and rays built at the threshold's cosine give or take a few
+        // ulps, where the squares cannot decide and the exact expression must.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let cos_max = 80f64.to_radians().cos();
+        let (mut near, mut agreed) = (0, 0);
+        for i in 0..20_000 {
+            let n = Vector3::new(gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng))
+                .normalize();
+            let d = if i % 2 == 0 {
+                Vector3::new(gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng))
+            } else {
+                // A ray at the threshold's angle from the normal, then nudged by a few ulps.
+                let t = n.cross(&Vector3::new(0.3, -0.5, 0.8)).normalize();
+                let c = cos_max * (1.0 + f64::EPSILON * rng.random_range(-8.0..8.0));
+                (n * c + t * (1.0 - c * c).sqrt()) * rng.random_range(0.5..3.0)
+            };
+            let exact = (-n.dot(&d.normalize())).abs() >= cos_max;
+            assert_eq!(seen_within(&n, &d, cos_max), exact, "n {n:?} d {d:?}");
+            agreed += 1;
+            let a = n.dot(&d);
+            let (lhs, rhs) = (a * a, cos_max * cos_max * d.norm_squared());
+            if (lhs - rhs).abs() <= rhs * 1e-9 {
+                near += 1;
+            }
+        }
+        // Half the rays were built to fall within the band the exact expression decides.
+        assert_eq!(agreed, 20_000);
+        assert!(near > 9_000, "only {near} rays within the band");
+        // Beyond 90 degrees every surface is seen.
+        assert!(seen_within(&Vector3::z(), &Vector3::x(), -0.1));
+    }
+
+    #[test]
     fn every_pixel_a_bounding_sphere_covers_lies_in_its_window() {
         // A camera 1 m up, looking along world x and down 30 degrees; items around, before and
         // behind it, some reaching its plane.
