@@ -1,8 +1,10 @@
 //! The simulated RGB-D camera: colour and depth by ray casting the scene's shapes (analytic
 //! ray-box, ray-cylinder and ray-sphere intersections in each shape's frame) through a pinhole, with the depth noise of a structured-light sensor and variation in
-//! lighting and colour. A pixel tests only the items whose bounding sphere it may see: each
-//! item's window of pixels is cut, once a frame, by the planes through the camera's centre that
-//! touch the sphere.
+//! lighting and colour. A pixel tests only the items whose bounding sphere it may see: on each
+//! row, the columns whose rays lie in the cone from the camera's centre around an item's
+//! bounding sphere (widened by two pixels' angle) are worked out once. A pixel outside every
+//! item's span but the floor's sees the floor or nothing; the floor, flat, has one shade, so its
+//! values under each of the noise table's entries are worked out once a frame too.
 //!
 //! Depth noise (Khoshelham and Elberink, "Accuracy and resolution of Kinect depth data", 2012):
 //! a standard deviation growing with the square of the depth, sigma(z) = k z^2 (k = 1.425e-3
@@ -247,7 +249,7 @@ impl RenderScene {
         noise: &CameraNoise,
         seed: u64,
     ) -> RgbdFrame {
-        self.render_labelled(camera, k, noise, seed).0
+        self.trace(camera, k, noise, seed, Outputs::DEPTH).0
     }
 
     /// [`RenderScene::render`], with the ground-truth label of every pixel: the index into
@@ -260,7 +262,7 @@ impl RenderScene {
         noise: &CameraNoise,
         seed: u64,
     ) -> (RgbdFrame, Vec<u16>) {
-        self.trace(camera, k, noise, seed, true)
+        self.trace(camera, k, noise, seed, Outputs::DEPTH_AND_LABELS)
     }
 
     /// [`RenderScene::render`] for a colour camera: the same colours (the depth's noise is
@@ -272,7 +274,7 @@ impl RenderScene {
         noise: &CameraNoise,
         seed: u64,
     ) -> RgbdFrame {
-        self.trace(camera, k, noise, seed, false).0
+        self.trace(camera, k, noise, seed, Outputs::COLOR).0
     }
 
     fn trace(
@@ -281,24 +283,13 @@ impl RenderScene {
         k: &Intrinsics,
         noise: &CameraNoise,
         seed: u64,
-        with_depth: bool,
+        outputs: Outputs,
     ) -> (RgbdFrame, Vec<u16>) {
         let (w, h) = (k.width as usize, k.height as usize);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let gain = 1.0 + noise.light_variation * rng.random_range(-1.0..=1.0);
-        let light = Vector3::new(0.3, -0.2, 1.0).normalize();
         let cam_r = camera.rotation.to_rotation_matrix().into_inner();
         let o = camera.translation.vector;
         let origin = Vector::new(o.x as f32, o.y as f32, o.z as f32);
-        let mut rgb = vec![0u8; w * h * 3];
-        let mut depth = vec![0f64; w * h];
-        let mut labels = vec![u16::MAX; w * h];
-        let cos_max = noise.max_incidence_deg.to_radians().cos();
-        // Standard normal draws from a seeded table (a per-pixel Box-Muller would cost more
-        // than the ray casting).
-        let table: Vec<f64> = (0..4096).map(|_| gaussian(&mut rng)).collect();
-        let draw =
-            move |rng: &mut rand_chacha::ChaCha8Rng| table[(rng.random::<u32>() & 4095) as usize];
+        let mut film = Film::new(w * h, noise, seed, outputs);
         // Per item, what its bounding-sphere test needs of the frame: the centre from the
         // camera, its squared length and the squared radius.
         let spheres: Vec<(Vector, f32, f32)> = self
@@ -309,12 +300,13 @@ impl RenderScene {
                 (oc, oc.dot(oc), it.radius * it.radius)
             })
             .collect();
-        // Per item, the pixels its bounding sphere may cover (a conservative window): a pixel
-        // outside it skips the item, which the sphere test would have rejected anyway.
-        let windows: Vec<PixelWindow> = self
+        // Per item, the cone of rays that meet its bounding sphere, which gives on each row the
+        // columns it may be seen in (conservatively): a pixel outside them skips the item,
+        // which the sphere test would have rejected anyway.
+        let cones: Vec<RayCone> = self
             .items
             .iter()
-            .map(|it| PixelWindow::of_sphere(it, camera, k))
+            .map(|it| RayCone::of_sphere(it, camera, k))
             .collect();
         // The camera's centre in each item's frame, where every ray starts.
         let local_origins: Vec<[f32; 3]> = self
@@ -322,19 +314,60 @@ impl RenderScene {
             .iter()
             .map(|it| it.to_local.point([origin.x, origin.y, origin.z]))
             .collect();
+        // The floor, which every pixel may see. A pixel outside every other item's window
+        // sees the floor or nothing, decided by the sign of its ray's height alone, in one
+        // colour but for the noise: its three values come from a table made once a frame.
+        let mut floors = self
+            .items
+            .iter()
+            .enumerate()
+            .filter(|(_, it)| matches!(it.hit, Hit::Floor));
+        let floor = match (floors.next(), floors.next()) {
+            (Some((i, it)), None) => Some((i, film.flat_colour(it.color, [0.0, 0.0, 1.0]))),
+            _ => None,
+        };
         // Each pixel's ray in the world is cam_r (x_u, y_v, 1): the column's part, cam_r's first
         // column times x_u, is worked out once a frame, the row's once a row.
         let column_parts: Vec<Vector3<f64>> = (0..w)
             .map(|u| cam_r.column(0) * ((u as f64 - k.cx) / k.fx))
             .collect();
-        let mut row_items = Vec::with_capacity(self.items.len());
+        // This row's items with the columns each may be seen in, in the items' order (ties go
+        // to the earlier item, as when every item was tested), and the spans of those but the
+        // floor: outside them, a pixel sees only the floor.
+        let mut row_items: Vec<(usize, (i64, i64))> = Vec::with_capacity(self.items.len());
+        let mut others: Vec<(i64, i64)> = Vec::with_capacity(self.items.len());
         for v in 0..h {
-            // The items whose window meets this row, in the items' order (ties go to the
-            // earlier item, as when every item was tested).
+            let y = (v as f64 - k.cy) / k.fy;
             row_items.clear();
-            row_items.extend((0..self.items.len()).filter(|&i| windows[i].rows(v)));
+            others.clear();
+            for (i, cone) in cones.iter().enumerate() {
+                if let Some(span) = cone.columns(y, k) {
+                    row_items.push((i, span));
+                    if !matches!(self.items[i].hit, Hit::Floor) {
+                        others.push(span);
+                    }
+                }
+            }
             let row_part = cam_r.column(1) * ((v as f64 - k.cy) / k.fy);
             for (u, column_part) in column_parts.iter().enumerate() {
+                let px = v * w + u;
+                let uc = u as i64;
+                if let Some((i, lut)) = &floor
+                    && !others.iter().any(|&(lo, hi)| lo <= uc && uc <= hi)
+                {
+                    // The floor's test of the loop below, for a ray that meets nothing else:
+                    // the ray's height is ray_direction's z, summed in the same order.
+                    let dz = (column_part.z + row_part.z + cam_r[(2, 2)]) as f32;
+                    if dz < 0.0 && origin.z > 0.0 {
+                        let t = -origin.z / dz;
+                        if t < f32::MAX {
+                            film.flat(px, *i, lut, t, || {
+                                ray_direction(column_part, &row_part, &cam_r)
+                            });
+                        }
+                    }
+                    continue;
+                }
                 // The pixel's ray in the world.
                 let dw = ray_direction(column_part, &row_part, &cam_r);
                 let dir = Vector::new(dw.x as f32, dw.y as f32, dw.z as f32);
@@ -342,8 +375,8 @@ impl RenderScene {
                 // into the world's once, for the hit that stays nearest).
                 let mut best: Option<(f32, usize, [f32; 3])> = None;
                 let dd = dir.dot(dir);
-                for &i in &row_items {
-                    if !windows[i].columns(u) {
+                for &(i, (lo, hi)) in &row_items {
+                    if uc < lo || uc > hi {
                         continue;
                     }
                     let it = &self.items[i];
@@ -372,33 +405,163 @@ impl RenderScene {
                         best = Some((t, i, n));
                     }
                 }
-                let px = v * w + u;
                 let Some((t, i, n)) = best else { continue };
-                let n = match self.items[i].hit {
-                    Hit::Floor => n,
-                    _ => self.items[i].to_local.vector_to_world(n),
-                };
-                // Depth along the optical axis: t scales the ray whose z component is 1.
-                let nw = Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
-                labels[px] = i as u16;
-                if with_depth && seen_within(&nw, &dw, cos_max) {
-                    depth[px] = f64::from(t);
-                }
-                let shade = 0.35 + 0.65 * nw.dot(&light).max(0.0);
-                let col = self.items[i].color;
-                for c in 0..3 {
-                    let n_c = noise.color_sigma * draw(&mut rng);
-                    let val = (col[c] * shade * gain * 255.0 + n_c).clamp(0.0, 255.0);
-                    rgb[px * 3 + c] = val as u8;
+                match (self.items[i].hit, &floor) {
+                    (Hit::Floor, Some((_, lut))) => film.flat(px, i, lut, t, || dw),
+                    (Hit::Floor, None) => film.shade(px, i, self.items[i].color, n, t, &dw),
+                    _ => {
+                        let n = self.items[i].to_local.vector_to_world(n);
+                        film.shade(px, i, self.items[i].color, n, t, &dw);
+                    }
                 }
             }
         }
-        // Edges shadow their far side; then depth noise and millimetre quantisation.
-        let mut depth_mm = vec![0u16; if with_depth { w * h } else { 0 }];
-        for v in 0..if with_depth { h } else { 0 } {
+        film.develop(*k)
+    }
+}
+
+/// A frame being rendered: its colours, depths and labels, and the noise they get, drawn from
+/// the frame's seeded stream in pixel order (three colour values per pixel seen, then the
+/// depth noise).
+struct Film {
+    outputs: Outputs,
+    noise: CameraNoise,
+    rng: rand_chacha::ChaCha8Rng,
+    /// The light's gain for this frame.
+    gain: f64,
+    light: Vector3<f64>,
+    cos_max: f64,
+    /// Standard normal draws from a seeded table (a per-pixel Box-Muller would cost more than
+    /// the ray casting).
+    table: Vec<f64>,
+    rgb: Vec<u8>,
+    depth: Vec<f64>,
+    labels: Vec<u16>,
+}
+
+/// A colour the noise varies but the shading does not (a flat surface under the directional
+/// light): each channel's value for each entry of the noise table.
+type FlatColour = [[u8; Film::TABLE]; 3];
+
+impl Film {
+    const TABLE: usize = 4096;
+
+    fn new(pixels: usize, noise: &CameraNoise, seed: u64, outputs: Outputs) -> Self {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let gain = 1.0 + noise.light_variation * rng.random_range(-1.0..=1.0);
+        let table = (0..Self::TABLE).map(|_| gaussian(&mut rng)).collect();
+        Self {
+            outputs,
+            noise: *noise,
+            rng,
+            gain,
+            light: Vector3::new(0.3, -0.2, 1.0).normalize(),
+            cos_max: noise.max_incidence_deg.to_radians().cos(),
+            table,
+            rgb: vec![0u8; pixels * 3],
+            depth: vec![0f64; if outputs.depth { pixels } else { 0 }],
+            labels: vec![u16::MAX; if outputs.labels { pixels } else { 0 }],
+        }
+    }
+
+    /// The next standard normal draw.
+    #[inline]
+    fn draw(&mut self) -> f64 {
+        let e = self.next_entry();
+        self.table[e]
+    }
+
+    #[inline]
+    fn next_entry(&mut self) -> usize {
+        (self.rng.random::<u32>() & (Self::TABLE as u32 - 1)) as usize
+    }
+
+    /// The Lambertian shade of a surface of world normal `nw`: ambient plus the light.
+    #[inline]
+    fn lambert(&self, nw: &Vector3<f64>) -> f64 {
+        0.35 + 0.65 * nw.dot(&self.light).max(0.0)
+    }
+
+    /// One channel's value: `colour` (0 to 1) shaded and lit, plus the noise `n`.
+    #[inline]
+    fn channel(&self, colour: f64, shade: f64, n: f64) -> u8 {
+        (colour * shade * self.gain * 255.0 + self.noise.color_sigma * n).clamp(0.0, 255.0) as u8
+    }
+
+    /// A pixel seeing item `i` of `colour` at distance `t` along the ray `dw`, where its
+    /// normal is `n` (world).
+    #[inline]
+    fn shade(
+        &mut self,
+        px: usize,
+        i: usize,
+        colour: [f64; 3],
+        n: [f32; 3],
+        t: f32,
+        dw: &Vector3<f64>,
+    ) {
+        let nw = Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
+        self.seen(px, i, &nw, t, dw);
+        let shade = self.lambert(&nw);
+        for (c, &colour) in colour.iter().enumerate() {
+            let n_c = self.draw();
+            self.rgb[px * 3 + c] = self.channel(colour, shade, n_c);
+        }
+    }
+
+    /// The label and depth of a pixel seeing item `i` along `dw`.
+    #[inline]
+    fn seen(&mut self, px: usize, i: usize, nw: &Vector3<f64>, t: f32, dw: &Vector3<f64>) {
+        if self.outputs.labels {
+            self.labels[px] = i as u16;
+        }
+        // Depth along the optical axis: t scales the ray whose z component is 1.
+        if self.outputs.depth && seen_within(nw, dw, self.cos_max) {
+            self.depth[px] = f64::from(t);
+        }
+    }
+
+    /// The values of `colour` on a surface of world normal `n`, for every table entry.
+    fn flat_colour(&self, colour: [f64; 3], n: [f32; 3]) -> Box<FlatColour> {
+        let nw = Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
+        let shade = self.lambert(&nw);
+        let mut lut = Box::new([[0u8; Self::TABLE]; 3]);
+        for (c, values) in lut.iter_mut().enumerate() {
+            for (v, &n) in values.iter_mut().zip(&self.table) {
+                *v = self.channel(colour[c], shade, n);
+            }
+        }
+        lut
+    }
+
+    /// A pixel seeing the flat item `i` (the floor, normal +z) at `t` along the ray `dw()`,
+    /// its values from `lut`: what [`Film::shade`] gives, with the same draws.
+    #[inline]
+    fn flat(
+        &mut self,
+        px: usize,
+        i: usize,
+        lut: &FlatColour,
+        t: f32,
+        dw: impl FnOnce() -> Vector3<f64>,
+    ) {
+        if self.outputs.labels || self.outputs.depth {
+            self.seen(px, i, &Vector3::z(), t, &dw());
+        }
+        for (c, values) in lut.iter().enumerate() {
+            let e = self.next_entry();
+            self.rgb[px * 3 + c] = values[e];
+        }
+    }
+
+    /// The frame: edges shadow their far side; then depth noise and millimetre quantisation.
+    fn develop(mut self, k: Intrinsics) -> (RgbdFrame, Vec<u16>) {
+        let (w, h) = (k.width as usize, k.height as usize);
+        let mut depth_mm = vec![0u16; self.depth.len()];
+        for v in 0..if self.outputs.depth { h } else { 0 } {
             for u in 0..w {
                 let px = v * w + u;
-                let z = depth[px];
+                let z = self.depth[px];
                 if z <= 0.0 {
                     continue;
                 }
@@ -409,25 +572,49 @@ impl RenderScene {
                         if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
                             return false;
                         }
-                        let zn = depth[nv as usize * w + nu as usize];
-                        zn > 0.0 && z - zn > noise.edge_jump_m
+                        let zn = self.depth[nv as usize * w + nu as usize];
+                        zn > 0.0 && z - zn > self.noise.edge_jump_m
                     });
                 if shadowed {
                     continue;
                 }
-                let zn = z + noise.depth_k * z * z * draw(&mut rng);
+                let zn = z + self.noise.depth_k * z * z * self.draw();
                 depth_mm[px] = (zn * 1000.0).round().clamp(1.0, 65535.0) as u16;
             }
         }
         (
             RgbdFrame {
-                intrinsics: *k,
-                rgb,
+                intrinsics: k,
+                rgb: self.rgb,
                 depth_mm,
             },
-            labels,
+            self.labels,
         )
     }
+}
+
+/// What a render produces beside the colours.
+#[derive(Clone, Copy)]
+struct Outputs {
+    /// The depth image.
+    depth: bool,
+    /// Each pixel's item (tests and datasets).
+    labels: bool,
+}
+
+impl Outputs {
+    const COLOR: Self = Self {
+        depth: false,
+        labels: false,
+    };
+    const DEPTH: Self = Self {
+        depth: true,
+        labels: false,
+    };
+    const DEPTH_AND_LABELS: Self = Self {
+        depth: true,
+        labels: true,
+    };
 }
 
 /// The ray `cam_r (x, y, 1)` from its column's part `cam_r[:, 0] x` and its row's part
@@ -467,28 +654,27 @@ fn seen_within(n: &Vector3<f64>, d: &Vector3<f64>, cos_max: f64) -> bool {
     }
 }
 
-/// The pixels (inclusive ranges of columns and rows) where an item may be seen: its bounding
-/// sphere's projection, widened by [`PixelWindow::MARGIN`] pixels for rounding; the whole image
-/// when the sphere reaches the camera's plane (and for the floor), none when it lies wholly
-/// behind the camera.
+/// The rays from the camera's centre that meet an item's bounding sphere, in the camera's
+/// frame, for the columns of each row where the item may be seen.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct PixelWindow {
-    u: (i64, i64),
-    v: (i64, i64),
+enum RayCone {
+    /// Every ray may: the floor, or a sphere around the camera's centre (or nearly so).
+    Whole,
+    /// The sphere of this centre (camera frame) and radius.
+    Sphere(Vector3<f64>, f64),
 }
 
-impl PixelWindow {
-    /// Pixels added on every side of the projected sphere.
+impl RayCone {
+    /// How many pixels' angle the cone is widened by, for rounding.
     const MARGIN: f64 = 2.0;
 
+    /// The cone of `it`'s bounding sphere seen from `camera`, through whose pixels of `k`: its
+    /// half-angle widened by [`RayCone::MARGIN`] pixels (a pixel spans at most 1 / f rad, and
+    /// a radius grown by |p| a widens the half-angle by at least a).
     fn of_sphere(it: &RenderItem, camera: &Isometry3<f64>, k: &Intrinsics) -> Self {
-        let whole = Self {
-            u: (i64::MIN, i64::MAX),
-            v: (i64::MIN, i64::MAX),
-        };
         let r = f64::from(it.radius);
         if !r.is_finite() {
-            return whole;
+            return Self::Whole;
         }
         let c = Vector3::new(
             f64::from(it.centre[0]),
@@ -496,43 +682,44 @@ impl PixelWindow {
             f64::from(it.centre[2]),
         );
         let p = camera.inverse_transform_vector(&(c - camera.translation.vector));
-        if p.z < -r - 1e-3 {
-            // Wholly behind the camera: no ray meets it ahead.
-            return Self {
-                u: (1, 0),
-                v: (1, 0),
-            };
+        let r = r + p.norm() * Self::MARGIN / k.fx.min(k.fy);
+        // The camera within a millimetre of the widened sphere: any ray may meet what it
+        // bounds.
+        if p.norm() <= r + 1e-3 {
+            return Self::Whole;
         }
-        // 1 % of the radius and a millimetre of room: nearer the camera's plane than that, the
-        // projection's bounds grow without bound, and the window is the whole image.
-        if p.z <= r * 1.01 + 1e-3 {
-            return whole;
-        }
-        // The planes through the camera's centre tangent to the sphere bound its silhouette:
-        // along x, slopes x/z = (p_x p_z -+ r sqrt(p_x^2 + p_z^2 - r^2)) / (p_z^2 - r^2).
-        let bounds = |q: f64, f: f64, c0: f64| {
-            let d = p.z * p.z - r * r;
-            let s = r * (q * q + p.z * p.z - r * r).sqrt();
-            let (lo, hi) = ((q * p.z - s) / d, (q * p.z + s) / d);
-            (
-                (c0 + f * lo - Self::MARGIN).floor() as i64,
-                (c0 + f * hi + Self::MARGIN).ceil() as i64,
-            )
+        Self::Sphere(p, r)
+    }
+
+    /// The columns (inclusive) of the row whose rays are (x, y, 1), y = (v - cy) / fy, where a
+    /// ray may meet the sphere; `None` where none does. The ray (x, y, 1) meets it where its
+    /// distance from the centre p is at most r: (p . d)^2 >= (|p|^2 - r^2) |d|^2, a quadratic
+    /// in x, (px^2 - K) x^2 + 2 px b x + b^2 - K (y^2 + 1) >= 0 with b = py y + pz and
+    /// K = |p|^2 - r^2; its roots bound the span (both nappes of the cone: a hit behind the
+    /// camera is rejected later, by its distance).
+    fn columns(&self, y: f64, k: &Intrinsics) -> Option<(i64, i64)> {
+        let Self::Sphere(p, r) = *self else {
+            return Some((i64::MIN, i64::MAX));
         };
-        Self {
-            u: bounds(p.x, k.fx, k.cx),
-            v: bounds(p.y, k.fy, k.cy),
+        let kk = p.norm_squared() - r * r;
+        let b = p.y * y + p.z;
+        let qa = p.x * p.x - kk;
+        let qb = 2.0 * p.x * b;
+        let qc = b * b - kk * (y * y + 1.0);
+        // Not bounded along the row (the cone opens along it): every column.
+        if qa >= 0.0 {
+            return Some((i64::MIN, i64::MAX));
         }
-    }
-
-    #[inline]
-    fn rows(&self, v: usize) -> bool {
-        (self.v.0..=self.v.1).contains(&(v as i64))
-    }
-
-    #[inline]
-    fn columns(&self, u: usize) -> bool {
-        (self.u.0..=self.u.1).contains(&(u as i64))
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            return None;
+        }
+        let s = disc.sqrt();
+        let (x1, x2) = ((-qb + s) / (2.0 * qa), (-qb - s) / (2.0 * qa));
+        Some((
+            (k.cx + k.fx * x1.min(x2)).floor() as i64,
+            (k.cx + k.fx * x1.max(x2)).ceil() as i64,
+        ))
     }
 }
 
@@ -604,6 +791,93 @@ mod tests {
     }
 
     #[test]
+    fn the_floors_table_of_values_gives_what_shading_each_pixel_gives() {
+        // Two films from one seed: one shades every pixel as a surface facing up, the other
+        // takes its values from the table; the same draws, so the same values.
+        let colour = [0.45, 0.42, 0.40];
+        for noise in [CameraNoise::default(), CameraNoise::none()] {
+            let mut a = Film::new(5000, &noise, 7, Outputs::DEPTH_AND_LABELS);
+            let mut b = Film::new(5000, &noise, 7, Outputs::DEPTH_AND_LABELS);
+            let lut = b.flat_colour(colour, [0.0, 0.0, 1.0]);
+            for px in 0..5000 {
+                // Rays down at every slope, some beyond the incidence with no return.
+                let dw = Vector3::new(1.0, 0.3, -(px as f64 / 1000.0));
+                let t = 0.5 + px as f32 * 1e-3;
+                a.shade(px, 0, colour, [0.0, 0.0, 1.0], t, &dw);
+                b.flat(px, 0, &lut, t, || dw);
+            }
+            let reds_vary = a.rgb.iter().step_by(3).any(|&c| c != a.rgb[0]);
+            assert_eq!(reds_vary, noise.color_sigma > 0.0);
+            assert!(a.depth.contains(&0.0) && a.depth.iter().any(|&z| z > 0.0));
+            assert_eq!((&a.rgb, &a.depth, &a.labels), (&b.rgb, &b.depth, &b.labels));
+        }
+    }
+
+    #[test]
+    fn a_pixel_that_sees_only_the_floor_is_rendered_as_when_every_item_is_tested() {
+        // A camera 0.4 m up, looking along x and down 35 degrees at a ball on the floor. The
+        // floor's pixels away from the ball take the short way (the floor's table of values);
+        // a sphere around the camera, which no ray meets from inside, makes every pixel take
+        // the long way through every item's tests. The frames must be the same.
+        let k = Intrinsics {
+            fx: 300.0,
+            fy: 300.0,
+            cx: 159.5,
+            cy: 127.5,
+            width: 320,
+            height: 256,
+        };
+        let look = nalgebra::UnitQuaternion::face_towards(
+            &Vector3::new(0.82, 0.0, -0.57),
+            &Vector3::new(0.0, 0.0, -1.0),
+        );
+        let camera = Isometry3::from_parts(nalgebra::Translation3::new(0.0, 0.0, 0.4), look);
+        let floor = RenderItem {
+            hit: Hit::Floor,
+            to_local: Frame32::world_to_local(&Isometry3::identity()),
+            name: "floor".into(),
+            class: "floor".into(),
+            centre: [0.0; 3],
+            radius: f32::INFINITY,
+            color: [0.45, 0.42, 0.40],
+        };
+        let short = RenderScene {
+            items: vec![floor, sphere([0.5, 0.05, 0.05], 0.05)],
+        };
+        let mut long = RenderScene {
+            items: short
+                .items
+                .iter()
+                .map(|it| RenderItem {
+                    name: it.name.clone(),
+                    class: it.class.clone(),
+                    ..*it
+                })
+                .collect(),
+        };
+        long.items.push(sphere([0.0, 0.0, 0.4], 0.1));
+        assert_eq!(
+            RayCone::of_sphere(&long.items[2], &camera, &k),
+            RayCone::Whole
+        );
+        for (seed, noise) in [(1, CameraNoise::default()), (2, CameraNoise::none())] {
+            let (a, la) = short.render_labelled(&camera, &k, &noise, seed);
+            let (b, lb) = long.render_labelled(&camera, &k, &noise, seed);
+            assert_eq!(la, lb);
+            assert_eq!(a.rgb, b.rgb);
+            assert_eq!(a.depth_mm, b.depth_mm);
+            // The floor and the ball were both seen, and the colours carry noise.
+            assert!(la.iter().filter(|&&l| l == 0).count() > 20_000);
+            assert!(la.iter().filter(|&&l| l == 1).count() > 500);
+            assert_eq!(
+                a.rgb,
+                short.render_color(&camera, &k, &noise, seed).rgb,
+                "the colours do not depend on what else is rendered"
+            );
+        }
+    }
+
+    #[test]
     fn the_incidence_test_on_squares_answers_as_the_normalised_expression() {
         // Random normals and rays, and rays built at the threshold's cosine give or take a few
         // ulps, where the squares cannot decide and the exact expression must.
@@ -636,7 +910,7 @@ mod tests {
     }
 
     #[test]
-    fn every_pixel_a_bounding_sphere_covers_lies_in_its_window() {
+    fn every_pixel_a_bounding_sphere_covers_lies_in_its_rows_span() {
         // A camera 1 m up, looking along world x and down 30 degrees; items around, before and
         // behind it, some reaching its plane.
         let k = Intrinsics {
@@ -665,16 +939,32 @@ mod tests {
         let origin = camera.translation.vector;
         let origin = Vector::new(origin.x as f32, origin.y as f32, origin.z as f32);
         let cam_r = camera.rotation.to_rotation_matrix().into_inner();
-        let (mut covered, mut narrowed) = (0usize, 0usize);
+        let (mut covered, mut narrowed, mut near_plane) = (0usize, 0usize, 0usize);
         for it in &items {
-            let window = PixelWindow::of_sphere(it, &camera, &k);
-            let full = window.u.0 == i64::MIN;
-            if !full && (window.u.1 - window.u.0 + 1) * (window.v.1 - window.v.0 + 1) < 80 * 60 {
+            let cone = RayCone::of_sphere(it, &camera, &k);
+            let spans: Vec<Option<(i64, i64)>> = (0..60)
+                .map(|v| cone.columns((v as f64 - k.cy) / k.fy, &k))
+                .collect();
+            let area: i64 = spans
+                .iter()
+                .map(|s| s.map_or(0, |(lo, hi)| (hi.min(79) - lo.max(0) + 1).max(0)))
+                .sum();
+            if area < 80 * 60 {
                 narrowed += 1;
+                // Those the old windows took whole: the sphere reaching the camera's plane.
+                let c = Vector3::new(
+                    f64::from(it.centre[0]),
+                    f64::from(it.centre[1]),
+                    f64::from(it.centre[2]),
+                );
+                let p = camera.inverse_transform_vector(&(c - camera.translation.vector));
+                if p.z <= f64::from(it.radius) * 1.01 + 1e-3 {
+                    near_plane += 1;
+                }
             }
             let oc = Vector::new(it.centre[0], it.centre[1], it.centre[2]) - origin;
             let (oc2, r2) = (oc.dot(oc), it.radius * it.radius);
-            for v in 0..60usize {
+            for (v, span) in spans.iter().enumerate() {
                 for u in 0..80usize {
                     // The pixel's ray and sphere test, as `trace` computes them.
                     let dc = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
@@ -688,16 +978,18 @@ mod tests {
                     }
                     covered += 1;
                     assert!(
-                        window.rows(v) && window.columns(u),
-                        "pixel ({u}, {v}) of the sphere at {:?} r {} is outside {window:?}",
+                        span.is_some_and(|(lo, hi)| (lo..=hi).contains(&(u as i64))),
+                        "pixel ({u}, {v}) of the sphere at {:?} r {} is outside {span:?}",
                         it.centre,
                         it.radius
                     );
                 }
             }
         }
-        // The check saw pixels covered, and windows smaller than the image.
+        // The check saw pixels covered, spans narrower than the image, some of them of
+        // spheres that reach the camera's plane.
         assert!(covered > 1000, "{covered}");
         assert!(narrowed > 20, "{narrowed} of {}", items.len());
+        assert!(near_plane > 3, "{near_plane}");
     }
 }
