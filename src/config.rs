@@ -45,8 +45,10 @@ pub struct SimConfig {
     /// Step of the rapier contact world at actuator fidelity (us; a multiple of the DSP period,
     /// 500 to 2000). At full dynamics rapier steps at the DSP period.
     pub physics_step_us: u64,
-    /// rapier solver iterations per step.
+    /// rapier solver iterations (substeps) per step of the contact world at actuator fidelity.
     pub solver_iterations: usize,
+    /// The same at full dynamics, where rapier steps at the DSP period (0.5 ms).
+    pub full_dynamics_solver_iterations: usize,
     /// How far apart two shapes may be and still get a predicted contact from rapier (m):
     /// rapier's `normalized_prediction_distance` at a length unit of 1 m.
     pub contact_prediction_m: f64,
@@ -896,12 +898,15 @@ impl Config {
             sim.physics_step_us,
             &format!("allowed: a multiple of schedule.dsp_period_us ({tick} us) up to 2000 us"),
         )?;
-        check(
-            (1..=50).contains(&sim.solver_iterations),
-            "sim.solver_iterations",
-            sim.solver_iterations,
-            "allowed: 1 to 50",
-        )?;
+        for (key, n) in [
+            ("sim.solver_iterations", sim.solver_iterations),
+            (
+                "sim.full_dynamics_solver_iterations",
+                sim.full_dynamics_solver_iterations,
+            ),
+        ] {
+            check((1..=50).contains(&n), key, n, "allowed: 1 to 50")?;
+        }
         check(
             sim.contact_prediction_m.is_finite()
                 && (0.001..=0.05).contains(&sim.contact_prediction_m),
@@ -1059,6 +1064,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("0.001 to 0.05 m"), "{msg}");
+        let msg = Config::load(None, &["sim.full_dynamics_solver_iterations=0".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("sim.full_dynamics_solver_iterations' = 0") && msg.contains("1 to 50"),
+            "{msg}"
+        );
         let msg = Config::load(None, &["motion.pour.lead_m=0.5".into()])
             .unwrap_err()
             .to_string();

@@ -26,63 +26,6 @@ fn run(
     run_task(&robotd::paths::DataRoot::at(dir), &Config::builtin(), &opts).unwrap()
 }
 
-#[test]
-fn es1_embodied_the_learned_policy_reaches_on_go_and_sleeps_on_wait_and_the_random_one_does_not() {
-    // One case of Table 2.1 (C4, the seeded random order), 20 responses under each policy, each
-    // session a simulation of its own from no knowledge.
-    let dir = common::task_edited("crr-es1-c4", "crr-es1", |t| {
-        t["experiment"]["sessions"]["cases"] = toml::Value::try_from(["C4"]).unwrap();
-    });
-    let state = common::scratch("crr-es1-c4-state");
-    let out = run(&dir, "crr-es1", 1, &state);
-    let r = &out.report;
-    assert_eq!(r.sessions.len(), 2, "{}", r.summary);
-    assert!(
-        r.sessions.iter().all(|s| s.trials.trials == 20),
-        "{:#?}",
-        r.sessions
-    );
-    let row = &r.table_2_1[0];
-    println!("Table 2.1, C4 embodied: {row:?}");
-    assert!(row.rl_rate >= 0.85, "{row:?}");
-    assert!((0.35..=0.65).contains(&row.random_rate), "{row:?}");
-    assert!(r.success, "{}", r.summary);
-    // The acts judged are the physical ones: a reach rewarded after "go" reached the ball in
-    // the physics, a sleep after "wait".
-    for s in &r.sessions {
-        for v in s.trials.trial_log.iter().filter(|v| v.success) {
-            let act = &v.judged.last().unwrap().1;
-            match v.cue.as_str() {
-                "go" => assert!(act.starts_with("reach: reached after 'go'"), "{v:?}"),
-                _ => assert!(act.starts_with("sleep"), "{v:?}"),
-            }
-        }
-    }
-    // The criterion can fail: the random policy's trials do not meet it.
-    let random: Vec<SessionTrials> = r
-        .sessions
-        .iter()
-        .filter(|s| s.policy == SessionPolicy::Random)
-        .map(|s| SessionTrials {
-            case: s.case.clone(),
-            policy: SessionPolicy::Learned,
-            verdicts: s.trials.trial_log.clone(),
-        })
-        .collect();
-    let c = Criterion::PolicySuccessRate {
-        policy: SessionPolicy::Learned,
-        min_rate: 0.85,
-        max_rate: 1.0,
-    };
-    let judged = trial_criterion(&c, &random).unwrap();
-    assert!(!judged.passed, "{judged:?}");
-    // What the learned session learned is kept for the next run.
-    let q =
-        robotd::decision::store::QTableFile::load(&robotd::decision::store::q_table_path(&state))
-            .unwrap();
-    assert_eq!(q.experiment, "crr-es1");
-}
-
 /// ES2 embodied with `trials` responses, judged after the first `after`: the robot thinks
 /// before it releases and alternates (the task's `alternates-after-thinking`), Table 2.2 says
 /// so, and each release was judged where the ball lay.
@@ -187,12 +130,10 @@ fn a_ball_out_of_view_is_reported_and_the_trial_is_not_counted_or_learned_from()
     );
 }
 
-/// ES1 embodied over 20 seeds: each seed's case C4 (its own random cue order), 20 responses
-/// under each policy, each session a simulation of its own. About 28 minutes of one core in a
-/// test build (827 s on two, 2026-12-24), so not in the default suite: `cargo test --test
-/// crr_experiments -- --ignored` (the seeds run on every core).
+/// ES1 embodied over 20 seeds (Table 2.1): each seed's case C4 (its own random cue order), 20
+/// responses under each policy, each session a simulation of its own from no knowledge. The
+/// seeds run on every core.
 #[test]
-#[ignore = "28 core-minutes: run with --ignored"]
 fn es1_embodied_over_20_seeds_the_learned_policy_succeeds_in_at_least_0_85_and_random_in_0_35_to_0_65()
  {
     let dir = common::task_edited("crr-es1-seeds", "crr-es1", |t| {
@@ -208,9 +149,11 @@ fn es1_embodied_over_20_seeds_the_learned_policy_succeeds_in_at_least_0_85_and_r
                 for &seed in seeds.iter().skip(w).step_by(workers) {
                     let state = common::scratch(&format!("crr-es1-seeds-{seed}"));
                     let r = run(dir, "crr-es1", seed, &state).report;
-                    let row = r.table_2_1[0].clone();
-                    println!("seed {seed}: {row:?}");
-                    rows.lock().unwrap().push(row);
+                    println!("seed {seed}: {:?}", r.table_2_1[0]);
+                    if seed == 1 {
+                        one_seed_is_judged_in_the_physics_and_kept(&r, &state);
+                    }
+                    rows.lock().unwrap().push(r.table_2_1[0].clone());
                 }
             });
         }
@@ -224,4 +167,49 @@ fn es1_embodied_over_20_seeds_the_learned_policy_succeeds_in_at_least_0_85_and_r
     println!("over 20 seeds: learned {rl:.3}, random {random:.3}");
     assert!(rl >= 0.85, "{rl}: {rows:#?}");
     assert!((0.35..=0.65).contains(&random), "{random}: {rows:#?}");
+}
+
+/// One seed's ES1 run in detail: both sessions had their 20 responses; the acts rewarded were
+/// the physical ones; the criterion fails on the random policy's trials; the Q-table is kept.
+fn one_seed_is_judged_in_the_physics_and_kept(r: &robotd::run::RunReport, state: &std::path::Path) {
+    assert_eq!(r.sessions.len(), 2, "{}", r.summary);
+    assert!(
+        r.sessions.iter().all(|s| s.trials.trials == 20),
+        "{:#?}",
+        r.sessions
+    );
+    // The acts judged are the physical ones: a reach rewarded after "go" reached the ball in
+    // the physics, a sleep after "wait".
+    for s in &r.sessions {
+        for v in s.trials.trial_log.iter().filter(|v| v.success) {
+            let act = &v.judged.last().unwrap().1;
+            match v.cue.as_str() {
+                "go" => assert!(act.starts_with("reach: reached after 'go'"), "{v:?}"),
+                _ => assert!(act.starts_with("sleep"), "{v:?}"),
+            }
+        }
+    }
+    // The criterion can fail: the random policy's trials do not meet it.
+    let random: Vec<SessionTrials> = r
+        .sessions
+        .iter()
+        .filter(|s| s.policy == SessionPolicy::Random)
+        .map(|s| SessionTrials {
+            case: s.case.clone(),
+            policy: SessionPolicy::Learned,
+            verdicts: s.trials.trial_log.clone(),
+        })
+        .collect();
+    let c = Criterion::PolicySuccessRate {
+        policy: SessionPolicy::Learned,
+        min_rate: 0.85,
+        max_rate: 1.0,
+    };
+    let judged = trial_criterion(&c, &random).unwrap();
+    assert!(!judged.passed, "{judged:?}");
+    // What the learned session learned is kept for the next run.
+    let q =
+        robotd::decision::store::QTableFile::load(&robotd::decision::store::q_table_path(state))
+            .unwrap();
+    assert_eq!(q.experiment, "crr-es1");
 }

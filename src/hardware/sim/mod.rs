@@ -212,9 +212,17 @@ impl SimBuilder {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let dt = c.schedule.dsp_period_us as f64 * 1e-6;
-        let (bodies, world_dt) = match fidelity {
-            Fidelity::Actuator => (LinkBodies::Kinematic, c.sim.physics_step_us as f64 * 1e-6),
-            Fidelity::FullDynamics => (LinkBodies::Dynamic, dt),
+        let (bodies, world_dt, substeps) = match fidelity {
+            Fidelity::Actuator => (
+                LinkBodies::Kinematic,
+                c.sim.physics_step_us as f64 * 1e-6,
+                c.sim.solver_iterations,
+            ),
+            Fidelity::FullDynamics => (
+                LinkBodies::Dynamic,
+                dt,
+                c.sim.full_dynamics_solver_iterations,
+            ),
         };
         let mut world = SimWorld::new(
             &spec.model,
@@ -224,7 +232,7 @@ impl SimBuilder {
             bodies,
             c.sim.gravity,
             world_dt,
-            c.sim.solver_iterations,
+            substeps,
             c.sim.contact_prediction_m,
             &mut rng,
         );
