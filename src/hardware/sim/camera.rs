@@ -314,7 +314,7 @@ impl RenderScene {
             .iter()
             .map(|it| it.to_local.point([origin.x, origin.y, origin.z]))
             .collect();
-        // The floor, which every pixel may see. A pixel outside every other item's window
+        // The floor, which every pixel may see. A pixel outside every other item's span
         // sees the floor or nothing, decided by the sign of its ray's height alone, in one
         // colour but for the noise: its three values come from a table made once a frame.
         let mut floors = self
