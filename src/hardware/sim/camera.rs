@@ -348,7 +348,7 @@ impl RenderScene {
                     }
                 }
             }
-            let row_part = cam_r.column(1) * ((v as f64 - k.cy) / k.fy);
+            let row_part = cam_r.column(1) * y;
             for (u, column_part) in column_parts.iter().enumerate() {
                 let px = v * w + u;
                 let uc = u as i64;
