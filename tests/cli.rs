@@ -63,25 +63,11 @@ fn json_report_is_the_last_line() {
 
 #[test]
 fn a_task_needing_unbuilt_parts_is_not_reported_done() {
-    // Without a learned memory the pour's loop cannot start, and says so.
+    // On a state directory with no memory the run first learns the tasks' demonstrations
+    // (the robot arrives taught), says so, and goes on.
     let state = scratch("unbuilt");
     let st = state.to_str().unwrap();
-    let (code, _, err) = run(&[
-        "--state",
-        st,
-        "run",
-        "--robot",
-        "mybot-ksr",
-        "--task",
-        "pour",
-        "--duration",
-        "1",
-    ]);
-    assert_ne!(code, 0);
-    assert!(err.contains("robotd learn"), "{err}");
-    let (code, _, err) = run(&["--state", st, "learn", "--task", "pour"]);
-    assert_eq!(code, 0, "{err}");
-    let (code, out, _) = run(&[
+    let (code, out, err) = run(&[
         "--state",
         st,
         "run",
@@ -93,6 +79,8 @@ fn a_task_needing_unbuilt_parts_is_not_reported_done() {
         "1",
         "--json",
     ]);
+    assert!(out.contains("learned no task here"), "{out}{err}");
+    assert!(state.join("memory/procedural.json").is_file());
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
     assert_eq!(v["success"], false);

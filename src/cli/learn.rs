@@ -2,9 +2,8 @@
 //! fusion ART, F1-F2-F3), persisted in the state directory.
 
 use clap::Args;
-use robotd::memory::demo::load_demonstration;
 use robotd::memory::store::{load_procedural, save_procedural};
-use robotd::task::{available_tasks, load_task};
+use robotd::run::lessons::{learn_demonstrations, tasks_with_demonstrations};
 
 use super::{ConfigArgs, Context, Failure, bad_input};
 
@@ -24,43 +23,24 @@ pub struct LearnArgs {
 /// Runs `robotd learn --task T` (or every task with a demonstration).
 pub fn run(ctx: &Context, a: &LearnArgs) -> Result<u8, Failure> {
     let config = &a.cfg.load()?;
-    let (data, state, task, json) = (&ctx.data, &ctx.state, a.task.as_deref(), a.json);
+    let (data, state, json) = (&ctx.data, &ctx.state, a.json);
     let _held = ctx.hold_state()?;
-    let names: Vec<String> = match task {
-        Some(t) => vec![t.to_owned()],
-        // Every task file is read: one that does not load is an error naming it, not a task
-        // quietly left out.
-        None => {
-            let mut with_demo = Vec::new();
-            for n in available_tasks(&data.tasks()) {
-                let t = load_task(&data.tasks(), &n).map_err(bad_input)?;
-                if t.demonstration.is_some() {
-                    with_demo.push(n);
-                }
-            }
-            with_demo
-        }
+    let names: Vec<String> = match &a.task {
+        Some(t) => vec![t.clone()],
+        None => tasks_with_demonstrations(data).map_err(bad_input)?,
     };
     let mut memory = load_procedural(state, &config.memory.procedural).map_err(bad_input)?;
-    let mut reports = Vec::new();
-    for name in &names {
-        let t = load_task(&data.tasks(), name).map_err(bad_input)?;
-        let path = t.demonstration.ok_or_else(|| {
-            bad_input(format!(
-                "task '{name}' has no demonstration (add demonstration = \"demos/{name}.csv\")"
-            ))
-        })?;
-        let demo = load_demonstration(&path).map_err(bad_input)?;
-        let r = memory
-            .learn(name, &demo)
-            .map_err(|e| bad_input(format!("{name}: {e}")))?;
+    let lessons = learn_demonstrations(data, &names, &mut memory).map_err(bad_input)?;
+    for l in &lessons {
         tracing::info!(
-            "learned '{name}': {} situations, task node {}",
-            r.situations,
-            r.task_node
+            "learned '{}': {} situations, task node {}",
+            l.task,
+            l.report.situations,
+            l.report.task_node
         );
-        reports.push((name.clone(), r));
     }
+    let reports: Vec<(String, robotd::memory::procedural::LearnReport)> =
+        lessons.into_iter().map(|l| (l.task, l.report)).collect();
     let saved = save_procedural(state, &memory).map_err(|e| Failure {
         code: super::EXIT_BAD_INPUT,
         message: e,

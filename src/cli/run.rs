@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use robotd::robot::Fidelity;
+use robotd::run::lessons::teach_if_untaught;
 use robotd::run::{RunOptions, RunReport, frames, run_task, task_figure};
 use robotd::runtime::Stop;
 use robotd::runtime::signal::{self, Interrupt};
@@ -127,7 +128,7 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         }),
         None => None,
     };
-    let opts = RunOptions {
+    let mut opts = RunOptions {
         body,
         seed: a.seed,
         realtime: a.realtime,
@@ -144,6 +145,18 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         rerun: rerun_sink(a.rerun.as_ref(), a.rerun_connect.as_ref()),
         ..RunOptions::new(&a.robot, &a.task)
     };
+    // The robot arrives taught: on a state directory with no procedural memory, a run that
+    // recalls its task from memory first learns every task's demonstration.
+    let failed = |e: robotd::run::RunError| bad_input(format!("run: {e}"));
+    if robotd::run::needs_procedural_memory(data, &opts).map_err(failed)?
+        && let Some(first) = teach_if_untaught(data, &config.memory.procedural, &ctx.state)
+            .map_err(|e| bad_input(format!("run: learning the tasks' demonstrations: {e}")))?
+    {
+        outln!("robotd run: {}", first.describe());
+        if first.saved.is_err() {
+            opts.procedural = Some(first.memory);
+        }
+    }
     tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
     let out = run_task(data, &config, &opts).map_err(|e| bad_input(format!("run: {e}")))?;
     let mut drawn = Vec::new();
@@ -161,9 +174,8 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
             code: EXIT_BAD_INPUT,
             message: format!("--report {}: cannot draw the figures: {e}", dir.display()),
         };
-        if task_figure::write_task_figure(&dir.join("fig7.png"), &out.report.timeline)
-            .map_err(figures)?
-        {
+        if let Some(f) = &out.report.task_figure {
+            task_figure::write_task_figure(&dir.join("fig7.png"), f).map_err(figures)?;
             drawn.push("fig7.png".to_string());
         }
         for f in frames::write_frames(dir, &out.snapshots).map_err(figures)? {
@@ -329,13 +341,15 @@ fn print_report(r: &RunReport) -> Result<(), Failure> {
             r.real_time_factor
         ),
     }
-    outln!(
-        "  tracking of {}: largest error {:.4} rad ({}), rms {:.5} rad",
-        r.tracking.reference,
-        r.tracking.max_error_rad,
-        r.tracking.worst_joint,
-        r.tracking.rms_error_rad
-    );
+    if let Some(t) = &r.tracking {
+        outln!(
+            "  tracking of {}: largest error {:.4} rad ({}), rms {:.5} rad",
+            t.reference,
+            t.max_error_rad,
+            t.worst_joint,
+            t.rms_error_rad
+        );
+    }
     for c in &r.timeline.recalls {
         match &c.cannot {
             Some(why) => outln!("  memory at {:.2} s: {why}", c.t_s),

@@ -20,9 +20,12 @@ struct File {
     memory: ProceduralMemory,
 }
 
+/// The procedural memory's file, relative to the state directory.
+pub const PROCEDURAL_FILE: &str = "memory/procedural.json";
+
 /// The file in `state`.
 pub fn procedural_path(state: &Path) -> PathBuf {
-    state.join("memory").join("procedural.json")
+    state.join(PROCEDURAL_FILE)
 }
 
 /// Loads the procedural memory from `state`, or a new one from `config` if there is none.
@@ -51,16 +54,21 @@ pub fn load_procedural(
     Ok(m)
 }
 
-/// Saves `memory` into `state` atomically.
-pub fn save_procedural(state: &Path, memory: &ProceduralMemory) -> Result<PathBuf, String> {
-    let path = procedural_path(state);
+/// `memory` as its file holds it.
+pub fn procedural_bytes(memory: &ProceduralMemory) -> Vec<u8> {
     let f = File {
         format: FORMAT.into(),
         version: VERSION,
         memory: memory.clone(),
     };
-    let bytes = serde_json::to_vec(&f).expect("memories serialise");
-    crate::persist::write_atomic(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::to_vec(&f).expect("memories serialise")
+}
+
+/// Saves `memory` into `state` atomically.
+pub fn save_procedural(state: &Path, memory: &ProceduralMemory) -> Result<PathBuf, String> {
+    let path = procedural_path(state);
+    crate::persist::write_atomic(&path, &procedural_bytes(memory))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(path)
 }
 

@@ -15,6 +15,7 @@ mod events;
 pub mod experimenter;
 pub mod frames;
 pub mod glance;
+pub mod lessons;
 pub mod nodes;
 pub mod recording;
 pub mod replay;
@@ -74,6 +75,9 @@ pub struct RunOptions {
     pub record: Option<PathBuf>,
     /// Log the run for rerun's viewer ([`crate::viewer`]): to a file, or live.
     pub rerun: Option<crate::viewer::RerunSink>,
+    /// The procedural memory to recall from instead of the state directory's
+    /// ([`lessons::teach_if_untaught`]'s, when the state directory could not keep it).
+    pub procedural: Option<crate::memory::ProceduralMemory>,
 }
 
 /// Where the body's process listens, and how to authenticate to it.
@@ -104,6 +108,7 @@ impl RunOptions {
             body: None,
             record: None,
             rerun: None,
+            procedural: None,
         }
     }
 }
@@ -161,9 +166,8 @@ pub struct TrackingSummary {
     pub rms_error_rad: f64,
     /// The joint with the largest error.
     pub worst_joint: String,
-    /// What the joints were compared with: "the task's script", "the home posture" (held by a
-    /// posture pipeline), or "the home posture, not commanded" (a pipeline that plays no
-    /// script: then this is how far the robot moved from home, not a tracking error).
+    /// What the joints were compared with: "the task's script", or "the home posture" (held by
+    /// a posture pipeline).
     pub reference: &'static str,
 }
 
@@ -200,8 +204,10 @@ pub struct RunReport {
     pub faults: usize,
     /// Link traffic.
     pub link: LinkStats,
-    /// Tracking of the scripted (or held) joint positions.
-    pub tracking: TrackingSummary,
+    /// Tracking of the scripted (or held) joint positions, on a pipeline that plays a joint
+    /// script (a posture pipeline); none where no posture is commanded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<TrackingSummary>,
     /// The pipeline run.
     pub pipeline: String,
     /// Why the run ended (finished, a signal, a node's failure or request).
@@ -209,6 +215,10 @@ pub struct RunReport {
     /// The behaviours chosen and the tasks recalled, with times (from the event log).
     #[serde(skip_serializing_if = "timeline::Timeline::is_empty")]
     pub timeline: timeline::Timeline,
+    /// The iOA paper's Fig. 7 of the run: the task retrieved, its procedures, the behaviours
+    /// chosen for each and the objects they acted on (from the timeline).
+    #[serde(rename = "fig7", skip_serializing_if = "Option::is_none")]
+    pub task_figure: Option<task_figure::TaskFigure>,
     /// Where the wall time went, by stage (lockstep runs; measured, so not reproducible).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<stages::StageTime>,
@@ -334,6 +344,31 @@ pub fn load_pipeline(data: &DataRoot, name: &str) -> Result<Graph, GraphError> {
     Graph::load(&path, &nodes::spec_of, &nodes::kind_names())
 }
 
+/// The pipeline a run of `task` on `spec` runs: `--pipeline`, else the task's, else the
+/// robot's.
+fn pipeline_of(
+    opts: &RunOptions,
+    task: &crate::task::TaskSpec,
+    spec: &crate::robot::RobotSpec,
+) -> String {
+    opts.pipeline
+        .clone()
+        .or_else(|| task.pipeline.clone())
+        .unwrap_or_else(|| spec.pipeline.clone())
+}
+
+/// Whether the run `opts` asks for recalls its task from procedural memory (its pipeline has a
+/// `procedural-memory` node), and so needs a memory that has learned its tasks.
+pub fn needs_procedural_memory(data: &DataRoot, opts: &RunOptions) -> Result<bool, RunError> {
+    let task = load_task(&data.tasks(), &opts.task)?;
+    let spec = load_robot(&data.robots(), &opts.robot)?;
+    let graph = load_pipeline(data, &pipeline_of(opts, &task, &spec))?;
+    Ok(graph
+        .nodes
+        .iter()
+        .any(|d| d.spec.kind == "procedural-memory"))
+}
+
 /// Runs `opts` with `config`, finding robots, tasks and pipelines under `data`. An experiment
 /// with `sessions` runs each session in turn, each a continuous simulation of its own
 /// ([`sessions::run_sessions`]).
@@ -425,11 +460,7 @@ fn run_session(
     }
     let world::Prepared { spec, script } = world::prepare(spec, &task, config, opts.seed)?;
     let missing: Vec<&'static str> = task.missing_parts().iter().map(|p| p.name()).collect();
-    let pipeline = opts
-        .pipeline
-        .clone()
-        .or_else(|| task.pipeline.clone())
-        .unwrap_or_else(|| spec.pipeline.clone());
+    let pipeline = pipeline_of(opts, &task, &spec);
     let mut graph = load_pipeline(data, &pipeline)?;
 
     // The world: simulated here, or by the body's process at the other end of a link (which
@@ -527,7 +558,7 @@ fn run_session(
                         .collect(),
                     state: load_state
                         .as_deref()
-                        .map(recording::snapshot_state)
+                        .map(|dir| recording::snapshot_state(dir, opts.procedural.as_ref()))
                         .transpose()
                         .map_err(|e| RunError::Record(e.to_string()))?,
                 },
@@ -551,6 +582,7 @@ fn run_session(
         config: config.clone(),
         data: data.clone(),
         state: save_state,
+        procedural: opts.procedural.clone(),
         seed: opts.seed,
         crr,
     };
@@ -607,6 +639,8 @@ fn run_session(
         .collect::<Result<Vec<_>, _>>()
         .map_err(RunError::Setup)?;
     let snapshots = frames::Snapshots::default();
+    // Fig. 8's top row: the robot at the table, from beside them, at each of the moments.
+    let mut witness = None;
     if opts.frames && frames::attach(&mut graph).is_some() {
         built.push(Box::new(frames::FramesNode::new(
             spec.model.clone(),
@@ -614,6 +648,14 @@ fn run_session(
             spec.base_pose,
             snapshots.clone(),
         )));
+        witness = task.scene.table.as_ref().map(|t| {
+            let start = spec.base_pose.translation.vector;
+            frames::WitnessCamera::framing(
+                [start.x, start.y],
+                t.center,
+                crate::msg::Intrinsics::of(&spec.camera).binned(config.run.camera_binning),
+            )
+        });
     }
     let faults_topic = graph
         .nodes
@@ -646,6 +688,9 @@ fn run_session(
         let sample = match &world {
             World::Local(hw) => {
                 let Ok(hw) = hw.lock() else { return };
+                if let Some(camera) = &witness {
+                    world::witness(&hw, camera, &snapshots, opts.seed);
+                }
                 referee.observe(tick, &*hw)
             }
             World::Remote(_, reports, ..) => brain::sample_at(reports, tick.index),
@@ -772,15 +817,18 @@ fn run_session(
         )
     };
     let results = verdict.criteria.clone();
-    let tracking = verdict.tracking_summary(
-        if !graph.nodes.iter().any(|d| d.spec.kind == "joint-script") {
-            "the home posture, not commanded"
-        } else if task.script.is_some() {
-            "the task's script"
-        } else {
-            "the home posture"
-        },
-    );
+    // Tracking is of a posture commanded: a pipeline that plays no joint script commands none.
+    let tracking = graph
+        .nodes
+        .iter()
+        .any(|d| d.spec.kind == "joint-script")
+        .then(|| {
+            verdict.tracking_summary(if task.script.is_some() {
+                "the task's script"
+            } else {
+                "the home posture"
+            })
+        });
     let diagnosed = verdict.diagnostics.clone();
     let all_passed = results.iter().all(|r| r.passed);
     let finished = stopped.is_finished();
@@ -827,6 +875,7 @@ fn run_session(
         serde_json::json!({ "success": success, "faults": faults, "stopped": &stopped }),
     );
     let timeline = timeline::timeline(&graph, &log);
+    let task_figure = task_figure::TaskFigure::of(&timeline);
     let experiment = task
         .experiment
         .as_ref()
@@ -867,6 +916,7 @@ fn run_session(
         pipeline: graph.name.clone(),
         stopped,
         timeline,
+        task_figure,
         stages,
         realtime,
         realtime_setup,

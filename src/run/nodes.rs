@@ -96,6 +96,9 @@ pub struct RunParts<H> {
     pub data: crate::paths::DataRoot,
     /// Where learned state is loaded from and saved to (`None`: learned in memory only).
     pub state: Option<std::path::PathBuf>,
+    /// The procedural memory to recall from instead of the state directory's: what the robot
+    /// learned as this run began, on a state directory where it could not be saved.
+    pub procedural: Option<crate::memory::ProceduralMemory>,
     /// The run's seed (for the nodes that sample: the planner).
     pub seed: u64,
     /// CRR's modules, for a task with an `[experiment]`.
@@ -283,18 +286,25 @@ pub fn build<H: Hardware + Send + 'static>(
                 parts.spec.base_pose,
                 classifier,
                 crate::perception::SegmentSettings::default(),
+                (
+                    &parts.config.perception.self_filter,
+                    &parts.spec.hands.iter().map(|h| h.palm).collect::<Vec<_>>(),
+                ),
             )))
         }
         "object-tracker" => Ok(Box::new(crate::ioa::nodes::TrackerNode::new(
             parts.config.perception.tracking.clone(),
         ))),
         "procedural-memory" => {
-            let memory = match &parts.state {
-                Some(dir) => {
+            let memory = match (&parts.procedural, &parts.state) {
+                (Some(m), _) => Ok(m.clone()),
+                (None, Some(dir)) => {
                     crate::memory::store::load_procedural(dir, &parts.config.memory.procedural)
                 }
-                None => crate::memory::ProceduralMemory::new(&parts.config.memory.procedural)
-                    .map_err(|e| e.to_string()),
+                (None, None) => {
+                    crate::memory::ProceduralMemory::new(&parts.config.memory.procedural)
+                        .map_err(|e| e.to_string())
+                }
             }
             .map_err(|e| format!("node '{}': {e}", def.name))?;
             if memory.tasks().is_empty() {

@@ -131,8 +131,12 @@ pub enum RecordingError {
 }
 
 /// The learned state under `dir` (every regular file, dot files and temporaries left out), in
-/// the order of its paths.
-pub fn snapshot_state(dir: &Path) -> Result<Vec<StateFile>, RecordingError> {
+/// the order of its paths; with `procedural`, that memory as the state's procedural memory
+/// file (the run recalls from it, though `dir` could not keep it).
+pub fn snapshot_state(
+    dir: &Path,
+    procedural: Option<&crate::memory::ProceduralMemory>,
+) -> Result<Vec<StateFile>, RecordingError> {
     fn walk(
         root: &Path,
         at: &Path,
@@ -178,6 +182,15 @@ pub fn snapshot_state(dir: &Path) -> Result<Vec<StateFile>, RecordingError> {
             path: dir.to_owned(),
             message: format!("the learned state cannot be recorded: {e}"),
         })?;
+    }
+    if let Some(m) = procedural {
+        let path = crate::memory::store::PROCEDURAL_FILE;
+        out.retain(|f| f.path != path);
+        out.push(StateFile {
+            path: path.to_owned(),
+            bytes: crate::memory::store::procedural_bytes(m),
+        });
+        out.sort_by(|a, b| a.path.cmp(&b.path));
     }
     Ok(out)
 }

@@ -142,6 +142,7 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
             config: config.clone(),
             data: data.clone(),
             state: state_dir.clone(),
+            procedural: None,
             seed: h.seed,
             crr,
         };
