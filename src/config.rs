@@ -265,6 +265,9 @@ pub struct PerceptionConfig {
     /// iOA's object tracking across frames.
     #[serde(default)]
     pub tracking: crate::perception::tracking::TrackerSettings,
+    /// The robot's own body filtered out of its depth images.
+    #[serde(default)]
+    pub self_filter: crate::perception::self_filter::SelfFilterSettings,
 }
 
 /// `[motion]`.
@@ -596,6 +599,10 @@ impl ConfigLoader {
             ("reasoning", config.reasoning.validate()),
             ("attention", config.attention.validate()),
             ("perception.tracking", config.perception.tracking.validate()),
+            (
+                "perception.self_filter",
+                config.perception.self_filter.validate(),
+            ),
             ("decision", config.decision.validate()),
             (
                 "memory.procedural",

@@ -99,89 +99,116 @@ pub fn line_chart(
     Ok(())
 }
 
-/// One box of a [`layered_figure`]: its label and the boxes of the level above it hangs from.
-pub struct FigureBox {
-    /// Text in the box.
+/// A procedure of a [`task_tree_figure`]: its label and its rows, each a behaviour and the
+/// objects it acted on.
+pub struct TreeProcedure {
+    /// The procedure.
     pub label: String,
-    /// Indices into the level above.
-    pub parents: Vec<usize>,
+    /// (behaviour, objects) per row, in order.
+    pub rows: Vec<(String, String)>,
 }
 
-/// Draws a layered diagram into a PNG at `path`: one row of boxes per level, top to bottom,
-/// each row named on the left by `names`, with a line from each box up to each of its parents
-/// (the iOA paper's Fig. 7: retrieved task, procedures, behaviours, objects).
-pub fn layered_figure(
+/// Words of `text` wrapped into lines of at most `width` characters.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split_whitespace() {
+        match lines.last_mut() {
+            Some(l) if l.len() + 1 + word.len() <= width => {
+                l.push(' ');
+                l.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    lines
+}
+
+/// Draws a task tree into a PNG at `path`, as the iOA paper draws its Fig. 7: four columns
+/// named by `columns` (the task, its procedures, their behaviours, the behaviours' objects),
+/// left to right; `task` spans every row, each procedure spans its behaviours' rows, and a line
+/// joins each box to the box it hangs from. A procedure with no behaviour keeps one empty row.
+pub fn task_tree_figure(
     path: &Path,
     title: &str,
-    names: &[&str],
-    levels: &[Vec<FigureBox>],
+    columns: [&str; 4],
+    task: &str,
+    procedures: &[TreeProcedure],
 ) -> Result<(), String> {
     font()?;
-    const BOX_W: i32 = 126;
-    const BOX_H: i32 = 36;
-    const GAP: i32 = 14;
-    const ROW: i32 = 110;
-    const LEFT: i32 = 150;
-    let widest = levels.iter().map(Vec::len).max().unwrap_or(0).max(1) as i32;
-    let w = LEFT + widest * (BOX_W + GAP) + GAP;
-    let h = 60 + levels.len() as i32 * ROW;
+    const ROW: i32 = 34;
+    const BOX_H: i32 = 26;
+    const TOP: i32 = 80;
+    // Each column's left edge and width.
+    const X: [i32; 4] = [16, 270, 450, 650];
+    const W: [i32; 4] = [220, 150, 170, 240];
+    let rows: Vec<usize> = procedures.iter().map(|p| p.rows.len().max(1)).collect();
+    let total: i32 = rows.iter().sum::<usize>().max(1) as i32;
+    let w = (X[3] + W[3] + 16) as u32;
+    let h = (TOP + total * ROW + 24) as u32;
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let root = BitMapBackend::new(path, (w as u32, h as u32)).into_drawing_area();
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    root.draw(&Text::new(
-        title.to_string(),
-        (12, 12),
-        ("sans-serif", 20).into_font().color(&BLACK),
-    ))
-    .map_err(|e| err(&e))?;
-    // Each box's top-left corner: the row's boxes centred in the space right of the names.
-    let corner = |level: usize, i: usize| -> (i32, i32) {
-        let n = levels[level].len() as i32;
-        let span = w - LEFT;
-        let row_w = n * (BOX_W + GAP) - GAP;
-        let x0 = LEFT + (span - row_w) / 2;
-        (x0 + i as i32 * (BOX_W + GAP), 50 + level as i32 * ROW + 20)
+    let text = |s: &str, x: i32, y: i32, size: i32, colour: RGBColor| {
+        root.draw(&Text::new(
+            s.to_string(),
+            (x, y),
+            ("sans-serif", size).into_font().color(&colour),
+        ))
+        .map_err(|e| err(&e))
     };
-    for (l, level) in levels.iter().enumerate() {
-        if let Some(name) = names.get(l) {
-            root.draw(&Text::new(
-                name.to_string(),
-                (12, corner(l, 0).1 + BOX_H / 2 - 8),
-                ("sans-serif", 15).into_font().color(&RGBColor(90, 90, 90)),
-            ))
-            .map_err(|e| err(&e))?;
-        }
-        for (i, b) in level.iter().enumerate() {
-            let (x, y) = corner(l, i);
-            if l > 0 {
-                for &p in &b.parents {
-                    if p < levels[l - 1].len() {
-                        let (px, py) = corner(l - 1, p);
-                        root.draw(&PathElement::new(
-                            vec![(px + BOX_W / 2, py + BOX_H), (x + BOX_W / 2, y)],
-                            RGBColor(120, 120, 120).stroke_width(1),
-                        ))
-                        .map_err(|e| err(&e))?;
-                    }
-                }
+    let boxed = |x: i32, y: i32, bw: i32, bh: i32| -> Result<(), String> {
+        root.draw(&Rectangle::new(
+            [(x, y), (x + bw, y + bh)],
+            RGBColor(225, 236, 250).filled(),
+        ))
+        .map_err(|e| err(&e))?;
+        root.draw(&Rectangle::new(
+            [(x, y), (x + bw, y + bh)],
+            RGBColor(40, 70, 120).stroke_width(1),
+        ))
+        .map_err(|e| err(&e))
+    };
+    let line = |a: (i32, i32), b: (i32, i32)| {
+        root.draw(&PathElement::new(
+            vec![
+                a,
+                (a.0 + (b.0 - a.0) / 2, a.1),
+                (a.0 + (b.0 - a.0) / 2, b.1),
+                b,
+            ],
+            RGBColor(120, 120, 120).stroke_width(1),
+        ))
+        .map_err(|e| err(&e))
+    };
+    text(title, 12, 12, 17, BLACK)?;
+    for (c, name) in columns.iter().enumerate() {
+        text(name, X[c], TOP - 30, 15, RGBColor(90, 90, 90))?;
+    }
+    // The task: a box as tall as it needs, centred on all the rows.
+    let lines = wrap(task, 28);
+    let task_h = lines.len().max(1) as i32 * 18 + 10;
+    let task_y = TOP + (total * ROW - task_h) / 2;
+    boxed(X[0], task_y, W[0], task_h)?;
+    for (i, l) in lines.iter().enumerate() {
+        text(l, X[0] + 8, task_y + 6 + 18 * i as i32, 14, BLACK)?;
+    }
+    let mut row = 0i32;
+    for (p, n) in procedures.iter().zip(&rows) {
+        let n = *n as i32;
+        let py = TOP + row * ROW + (n * ROW - BOX_H) / 2;
+        line((X[0] + W[0], task_y + task_h / 2), (X[1], py + BOX_H / 2))?;
+        boxed(X[1], py, W[1], BOX_H)?;
+        text(&p.label, X[1] + 8, py + 5, 14, BLACK)?;
+        for (i, (behaviour, objects)) in p.rows.iter().enumerate() {
+            let by = TOP + (row + i as i32) * ROW + (ROW - BOX_H) / 2;
+            line((X[1] + W[1], py + BOX_H / 2), (X[2], by + BOX_H / 2))?;
+            boxed(X[2], by, W[2], BOX_H)?;
+            text(behaviour, X[2] + 8, by + 5, 14, BLACK)?;
+            if !objects.is_empty() {
+                text(objects, X[3], by + 5, 14, RGBColor(40, 70, 120))?;
             }
-            root.draw(&Rectangle::new(
-                [(x, y), (x + BOX_W, y + BOX_H)],
-                RGBColor(225, 236, 250).filled(),
-            ))
-            .map_err(|e| err(&e))?;
-            root.draw(&Rectangle::new(
-                [(x, y), (x + BOX_W, y + BOX_H)],
-                RGBColor(40, 70, 120).stroke_width(1),
-            ))
-            .map_err(|e| err(&e))?;
-            root.draw(&Text::new(
-                b.label.clone(),
-                (x + 6, y + BOX_H / 2 - 8),
-                ("sans-serif", 14).into_font().color(&BLACK),
-            ))
-            .map_err(|e| err(&e))?;
         }
+        row += n;
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())

@@ -455,6 +455,18 @@ fn report_figures(out: &robotd::run::RunOutput) {
         .map(|o| o.class.as_str())
         .collect();
     assert!(found.contains(&"red bottle"), "{found:?}");
+    // Fig. 8's top row: the robot at the table, from beside them, at every moment; it walked
+    // between the first and the second.
+    let witness: Vec<&robotd::msg::RgbdFrame> = out
+        .snapshots
+        .iter()
+        .map(|s| {
+            s.witness
+                .as_ref()
+                .expect("a view of the robot at the table")
+        })
+        .collect();
+    assert_ne!(witness[0].rgb, witness[1].rgb);
     let dir = common::scratch("ioa-loop-figures");
     let files = write_frames(&dir, &out.snapshots).unwrap();
     assert_eq!(files.len(), 6);
@@ -463,14 +475,81 @@ fn report_figures(out: &robotd::run::RunOutput) {
         let img = opencv::imgcodecs::imread(f.to_str().unwrap(), opencv::imgcodecs::IMREAD_COLOR)
             .unwrap();
         use opencv::core::MatTraitConst;
-        // Colour and depth side by side, each as the brain read it (320 x 240 by default,
-        // `[run] camera_binning`).
+        // The robot at the table seen from beside them, then colour and depth side by side,
+        // each as the brain read it (320 x 240 by default, `[run] camera_binning`).
         let k = &out.snapshots[0].frame.intrinsics;
         assert_eq!((k.width, k.height), (320, 240));
-        assert_eq!((img.cols(), img.rows()), (640, 240), "{}", f.display());
+        assert_eq!((img.cols(), img.rows()), (960, 240), "{}", f.display());
     }
+    // Fig. 7 from the report's JSON: the task named with its objects, every procedure of its
+    // sequence, and under each every behaviour the run carried out for it, in order, with the
+    // objects it acted on: each execution the timeline has begun, and each look around chosen.
+    let json = serde_json::to_value(&out.report).unwrap();
+    let fig = &json["fig7"];
+    assert_eq!(fig["named"], "pour the red bottle (OM) into the bowl (OA)");
+    let procedures: Vec<&str> = fig["procedures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["procedure"].as_str().unwrap())
+        .collect();
+    assert_eq!(procedures, ["grasp", "move", "pour", "put-down"]);
+    for p in fig["procedures"].as_array().unwrap() {
+        let procedure = p["procedure"].as_str().unwrap();
+        let drawn: Vec<(&str, f64)> = p["behaviours"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| (b["behaviour"].as_str().unwrap(), b["t_s"].as_f64().unwrap()))
+            .collect();
+        let mut expected: Vec<(&str, f64)> = tl
+            .executed
+            .iter()
+            .filter(|e| e.procedure == procedure && e.state == robotd::msg::BehaviourState::Running)
+            .map(|e| (e.behaviour.as_str(), e.t_s))
+            .chain(
+                tl.behaviours
+                    .iter()
+                    .filter(|b| b.procedure == procedure && b.behaviour == "look-around")
+                    .map(|b| (b.behaviour.as_str(), b.t_s)),
+            )
+            .collect();
+        expected.sort_by(|a, b| a.1.total_cmp(&b.1));
+        assert_eq!(drawn, expected, "{procedure}");
+        for b in p["behaviours"].as_array().unwrap() {
+            let objects: Vec<&str> = b["objects"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|o| o.as_str().unwrap())
+                .collect();
+            let expected: &[&str] = match (procedure, b["behaviour"].as_str().unwrap()) {
+                (_, "look-around") => &[],
+                ("grasp", _) | ("put-down", _) => &["red bottle"],
+                _ => &["red bottle", "bowl"],
+            };
+            assert_eq!(objects, expected, "{procedure}: {b}");
+        }
+    }
+    let carried_out = |p: usize| -> Vec<&str> {
+        fig["procedures"][p]["behaviours"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["behaviour"].as_str().unwrap())
+            .filter(|b| *b != "look-around")
+            .collect()
+    };
+    assert_eq!(carried_out(0), ["approach", "grasp"]);
+    assert_eq!(carried_out(1), ["move"]);
+    assert_eq!(carried_out(2), ["tilt", "pour"]);
+    assert_eq!(carried_out(3), ["move"]);
+    // The search before the task was recalled: looking around, from the start.
+    assert_eq!(fig["searched"][0]["behaviour"], "look-around");
+    assert_eq!(fig["searched"][0]["t_s"], 0.0);
     let fig7 = dir.join("fig7.png");
-    assert!(robotd::run::task_figure::write_task_figure(&fig7, tl).unwrap());
+    robotd::run::task_figure::write_task_figure(&fig7, out.report.task_figure.as_ref().unwrap())
+        .unwrap();
     assert!(std::fs::metadata(&fig7).unwrap().len() > 10_000);
 }
 

@@ -663,6 +663,7 @@ fn bend_body_turns_the_upper_body_at_the_waist_towards_the_target() {
                     last_seen_us: 0,
                     sightings: 9,
                     visible: true,
+                    touching: None,
                 }],
             }),
         )

@@ -350,3 +350,131 @@ fn a_round_objects_centre_is_found_behind_the_side_the_camera_sees() {
     assert!(b < 0.003, "centre {b}");
     assert!(b < a / 4.0, "centre {b} vs centroid {a}");
 }
+
+/// A posture of Mybot-KSR's right arm that holds an upright bottle before the head camera
+/// (neck pitched 0.8 rad, down at the table), and where that bottle's centre is: the grasp's own
+/// inverse kinematics ([`MYBOT_GRASP`]), for a point ahead of the camera.
+fn arm_raised_before_the_camera(
+    spec: &robotd::robot::RobotSpec,
+) -> (Vec<f64>, nalgebra::Vector3<f64>) {
+    use robotd::ioa::nodes::MYBOT_GRASP;
+    let mut q = spec.home.clone();
+    q[spec.dof("neck_pitch").unwrap()] = 0.8;
+    let arm = spec.arms.iter().find(|a| a.name == "right").unwrap();
+    let chain = robotd::motion::planning::arm::arm_chain(spec, arm, &q).unwrap();
+    let camera = spec.base_pose * spec.model.link_pose(&q, spec.camera_link);
+    let q0: Vec<f64> = arm.dofs.iter().map(|&d| q[d]).collect();
+    for ahead in [0.45, 0.5, 0.4, 0.55, 0.6, 0.35, 0.65] {
+        for right in [0.05, 0.1, 0.0, 0.15, -0.05] {
+            for down in [0.0, 0.05, -0.05, 0.1] {
+                let centre = (camera * Point3::new(right, down, ahead)).coords;
+                if let Ok(qa) = MYBOT_GRASP.hold_at(&chain, &centre, &q0, 500) {
+                    for (&d, v) in arm.dofs.iter().zip(qa) {
+                        q[d] = v;
+                    }
+                    return (q, centre);
+                }
+            }
+        }
+    }
+    panic!("no arm posture holds a bottle before the camera");
+}
+
+/// What Mybot-KSR's perception reports of `scene` seen with its joints at `q`, with its own body
+/// filtered out of the depth (as the perception node does) or, unfiltered, with a padding of 0
+/// around no link at all.
+fn perceived(
+    spec: &robotd::robot::RobotSpec,
+    scene: &robotd::task::Scene,
+    q: &[f64],
+    filter: bool,
+) -> Vec<robotd::msg::SeenObject> {
+    use robotd::perception::self_filter::{SelfFilter, SelfFilterSettings};
+    use robotd::perception::world::{camera_pose, link_poses, perceive_in_world};
+    let config = robotd::config::Config::builtin();
+    let sim = robotd::hardware::sim::SimBuilder::new(spec.clone(), &config)
+        .scene(scene)
+        .start(q.to_vec())
+        .camera_binning(config.run.camera_binning)
+        .build();
+    let mut frame = sim.render_camera(&CameraNoise::default(), 3);
+    let camera = camera_pose(&spec.model, &spec.base_pose, q, spec.camera_link);
+    // Unfiltered: a robot of no links.
+    let mut bare = spec.model.clone();
+    bare.links.iter_mut().for_each(|l| l.collisions.clear());
+    let palms: Vec<_> = spec.hands.iter().map(|h| h.palm).collect();
+    let body = if filter {
+        SelfFilter::new(&spec.model, &config.perception.self_filter).with_hands(&spec.model, &palms)
+    } else {
+        SelfFilter::new(&bare, &SelfFilterSettings::default())
+    };
+    let model = config.perception.cnn.model_path(common::repo());
+    let mut cnn = robotd::perception::cnn::Classifier::load(&model).unwrap();
+    let links = link_poses(&spec.model, &spec.base_pose, q);
+    let before = frame.depth_mm.iter().filter(|&&d| d > 0).count();
+    let scene = perceive_in_world(
+        &mut frame,
+        &camera,
+        &links,
+        &body,
+        &SegmentSettings::default(),
+        &mut cnn,
+        0,
+        0,
+    )
+    .expect("the table is seen");
+    let after = frame.depth_mm.iter().filter(|&&d| d > 0).count();
+    if filter {
+        assert!(
+            before - after > 500,
+            "only {} pixels of the arm dropped",
+            before - after
+        );
+    }
+    scene.objects
+}
+
+#[test]
+fn the_robots_own_arm_before_its_camera_is_no_object_and_what_its_hand_holds_is() {
+    let spec = common::robot("mybot-ksr");
+    let (q, centre) = arm_raised_before_the_camera(&spec);
+    // The pour's table, empty.
+    let mut task = robotd::task::load_task(&common::data().tasks(), "pour").unwrap();
+    task.scene.objects.clear();
+    task.scene.particles.clear();
+    // Unfiltered, the arm is taken for objects: the camera does see it.
+    let raw = perceived(&spec, &task.scene, &q, false);
+    assert!(!raw.is_empty(), "the arm is not in view");
+    // Filtered from the measured joints, nothing is on the table.
+    let seen = perceived(&spec, &task.scene, &q, true);
+    assert!(seen.is_empty(), "the arm reported: {seen:?}");
+    // A red bottle in the hand: it is reported where it is held, and the hand is not.
+    let bottle = robotd::task::SceneObject {
+        name: "red_bottle".into(),
+        class: "red bottle".into(),
+        shape: robotd::task::ShapeSpec::Cylinder {
+            radius: 0.033,
+            height: 0.22,
+        },
+        mass: 0.5,
+        position: centre.into(),
+        rpy: [0.0; 3],
+        color: [0.80, 0.10, 0.10],
+        jitter: 0.0,
+    };
+    task.scene.objects.push(bottle);
+    let seen = perceived(&spec, &task.scene, &q, true);
+    assert_eq!(seen.len(), 1, "{seen:?}");
+    assert_eq!(seen[0].class, "red bottle", "{seen:?}");
+    // Where it is held: on its axis, within its height (the hand hides its middle, so the
+    // points seen lie above and below the fingers).
+    let d = Vector3::from(seen[0].position) - centre;
+    assert!(
+        d.xy().norm() < 0.04 && d.z.abs() < 0.11,
+        "the bottle seen at {:?}, held at {centre:?}",
+        seen[0].position
+    );
+    // And perception says the hand holds it.
+    let by = seen[0].touching.as_deref().unwrap_or_default();
+    assert!(by.starts_with("r_"), "touching {by:?}");
+}

@@ -394,6 +394,7 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
                     behaviour: b.into(),
                     state,
                     detail: String::new(),
+                    objects: Vec::new(),
                 }),
             )
             .unwrap();
@@ -411,6 +412,7 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
             last_seen_us: 0,
             sightings: 9,
             visible: true,
+            touching: None,
         };
         h.feed(
             "objects",

@@ -183,6 +183,10 @@ pub struct SeenObject {
     pub box_half_extents: [f64; 3],
     /// Image region: u_min, v_min, u_max, v_max (px).
     pub region: [u32; 4],
+    /// The robot's hand link it touches, if it does: an object the hand holds (or pushes),
+    /// which moves with it and is no obstacle to it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub touching: Option<String>,
 }
 
 /// The perceived table scene: the plane and the objects on it.
@@ -224,6 +228,9 @@ pub struct TrackedObject {
     pub sightings: u32,
     /// Whether the latest frame saw it.
     pub visible: bool,
+    /// The robot's hand link the latest sighting touched, if any ([`SeenObject::touching`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub touching: Option<String>,
 }
 
 /// The objects tracked so far (iOA's perception after tracking).
@@ -264,6 +271,27 @@ impl ProcedureStep {
             self.moving_object.as_ref()
         } else {
             self.aimed_object.as_ref()
+        }
+    }
+
+    /// The objects `behaviour` acts on when carried out for this procedure (iOA Fig. 7's
+    /// "Objects"): the approach and the bend the procedure's target; the grasp OM; a move OM
+    /// to OA, but the put-down's move, which takes OM back where it stood; tilt and pour OM
+    /// over OA. Looking around acts on none.
+    pub fn acted_on(&self, behaviour: &str) -> Vec<String> {
+        let om = self.moving_object.iter().cloned();
+        let both = || {
+            om.clone()
+                .chain(self.aimed_object.iter().cloned())
+                .collect()
+        };
+        match behaviour {
+            "approach" | "bend-body" => self.target().into_iter().cloned().collect(),
+            "grasp" => om.clone().collect(),
+            "move" if self.procedure == "put-down" => om.clone().collect(),
+            "move" | "tilt" | "pour" | "push-down" => both(),
+            "put-down" => om.clone().collect(),
+            _ => Vec::new(),
         }
     }
 }
@@ -321,6 +349,9 @@ pub struct BehaviourStatus {
     pub state: BehaviourState,
     /// What happened, in words (where it walked to, why it failed).
     pub detail: String,
+    /// The objects it acts on, as memory bound them (OM, then OA where it goes to one).
+    #[serde(default)]
+    pub objects: Vec<String>,
 }
 
 /// The object a hand holds, where the arm's measured joints put it: the behaviour generation's

@@ -236,6 +236,8 @@ pub struct PerceivedFrame<'a> {
     pub plane: Option<super::Plane>,
     /// Drawn along the top.
     pub caption: &'a str,
+    /// The scene seen from elsewhere (the robot at the table), drawn first, if there is one.
+    pub witness: Option<&'a RgbdFrame>,
 }
 
 /// How near the table plane a depth pixel is removed as one of its inliers (m): the RANSAC
@@ -345,15 +347,42 @@ pub fn save_perceived(p: &PerceivedFrame, out: &Path) -> Result<(), FrameError> 
     let grey = Mat::new_rows_cols_with_data(h, w, &grey)?;
     let mut depth = Mat::default();
     imgproc::cvt_color(&grey, &mut depth, imgproc::COLOR_GRAY2BGR, 0)?;
-    let mut pair = Mat::default();
-    let both: Vector<Mat> = Vector::from_iter([rgb, depth]);
-    opencv::core::hconcat(&both, &mut pair)?;
-    text(&mut pair, p.caption, Point::new(8, 20), Scalar::all(255.0))?;
+    let mut panels = vec![rgb, depth];
+    let mut left = 0;
+    if let Some(f) = p.witness {
+        let wk = &f.intrinsics;
+        let seen = rgb_to_bgr_mat(&f.rgb, wk.width, wk.height)?;
+        // As tall as the robot's own frames.
+        let mut scaled = Mat::default();
+        let sw = (wk.width as f64 * h as f64 / wk.height.max(1) as f64).round() as i32;
+        imgproc::resize(
+            &seen,
+            &mut scaled,
+            opencv::core::Size::new(sw.max(1), h),
+            0.0,
+            0.0,
+            imgproc::INTER_AREA,
+        )?;
+        left = sw;
+        panels.insert(0, scaled);
+    }
+    let mut row = Mat::default();
+    let all: Vector<Mat> = Vector::from_iter(panels);
+    opencv::core::hconcat(&all, &mut row)?;
+    text(&mut row, p.caption, Point::new(8, 20), Scalar::all(255.0))?;
+    if left > 0 {
+        text(
+            &mut row,
+            "the robot at the table",
+            Point::new(8, h - 10),
+            Scalar::all(255.0),
+        )?;
+    }
     text(
-        &mut pair,
+        &mut row,
         "depth, table plane removed",
-        Point::new(w + 8, h - 10),
+        Point::new(left + w + 8, h - 10),
         Scalar::all(255.0),
     )?;
-    write(out, &pair)
+    write(out, &row)
 }

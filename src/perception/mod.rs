@@ -10,6 +10,7 @@ pub mod openset;
 pub mod plane;
 pub mod recognize;
 pub mod segment;
+pub mod self_filter;
 pub mod speech;
 pub mod synthetic;
 pub mod tracking;

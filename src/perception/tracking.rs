@@ -112,6 +112,7 @@ impl ObjectTracker {
             }
             t.half_extents = s.box_half_extents;
             t.score = s.score;
+            t.touching = s.touching.clone();
             t.last_seen_us = stamp_us;
             t.sightings += 1;
             t.visible = true;
@@ -131,6 +132,7 @@ impl ObjectTracker {
                 last_seen_us: stamp_us,
                 sightings: 1,
                 visible: true,
+                touching: s.touching.clone(),
             });
             self.next_id += 1;
         }
@@ -154,6 +156,7 @@ mod tests {
             box_axes: [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
             box_half_extents: [0.1, 0.03, 0.03],
             region: [0, 0, 1, 1],
+            touching: None,
         }
     }
 

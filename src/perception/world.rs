@@ -19,6 +19,42 @@ pub fn camera_pose(
     base * model.link_pose(q, camera)
 }
 
+/// Perceives one RGB-D frame in the world, as the robot's perception does: the robot's own
+/// body (`body`, its links at `links`) filtered out of the depth, the table plane and the
+/// objects on it recognised ([`super::recognize::recognize`]), placed in the world from the
+/// camera's pose `camera`, and each object that touches a hand said to. `frame` is left as
+/// filtered.
+#[allow(clippy::too_many_arguments)]
+pub fn perceive_in_world(
+    frame: &mut RgbdFrame,
+    camera: &Isometry3<f64>,
+    links: &[Isometry3<f64>],
+    body: &super::self_filter::SelfFilter,
+    settings: &super::SegmentSettings,
+    classifier: &mut super::cnn::Classifier,
+    stamp_us: u64,
+    frame_seq: u64,
+) -> Result<TableScene, super::recognize::RecognizeError> {
+    body.apply(frame, camera, links);
+    let found = super::recognize::recognize(frame, settings, classifier)?;
+    let mut scene = in_world(&found, frame, camera, stamp_us, frame_seq);
+    for seen in &mut scene.objects {
+        seen.touching = body
+            .touching(links, seen.box_center, seen.box_axes, seen.box_half_extents)
+            .map(str::to_owned);
+    }
+    Ok(scene)
+}
+
+/// Every link's pose in the world at joints `q`, the robot's base at `base`.
+pub fn link_poses(model: &RobotModel, base: &Isometry3<f64>, q: &[f64]) -> Vec<Isometry3<f64>> {
+    let mut poses = model.link_poses(q);
+    for p in &mut poses {
+        *p = base * *p;
+    }
+    poses
+}
+
 /// The mean colour (RGB, 0 to 1) of the pixels `pixels` (row-major indices) of `frame`.
 pub fn mean_color(frame: &RgbdFrame, pixels: &[usize]) -> [f64; 3] {
     let mut sum = [0.0f64; 3];
@@ -70,6 +106,7 @@ pub fn in_world(
             box_axes: o.object.box_axes.map(vector),
             box_half_extents: o.object.box_half_extents,
             region: o.object.region,
+            touching: None,
         })
         .collect();
     TableScene {

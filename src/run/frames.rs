@@ -120,6 +120,57 @@ pub struct Snapshot {
     pub scene: TableScene,
     /// Where the gaze looked, and in which state, if it looked at something.
     pub gaze: Option<GazeTarget>,
+    /// The robot at the table at that moment, seen from beside them (the paper's top row), in
+    /// colour; rendered by the run from the simulation ([`WitnessCamera`]), not a sensor of the
+    /// brain's.
+    pub witness: Option<RgbdFrame>,
+}
+
+/// The camera of Fig. 8's top row: beside the robot and the table, looking at both. It belongs
+/// to the run's report; no node sees what it sees.
+#[derive(Debug, Clone, Copy)]
+pub struct WitnessCamera {
+    /// Its optical frame in the world (z forward, x right, y down).
+    pub pose: Isometry3<f64>,
+    /// Its intrinsics.
+    pub intrinsics: crate::msg::Intrinsics,
+}
+
+impl WitnessCamera {
+    /// How far beside the line from the robot's start to the table it stands (m), and how
+    /// high (m).
+    const ASIDE_M: f64 = 2.1;
+    const HEIGHT_M: f64 = 1.6;
+
+    /// A camera that frames the robot starting at `start` (x, y) and the table centred at
+    /// `table` (x, y, z): from beside the line between them, on the robot's right, looking at
+    /// its middle, with intrinsics `k`.
+    pub fn framing(start: [f64; 2], table: [f64; 3], k: crate::msg::Intrinsics) -> Self {
+        let mid = nalgebra::Vector3::new(
+            (start[0] + table[0]) / 2.0,
+            (start[1] + table[1]) / 2.0,
+            table[2],
+        );
+        let along = nalgebra::Vector3::new(table[0] - start[0], table[1] - start[1], 0.0);
+        let along = along
+            .try_normalize(1e-9)
+            .unwrap_or_else(nalgebra::Vector3::x);
+        // The right of the way from the start to the table.
+        let side = nalgebra::Vector3::new(along.y, -along.x, 0.0);
+        let eye = mid + side * Self::ASIDE_M + nalgebra::Vector3::z() * (Self::HEIGHT_M - table[2]);
+        let z = (mid - eye).normalize();
+        let x = z.cross(&nalgebra::Vector3::z()).normalize();
+        let y = z.cross(&x);
+        let r =
+            nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z]));
+        Self {
+            pose: Isometry3::from_parts(
+                nalgebra::Translation3::from(eye),
+                nalgebra::UnitQuaternion::from_rotation_matrix(&r),
+            ),
+            intrinsics: k,
+        }
+    }
 }
 
 /// Where a run's snapshots are gathered.
@@ -189,6 +240,7 @@ impl FramesNode {
             camera: shot.camera,
             scene: scene.clone(),
             gaze: io.latest::<GazeTarget>(IN_GAZE).cloned(),
+            witness: None,
         };
         if let Ok(mut out) = self.out.lock() {
             out.push(snapshot);
@@ -288,7 +340,7 @@ pub fn attach(graph: &mut Graph) -> Option<usize> {
 }
 
 /// Draws each snapshot into `dir` as `fig8-<k>-<moment>.png` (k from 1, in the pour's order):
-/// the colour image with the detected objects' boxes and classes, an ellipse on the object
+/// the robot at the table seen from beside them, where the run rendered it; the colour image with the detected objects' boxes and classes, an ellipse on the object
 /// nearest the gaze point, within [`TRACKED_M`] (the one the gaze tracks) and a circle at the
 /// gaze point, beside the
 /// depth image with the table plane's RANSAC inliers removed. Returns the files written.
@@ -350,6 +402,7 @@ pub fn write_frames(dir: &Path, snapshots: &[Snapshot]) -> Result<Vec<PathBuf>, 
                 gaze: gaze_px,
                 plane,
                 caption: &caption,
+                witness: s.witness.as_ref(),
             },
             &path,
         )

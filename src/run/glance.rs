@@ -8,8 +8,8 @@ use crate::hardware::SimBuilder;
 use crate::paths::DataRoot;
 use crate::perception::SegmentSettings;
 use crate::perception::cnn::Classifier;
-use crate::perception::recognize::recognize;
-use crate::perception::world::{camera_pose, in_world};
+use crate::perception::self_filter::SelfFilter;
+use crate::perception::world::{camera_pose, link_poses, perceive_in_world};
 use crate::task::TaskSpec;
 
 /// Why a glance saw nothing.
@@ -60,11 +60,20 @@ pub fn glance(
         .start(q.clone())
         .camera_binning(config.run.camera_binning)
         .build();
-    let frame = sim.render_camera(&Default::default(), seed);
-    let found = recognize(&frame, &SegmentSettings::default(), classifier)
-        .map_err(|e| GlanceError::NoTable(e.to_string()))?;
+    let mut frame = sim.render_camera(&Default::default(), seed);
     let camera = camera_pose(&spec.model, &spec.base_pose, &q, spec.camera_link);
-    let scene = in_world(&found, &frame, &camera, 0, 0);
+    // The robot's own arms out of the depth, as the perception node filters them.
+    let scene = perceive_in_world(
+        &mut frame,
+        &camera,
+        &link_poses(&spec.model, &spec.base_pose, &q),
+        &SelfFilter::new(&spec.model, &config.perception.self_filter),
+        &SegmentSettings::default(),
+        classifier,
+        0,
+        0,
+    )
+    .map_err(|e| GlanceError::NoTable(e.to_string()))?;
     Ok(scene
         .objects
         .into_iter()

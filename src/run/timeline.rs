@@ -50,6 +50,8 @@ pub struct ExecutionEvent {
     pub state: BehaviourState,
     /// What happened.
     pub detail: String,
+    /// The objects it acted on.
+    pub objects: Vec<String>,
 }
 
 /// The run's timeline.
@@ -129,6 +131,7 @@ pub fn timeline(graph: &Graph, log: &EventLog) -> Timeline {
                 behaviour: l.msg.behaviour,
                 state: l.msg.state,
                 detail: l.msg.detail,
+                objects: l.msg.objects,
             });
         } else if task_topics.iter().any(|t| t == event) {
             let Ok(l) = serde_json::from_str::<Line<RecalledTask>>(line) else {

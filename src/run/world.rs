@@ -55,6 +55,27 @@ pub fn prepare(
     Ok(Prepared { spec, script })
 }
 
+/// Gives each of the report's snapshots taken since the last tick its view from `camera`: the
+/// robot at the table at that moment, rendered from the simulation (Fig. 8's top row).
+pub fn witness(
+    hw: &crate::hardware::SafetyLimits<SimHardware>,
+    camera: &super::frames::WitnessCamera,
+    snapshots: &super::frames::Snapshots,
+    seed: u64,
+) {
+    let Ok(mut shots) = snapshots.lock() else {
+        return;
+    };
+    for s in shots.iter_mut().filter(|s| s.witness.is_none()) {
+        s.witness = Some(hw.inner().render_view(
+            &camera.pose,
+            &camera.intrinsics,
+            &crate::hardware::CameraNoise::default(),
+            seed,
+        ));
+    }
+}
+
 /// The simulation of `task`'s world for `spec` (already [`prepare`]d).
 pub fn build_sim(
     spec: &RobotSpec,

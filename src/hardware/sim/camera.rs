@@ -73,6 +73,43 @@ enum Hit {
     Cylinder(f32, f32),
     /// A sphere of this radius.
     Sphere(f32),
+    /// A capsule along the local z axis: radius, half the distance between its caps' centres.
+    Capsule(f32, f32),
+}
+
+impl Hit {
+    /// Whether the local point `p` lies within the shape grown by `margin`.
+    fn contains(&self, p: [f32; 3], margin: f32) -> bool {
+        let sq = |v: f32| v * v;
+        match *self {
+            Hit::Floor => p[2] <= margin,
+            Hit::Box(he) => (0..3).all(|k| p[k].abs() <= he[k] + margin),
+            Hit::Sphere(r) => sq(p[0]) + sq(p[1]) + sq(p[2]) <= sq(r + margin),
+            Hit::Cylinder(r, hh) => {
+                sq(p[0]) + sq(p[1]) <= sq(r + margin) && p[2].abs() <= hh + margin
+            }
+            Hit::Capsule(r, hh) => {
+                let z = p[2].clamp(-hh, hh);
+                sq(p[0]) + sq(p[1]) + sq(p[2] - z) <= sq(r + margin)
+            }
+        }
+    }
+}
+
+/// The first hit (time along `d`, point / `r` as the normal) of a ray from outside with the
+/// sphere of radius `r` centred at `c`.
+#[inline]
+fn ray_sphere(o: [f32; 3], d: [f32; 3], c: [f32; 3], r: f32) -> Option<(f32, [f32; 3])> {
+    let oc: [f32; 3] = std::array::from_fn(|k| o[k] - c[k]);
+    let b = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
+    let a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let cc = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - r * r;
+    let disc = b * b - a * cc;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = (-b - disc.sqrt()) / a;
+    (t > 0.0).then(|| (t, std::array::from_fn(|k| (oc[k] + d[k] * t) / r)))
 }
 
 /// A rigid transform in f32: rotation rows and translation (world to local).
@@ -128,6 +165,30 @@ fn hit_local(h: &Hit, o: [f32; 3], d: [f32; 3]) -> Option<(f32, [f32; 3])> {
                 (t, p)
             })
         }
+        Hit::Capsule(r, hh) => {
+            // The side, where it meets the ray between the caps' centres; else the nearer cap.
+            let a = d[0] * d[0] + d[1] * d[1];
+            if a > 1e-12 {
+                let b = o[0] * d[0] + o[1] * d[1];
+                let c = o[0] * o[0] + o[1] * o[1] - r * r;
+                let disc = b * b - a * c;
+                if disc < 0.0 {
+                    return None;
+                }
+                let t = (-b - disc.sqrt()) / a;
+                let z = o[2] + d[2] * t;
+                if t > 0.0 && z.abs() <= hh {
+                    return Some((t, [(o[0] + d[0] * t) / r, (o[1] + d[1] * t) / r, 0.0]));
+                }
+            }
+            let caps = [
+                ray_sphere(o, d, [0.0, 0.0, hh], r),
+                ray_sphere(o, d, [0.0, 0.0, -hh], r),
+            ];
+            caps.into_iter()
+                .flatten()
+                .min_by(|x, y| x.0.total_cmp(&y.0))
+        }
         Hit::Cylinder(r, hh) => {
             let mut best: Option<(f32, [f32; 3])> = None;
             // The side.
@@ -182,28 +243,86 @@ pub struct RenderScene {
     pub items: Vec<RenderItem>,
 }
 
+impl RenderItem {
+    fn new(name: &str, class: &str, hit: Hit, iso: &Isometry3<f64>, color: [f64; 3]) -> Self {
+        let radius = match hit {
+            Hit::Floor => f32::INFINITY,
+            Hit::Box(h) => (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt(),
+            Hit::Cylinder(r, hh) => (r * r + hh * hh).sqrt(),
+            Hit::Sphere(r) => r,
+            Hit::Capsule(r, hh) => r + hh,
+        };
+        let c = iso.translation.vector;
+        Self {
+            hit,
+            to_local: Frame32::world_to_local(iso),
+            name: name.into(),
+            class: class.into(),
+            centre: [c.x as f32, c.y as f32, c.z as f32],
+            radius,
+            color,
+        }
+    }
+}
+
+/// The class of the items [`RenderScene::add_robot`] adds.
+pub const ROBOT_CLASS: &str = "robot";
+
+/// The robot's colour in the camera's frames (a light grey shell).
+const ROBOT_COLOR: [f64; 3] = [0.78, 0.79, 0.82];
+
 impl RenderScene {
+    /// Adds the robot `model`'s links, each link's collision shapes at its pose in `links`
+    /// (world, indexed by link), so that its cameras see its own body. The shapes around a
+    /// camera's centre `camera` (within 5 mm: the camera's housing, which it looks out of) are
+    /// left out.
+    pub fn add_robot(
+        &mut self,
+        model: &crate::model::RobotModel,
+        links: &[Isometry3<f64>],
+        camera: Option<&Isometry3<f64>>,
+    ) {
+        use crate::model::Geometry;
+        for (l, link) in model.links.iter().enumerate() {
+            let Some(pose) = links.get(l) else { continue };
+            for shape in &link.collisions {
+                let hit = match shape.geometry {
+                    Geometry::Box { half_extents: h } => {
+                        Hit::Box([h.x as f32, h.y as f32, h.z as f32])
+                    }
+                    Geometry::Cylinder { radius, length } => {
+                        Hit::Cylinder(radius as f32, (length / 2.0) as f32)
+                    }
+                    Geometry::Capsule { radius, length } => {
+                        Hit::Capsule(radius as f32, (length / 2.0) as f32)
+                    }
+                    Geometry::Sphere { radius } => Hit::Sphere(radius as f32),
+                };
+                let item = RenderItem::new(
+                    &link.name,
+                    ROBOT_CLASS,
+                    hit,
+                    &(pose * shape.origin),
+                    ROBOT_COLOR,
+                );
+                if let Some(c) = camera {
+                    let o = c.translation.vector;
+                    let local = item.to_local.point([o.x as f32, o.y as f32, o.z as f32]);
+                    if item.hit.contains(local, 0.005) {
+                        continue;
+                    }
+                }
+                self.items.push(item);
+            }
+        }
+    }
+
     /// The floor (a large thin box under z = 0), `scene`'s table, and its objects, each at the
     /// pose `pose_of(name)` gives (their scene placement if `None`).
     pub fn from_scene(scene: &Scene, pose_of: &dyn Fn(&str) -> Option<Isometry3<f64>>) -> Self {
         let mut items = Vec::new();
         let mut push = |name: &str, class: &str, hit: Hit, iso: Isometry3<f64>, color| {
-            let radius = match hit {
-                Hit::Floor => f32::INFINITY,
-                Hit::Box(h) => (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt(),
-                Hit::Cylinder(r, hh) => (r * r + hh * hh).sqrt(),
-                Hit::Sphere(r) => r,
-            };
-            let c = iso.translation.vector;
-            items.push(RenderItem {
-                hit,
-                to_local: Frame32::world_to_local(&iso),
-                name: name.into(),
-                class: class.into(),
-                centre: [c.x as f32, c.y as f32, c.z as f32],
-                radius,
-                color,
-            });
+            items.push(RenderItem::new(name, class, hit, &iso, color));
         };
         push(
             "floor",
@@ -662,6 +781,8 @@ enum RayCone {
     Whole,
     /// The sphere of this centre (camera frame) and radius.
     Sphere(Vector3<f64>, f64),
+    /// No ray does: the sphere lies wholly behind the camera's plane (every ray goes forward).
+    Behind,
 }
 
 impl RayCone {
@@ -688,6 +809,10 @@ impl RayCone {
         if p.norm() <= r + 1e-3 {
             return Self::Whole;
         }
+        // Every ray (x, y, 1) goes forward: a sphere behind the camera's plane meets none.
+        if p.z + r < 0.0 {
+            return Self::Behind;
+        }
         Self::Sphere(p, r)
     }
 
@@ -698,8 +823,10 @@ impl RayCone {
     /// K = |p|^2 - r^2; its roots bound the span (both nappes of the cone: a hit behind the
     /// camera is rejected later, by its distance).
     fn columns(&self, y: f64, k: &Intrinsics) -> Option<(i64, i64)> {
-        let Self::Sphere(p, r) = *self else {
-            return Some((i64::MIN, i64::MAX));
+        let (p, r) = match *self {
+            Self::Sphere(p, r) => (p, r),
+            Self::Whole => return Some((i64::MIN, i64::MAX)),
+            Self::Behind => return None,
         };
         let kk = p.norm_squared() - r * r;
         let b = p.y * y + p.z;

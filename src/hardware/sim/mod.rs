@@ -118,6 +118,8 @@ struct CameraShot {
     stamp_s: f64,
     camera: Isometry3<f64>,
     objects: Vec<(String, Isometry3<f64>)>,
+    /// The robot's links (world), so that the camera sees the robot's own body.
+    links: Vec<Isometry3<f64>>,
 }
 
 /// A camera frame of the 33 ms schedule: its sequence number (counting camera ticks from 0), the
@@ -420,12 +422,13 @@ impl SimHardware {
     ) -> Option<StampedFrame> {
         let shot = self.shot.as_ref()?;
         let k = self.intrinsics;
-        let scene = camera::RenderScene::from_scene(&self.scene, &|name| {
+        let mut scene = camera::RenderScene::from_scene(&self.scene, &|name| {
             shot.objects
                 .iter()
                 .find(|(n, _)| n == name)
                 .map(|(_, p)| *p)
         });
+        scene.add_robot(&self.spec.model, &shot.links, Some(&shot.camera));
         Some(StampedFrame {
             seq: shot.seq,
             stamp_s: shot.stamp_s,
@@ -441,14 +444,44 @@ impl SimHardware {
     }
 
     /// The camera's RGB-D view of the world now (the floor, the table, the objects where the
-    /// simulation has them), with `noise`, seeded by `seed`, off the camera's schedule (see
-    /// [`SimHardware::camera_frame`]). Rendering costs about 20 ms for 640 x 480.
+    /// simulation has them, the robot's own body), with `noise`, seeded by `seed`, off the
+    /// camera's schedule (see [`SimHardware::camera_frame`]). Rendering costs about 20 ms for
+    /// 640 x 480.
     pub fn render_camera(&self, noise: &camera::CameraNoise, seed: u64) -> camera::RgbdFrame {
         let k = camera::Intrinsics::of(&self.spec.camera);
-        let scene =
-            camera::RenderScene::from_scene(&self.scene, &|name| self.world.object_pose(name));
         let pose = self.link_world_pose(self.spec.camera_link);
-        scene.render(&pose, &k, noise, seed)
+        self.world_scene(Some(&pose)).render(&pose, &k, noise, seed)
+    }
+
+    /// The world now as a camera that is not the robot's sees it, in colour (no depth): the
+    /// view of `camera` (optical frame in the world) with intrinsics `k`, the robot in it (the
+    /// run report's third-person view, Fig. 8's top row; never a sensor of the brain's).
+    pub fn render_view(
+        &self,
+        camera: &Isometry3<f64>,
+        k: &camera::Intrinsics,
+        noise: &camera::CameraNoise,
+        seed: u64,
+    ) -> camera::RgbdFrame {
+        self.world_scene(None).render_color(camera, k, noise, seed)
+    }
+
+    /// The scene's shapes where the simulation has them now, with the robot's links; a camera
+    /// on the robot at `camera` leaves its own housing out.
+    fn world_scene(&self, camera: Option<&Isometry3<f64>>) -> camera::RenderScene {
+        let mut scene =
+            camera::RenderScene::from_scene(&self.scene, &|name| self.world.object_pose(name));
+        scene.add_robot(&self.spec.model, &self.link_world_poses(), camera);
+        scene
+    }
+
+    /// Every link's pose in the world, from the true joint positions.
+    fn link_world_poses(&self) -> Vec<Isometry3<f64>> {
+        let mut poses = self.spec.model.link_poses(self.true_positions());
+        for p in &mut poses {
+            *p = self.spec.base_pose * *p;
+        }
+        poses
     }
 
     /// Moves the robot's root link (Mybot-KSR's pelvis) to `pose` in the world: a kinematic
@@ -682,6 +715,7 @@ impl Hardware for SimHardware {
                 stamp_s: tick.now.secs(),
                 camera: self.sensors.camera_pose,
                 objects,
+                links: self.link_world_poses(),
             });
         }
     }

@@ -581,10 +581,12 @@ impl BehavioursNode {
                         (p + axis * along).norm() < holding.radius + HAND_REACH_M
                     })
                 };
+                // Nor what was last seen touching a hand: it was held (a part of the held
+                // object the fingers hid the rest of), and moves with the hand.
                 let others: Vec<&crate::msg::TrackedObject> = objects
                     .iter()
                     .flat_map(|o| &o.objects)
-                    .filter(|o| o.class != holding.class && !by_the_hand(o))
+                    .filter(|o| o.class != holding.class && !by_the_hand(o) && o.touching.is_none())
                     .collect();
                 let table = self.table.clone().unwrap_or_default();
                 Carry::begin(
@@ -742,6 +744,12 @@ impl BehavioursNode {
         detail: String,
     ) {
         tracing::info!(t_s = io.now().secs(), procedure, behaviour, ?state, %detail, "behaviour");
+        // The objects as memory bound them, from the task as this cycle has it.
+        let objects = io
+            .latest::<RecalledTask>(IN_TASK)
+            .and_then(|t| t.procedures.iter().find(|p| p.procedure == procedure))
+            .map(|s| s.acted_on(behaviour))
+            .unwrap_or_default();
         io.publish(
             OUT_STATUS,
             BehaviourStatus {
@@ -750,6 +758,7 @@ impl BehavioursNode {
                 behaviour: behaviour.to_string(),
                 state,
                 detail,
+                objects,
             },
         );
     }

@@ -581,6 +581,7 @@ mod tests {
             last_seen_us: 0,
             sightings: 10,
             visible: true,
+            touching: None,
         }
     }
 

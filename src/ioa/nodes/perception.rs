@@ -4,7 +4,9 @@
 //! - `table-perception`: each RGB-D frame goes through [`recognize`] (the table plane by RANSAC,
 //!   the objects above it by clustering, each one's class by the CNN), and the result is placed
 //!   in the world frame from the robot's measured base pose and joint states
-//!   ([`crate::perception::world`]). The floor the robot stands on (from the same pose) is not
+//!   ([`crate::perception::world`]). The robot's own body is filtered out of the depth first,
+//!   from the same joint states and its collision shapes ([`SelfFilter`]), so that an arm in
+//!   view is never an object. The floor the robot stands on (from the same pose) is not
 //!   taken for a table. A frame without a table (the robot looks away) publishes a scene with
 //!   no plane and no objects.
 //! - `object-tracker`: [`ObjectTracker`] over those scenes.
@@ -17,9 +19,10 @@ use crate::msg::{
 };
 use crate::perception::SegmentSettings;
 use crate::perception::cnn::Classifier;
-use crate::perception::recognize::{RecognizeError, recognize};
+use crate::perception::recognize::RecognizeError;
+use crate::perception::self_filter::{SelfFilter, SelfFilterSettings};
 use crate::perception::tracking::{ObjectTracker, TrackerSettings};
-use crate::perception::world::{camera_pose, in_world};
+use crate::perception::world::{camera_pose, link_poses, perceive_in_world};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 
 /// The table perception's ports.
@@ -47,19 +50,24 @@ pub struct PerceptionNode {
     base: Isometry3<f64>,
     classifier: Classifier,
     settings: SegmentSettings,
+    body: SelfFilter,
 }
 
 impl PerceptionNode {
     /// Perception for a robot `model` whose camera is the link `camera`, standing at `base`
-    /// until the body reports where its base is, classifying with `classifier`.
+    /// until the body reports where its base is, classifying with `classifier`, the robot's
+    /// own body filtered out of each frame with `body`, and the objects that touch a hand of
+    /// `palms` said to.
     pub fn new(
         model: RobotModel,
         camera: LinkId,
         base: Isometry3<f64>,
         classifier: Classifier,
         settings: SegmentSettings,
+        body: (&SelfFilterSettings, &[LinkId]),
     ) -> Self {
         Self {
+            body: SelfFilter::new(&model, body.0).with_hands(&model, body.1),
             model,
             camera,
             base,
@@ -91,8 +99,21 @@ impl Node for PerceptionNode {
         let camera = camera_pose(&self.model, &self.base, &states.position, self.camera);
         let mut settings = self.settings;
         settings.floor = Some(crate::perception::Plane::floor_seen_from(&camera));
-        let scene = match recognize(rgbd, &settings, &mut self.classifier) {
-            Ok(p) => in_world(&p, rgbd, &camera, frame.stamp_us, frame.seq),
+        // The robot's own body out of the depth, from the measured joints; what touches a
+        // hand is held (or pushed) by it.
+        let links = link_poses(&self.model, &self.base, &states.position);
+        let mut seen = rgbd.clone();
+        let scene = match perceive_in_world(
+            &mut seen,
+            &camera,
+            &links,
+            &self.body,
+            &settings,
+            &mut self.classifier,
+            frame.stamp_us,
+            frame.seq,
+        ) {
+            Ok(scene) => scene,
             Err(RecognizeError::Segment(_)) => TableScene {
                 stamp_us: frame.stamp_us,
                 frame_seq: frame.seq,
