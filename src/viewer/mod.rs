@@ -29,6 +29,6 @@ pub const AVAILABLE: bool = cfg!(feature = "rerun");
 /// The error for a `--rerun` flag given to a build without the feature.
 pub fn unavailable() -> String {
     "this robotd was built without rerun; build it with `cargo build --release --features \
-     rerun` (the README's install command does)"
+     rerun` (`./run.sh` does when its command asks for --rerun or --rerun-connect)"
         .into()
 }
