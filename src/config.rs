@@ -284,6 +284,49 @@ pub struct MotionConfig {
     pub carry: CarryConfig,
     /// The tilt and pour behaviours: the learned pour.
     pub pour: PourConfig,
+    /// The push-down behaviour: the closed hand pressing down on an object's top.
+    #[serde(default)]
+    pub push: PushConfig,
+}
+
+/// `[motion.push]`: push down (the toast's lever, section 2.2's behaviours): the closed hand,
+/// held as for a grasp, comes down over the object's top and presses it down.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushConfig {
+    /// How far the hand presses the object down (m).
+    pub depth_m: f64,
+    /// How far above the object's top the hand comes over it before it goes down (m).
+    pub above_m: f64,
+    /// How fast the hand moves (m/s).
+    pub speed: f64,
+}
+
+impl Default for PushConfig {
+    fn default() -> Self {
+        Self {
+            depth_m: 0.05,
+            above_m: 0.06,
+            speed: 0.1,
+        }
+    }
+}
+
+impl PushConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v > lo && v <= hi;
+        if !(within(self.depth_m, 0.0, 0.3)
+            && within(self.above_m, 0.0, 0.5)
+            && within(self.speed, 0.0, 1.0))
+        {
+            return Err(format!(
+                "depth_m = {}, above_m = {} and speed = {}: each must be positive, at most 0.3 m, 0.5 m and 1 m/s",
+                self.depth_m, self.above_m, self.speed
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// `[motion.carry]`: moving a held object upright (iOA Table 2's move, and the put down).
@@ -292,10 +335,12 @@ pub struct MotionConfig {
 pub struct CarryConfig {
     /// How fast the held object's top moves along the path (m/s).
     pub speed: f64,
-    /// How far the path rises above the higher of its start and goal before it goes across (m).
+    /// How far the path rises above its start before it goes across, at that height or the
+    /// goal's, whichever is higher (m).
     pub lift: f64,
-    /// How high above the aimed object's centre the move brings the held object's top (m).
-    pub above_m: f64,
+    /// How far above the aimed object's top (as seen) the move brings the held object's bottom
+    /// (m).
+    pub clearance_m: f64,
     /// How far above where it was taken the put down sets the object's top (m): it settles the
     /// rest of the way when the hand opens.
     pub set_down_m: f64,
@@ -603,6 +648,7 @@ impl ConfigLoader {
                 "perception.self_filter",
                 config.perception.self_filter.validate(),
             ),
+            ("motion.push", config.motion.push.validate()),
             ("decision", config.decision.validate()),
             (
                 "memory.procedural",
@@ -832,12 +878,15 @@ impl Config {
         )?;
         check(
             (0.0..=0.3).contains(&c.lift)
-                && (0.0..=0.6).contains(&c.above_m)
+                && (0.0..=0.6).contains(&c.clearance_m)
                 && (0.0..=0.05).contains(&c.set_down_m)
                 && (0.0..=0.3).contains(&c.withdraw_m),
-            "motion.carry.lift/above_m/set_down_m/withdraw_m",
-            format!("{}/{}/{}/{}", c.lift, c.above_m, c.set_down_m, c.withdraw_m),
-            "allowed: lift 0 to 0.3 m, above_m 0 to 0.6 m, set_down_m 0 to 0.05 m, \
+            "motion.carry.lift/clearance_m/set_down_m/withdraw_m",
+            format!(
+                "{}/{}/{}/{}",
+                c.lift, c.clearance_m, c.set_down_m, c.withdraw_m
+            ),
+            "allowed: lift 0 to 0.3 m, clearance_m 0 to 0.6 m, set_down_m 0 to 0.05 m, \
              withdraw_m 0 to 0.3 m",
         )?;
         check(

@@ -36,6 +36,7 @@ fn robot_and_object(robot: &str, at: &str, offset: [f64; 3], shape: ShapeSpec) -
     let scene = Scene {
         particles: Vec::new(),
         moves: Vec::new(),
+        placement: None,
         table: None,
         objects: vec![SceneObject {
             name: "box".into(),

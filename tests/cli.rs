@@ -291,6 +291,26 @@ fn listings_have_json() {
             .iter()
             .any(|t| t["name"] == "pour" && t["runnable_to_success"] == true)
     );
+    // A task that does not run to success today says so, and where it falls short: the
+    // listing does not promise what a run does not do.
+    let toast = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == "toast")
+        .unwrap();
+    assert_eq!(toast["runnable_to_success"], false);
+    assert!(!toast["known_gap"].as_str().unwrap().is_empty());
+    let (code, out, _) = run(&["tasks"]);
+    assert_eq!(code, 0);
+    let line = |name: &str| {
+        out.lines()
+            .find(|l| l.starts_with(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("no {name} row in {out}"))
+            .to_string()
+    };
+    assert!(line("pour").contains(" yes "), "{out}");
+    assert!(line("toast").contains(" not yet "), "{out}");
 }
 
 /// A scene with two objects placed into each other is bad input (exit 2), and the message names

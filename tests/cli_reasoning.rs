@@ -84,7 +84,7 @@ fn explain_names_the_winner_and_reports_clamping() {
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(v["winner"], "approach");
-    assert_eq!(v["scores"].as_array().unwrap().len(), 7);
+    assert_eq!(v["scores"].as_array().unwrap().len(), 8);
     let (code, out, _) = run(
         &d,
         &[
@@ -181,8 +181,8 @@ fn teach_persists_link_strengths_and_rejects_bad_lines() {
     // Link strengths that sum to zero cannot select anything.
     let zeros = serde_json::json!({
         "format": "robotd-link-strengths", "version": 1,
-        "behaviours": ["look-around", "approach", "bend-body", "grasp", "move", "tilt", "pour"],
-        "situations": ["s1", "s2", "s3", "s4"], "l": vec![[0.0; 4]; 7], "recommendations": 0
+        "behaviours": ["look-around", "approach", "bend-body", "grasp", "move", "tilt", "pour", "push-down"],
+        "situations": ["s1", "s2", "s3", "s4"], "l": vec![[0.0; 4]; 8], "recommendations": 0
     });
     std::fs::write(&file, zeros.to_string()).unwrap();
     let (code, _, err) = run(&d, &["behaviors", "explain", "--situation", "1,1,0,0"]);

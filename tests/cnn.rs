@@ -87,10 +87,14 @@ fn novel_scene(shape: ShapeSpec, color: [f64; 3], at: (f64, f64)) -> Scene {
         ShapeSpec::Cylinder { height, .. } => height / 2.0,
         ShapeSpec::Sphere { radius } => radius,
         ShapeSpec::Container { height, .. } => height / 2.0,
+        ShapeSpec::Tray { half_extents, .. } | ShapeSpec::Slotted { half_extents, .. } => {
+            half_extents[2]
+        }
     };
     Scene {
         particles: Vec::new(),
         moves: Vec::new(),
+        placement: None,
         table: Some(table),
         objects: vec![SceneObject {
             name: "novel".into(),
@@ -110,7 +114,7 @@ fn objects_of_no_known_class_are_called_unknown_and_a_closed_set_cnn_would_name_
     let spec = common::robot("mybot-ksr");
     let mut cnn = Classifier::load(&model()).unwrap();
     let mut closed = Classifier::load_closed_set(&model()).unwrap();
-    // Six objects unlike the eleven classes in shape, size or colour.
+    // Five objects unlike the eleven classes in shape, size or colour.
     let novel = [
         (
             "green ball",
@@ -130,13 +134,7 @@ fn objects_of_no_known_class_are_called_unknown_and_a_closed_set_cnn_would_name_
             ShapeSpec::Sphere { radius: 0.035 },
             [0.95, 0.5, 0.05],
         ),
-        (
-            "black box",
-            ShapeSpec::Box {
-                half_extents: [0.05, 0.04, 0.04],
-            },
-            [0.08, 0.08, 0.08],
-        ),
+        // (A black box was one until the toy box became a class.)
         (
             "cyan tub",
             ShapeSpec::Cylinder {

@@ -734,12 +734,13 @@ fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_ba
             )
         })
         .collect();
-    // The choice in force from 26 s, and every choice made until 30 s, is to look around.
+    // The choice in force from 27 s (the grasp done, the bowl forgotten), and every choice
+    // made until 30 s, is to look around.
     let gone: Vec<&(u64, String, String)> = chosen
         .iter()
         .filter(|(t, _, _)| *t < 30_000_000)
-        .skip_while(|(t, _, _)| *t < 26_000_000)
-        .chain(chosen.iter().rfind(|(t, _, _)| *t < 26_000_000))
+        .skip_while(|(t, _, _)| *t < 27_000_000)
+        .chain(chosen.iter().rfind(|(t, _, _)| *t < 27_000_000))
         .collect();
     assert!(
         gone.iter()
@@ -754,7 +755,7 @@ fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_ba
     );
     let heads: Vec<serde_json::Value> = messages(log, "head_commands")
         .into_iter()
-        .filter(|h| (26_000_000..30_000_000).contains(&h["t_us"].as_u64().unwrap()))
+        .filter(|h| (27_000_000..30_000_000).contains(&h["t_us"].as_u64().unwrap()))
         .collect();
     let yaws: Vec<f64> = heads
         .iter()
@@ -911,10 +912,11 @@ fn a_pour_aimed_where_the_bowl_no_longer_is_spills_and_the_run_fails() {
 }
 
 #[test]
-fn a_bowl_out_of_reach_ends_the_run_saying_where_the_bottle_would_have_to_be() {
-    // The bowl at the table's far edge: from the stance the grasp walked to, over it is beyond
-    // the right arm's reach. The move says where the bottle's top would have to be and how far
-    // that is, and the run ends there (it cannot be done from here), failed.
+fn a_bowl_out_of_reach_fails_the_move_saying_where_the_bottle_would_have_to_be() {
+    // The bowl at the table's far edge: from where the robot can stand at the table's near
+    // side, over it is beyond the right arm's reach. The move says where the bottle's top
+    // would have to be; DoC-MoT chooses approach for the move (the robot walks, the bottle in
+    // its hand), and the pour is not done.
     let out = run_changed_pour("bowl-out-of-reach", |task| {
         let objects = task["scene"]["objects"].as_array_mut().unwrap();
         let bowl = objects
@@ -923,17 +925,37 @@ fn a_bowl_out_of_reach_ends_the_run_saying_where_the_bottle_would_have_to_be() {
             .unwrap();
         bowl["position"] = toml::Value::try_from([0.74, 0.10, 0.73]).unwrap();
     });
-    let Stop::Requested { node, why } = &out.report.stopped else {
-        panic!("{:?}", out.report.stopped);
-    };
-    assert_eq!(node, "behaviours");
+    let executed = &out.report.timeline.executed;
+    // Refused as beyond the arm's reach from the shoulder, or by the arm's IK: either names
+    // where the bottle's top would have to be.
+    let failed = executed
+        .iter()
+        .find(|e| {
+            e.procedure == "move"
+                && e.behaviour == "move"
+                && e.state == robotd::msg::BehaviourState::Failed
+        })
+        .unwrap_or_else(|| panic!("no failed move in {executed:#?}"));
     assert!(
-        why.contains("cannot be done from where the robot stands")
-            && why.contains("top would have to be at")
-            && why.contains("from the right shoulder"),
-        "{why}"
+        failed.detail.contains("top would have to be at")
+            || failed.detail.contains("upright with its top at"),
+        "{}",
+        failed.detail
+    );
+    assert!(
+        executed
+            .iter()
+            .any(|e| e.procedure == "move" && e.behaviour == "approach"),
+        "{executed:#?}"
     );
     assert!(!out.report.success);
+    let poured = out
+        .report
+        .criteria
+        .iter()
+        .find(|c| c.kind == "particles-in")
+        .unwrap();
+    assert!(!poured.passed, "{}", poured.detail);
 }
 
 #[test]

@@ -610,6 +610,7 @@ fn bend_body_turns_the_upper_body_at_the_waist_towards_the_target() {
             Manipulation {
                 carry: config.motion.carry.clone(),
                 pour: config.motion.pour.clone(),
+                push: config.motion.push.clone(),
                 motion,
             },
             0.01,
@@ -635,8 +636,10 @@ fn bend_body_turns_the_upper_body_at_the_waist_towards_the_target() {
                     procedure: "grasp".into(),
                     moving_object: Some("red bottle".into()),
                     aimed_object: Some("bowl".into()),
+                    learned: None,
                 }],
                 cannot: None,
+                ..Default::default()
             }),
         )
         .unwrap();
@@ -664,6 +667,7 @@ fn bend_body_turns_the_upper_body_at_the_waist_towards_the_target() {
                     sightings: 9,
                     visible: true,
                     touching: None,
+                    missed_us: 0,
                 }],
             }),
         )

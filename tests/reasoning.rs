@@ -357,8 +357,9 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
         spec.base_pose,
         config.reasoning.procedures.clone(),
         robotd::ioa::nodes::CarryGoals {
-            above_m: config.motion.carry.above_m,
+            clearance_m: config.motion.carry.clearance_m,
             pour_tilt: config.motion.pour.tilt_deg.to_radians(),
+            set_down_m: config.motion.carry.set_down_m,
         },
     );
     let mut h = Harness::new(
@@ -372,6 +373,7 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
         procedure: p.into(),
         moving_object: Some("red bottle".into()),
         aimed_object: Some("bowl".into()),
+        learned: None,
     };
     h.feed(
         "task",
@@ -380,6 +382,7 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
             activation: 1.0,
             procedures: vec![step("grasp"), step("move"), step("put down")],
             cannot: None,
+            ..Default::default()
         }),
     )
     .unwrap();
@@ -395,6 +398,7 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
                     state,
                     detail: String::new(),
                     objects: Vec::new(),
+                    from_here: false,
                 }),
             )
             .unwrap();
@@ -413,6 +417,7 @@ fn the_situation_node_sequences_the_procedures_on_the_behaviours_status() {
             sightings: 9,
             visible: true,
             touching: None,
+            missed_us: 0,
         };
         h.feed(
             "objects",

@@ -43,9 +43,15 @@ pub struct RunArgs {
     /// Robot name (see `robotd robots`).
     #[arg(long)]
     pub robot: String,
-    /// Task name (see `robotd tasks`).
-    #[arg(long)]
-    pub task: String,
+    /// Task name (see `robotd tasks`): its scene, and its criteria judge the run. With
+    /// --scene, the task memory must infer in that scene.
+    #[arg(long, required_unless_present = "scene")]
+    pub task: Option<String>,
+    /// A scene file to run instead of a task's ([scene], and [start], duration_s): with no
+    /// --task, the robot infers the task from what it sees, and the run is judged by that
+    /// task's criteria, bound to the scene's objects by class.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
     #[command(flatten)]
     pub cfg: ConfigArgs,
     /// Seed of every random draw (object placement, frame losses).
@@ -143,7 +149,9 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         frames: a.report.is_some(),
         record: a.record.clone(),
         rerun: rerun_sink(a.rerun.as_ref(), a.rerun_connect.as_ref()),
-        ..RunOptions::new(&a.robot, &a.task)
+        task: a.task.clone(),
+        scene: a.scene.clone(),
+        ..RunOptions::new(&a.robot, "")
     };
     // The robot arrives taught: on a state directory with no procedural memory, a run that
     // recalls its task from memory first learns every task's demonstration.
@@ -157,7 +165,12 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
             opts.procedural = Some(first.memory);
         }
     }
-    tracing::info!(robot = %opts.robot, task = %opts.task, seed = opts.seed, "run starting");
+    tracing::info!(
+        robot = %opts.robot,
+        task = opts.task.as_deref().unwrap_or("(inferred from the scene)"),
+        seed = opts.seed,
+        "run starting"
+    );
     let out = run_task(data, &config, &opts).map_err(|e| bad_input(format!("run: {e}")))?;
     let mut drawn = Vec::new();
     if let Some(dir) = &a.report {
@@ -348,6 +361,20 @@ fn print_report(r: &RunReport) -> Result<(), Failure> {
             t.max_error_rad,
             t.worst_joint,
             t.rms_error_rad
+        );
+    }
+    if let Some(i) = &r.inferred {
+        outln!(
+            "  inferred task: {} from {} (F3 T = {:.3}, M = {:.2}, at {:.2} s){}",
+            i.task,
+            i.seen.join(", "),
+            i.choice,
+            i.matched,
+            i.t_s,
+            i.runner_up.as_ref().map_or(String::new(), |u| format!(
+                "; runner-up {} (T = {:.3}, M = {:.2})",
+                u.task, u.choice, u.matched
+            ))
         );
     }
     for c in &r.timeline.recalls {

@@ -25,7 +25,8 @@ pub fn run(ctx: &Context, a: &TasksArgs) -> Result<u8, Failure> {
             "robots": t.robots,
             "needs": t.needs.iter().map(|p| p.name()).collect::<Vec<_>>(),
             "not_built": missing,
-            "runnable_to_success": missing.is_empty(),
+            "runnable_to_success": missing.is_empty() && t.known_gap.is_none(),
+            "known_gap": t.known_gap,
             "duration_s": t.duration_s,
             "description": t.description,
         }));
@@ -40,10 +41,10 @@ pub fn run(ctx: &Context, a: &TasksArgs) -> Result<u8, Failure> {
         print_json(&rows)?;
     } else {
         outln!(
-            "{:<14} {:<18} {:<34} description",
+            "{:<14} {:<18} {:<14} description",
             "task",
             "robots",
-            "needs (not built yet)"
+            "end to end"
         );
         for r in rows {
             let robots: Vec<&str> = r["robots"]
@@ -58,17 +59,28 @@ pub fn run(ctx: &Context, a: &TasksArgs) -> Result<u8, Failure> {
                 .flatten()
                 .filter_map(|v| v.as_str())
                 .collect();
+            let gap = r["known_gap"].as_str();
             outln!(
-                "{:<14} {:<18} {:<34} {}",
+                "{:<14} {:<18} {:<14} {}",
                 r["name"].as_str().unwrap_or(""),
                 robots.join(","),
-                if not_built.is_empty() {
-                    "-".to_string()
-                } else {
-                    not_built.join(",")
+                match (not_built.is_empty(), gap) {
+                    (true, None) => "yes",
+                    (true, Some(_)) => "not yet",
+                    (false, _) => "not built",
                 },
                 r["description"].as_str().unwrap_or("")
             );
+            if !not_built.is_empty() {
+                outln!(
+                    "{:<33} needs what is not built yet: {}",
+                    "",
+                    not_built.join(", ")
+                );
+            }
+            if let Some(g) = gap {
+                outln!("{:<33} not yet: {g}", "");
+            }
         }
     }
     Ok(0)

@@ -15,7 +15,7 @@ use super::{ConfigArgs, Context, EXIT_BAD_INPUT, Failure, bad_input, print_json}
 #[command(
     after_help = "Example:\n  printf '1.5,1.0,0.6,0,approach\\n0.3,0.05,0.6,0,grasp\\n' | robotd teach\n\n\
     Each line is a situation (Table 1's s1..s4) and the behaviour a person recommends in it \
-    (a name or b1..b7); `#` starts a comment. The link strengths are saved atomically."
+    (a name or b1..b8); `#` starts a comment. The link strengths are saved atomically."
 )]
 pub struct TeachArgs {
     /// Recommendations file ("-" or absent: stdin).
@@ -53,7 +53,7 @@ pub fn parse_recommendation(line: &str) -> Result<Option<(Situation, Behaviour)>
     let b = Behaviour::parse(fields[4]).ok_or_else(|| {
         let names: Vec<&str> = Behaviour::ALL.iter().map(|b| b.name()).collect();
         format!(
-            "unknown behaviour '{}'; behaviours: {} (or b1..b7)",
+            "unknown behaviour '{}'; behaviours: {} (or b1..b8)",
             fields[4],
             names.join(", ")
         )

@@ -377,6 +377,7 @@ pub fn reach_setup(
     let scene = Scene {
         particles: Vec::new(),
         moves: Vec::new(),
+        placement: None,
         table: None,
         objects: vec![SceneObject {
             name: "ball".into(),
@@ -447,6 +448,7 @@ pub fn teach(
         scene: Scene {
             particles: Vec::new(),
             moves: Vec::new(),
+            placement: None,
             table: None,
             objects: vec![shown],
         },

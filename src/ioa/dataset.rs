@@ -63,7 +63,7 @@ pub enum Viewpoint {
     /// Beside the table, from the robot's home stance, the neck pitched 0.8 to 1.0 rad down
     /// (the training data's view).
     Beside,
-    /// From 0.3 to 1.3 m further back, as the robot sees the table while it walks up to it,
+    /// From 0.3 to 1.6 m further back, as the robot sees the table while it walks up to it,
     /// the neck pitched to bring a point of the table top to the image's centre row.
     Approaching,
 }
@@ -81,7 +81,7 @@ fn draw_camera(
             rng.random_range(-0.2..0.2),
         ),
         Viewpoint::Approaching => {
-            let back = rng.random_range(0.3..1.3);
+            let back = rng.random_range(0.3..1.6);
             let base = spec.base_pose * nalgebra::Translation3::new(-back, 0.0, 0.0);
             let t = table();
             let target = nalgebra::Point3::new(
@@ -245,7 +245,14 @@ pub fn write_dataset(
     let mut labels = Vec::new();
     let mut rendered = 0;
     for i in 0..scenes {
-        for s in scene_samples(spec, scene_seed(seed, i), Viewpoint::Beside, 1)? {
+        // The views the robot has in its runs: beside the table and walking up to it, at the
+        // sensor's resolution and binned 2 x 2 as the brain reads it (as the calibration's).
+        let viewpoint = if i % 4 < 2 {
+            Viewpoint::Beside
+        } else {
+            Viewpoint::Approaching
+        };
+        for s in scene_samples(spec, scene_seed(seed, i), viewpoint, 1 + (i % 2) as u32)? {
             inputs.extend_from_slice(&s.input);
             labels.push(s.label as i64);
         }

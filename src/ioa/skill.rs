@@ -543,6 +543,7 @@ pub fn run_learned(
     let scene = Scene {
         particles: Vec::new(),
         moves: Vec::new(),
+        placement: None,
         table: Some(crate::task::Table {
             center: [0.45, 0.0, bowl[2] - 0.05],
             half_extents: [0.30, 0.45, 0.02],

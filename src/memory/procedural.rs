@@ -175,6 +175,13 @@ pub struct ProcedureView {
     pub aimed: &'static str,
     /// Strongest action.
     pub action: &'static str,
+    /// The range of the moving object's position relative to the aimed one that the
+    /// procedure's situations spanned, [low, high] per axis x, y, z (m): F1^3's weights, a
+    /// fuzzy ART box under complement coding (eq. (3) grows it to hold each input it learns).
+    pub relative: [[f64; 2]; 3],
+    /// The range of the moving object's inclination, [low, high] per roll, pitch, yaw (rad):
+    /// F1^4's weights.
+    pub inclination: [[f64; 2]; 3],
 }
 
 /// What learning a demonstration did.
@@ -192,6 +199,20 @@ pub struct LearnReport {
     pub situations: usize,
 }
 
+/// How well a task node of F3 fits a cue: its choice value T (eq. 1), by which F3 chooses, and
+/// its match value M (eq. 2), the share of the cue it holds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TaskFit {
+    /// The F3 node.
+    pub task_node: usize,
+    /// The task's name.
+    pub task: String,
+    /// T_j of eq. (1).
+    pub choice: f64,
+    /// M of eq. (2).
+    pub matched: f64,
+}
+
 /// A recalled task.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Recall {
@@ -201,10 +222,28 @@ pub struct Recall {
     pub task: String,
     /// F3 choice value.
     pub choice: f64,
+    /// F3 match value (eq. 2): the share of the cue the task node holds.
+    pub matched: f64,
     /// The ordered procedures.
     pub procedures: Vec<ProcedureView>,
     /// The object instances the task remembers ([`TaskNode::instances`]).
     pub instances: Vec<String>,
+    /// The perceived classes the task was recalled from: those whose categories are its
+    /// procedures' moving and aimed objects.
+    pub seen: Vec<String>,
+    /// The task node that fits the cue next best, if F3 holds another.
+    pub runner_up: Option<TaskFit>,
+}
+
+/// The task that comes closest to what is seen when none fits, and why it does not.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Closest {
+    /// The task.
+    pub task: String,
+    /// Its objects' categories that are seen.
+    pub seen: Vec<&'static str>,
+    /// Those that are not.
+    pub missing: Vec<&'static str>,
 }
 
 /// Why the procedural memory refused something.
@@ -370,11 +409,25 @@ impl ProceduralMemory {
     /// Decodes F2 node `j`.
     pub fn procedure(&self, j: usize) -> ProcedureView {
         let [m, a, act] = self.views[j];
+        let w = self.f2.node(j);
+        let complement = self.f2.channels().first().is_some_and(|c| c.complement);
+        // A channel's box in F1's units, back in metres or radians: the low corner is the first
+        // half of its weights, the high corner one less the second half (complement coding;
+        // without it, only the low corner is learned).
+        let range = |k: usize, scale: f64| -> [[f64; 2]; 3] {
+            std::array::from_fn(|i| {
+                let lo = w[k][i];
+                let hi = if complement { 1.0 - w[k][3 + i] } else { lo };
+                [(lo - 0.5) * scale, (hi - 0.5) * scale]
+            })
+        };
         ProcedureView {
             node: j,
             moving: MOVING[m],
             aimed: AIMED[a],
             action: ACTIONS[act],
+            relative: range(2, 2.0 * POSITION_SCALE_M),
+            inclination: range(3, 2.0 * std::f64::consts::PI),
         }
     }
 
@@ -469,18 +522,83 @@ impl ProceduralMemory {
         if !any {
             return None;
         }
-        let (node, choice) = self.f3.recall_activity(&[y], &[true], false)?;
+        let cue = [y];
+        let (node, choice) = self.f3.recall_activity(&cue, &[true], false)?;
         if choice <= 0.0 {
             return None;
         }
+        let fit = |j: usize| TaskFit {
+            task_node: j,
+            task: self.tasks[j].names[0].clone(),
+            choice: self.f3.choice(&cue, j, &[1.0]),
+            matched: self.f3.matches(&cue, j)[0],
+        };
+        // The runner-up: the best of the other task nodes by T, ties to the lower node.
+        let runner_up = (0..self.tasks.len()).filter(|&j| j != node).map(fit).fold(
+            None,
+            |best: Option<TaskFit>, f| match best {
+                Some(b) if b.choice >= f.choice => Some(b),
+                _ => Some(f),
+            },
+        );
         let t = &self.tasks[node];
+        let procedures: Vec<ProcedureView> =
+            t.sequence.iter().map(|&j| self.procedure(j)).collect();
+        // The classes of its objects' categories, but only the instance it remembers where it
+        // remembers one (the red bottle, not the yellow).
+        let mut seen: Vec<String> = perceived
+            .iter()
+            .filter(|c| {
+                let k = memory_object(c);
+                let named = t.instances.iter().any(|i| memory_object(i) == k);
+                procedures.iter().any(|p| p.moving == k || p.aimed == k)
+                    && (!named || t.instances.iter().any(|i| i == *c))
+            })
+            .map(|c| c.to_string())
+            .collect();
+        seen.sort();
+        seen.dedup();
         Some(Recall {
             task_node: node,
             task: t.names[0].clone(),
             choice,
-            procedures: t.sequence.iter().map(|&j| self.procedure(j)).collect(),
+            matched: fit(node).matched,
+            procedures,
             instances: t.instances.clone(),
+            seen,
+            runner_up,
         })
+    }
+
+    /// When no task fits `perceived` ([`Self::recall`] is `None`): the task most of whose
+    /// objects are seen (ties to the lower node), with the objects seen and those missing;
+    /// `None` when memory holds no task.
+    pub fn closest(&self, perceived: &[&str]) -> Option<Closest> {
+        let present: Vec<&str> = perceived.iter().map(|c| memory_object(c)).collect();
+        self.tasks
+            .iter()
+            .map(|t| {
+                let mut objects: Vec<&'static str> = Vec::new();
+                for &j in &t.sequence {
+                    let p = self.procedure(j);
+                    for o in [p.moving, p.aimed] {
+                        if !objects.contains(&o) {
+                            objects.push(o);
+                        }
+                    }
+                }
+                let (seen, missing): (Vec<&'static str>, Vec<&'static str>) =
+                    objects.into_iter().partition(|o| present.contains(o));
+                Closest {
+                    task: t.names[0].clone(),
+                    seen,
+                    missing,
+                }
+            })
+            .fold(None, |best: Option<Closest>, c| match best {
+                Some(b) if b.seen.len() >= c.seen.len() => Some(b),
+                _ => Some(c),
+            })
     }
 }
 
@@ -528,5 +646,55 @@ mod tests {
         let r = m.recall(&["red bottle", "bowl"]).unwrap();
         assert_eq!(r.instances, ["red bottle"]);
         assert_eq!(r.procedures[0].moving, "bottle");
+        assert_eq!(r.seen, ["bowl", "red bottle"]);
+        assert!(r.runner_up.is_none());
+        // F1^3 and F1^4's boxes decode back to the demonstrated ranges (beta = 0.6: a box
+        // grows part of the way to each new input, never beyond it).
+        let p = &r.procedures[0];
+        assert!((p.relative[1][0] - -0.1).abs() < 1e-6, "{:?}", p.relative);
+        assert!(p.relative[2][0] <= 0.1 + 1e-6 && p.relative[2][1] >= 0.1 - 1e-6);
+        assert!(
+            p.inclination
+                .iter()
+                .all(|[lo, hi]| lo.abs() < 1e-6 && hi.abs() < 1e-6)
+        );
+    }
+
+    #[test]
+    fn recall_names_the_runner_up_and_a_scene_that_fits_no_task_its_closest() {
+        let mut m =
+            ProceduralMemory::new(&crate::config::Config::builtin().memory.procedural).unwrap();
+        let s = |moving: &str, aimed: &str, action: &str| Situation {
+            moving: moving.into(),
+            aimed: aimed.into(),
+            relative: [0.0, -0.1, 0.1],
+            inclination: [0.0; 3],
+            action: action.into(),
+        };
+        let toast = [
+            s("bread", "toaster", "grasp"),
+            s("bread", "toaster", "move"),
+            s("bread", "toaster", "put down"),
+            s("bread", "toaster", "push down"),
+        ];
+        let dish = [
+            s("bread", "dish", "grasp"),
+            s("bread", "dish", "move"),
+            s("bread", "dish", "put down"),
+        ];
+        m.learn("toast", &toast).unwrap();
+        m.learn("bread-on-dish", &dish).unwrap();
+        // Bread and a toaster: toast, and bread-on-dish, which the cue holds none of, next.
+        let r = m.recall(&["bread", "toaster", "mustard"]).unwrap();
+        assert_eq!(r.task, "toast");
+        assert_eq!(r.seen, ["bread", "toaster"]);
+        assert!((r.matched - 1.0).abs() < 1e-12, "{}", r.matched);
+        let next = r.runner_up.unwrap();
+        assert_eq!(next.task, "bread-on-dish");
+        assert!(next.choice < r.choice && next.matched < 1.0, "{next:?}");
+        // Bread alone fits no task: the closest is the first with bread, missing its aim.
+        assert!(m.recall(&["bread"]).is_none());
+        let c = m.closest(&["bread", "bowl"]).unwrap();
+        assert_eq!((c.seen, c.missing), (vec!["bread"], vec!["toaster"]));
     }
 }

@@ -243,11 +243,13 @@ impl Stance {
 
     /// This stance moved back along its heading until none of `obstacle` (world x, y: points on
     /// a table top, say) within `half_width` to either side lies less than `clearance` ahead.
+    /// A stance on the table (points behind it as well as ahead) is moved back off it: the
+    /// table is what lies ahead once the robot stands.
     pub fn clear_of(&self, obstacle: &[[f64; 2]], half_width: f64, clearance: f64) -> Stance {
         let nearest = obstacle
             .iter()
             .map(|&p| self.local(p))
-            .filter(|l| l[0] > -0.2 && l[1].abs() <= half_width)
+            .filter(|l| l[1].abs() <= half_width)
             .map(|l| l[0])
             .fold(f64::INFINITY, f64::min);
         if nearest >= clearance {
@@ -761,6 +763,21 @@ mod tests {
         let c = s.clear_of(&table, 0.35, 0.3);
         assert!((c.x + 0.1).abs() < 1e-12 && c.y == 0.0, "{c:?}");
         assert_eq!(s.clear_of(&table, 0.35, 0.15), s);
+        // Standing on the table, facing along it at 45 degrees: backed off until the whole
+        // table in its strip lies ahead.
+        let top: Vec<[f64; 2]> = (0..=10)
+            .flat_map(|i| {
+                (0..=10).map(move |j| [0.3 + 0.05 * f64::from(i), -0.25 + 0.05 * f64::from(j)])
+            })
+            .collect();
+        let on = Stance::new(0.5, 0.0, std::f64::consts::FRAC_PI_4);
+        let off = on.clear_of(&top, 0.2, 0.15);
+        assert!(
+            top.iter()
+                .all(|&p| off.local(p)[1].abs() > 0.2 || off.local(p)[0] >= 0.15 - 1e-9),
+            "{off:?}"
+        );
+        assert!(off.x < 0.3 || off.y < -0.25, "{off:?}");
     }
 
     #[test]

@@ -187,6 +187,10 @@ pub struct SeenObject {
     /// which moves with it and is no obstacle to it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub touching: Option<String>,
+    /// Whether the image's border cuts it: only part of it is seen, so its centre and extent
+    /// are not its own.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub truncated: bool,
 }
 
 /// The perceived table scene: the plane and the objects on it.
@@ -203,6 +207,36 @@ pub struct TableScene {
     pub table: Vec<[f64; 3]>,
     /// The objects, largest first.
     pub objects: Vec<SeenObject>,
+    /// Where the camera looked from, and what it could see: what is out of view is not missed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view: Option<CameraView>,
+}
+
+/// A camera's view of the world: its optical frame (world) and intrinsics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CameraView {
+    /// The optical frame in the world (z forward, x right, y down).
+    pub pose: Pose,
+    /// Its intrinsics.
+    pub intrinsics: Intrinsics,
+}
+
+impl CameraView {
+    /// Whether the camera would see the world point `p` if nothing hid it: in front of it
+    /// between `near` and `far` (m), and within the image but for a border of `margin` (a
+    /// fraction of each side).
+    pub fn sees(&self, p: [f64; 3], near: f64, far: f64, margin: f64) -> bool {
+        let iso: nalgebra::Isometry3<f64> = (&self.pose).into();
+        let c = iso.inverse() * nalgebra::Point3::from(p);
+        if !(c.z > near && c.z < far) {
+            return false;
+        }
+        let k = &self.intrinsics;
+        let (u, v) = (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy);
+        let (w, h) = (f64::from(k.width), f64::from(k.height));
+        (w * margin..=w * (1.0 - margin)).contains(&u)
+            && (h * margin..=h * (1.0 - margin)).contains(&v)
+    }
 }
 
 /// An object tracked across frames, in the world frame.
@@ -231,6 +265,22 @@ pub struct TrackedObject {
     /// The robot's hand link the latest sighting touched, if any ([`SeenObject::touching`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub touching: Option<String>,
+    /// How long it has gone unseen where the camera would have seen it (us): out of view, it
+    /// is not missed.
+    #[serde(default)]
+    pub missed_us: u64,
+}
+
+impl TrackedObject {
+    /// Its top as seen (world, m): its centre raised by its half extent along the table's
+    /// normal.
+    pub fn top(&self) -> [f64; 3] {
+        [
+            self.position[0],
+            self.position[1],
+            self.position[2] + self.half_extents[0],
+        ]
+    }
 }
 
 /// The objects tracked so far (iOA's perception after tracking).
@@ -261,6 +311,41 @@ pub struct ProcedureStep {
     pub moving_object: Option<String>,
     /// The aimed object OA.
     pub aimed_object: Option<String>,
+    /// How the demonstrations did it, as memory learned it (F2's weights): the range of OM's
+    /// position relative to OA, [low, high] per axis (m), and of OM's inclination, [low, high]
+    /// per roll, pitch, yaw (rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learned: Option<LearnedProcedure>,
+}
+
+/// A procedure as memory learned it from the demonstrations (iOA Fig. 3's channels F1^3 and
+/// F1^4, as F2's weights hold them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LearnedProcedure {
+    /// OM relative to OA: [low, high] per x, y, z (m).
+    pub relative: [[f64; 2]; 3],
+    /// OM's inclination: [low, high] per roll, pitch, yaw (rad).
+    pub inclination: [[f64; 2]; 3],
+}
+
+impl LearnedProcedure {
+    /// Whether the demonstrations put OM down over OA: every relative position they passed
+    /// through lies within `radius` (m) of OA's axis. (A put down that takes OM back where it
+    /// stood passes through positions far from OA.)
+    pub fn over_aimed(&self, radius: f64) -> bool {
+        self.relative[..2]
+            .iter()
+            .all(|[lo, hi]| lo.abs() <= radius && hi.abs() <= radius)
+    }
+
+    /// The largest tilt the demonstrations gave OM (rad): the largest roll or pitch in
+    /// magnitude.
+    pub fn tilt(&self) -> f64 {
+        self.inclination[..2]
+            .iter()
+            .flat_map(|r| r.iter())
+            .fold(0.0, |m: f64, v| m.max(v.abs()))
+    }
 }
 
 impl ProcedureStep {
@@ -272,6 +357,19 @@ impl ProcedureStep {
         } else {
             self.aimed_object.as_ref()
         }
+    }
+
+    /// Whether a put down sets OM down on (or into) OA rather than back where it was taken: as
+    /// the demonstrations did, memory's learned positions of OM relative to OA all lying over
+    /// OA as `objects` see it ([`LearnedProcedure::over_aimed`]).
+    pub fn puts_onto(&self, objects: &TrackedObjects) -> bool {
+        let (Some(learned), Some(oa)) = (
+            self.learned,
+            self.aimed_object.as_ref().and_then(|c| objects.best(c)),
+        ) else {
+            return false;
+        };
+        learned.over_aimed(oa.half_extents[1].max(oa.half_extents[2]))
     }
 
     /// The objects `behaviour` acts on when carried out for this procedure (iOA Fig. 7's
@@ -297,7 +395,7 @@ impl ProcedureStep {
 }
 
 /// A task recalled by procedural memory (F3), with its procedures (F2) in order.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecalledTask {
     /// The task's name.
     pub task: String,
@@ -308,6 +406,41 @@ pub struct RecalledTask {
     /// Why the task cannot be done with what is seen, when it cannot (its moving object is not
     /// on the table, say); then `procedures` is empty.
     pub cannot: Option<String>,
+    /// Its match value in F3 (eq. 2): the share of the cue it holds.
+    #[serde(default)]
+    pub matched: f64,
+    /// The perceived classes it was recalled from (its procedures' moving and aimed objects).
+    #[serde(default)]
+    pub seen: Vec<String>,
+    /// The task that fitted next best, and how well.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runner_up: Option<TaskCandidate>,
+}
+
+impl RecalledTask {
+    /// Whether this task can be done and every object its procedures handle (OM and OA) is
+    /// among `classes`, the classes the robot has now.
+    pub fn still_doable(&self, classes: &[&str]) -> bool {
+        self.cannot.is_none()
+            && !self.procedures.is_empty()
+            && self.procedures.iter().all(|p| {
+                [&p.moving_object, &p.aimed_object]
+                    .into_iter()
+                    .flatten()
+                    .all(|c| classes.contains(&c.as_str()))
+            })
+    }
+}
+
+/// A task of procedural memory's F3 and how well it fits a cue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskCandidate {
+    /// The task's name.
+    pub task: String,
+    /// Its choice value T (eq. 1).
+    pub choice: f64,
+    /// Its match value M (eq. 2).
+    pub matched: f64,
 }
 
 /// The primitive behaviour DoC-MoT chose this cycle, with every candidate's evaluation E(b).
@@ -352,6 +485,10 @@ pub struct BehaviourStatus {
     /// The objects it acts on, as memory bound them (OM, then OA where it goes to one).
     #[serde(default)]
     pub objects: Vec<String>,
+    /// For a failure: it cannot be done from where the robot stands (the arm does not reach,
+    /// or reaches only through the robot's own body): moving elsewhere may help.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub from_here: bool,
 }
 
 /// The object a hand holds, where the arm's measured joints put it: the behaviour generation's
@@ -371,6 +508,9 @@ pub struct HeldObject {
     pub axis: [f64; 3],
     /// Where its top was when it was grasped (world, m): where it is put back.
     pub origin: [f64; 3],
+    /// Its height as seen when it was grasped (m).
+    #[serde(default)]
+    pub height: f64,
 }
 
 /// The situation of iOA's Table 1, as the world is perceived: s1 (body to the object), s2 (hand
@@ -392,7 +532,7 @@ pub struct Situation {
 pub struct Recommendation {
     /// The situation s1..s4.
     pub s: [f64; 4],
-    /// The behaviour recommended in it (a name of Table 2, or b1..b7).
+    /// The behaviour recommended in it (a name of Table 2 or push down, or b1..b8).
     pub behaviour: String,
 }
 

@@ -6,7 +6,13 @@ use rand::{RngExt, SeedableRng};
 
 use crate::task::{Scene, SceneObject, ShapeSpec, Table};
 
-/// The object classes and their nominal shape and colour.
+/// The object classes and their nominal shape and colour: the tasks' objects (`tasks/*.toml`
+/// place them at these sizes). The moving objects (the bottles, the bread, the toy, the
+/// watering pot) are upright cylinders of 3.3 to 3.5 cm radius standing 22 cm, as the pour's
+/// bottle is: Mybot-KSR's hand closes around a 6.6 cm cylinder, and its arm cannot hold an
+/// object upright lower than about 0.13 m above its pelvis, so it takes an object on the table
+/// above 0.15 m. The aimed objects stand 12 cm at most (the bowl 6, the dish 2), so that the
+/// arm can carry a moving object over them.
 pub const CLASSES: &[(&str, ShapeKind, [f64; 3], [f64; 3])] = &[
     // (class, kind, size (see ShapeKind), colour)
     (
@@ -35,14 +41,14 @@ pub const CLASSES: &[(&str, ShapeKind, [f64; 3], [f64; 3])] = &[
     ),
     (
         "bread",
-        ShapeKind::Box,
-        [0.06, 0.04, 0.03],
+        ShapeKind::Cylinder,
+        [0.033, 0.22, 0.0],
         [0.80, 0.60, 0.30],
     ),
     (
         "toy",
-        ShapeKind::Sphere,
-        [0.04, 0.0, 0.0],
+        ShapeKind::Cylinder,
+        [0.033, 0.22, 0.0],
         [0.20, 0.40, 0.90],
     ),
     (
@@ -53,26 +59,26 @@ pub const CLASSES: &[(&str, ShapeKind, [f64; 3], [f64; 3])] = &[
     ),
     (
         "box",
-        ShapeKind::Box,
-        [0.07, 0.07, 0.05],
+        ShapeKind::Tray,
+        [0.12, 0.10, 0.06],
         [0.60, 0.45, 0.30],
     ),
     (
         "toaster",
         ShapeKind::Box,
-        [0.09, 0.06, 0.08],
+        [0.10, 0.07, 0.06],
         [0.70, 0.70, 0.72],
     ),
     (
         "watering pot",
         ShapeKind::Cylinder,
-        [0.06, 0.15, 0.0],
+        [0.035, 0.22, 0.0],
         [0.20, 0.60, 0.30],
     ),
     (
         "flowerpot",
         ShapeKind::Cylinder,
-        [0.055, 0.10, 0.0],
+        [0.075, 0.12, 0.0],
         [0.70, 0.35, 0.20],
     ),
 ];
@@ -87,6 +93,8 @@ pub enum ShapeKind {
     Box,
     /// A sphere.
     Sphere,
+    /// An open box: half extents, as a box's, its walls 6 mm thick.
+    Tray,
 }
 
 /// The table all synthetic scenes share (the pour task's).
@@ -118,10 +126,17 @@ pub fn random_scene(n: usize, seed: u64) -> Scene {
                 size[1] * scale / 2.0,
                 size[0] * scale,
             ),
-            ShapeKind::Box => {
+            ShapeKind::Box | ShapeKind::Tray => {
                 let h = [size[0] * scale, size[1] * scale, size[2] * scale];
                 (
-                    ShapeSpec::Box { half_extents: h },
+                    if kind == ShapeKind::Tray {
+                        ShapeSpec::Tray {
+                            half_extents: h,
+                            wall: 0.006,
+                        }
+                    } else {
+                        ShapeSpec::Box { half_extents: h }
+                    },
                     h[2],
                     (h[0] * h[0] + h[1] * h[1]).sqrt(),
                 )
@@ -169,6 +184,7 @@ pub fn random_scene(n: usize, seed: u64) -> Scene {
     Scene {
         particles: Vec::new(),
         moves: Vec::new(),
+        placement: None,
         table: Some(t),
         objects,
     }

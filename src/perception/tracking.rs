@@ -1,7 +1,9 @@
 //! Objects tracked across frames (iOA Fig. 1: "objects are tracked across frames"): each frame's
 //! objects, already in the world frame, are associated with the tracks by class and distance
 //! (greedy nearest first, within a gate), and a matched track's position is smoothed
-//! exponentially. An object seen again keeps its id; one not seen for `forget_s` is dropped.
+//! exponentially. An object seen again keeps its id; one missed for `forget_s` where the camera
+//! would have seen it is dropped, and one out of view is kept (object permanence: the robot
+//! turns to a cup and back, and the bowl is still where it was) for `out_of_view_forget_s`.
 //!
 //! Open choices, stated: association is greedy by distance (the table holds a handful of
 //! objects, well apart, so an optimal assignment would choose the same pairs); the class must
@@ -10,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::msg::{SeenObject, TrackedObject};
+use crate::msg::{CameraView, SeenObject, TrackedObject};
 
 /// `[perception.tracking]` settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -20,8 +22,32 @@ pub struct TrackerSettings {
     pub gate_m: f64,
     /// Weight of a new sighting in the smoothed position, in (0, 1].
     pub smoothing: f64,
-    /// A track not seen for this long is dropped (s).
+    /// A track missed for this long where the camera would have seen it is dropped (s).
     pub forget_s: f64,
+    /// A track out of the camera's view is dropped after this long unseen (s): what the robot
+    /// turned away from is still there when it turns back.
+    #[serde(default = "default_out_of_view_forget")]
+    pub out_of_view_forget_s: f64,
+    /// A track last seen touching the robot's hand (held: it moves with the hand, often hidden
+    /// by it) is dropped after this long unseen instead (s).
+    #[serde(default = "default_held_forget")]
+    pub held_forget_s: f64,
+    /// A track counts (is published) once seen in this many frames: one frame's
+    /// misclassification (a mustard called a yellow bottle) never does.
+    #[serde(default = "default_confirm")]
+    pub confirm_sightings: u32,
+}
+
+fn default_confirm() -> u32 {
+    3
+}
+
+fn default_held_forget() -> f64 {
+    30.0
+}
+
+fn default_out_of_view_forget() -> f64 {
+    120.0
 }
 
 impl Default for TrackerSettings {
@@ -30,6 +56,9 @@ impl Default for TrackerSettings {
             gate_m: 0.08,
             smoothing: 0.5,
             forget_s: 3.0,
+            held_forget_s: default_held_forget(),
+            out_of_view_forget_s: default_out_of_view_forget(),
+            confirm_sightings: default_confirm(),
         }
     }
 }
@@ -49,9 +78,41 @@ impl TrackerSettings {
                 self.forget_s
             ));
         }
+        if !(1..=100).contains(&self.confirm_sightings) {
+            return Err(format!(
+                "confirm_sightings = {}: must be 1 to 100 frames",
+                self.confirm_sightings
+            ));
+        }
+        if !(self.held_forget_s.is_finite()
+            && self.held_forget_s >= self.forget_s
+            && self.held_forget_s <= 600.0)
+        {
+            return Err(format!(
+                "held_forget_s = {}: must be in [forget_s, 600] s",
+                self.held_forget_s
+            ));
+        }
+        if !(self.out_of_view_forget_s.is_finite()
+            && self.out_of_view_forget_s >= self.forget_s
+            && self.out_of_view_forget_s <= 3600.0)
+        {
+            return Err(format!(
+                "out_of_view_forget_s = {}: must be in [forget_s, 3600] s",
+                self.out_of_view_forget_s
+            ));
+        }
         Ok(())
     }
 }
+
+/// Where a track counts as in view: nearer than this to the camera (m) it is too close to be
+/// seen whole...
+const VIEW_NEAR_M: f64 = 0.2;
+/// ...farther than this, too far to be segmented (m)...
+const VIEW_FAR_M: f64 = 3.0;
+/// ...and within this share of the image's border, perhaps cut by it.
+const VIEW_MARGIN: f64 = 0.05;
 
 /// The tracker.
 #[derive(Debug, Clone)]
@@ -59,7 +120,13 @@ pub struct ObjectTracker {
     settings: TrackerSettings,
     tracks: Vec<TrackedObject>,
     next_id: u32,
+    /// When the previous frame was taken (us).
+    last_update_us: Option<u64>,
 }
+
+/// How far from its track a sighting cut by the image's border may be and still be that object
+/// (m): the part of a table-top object out of view shifts its seen centre by up to about this.
+const TRUNCATED_GATE_M: f64 = 0.2;
 
 fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
@@ -72,6 +139,7 @@ impl ObjectTracker {
             settings,
             tracks: Vec::new(),
             next_id: 1,
+            last_update_us: None,
         }
     }
 
@@ -80,17 +148,38 @@ impl ObjectTracker {
         &self.tracks
     }
 
-    /// Takes one frame's objects seen at `stamp_us`.
-    pub fn update(&mut self, stamp_us: u64, seen: &[SeenObject]) {
+    /// The tracks seen in at least `confirm_sightings` frames: what the tracker reports.
+    pub fn confirmed(&self) -> Vec<TrackedObject> {
+        self.tracks
+            .iter()
+            .filter(|t| t.sightings >= self.settings.confirm_sightings)
+            .cloned()
+            .collect()
+    }
+
+    /// Takes one frame's objects seen at `stamp_us` by a camera with the view `view` (`None`:
+    /// not known, and every track unseen counts as missed).
+    pub fn update(&mut self, stamp_us: u64, seen: &[SeenObject], view: Option<&CameraView>) {
+        let since = self
+            .last_update_us
+            .map_or(0, |last| stamp_us.saturating_sub(last));
+        self.last_update_us = Some(stamp_us);
         for t in &mut self.tracks {
             t.visible = false;
         }
-        // Every (distance, track, sighting) pair within the gate with a matching class.
+        // Every (distance, track, sighting) pair within the gate with a matching class; a
+        // sighting the image's border cuts within a gate as wide as the part of the object it
+        // may miss.
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
         for (ti, t) in self.tracks.iter().enumerate() {
             for (si, s) in seen.iter().enumerate() {
                 let d = distance(&t.position, &s.position);
-                if d <= self.settings.gate_m && t.class == s.class {
+                let gate = if s.truncated {
+                    self.settings.gate_m.max(TRUNCATED_GATE_M)
+                } else {
+                    self.settings.gate_m
+                };
+                if d <= gate && t.class == s.class {
                     pairs.push((d, ti, si));
                 }
             }
@@ -106,6 +195,13 @@ impl ObjectTracker {
             track_used[ti] = true;
             seen_used[si] = true;
             let (t, s) = (&mut self.tracks[ti], &seen[si]);
+            // Part of an object: it is still there, where it was seen whole.
+            if s.truncated {
+                t.last_seen_us = stamp_us;
+                t.missed_us = 0;
+                t.visible = true;
+                continue;
+            }
             for k in 0..3 {
                 t.position[k] += a * (s.position[k] - t.position[k]);
                 t.color[k] += a * (s.color[k] - t.color[k]);
@@ -114,11 +210,21 @@ impl ObjectTracker {
             t.score = s.score;
             t.touching = s.touching.clone();
             t.last_seen_us = stamp_us;
+            t.missed_us = 0;
             t.sightings += 1;
             t.visible = true;
         }
+        // What the camera would have seen and did not is missed; what is out of view is not.
+        for (ti, t) in self.tracks.iter_mut().enumerate() {
+            let in_view =
+                view.is_none_or(|v| v.sees(t.position, VIEW_NEAR_M, VIEW_FAR_M, VIEW_MARGIN));
+            if !track_used[ti] && in_view {
+                t.missed_us += since;
+            }
+        }
         for (si, s) in seen.iter().enumerate() {
-            if seen_used[si] {
+            // An object first seen cut by the border is tracked once it is seen whole.
+            if seen_used[si] || s.truncated {
                 continue;
             }
             self.tracks.push(TrackedObject {
@@ -133,12 +239,22 @@ impl ObjectTracker {
                 sightings: 1,
                 visible: true,
                 touching: s.touching.clone(),
+                missed_us: 0,
             });
             self.next_id += 1;
         }
         let forget_us = (self.settings.forget_s * 1e6) as u64;
-        self.tracks
-            .retain(|t| stamp_us.saturating_sub(t.last_seen_us) <= forget_us);
+        let held_us = (self.settings.held_forget_s * 1e6) as u64;
+        let away_us = (self.settings.out_of_view_forget_s * 1e6) as u64;
+        self.tracks.retain(|t| {
+            let unseen = stamp_us.saturating_sub(t.last_seen_us);
+            let missed_limit = if t.touching.is_some() {
+                held_us
+            } else {
+                forget_us
+            };
+            t.missed_us <= missed_limit && unseen <= away_us.max(missed_limit)
+        });
     }
 }
 
@@ -157,6 +273,7 @@ mod tests {
             box_half_extents: [0.1, 0.03, 0.03],
             region: [0, 0, 1, 1],
             touching: None,
+            truncated: false,
         }
     }
 
@@ -169,6 +286,7 @@ mod tests {
                 seen("bowl", [0.5, 0.0, 0.73]),
                 seen("red bottle", [0.4, -0.1, 0.8]),
             ],
+            None,
         );
         let ids: Vec<u32> = t.tracks().iter().map(|o| o.id).collect();
         // Moved 2 cm: the same objects, smoothed halfway.
@@ -178,6 +296,7 @@ mod tests {
                 seen("red bottle", [0.42, -0.1, 0.8]),
                 seen("bowl", [0.5, 0.0, 0.73]),
             ],
+            None,
         );
         assert_eq!(t.tracks().iter().map(|o| o.id).collect::<Vec<_>>(), ids);
         assert!((t.tracks()[1].position[0] - 0.41).abs() < 1e-12);
@@ -189,11 +308,12 @@ mod tests {
                 seen("bowl", [0.7, 0.0, 0.73]),
                 seen("bowl", [0.5, 0.0, 0.73]),
             ],
+            None,
         );
         assert_eq!(t.tracks().len(), 3);
         assert!(!t.tracks()[1].visible && t.tracks()[0].visible && t.tracks()[2].visible);
         // The bottle unseen for more than forget_s is dropped.
-        t.update(3_100_000, &[seen("bowl", [0.5, 0.0, 0.73])]);
+        t.update(3_100_000, &[seen("bowl", [0.5, 0.0, 0.73])], None);
         assert!(
             t.tracks().iter().all(|o| o.class == "bowl"),
             "{:?}",
@@ -214,5 +334,48 @@ mod tests {
             ..TrackerSettings::default()
         };
         assert!(s.validate().is_err());
+    }
+
+    #[test]
+    fn an_object_out_of_view_is_remembered_and_one_missed_in_view_is_not() {
+        // A camera at the origin looking along +x: optical z = world x, optical x = -world y,
+        // optical y = -world z.
+        let rot = nalgebra::UnitQuaternion::from_rotation_matrix(
+            &nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+                0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0,
+            )),
+        );
+        let view = CameraView {
+            pose: (&nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), rot))
+                .into(),
+            intrinsics: crate::msg::Intrinsics {
+                fx: 300.0,
+                fy: 300.0,
+                cx: 160.0,
+                cy: 120.0,
+                width: 320,
+                height: 240,
+            },
+        };
+        assert!(view.sees([1.0, 0.0, 0.0], 0.2, 3.0, 0.05));
+        assert!(!view.sees([-1.0, 0.0, 0.0], 0.2, 3.0, 0.05));
+        let mut t = ObjectTracker::new(TrackerSettings {
+            confirm_sightings: 1,
+            ..TrackerSettings::default()
+        });
+        let behind = [-1.0, 0.0, 0.0];
+        let ahead = [1.0, 0.0, 0.0];
+        t.update(0, &[seen("bowl", behind), seen("red bottle", ahead)], None);
+        // 10 s of frames in which neither is seen: the bowl is behind the camera, the bottle in
+        // front of it and gone.
+        for k in 1..=300 {
+            t.update(k * 33_333, &[], Some(&view));
+        }
+        let classes: Vec<&str> = t.tracks().iter().map(|o| o.class.as_str()).collect();
+        assert_eq!(classes, ["bowl"]);
+        // Unseen for longer than out_of_view_forget_s, it is forgotten too.
+        let later = (TrackerSettings::default().out_of_view_forget_s * 1e6) as u64 + 20_000_000;
+        t.update(later, &[], Some(&view));
+        assert!(t.tracks().is_empty());
     }
 }

@@ -107,6 +107,11 @@ pub fn in_world(
             box_half_extents: o.object.box_half_extents,
             region: o.object.region,
             touching: None,
+            truncated: {
+                let [u0, v0, u1, v1] = o.object.region;
+                let k = &frame.intrinsics;
+                u0 == 0 || v0 == 0 || u1 + 1 >= k.width || v1 + 1 >= k.height
+            },
         })
         .collect();
     TableScene {
@@ -115,6 +120,10 @@ pub fn in_world(
         plane: Some(([n.x, n.y, n.z], d)),
         table: perceived.table_points.iter().map(|&p| point(p)).collect(),
         objects,
+        view: Some(crate::msg::CameraView {
+            pose: camera.into(),
+            intrinsics: frame.intrinsics,
+        }),
     }
 }
 

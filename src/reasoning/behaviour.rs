@@ -1,6 +1,9 @@
 //! The vocabulary of behaviour selection: the situational information of Table 1 (s1..s4) and
-//! the primitive behaviours of Table 2 (b1..b7), shared by DoC-MoT, link-strength learning and
-//! sequencing.
+//! the primitive behaviours of Table 2 (b1..b7), with push down (b8), shared by DoC-MoT,
+//! link-strength learning and sequencing. Table 2 is "an example of primitive behaviors";
+//! section 2.2's behaviours {grasp, move, tilt, put down, push down, pour} name one it lacks,
+//! push down (the toast's lever), which robotd adds as b8. (Put down is the put-down
+//! procedure's move: a move that sets the object down and lets go.)
 
 use serde::{Deserialize, Serialize};
 
@@ -57,11 +60,13 @@ pub enum Behaviour {
     Tilt,
     /// b7
     Pour,
+    /// b8: push down (section 2.2's behaviours, not in Table 2's example).
+    PushDown,
 }
 
 impl Behaviour {
-    /// b1 to b7 in order.
-    pub const ALL: [Behaviour; 7] = [
+    /// b1 to b8 in order.
+    pub const ALL: [Behaviour; 8] = [
         Behaviour::LookAround,
         Behaviour::Approach,
         Behaviour::BendBody,
@@ -69,9 +74,13 @@ impl Behaviour {
         Behaviour::Move,
         Behaviour::Tilt,
         Behaviour::Pour,
+        Behaviour::PushDown,
     ];
 
-    /// Index 0..7 (b1 is 0).
+    /// The behaviours of the paper's Table 2, b1 to b7.
+    pub const TABLE_2: usize = 7;
+
+    /// Index 0..8 (b1 is 0).
     pub fn index(self) -> usize {
         self as usize
     }
@@ -86,6 +95,7 @@ impl Behaviour {
             Behaviour::Move => "move",
             Behaviour::Tilt => "tilt",
             Behaviour::Pour => "pour",
+            Behaviour::PushDown => "push-down",
         }
     }
 

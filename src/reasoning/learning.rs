@@ -77,8 +77,12 @@ impl LinkMatrix {
     }
 
     /// Builds a matrix from rows (one per behaviour, b1 first); rejects negative or non-finite
-    /// entries and an all-zero matrix.
-    pub fn from_rows(rows: Vec<[f64; SITUATIONS]>) -> Result<Self, String> {
+    /// entries and an all-zero matrix. Rows for Table 2's seven behaviours alone (what robotd
+    /// saved before push down, b8) get b8's at eq. (5)'s initial 1.
+    pub fn from_rows(mut rows: Vec<[f64; SITUATIONS]>) -> Result<Self, String> {
+        if rows.len() == Behaviour::TABLE_2 {
+            rows.push([1.0; SITUATIONS]);
+        }
         if rows.len() != Behaviour::ALL.len() {
             return Err(format!(
                 "{} rows for {} behaviours",
@@ -156,10 +160,12 @@ impl LinkMatrix {
                 ),
             });
         }
-        if f.behaviours != Behaviour::ALL {
+        // A file written before push down (b8) was carried out holds Table 2's seven: b8 then
+        // starts from the unlearned strength ([`Self::from_rows`]).
+        if f.behaviours != Behaviour::ALL && f.behaviours != Behaviour::ALL[..Behaviour::TABLE_2] {
             return Err(LinkError::Format {
                 path: p,
-                message: "the behaviours are not b1..b7 in order".into(),
+                message: "the behaviours are not b1..b8 (or Table 2's b1..b7) in order".into(),
             });
         }
         let m = Self::from_rows(f.l).map_err(|message| LinkError::Invalid { path: p, message })?;
@@ -191,12 +197,12 @@ mod tests {
     #[test]
     fn eq5_update_then_normalise() {
         let mut m = LinkMatrix::new();
-        // Initially 28 strengths of 1.0, used as 1/28 each.
-        assert!((m.row(Behaviour::Grasp)[0] - 1.0 / 28.0).abs() < 1e-15);
+        // Initially 32 strengths of 1.0 (8 behaviours, 4 situations), used as 1/32 each.
+        assert!((m.row(Behaviour::Grasp)[0] - 1.0 / 32.0).abs() < 1e-15);
         m.learn(Behaviour::Grasp, &[1.0, 0.5, 0.0, 0.0], 0.2);
-        // Raw grasp row = 1 + 0.2 (1, .5, 0, 0); total = 28 + 0.3.
+        // Raw grasp row = 1 + 0.2 (1, .5, 0, 0); total = 32 + 0.3.
         assert_eq!(m.raw_rows()[Behaviour::Grasp.index()], [1.2, 1.1, 1.0, 1.0]);
-        let total = 28.3;
+        let total = 32.3;
         assert!((m.row(Behaviour::Grasp)[0] - 1.2 / total).abs() < 1e-12);
         assert!((m.row(Behaviour::Grasp)[1] - 1.1 / total).abs() < 1e-12);
         assert!((m.row(Behaviour::Pour)[3] - 1.0 / total).abs() < 1e-12);
@@ -207,7 +213,7 @@ mod tests {
     #[test]
     fn zero_matrix_is_rejected_and_files_round_trip() {
         assert!(
-            LinkMatrix::from_rows(vec![[0.0; 4]; 7])
+            LinkMatrix::from_rows(vec![[0.0; 4]; Behaviour::ALL.len()])
                 .unwrap_err()
                 .contains("sum to zero")
         );

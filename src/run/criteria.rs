@@ -59,26 +59,33 @@ const FIRST_MOVED_M: f64 = 0.005;
 pub const SCORE_PERIOD_US: u64 = 33_000;
 
 /// How many of `particles` lie inside the container `shape` standing at `pose`: within its
-/// inner radius, between its base and its rim (a particle's radius above it allowed).
+/// hollow (a container's within its inner radius, between its base and its rim; an open box's
+/// inner box), a particle's radius above the rim allowed; a solid's own volume for a solid.
 pub fn particles_inside(
     particles: &[Point3<f64>],
     shape: &ShapeSpec,
     pose: &nalgebra::Isometry3<f64>,
 ) -> usize {
-    let (r, h) = match *shape {
-        ShapeSpec::Container { radius, height, .. } | ShapeSpec::Cylinder { radius, height } => {
-            (radius, height)
-        }
-        ShapeSpec::Box { half_extents } => {
-            (half_extents[0].min(half_extents[1]), 2.0 * half_extents[2])
-        }
-        ShapeSpec::Sphere { radius } => (radius, 2.0 * radius),
-    };
     let inv = pose.inverse();
+    let round = matches!(
+        shape.outer(),
+        ShapeSpec::Cylinder { .. } | ShapeSpec::Sphere { .. }
+    );
+    let (lo, hi) = shape.hollow().unwrap_or_else(|| {
+        let (r, h) = shape.extent();
+        ([-r, -r, -h / 2.0], [r, r, h / 2.0])
+    });
     particles
         .iter()
         .map(|p| inv * p)
-        .filter(|q| (q.x * q.x + q.y * q.y).sqrt() <= r && q.z >= -h / 2.0 && q.z <= h / 2.0 + 0.01)
+        .filter(|q| {
+            let across = if round {
+                q.x.hypot(q.y) <= hi[0]
+            } else {
+                (lo[0]..=hi[0]).contains(&q.x) && (lo[1]..=hi[1]).contains(&q.y)
+            };
+            across && q.z >= lo[2] - 0.01 && q.z <= hi[2] + 0.01
+        })
         .count()
 }
 
@@ -177,6 +184,15 @@ impl<'a> Scorer<'a> {
                 }
             }
         }
+    }
+
+    /// The shape of the scene object `name`.
+    fn shape_of(&self, name: &str) -> Option<&ShapeSpec> {
+        self.scene
+            .objects
+            .iter()
+            .find(|o| o.name == name)
+            .map(|o| &o.shape)
     }
 
     /// How far the experimenter has moved object `name` by time `t` (`[[scene.moves]]`).
@@ -333,6 +349,58 @@ impl<'a> Scorer<'a> {
                                 format!("no other object moved more than {:.1} cm or fell over", max_move_m * 100.0)
                             } else {
                                 moved.join("; ")
+                            },
+                        )
+                    }
+                    Criterion::ObjectInside { object, container } => {
+                        let hollow = self.shape_of(container).and_then(ShapeSpec::hollow);
+                        let (o, c) = (hw.object_pose(object), hw.object_pose(container));
+                        let at = match (o, c, hollow) {
+                            (Some(o), Some(c), Some((lo, hi))) => {
+                                let q = c.inverse() * Point3::from(o.translation.vector);
+                                Some(((0..3).all(|k| q[k] >= lo[k] && q[k] <= hi[k]), q))
+                            }
+                            _ => None,
+                        };
+                        (
+                            "object-inside",
+                            at.is_some_and(|(ok, _)| ok),
+                            match at {
+                                Some((true, _)) => format!("{object} ended inside {container}"),
+                                Some((false, q)) => format!(
+                                    "{object} ended outside {container}: at ({:.3}, {:.3}, {:.3}) in its frame",
+                                    q.x, q.y, q.z
+                                ),
+                                None => format!("{object} or {container} is not in the world"),
+                            },
+                        )
+                    }
+                    Criterion::ObjectOn { object, support, max_gap_m, max_tilt_deg } => {
+                        let (o, s) = (hw.object_pose(object), hw.object_pose(support));
+                        let (oh, sh) = (self.shape_of(object).map(ShapeSpec::extent), self.shape_of(support).map(ShapeSpec::extent));
+                        let verdict = match (o, s, oh, sh) {
+                            (Some(o), Some(s), Some((_, oh)), Some((sr, sh))) => {
+                                let gap = (o.translation.z - oh / 2.0) - (s.translation.z + sh / 2.0);
+                                let off = (o.translation.vector.xy() - s.translation.vector.xy()).norm();
+                                let tilt = tilt_deg(&o);
+                                let ok = gap >= -0.005 && gap <= *max_gap_m && off <= sr && tilt <= *max_tilt_deg;
+                                (ok, format!(
+                                    "{object} ends {:.1} cm above {support}'s top (allowed {:.1}), {:.1} cm from its centre (within {:.1}), tilted {tilt:.0} degrees (allowed {max_tilt_deg})",
+                                    gap * 100.0, max_gap_m * 100.0, off * 100.0, sr * 100.0
+                                ))
+                            }
+                            _ => (false, format!("{object} or {support} is not in the world")),
+                        };
+                        ("object-on", verdict.0, verdict.1)
+                    }
+                    Criterion::SlidDown { object, min_m } => {
+                        let d = hw.slide(object);
+                        (
+                            "slid-down",
+                            d.is_some_and(|d| d >= *min_m),
+                            match d {
+                                Some(d) => format!("{object}'s carriage ends {:.1} cm down (at least {:.1} needed)", d * 100.0, min_m * 100.0),
+                                None => format!("{object} has no carriage in the world"),
                             },
                         )
                     }

@@ -49,8 +49,12 @@ use crate::task::{TaskError, load_task};
 pub struct RunOptions {
     /// Robot name.
     pub robot: String,
-    /// Task name.
-    pub task: String,
+    /// The task named (`--task`): its scene and criteria, unless `scene` gives the world.
+    pub task: Option<String>,
+    /// A scene to run instead of a task's (`--scene FILE`): with no task named, the robot
+    /// infers the task from what it sees, and the run is judged by the inferred task's
+    /// criteria.
+    pub scene: Option<PathBuf>,
     /// Seed of every random draw.
     pub seed: u64,
     /// Pace to the wall clock and measure loop jitter.
@@ -92,11 +96,22 @@ pub struct RemoteBody {
 }
 
 impl RunOptions {
+    /// Options for `robot` in the scene of the file `scene`, no task named (the robot infers
+    /// it), with every other choice at its default.
+    pub fn in_scene(robot: &str, scene: &std::path::Path) -> Self {
+        Self {
+            task: None,
+            scene: Some(scene.to_owned()),
+            ..Self::new(robot, "")
+        }
+    }
+
     /// Options for `robot` and `task` with every other choice at its default.
     pub fn new(robot: &str, task: &str) -> Self {
         Self {
             robot: robot.into(),
-            task: task.into(),
+            task: Some(task.into()),
+            scene: None,
             seed: 0,
             realtime: false,
             duration_s: None,
@@ -155,6 +170,9 @@ pub enum RunError {
     /// A rerun recording that cannot be made.
     #[error("{0}")]
     Rerun(String),
+    /// Neither a task nor a scene to run, or a scene with what cannot take one.
+    #[error("{0}")]
+    Choice(String),
 }
 
 /// How closely the joints followed the script.
@@ -178,8 +196,12 @@ pub struct RunReport {
     pub success: bool,
     /// Robot name.
     pub robot: String,
-    /// Task name.
+    /// Task name: the task named, or in a scene the task memory inferred.
     pub task: String,
+    /// The task memory inferred from what the robot saw (pipelines that recall from memory):
+    /// the objects it was inferred from, its F3 values, and the runner-up.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inferred: Option<timeline::Inference>,
     /// Seed.
     pub seed: u64,
     /// Simulation fidelity.
@@ -360,7 +382,7 @@ fn pipeline_of(
 /// Whether the run `opts` asks for recalls its task from procedural memory (its pipeline has a
 /// `procedural-memory` node), and so needs a memory that has learned its tasks.
 pub fn needs_procedural_memory(data: &DataRoot, opts: &RunOptions) -> Result<bool, RunError> {
-    let task = load_task(&data.tasks(), &opts.task)?;
+    let (task, _) = what_to_run(data, opts)?;
     let spec = load_robot(&data.robots(), &opts.robot)?;
     let graph = load_pipeline(data, &pipeline_of(opts, &task, &spec))?;
     Ok(graph
@@ -377,7 +399,7 @@ pub fn run_task(
     config: &Config,
     opts: &RunOptions,
 ) -> Result<RunOutput, RunError> {
-    let task = load_task(&data.tasks(), &opts.task)?;
+    let (task, judging) = what_to_run(data, opts)?;
     let sessions = task
         .experiment
         .as_ref()
@@ -407,8 +429,96 @@ pub fn run_task(
     }
     match task.experiment.as_ref().and_then(|e| e.sessions.clone()) {
         Some(plan) => sessions::run_sessions(data, config, opts, task, &plan),
-        None => run_session(data, config, opts, task, None),
+        None => run_session(data, config, opts, task, judging, None),
     }
+}
+
+/// Whose criteria judge a run, when they are not its world's own: the tasks a robot that
+/// infers its task from a scene may be judged as.
+#[derive(Debug, Clone, Default)]
+pub struct Judging {
+    /// Whether the world is a scene file's, not a task's own.
+    pub scene: bool,
+    /// The task named, if one was, with a scene not its own.
+    pub named: Option<String>,
+    /// The tasks the run may be judged as, each with its criteria on the run's scene
+    /// ([`TaskSpec::in_scene`]): the named one, or every learned task whose objects are all on
+    /// the table.
+    pub candidates: Vec<crate::task::TaskSpec>,
+    /// Why the named task cannot be judged in this scene (its objects are not on the table).
+    pub not_on_table: Option<String>,
+}
+
+/// The world a run simulates (a task, or a scene file made a task with no criteria of its
+/// own), and how it is judged.
+pub fn what_to_run(
+    data: &DataRoot,
+    opts: &RunOptions,
+) -> Result<(crate::task::TaskSpec, Judging), RunError> {
+    use crate::task::{Part, TaskSpec, load_scene};
+    let Some(path) = &opts.scene else {
+        let Some(name) = &opts.task else {
+            return Err(RunError::Choice(
+                "name a task (--task T, see `robotd tasks`) or a scene (--scene FILE)".into(),
+            ));
+        };
+        return Ok((load_task(&data.tasks(), name)?, Judging::default()));
+    };
+    if opts.body.is_some() {
+        return Err(RunError::Choice(
+            "--scene runs its world in this process; with --body, name the task (--task T)".into(),
+        ));
+    }
+    let scene = load_scene(path)?;
+    let stem = path
+        .file_stem()
+        .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+    let world = TaskSpec {
+        name: format!("scene {stem}"),
+        description: scene.description.clone(),
+        robots: vec![opts.robot.clone()],
+        needs: vec![
+            Part::Perception,
+            Part::Memory,
+            Part::Reasoning,
+            Part::Motion,
+            Part::IoaPipeline,
+        ],
+        pipeline: None,
+        duration_s: scene.duration_s,
+        scene: scene.scene.clone(),
+        start: scene.start.clone(),
+        script: None,
+        success: Vec::new(),
+        diagnostics: Vec::new(),
+        demonstration: None,
+        path: path.clone(),
+        experiment: None,
+        known_gap: None,
+    };
+    let mut judging = Judging {
+        scene: true,
+        named: opts.task.clone(),
+        ..Judging::default()
+    };
+    match &opts.task {
+        Some(name) => match load_task(&data.tasks(), name)?.in_scene(&scene) {
+            Ok(t) => judging.candidates.push(t),
+            Err(why) => judging.not_on_table = Some(format!("task '{name}' is named, and {why}")),
+        },
+        None => {
+            for name in crate::task::available_tasks(&data.tasks()) {
+                let t = load_task(&data.tasks(), &name)?;
+                if t.demonstration.is_none() || !t.robots.contains(&opts.robot) {
+                    continue;
+                }
+                if let Ok(t) = t.in_scene(&scene) {
+                    judging.candidates.push(t);
+                }
+            }
+        }
+    }
+    Ok((world, judging))
 }
 
 /// One session of an experiment: its cue order and how the robot decides.
@@ -428,6 +538,7 @@ fn run_session(
     config: &Config,
     opts: &RunOptions,
     mut task: crate::task::TaskSpec,
+    judging: Judging,
     session: Option<&Session>,
 ) -> Result<RunOutput, RunError> {
     let spec = load_robot(&data.robots(), &opts.robot)?;
@@ -681,7 +792,14 @@ fn run_session(
             resumed_at_us: resumes_at.map(|k| k * tick_us),
         },
     );
+    // The world's referee (its samples, the link, tracking; the task's criteria), and one for
+    // each task a scene's run may be judged as.
     let mut referee = world::Referee::new(&task, &spec, &script, config);
+    let mut judges: Vec<world::Referee> = judging
+        .candidates
+        .iter()
+        .map(|t| world::Referee::new(t, &spec, &script, config))
+        .collect();
     let progress_every = (config.run.progress_every_s * 1e6) as u64;
     let wall = Instant::now();
     let mut observe = |tick: &crate::clock::Tick, log: &mut EventLog| {
@@ -690,6 +808,9 @@ fn run_session(
                 let Ok(hw) = hw.lock() else { return };
                 if let Some(camera) = &witness {
                     world::witness(&hw, camera, &snapshots, opts.seed);
+                }
+                for j in &mut judges {
+                    j.observe(tick, &*hw);
                 }
                 referee.observe(tick, &*hw)
             }
@@ -778,7 +899,7 @@ fn run_session(
     let faults = faults as usize;
     let mut log = events;
     let sim_time_s = ticks_run.saturating_sub(1) as f64 * tick_us as f64 * 1e-6;
-    let (verdict, stopped) = match &world {
+    let (verdict, judged, stopped) = match &world {
         World::Local(hw) => {
             let sessions: Vec<criteria::SessionTrials> = task
                 .experiment
@@ -793,9 +914,16 @@ fn run_session(
             let hw = hw
                 .lock()
                 .map_err(|_| RunError::Setup("the body's lock was poisoned by a panic".into()))?;
-            (referee.finish(&*hw, faults, sessions), stopped)
+            let judged: Vec<world::WorldVerdict> = judges
+                .iter_mut()
+                .map(|j| j.finish(&*hw, faults, Vec::new()))
+                .collect();
+            (referee.finish(&*hw, faults, sessions), judged, stopped)
         }
-        World::Remote(link, ..) => brain::finish(link, faults, stopped)?,
+        World::Remote(link, ..) => {
+            let (v, s) = brain::finish(link, faults, stopped)?;
+            (v, Vec::new(), s)
+        }
     };
     // The experimenter's trials, as the referee has them (from this process or the body's).
     let trials = verdict.trials.clone();
@@ -816,7 +944,18 @@ fn run_session(
             matches!(world, World::Remote(..)),
         )
     };
-    let results = verdict.criteria.clone();
+    // Judged by the run's own task's criteria, or, in a scene, by those of the task memory
+    // inferred (the named one, which it must have inferred).
+    let timeline = timeline::timeline(&graph, &log);
+    let recalls = graph
+        .nodes
+        .iter()
+        .any(|d| d.spec.kind == "procedural-memory");
+    let inferred = recalls.then(|| timeline.inferred()).flatten();
+    let judged_as = judge(
+        &task, &judging, &judged, &verdict, recalls, &inferred, &timeline,
+    );
+    let results = judged_as.criteria;
     // Tracking is of a posture commanded: a pipeline that plays no joint script commands none.
     let tracking = graph
         .nodes
@@ -829,7 +968,7 @@ fn run_session(
                 "the home posture"
             })
         });
-    let diagnosed = verdict.diagnostics.clone();
+    let diagnosed = judged_as.diagnostics;
     let all_passed = results.iter().all(|r| r.passed);
     let finished = stopped.is_finished();
     // A simulation gone to NaN or infinity can pass no task, whatever its criteria compute.
@@ -859,7 +998,7 @@ fn run_session(
         format!(
             "done: all {} criteria of task '{}' passed",
             results.len(),
-            task.name
+            judged_as.task
         )
     } else {
         let failed: Vec<&str> = results
@@ -874,7 +1013,6 @@ fn run_session(
         "run-end",
         serde_json::json!({ "success": success, "faults": faults, "stopped": &stopped }),
     );
-    let timeline = timeline::timeline(&graph, &log);
     let task_figure = task_figure::TaskFigure::of(&timeline);
     let experiment = task
         .experiment
@@ -896,7 +1034,8 @@ fn run_session(
         learned,
         success,
         robot: spec.name.clone(),
-        task: task.name.clone(),
+        task: judged_as.task,
+        inferred,
         seed: opts.seed,
         fidelity: fidelity.name(),
         sim_time_s,
@@ -932,6 +1071,126 @@ fn run_session(
         snapshots,
         trials: session_trials,
     })
+}
+
+/// How a run was judged: the task whose criteria decided, and their verdicts.
+struct Judged {
+    task: String,
+    criteria: Vec<CriterionResult>,
+    diagnostics: Vec<CriterionResult>,
+}
+
+/// The criteria that decide a run of `task` judged as `judging` says, from the world's
+/// `verdict` and the candidates' (`judged`, in `judging.candidates`' order); on a pipeline that
+/// `recalls` its task from memory, with a criterion that memory inferred the task judged.
+fn judge(
+    task: &crate::task::TaskSpec,
+    judging: &Judging,
+    judged: &[world::WorldVerdict],
+    verdict: &world::WorldVerdict,
+    recalls: bool,
+    inferred: &Option<timeline::Inference>,
+    timeline: &timeline::Timeline,
+) -> Judged {
+    let is_scene = judging.scene;
+    let inferred_name = inferred.as_ref().map(|i| i.task.as_str());
+    let describe = |i: &timeline::Inference| {
+        let next = i.runner_up.as_ref().map_or(String::new(), |r| {
+            format!(
+                "; runner-up '{}' (T {:.3}, M {:.2})",
+                r.task, r.choice, r.matched
+            )
+        });
+        format!(
+            "memory inferred '{}' from {} (T {:.3}, M {:.2}) at {:.2} s{next}",
+            i.task,
+            i.seen.join(", "),
+            i.choice,
+            i.matched,
+            i.t_s
+        )
+    };
+    let none_inferred = || {
+        timeline.last_cannot().map_or_else(
+            || "memory inferred no task: it saw nothing it knows a task for".to_string(),
+            |c| format!("memory inferred no task: {c}"),
+        )
+    };
+    // The task the run is judged as, and whether memory inferred it.
+    let (name, mut criteria, diagnostics) = if !is_scene {
+        (
+            task.name.clone(),
+            verdict.criteria.clone(),
+            verdict.diagnostics.clone(),
+        )
+    } else if let Some(why) = &judging.not_on_table {
+        let named = judging.named.clone().unwrap_or_default();
+        let c = CriterionResult {
+            kind: "named-task-on-table".into(),
+            passed: false,
+            detail: why.clone(),
+        };
+        (named, vec![c], Vec::new())
+    } else {
+        let wanted = judging.named.as_deref().or(inferred_name);
+        match wanted.and_then(|w| {
+            judging
+                .candidates
+                .iter()
+                .position(|c| c.name == w)
+                .map(|i| (w, i))
+        }) {
+            Some((w, i)) => (
+                w.to_string(),
+                judged[i].criteria.clone(),
+                judged[i].diagnostics.clone(),
+            ),
+            None => {
+                let detail = match inferred {
+                    Some(i) => format!(
+                        "{}, whose objects are not all on the table to judge it by",
+                        describe(i)
+                    ),
+                    None => none_inferred(),
+                };
+                let c = CriterionResult {
+                    kind: "task-inferred".into(),
+                    passed: false,
+                    detail,
+                };
+                (
+                    inferred_name.unwrap_or(&task.name).to_string(),
+                    vec![c],
+                    Vec::new(),
+                )
+            }
+        }
+    };
+    if recalls && !criteria.iter().any(|c| c.kind == "task-inferred") {
+        let c = match inferred {
+            Some(i) if i.task == name => CriterionResult {
+                kind: "task-inferred".into(),
+                passed: true,
+                detail: describe(i),
+            },
+            Some(i) => CriterionResult {
+                kind: "task-inferred".into(),
+                passed: false,
+                detail: format!("{}, not the task '{name}'", describe(i)),
+            },
+            None => CriterionResult {
+                kind: "task-inferred".into(),
+                passed: false,
+                detail: none_inferred(),
+            },
+        };
+        criteria.insert(0, c);
+    }
+    Judged {
+        task: name,
+        criteria,
+        diagnostics,
+    }
 }
 
 /// The run's rerun recording, shared by its tap and the referee's samples.

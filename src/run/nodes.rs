@@ -345,8 +345,9 @@ pub fn build<H: Hardware + Send + 'static>(
                 spec.base_pose,
                 parts.config.reasoning.procedures.clone(),
                 crate::ioa::nodes::CarryGoals {
-                    above_m: parts.config.motion.carry.above_m,
+                    clearance_m: parts.config.motion.carry.clearance_m,
                     pour_tilt: parts.config.motion.pour.tilt_deg.to_radians(),
+                    set_down_m: parts.config.motion.carry.set_down_m,
                 },
             )))
         }
@@ -363,6 +364,7 @@ pub fn build<H: Hardware + Send + 'static>(
             let manipulation = crate::ioa::nodes::Manipulation {
                 carry: parts.config.motion.carry.clone(),
                 pour: parts.config.motion.pour.clone(),
+                push: parts.config.motion.push.clone(),
                 motion,
             };
             Ok(Box::new(

@@ -59,7 +59,14 @@ pub fn run_sessions(
             s.case,
             s.policy.name()
         );
-        let out = super::run_session(data, config, opts, task.clone(), Some(s))?;
+        let out = super::run_session(
+            data,
+            config,
+            opts,
+            task.clone(),
+            super::Judging::default(),
+            Some(s),
+        )?;
         let stopped = !out.report.stopped.is_finished();
         outputs.push((s.clone(), out));
         if stopped {

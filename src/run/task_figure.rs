@@ -233,6 +233,7 @@ mod tests {
             procedure: p.into(),
             moving_object: Some("red bottle".into()),
             aimed_object: Some(oa.into()),
+            learned: None,
         }
     }
 
@@ -268,6 +269,10 @@ mod tests {
             procedures: Vec::new(),
             cannot: None,
             steps,
+            choice: 0.99,
+            matched: 1.0,
+            seen: vec!["bowl".into(), "red bottle".into()],
+            runner_up: None,
         }
     }
 

@@ -35,6 +35,57 @@ pub struct RecallEvent {
     /// Its procedures as recalled (for the report's Fig. 7).
     #[serde(skip)]
     pub steps: Vec<crate::msg::ProcedureStep>,
+    /// Its choice value T (eq. 1) and match value M (eq. 2) in F3.
+    pub choice: f64,
+    pub matched: f64,
+    /// The classes seen it was recalled from.
+    pub seen: Vec<String>,
+    /// The task that fitted next best.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub runner_up: Option<crate::msg::TaskCandidate>,
+}
+
+/// The task memory inferred in a run: the last it recalled with every object bound.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Inference {
+    /// The task.
+    pub task: String,
+    /// When it was first recalled so (s).
+    pub t_s: f64,
+    /// The classes seen it was inferred from.
+    pub seen: Vec<String>,
+    /// Its choice value T (eq. 1) and match value M (eq. 2) in F3.
+    pub choice: f64,
+    pub matched: f64,
+    /// The task that fitted next best.
+    pub runner_up: Option<crate::msg::TaskCandidate>,
+}
+
+impl Timeline {
+    /// The task memory inferred: the last recalled with its objects bound, with the time it
+    /// was first recalled so; `None` when memory never bound a task's objects.
+    pub fn inferred(&self) -> Option<Inference> {
+        let bound = |r: &&RecallEvent| r.cannot.is_none() && !r.steps.is_empty();
+        let last = self.recalls.iter().rfind(bound)?;
+        let first = self
+            .recalls
+            .iter()
+            .filter(bound)
+            .find(|r| r.task == last.task)?;
+        Some(Inference {
+            task: last.task.clone(),
+            t_s: first.t_s,
+            seen: last.seen.clone(),
+            choice: last.choice,
+            matched: last.matched,
+            runner_up: last.runner_up.clone(),
+        })
+    }
+
+    /// Why memory could not do a task with what it saw last, if it said so.
+    pub fn last_cannot(&self) -> Option<&str> {
+        self.recalls.last().and_then(|r| r.cannot.as_deref())
+    }
 }
 
 /// A behaviour carried out: it began, finished or failed.
@@ -155,6 +206,10 @@ pub fn timeline(graph: &Graph, log: &EventLog) -> Timeline {
                     .collect(),
                 cannot: l.msg.cannot,
                 steps: l.msg.procedures,
+                choice: l.msg.activation,
+                matched: l.msg.matched,
+                seen: l.msg.seen,
+                runner_up: l.msg.runner_up,
             });
         }
     }

@@ -118,6 +118,22 @@ pub enum Criterion {
         max_move_m: f64,
         max_tilt_deg: f64,
     },
+    /// At the end the object's centre lies inside the hollow of `container` (an open
+    /// container, a tray, a slotted box's slot), wherever the container stands.
+    ObjectInside { object: String, container: String },
+    /// At the end the object rests on `support`: its bottom within `max_gap_m` above the
+    /// support's top, its centre over the support, and it stands within `max_tilt_deg`.
+    ObjectOn {
+        object: String,
+        support: String,
+        #[serde(default = "default_gap")]
+        max_gap_m: f64,
+        #[serde(default = "default_tilt")]
+        max_tilt_deg: f64,
+    },
+    /// At the end the carriage of the slotted `object` (a toaster's lever) is down at least
+    /// `min_m`, measured on its slide.
+    SlidDown { object: String, min_m: f64 },
     /// No fault event during the run.
     NoFaults,
     /// The experimenter's trials (`[experiment]`): at least `min_rate` of those after the first
@@ -145,6 +161,49 @@ pub enum Criterion {
 
 fn one() -> f64 {
     1.0
+}
+
+fn default_gap() -> f64 {
+    0.015
+}
+
+fn default_tilt() -> f64 {
+    20.0
+}
+
+impl Criterion {
+    /// The criterion with every scene object it names replaced by `map`'s object (another
+    /// scene's object of the same class); `None` if `map` has none for one of them.
+    pub fn rebind(&self, map: &dyn Fn(&str) -> Option<String>) -> Option<Criterion> {
+        let mut c = self.clone();
+        match &mut c {
+            Criterion::ObjectInRegion { object, .. }
+            | Criterion::ObjectTiltedInRegion { object, .. }
+            | Criterion::ObjectUpright { object, .. }
+            | Criterion::ObjectBackInPlace { object, .. }
+            | Criterion::ParticlesIn {
+                container: object, ..
+            } => *object = map(object)?,
+            Criterion::OthersUndisturbed { except, .. } => {
+                for o in except.iter_mut() {
+                    *o = map(o)?;
+                }
+            }
+            Criterion::ObjectInside { object, container } => {
+                *object = map(object)?;
+                *container = map(container)?;
+            }
+            Criterion::ObjectOn {
+                object, support, ..
+            } => {
+                *object = map(object)?;
+                *support = map(support)?;
+            }
+            Criterion::SlidDown { object, .. } => *object = map(object)?,
+            _ => {}
+        }
+        Some(c)
+    }
 }
 
 /// How a session of an experiment decides (Table 2.1's two columns).
@@ -309,6 +368,8 @@ struct TaskFile {
     diagnostics: Vec<Criterion>,
     #[serde(default)]
     experiment: Option<Experiment>,
+    #[serde(default)]
+    known_gap: Option<String>,
 }
 
 /// A loaded task.
@@ -344,6 +405,9 @@ pub struct TaskSpec {
     pub path: PathBuf,
     /// CRR's experiment, for a task the experimenter runs.
     pub experiment: Option<Experiment>,
+    /// What keeps the task from running to success today, when something does (the task
+    /// file's `known_gap`, in words): `robotd tasks` shows it.
+    pub known_gap: Option<String>,
 }
 
 impl TaskSpec {
@@ -379,6 +443,126 @@ pub enum TaskError {
     /// Valid TOML that makes no sense.
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
+}
+
+/// A scene to run with no task named (`robotd run --scene FILE`): the table and the objects
+/// on it, and where the robot starts. The robot infers the task from what it sees.
+#[derive(Debug, Clone)]
+pub struct SceneSpec {
+    /// What the scene is.
+    pub description: String,
+    /// The world.
+    pub scene: Scene,
+    /// Where the robot starts, if not at its robot file's `base_pose`.
+    pub start: Option<RobotStart>,
+    /// How long the run may take at most (s of simulated time).
+    pub duration_s: f64,
+    /// Where it was loaded from.
+    pub path: PathBuf,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    #[serde(default)]
+    description: String,
+    #[serde(default = "default_scene_duration")]
+    duration_s: f64,
+    #[serde(default)]
+    start: Option<RobotStart>,
+    scene: Scene,
+}
+
+fn default_scene_duration() -> f64 {
+    120.0
+}
+
+/// Loads a scene file (`[scene]`, and `[start]`, `duration_s` and `description` if given).
+pub fn load_scene(path: &Path) -> Result<SceneSpec, TaskError> {
+    let text = crate::persist::read_text(path).map_err(|source| TaskError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let file: SceneFile = toml::from_str(&text).map_err(|e| TaskError::Toml {
+        path: path.to_owned(),
+        message: crate::config::describe_toml_error(&text, &e),
+    })?;
+    let invalid = |message: String| TaskError::Invalid {
+        path: path.to_owned(),
+        message,
+    };
+    if !(file.duration_s.is_finite() && file.duration_s > 0.0 && file.duration_s <= 3600.0) {
+        return Err(invalid(format!(
+            "duration_s = {} must be within (0, 3600]",
+            file.duration_s
+        )));
+    }
+    file.scene.validate().map_err(&invalid)?;
+    if let Some(st) = &file.start {
+        st.validate().map_err(&invalid)?;
+    }
+    if file.scene.objects.is_empty() {
+        return Err(invalid(
+            "the scene has no [[scene.objects]]: there is nothing to infer a task from".into(),
+        ));
+    }
+    Ok(SceneSpec {
+        description: file.description,
+        scene: file.scene,
+        start: file.start,
+        duration_s: file.duration_s,
+        path: path.to_owned(),
+    })
+}
+
+impl TaskSpec {
+    /// This task in `scene` instead of its own: its criteria on the scene's objects, each object
+    /// they name bound to the scene's object of the same class; the scene's start, if it has
+    /// one, and the longer of the two durations. The error names the classes the scene lacks.
+    pub fn in_scene(&self, scene: &SceneSpec) -> Result<TaskSpec, String> {
+        let class_of = |name: &str| {
+            self.scene
+                .objects
+                .iter()
+                .find(|o| o.name == name)
+                .map(|o| o.class.clone())
+        };
+        let missing = std::cell::RefCell::new(Vec::<String>::new());
+        let map = |name: &str| -> Option<String> {
+            let class = class_of(name)?;
+            let found = scene
+                .scene
+                .objects
+                .iter()
+                .find(|o| o.class == class)
+                .map(|o| o.name.clone());
+            if found.is_none() && !missing.borrow().contains(&class) {
+                missing.borrow_mut().push(class);
+            }
+            found
+        };
+        let bind = |list: &[Criterion]| -> Vec<Option<Criterion>> {
+            list.iter().map(|c| c.rebind(&map)).collect()
+        };
+        let success = bind(&self.success);
+        let diagnostics = bind(&self.diagnostics);
+        let missing = missing.into_inner();
+        if !missing.is_empty() {
+            return Err(format!(
+                "its objects are not all on the table: no {} in {}",
+                missing.join(", no "),
+                scene.path.display()
+            ));
+        }
+        Ok(TaskSpec {
+            scene: scene.scene.clone(),
+            start: scene.start.clone().or_else(|| self.start.clone()),
+            duration_s: self.duration_s.max(scene.duration_s),
+            success: success.into_iter().flatten().collect(),
+            diagnostics: diagnostics.into_iter().flatten().collect(),
+            ..self.clone()
+        })
+    }
 }
 
 /// Names of the tasks in `tasks_dir` (every `*.toml`), sorted.
@@ -441,6 +625,40 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
             } if !in_scene(object) => {
                 return Err(invalid(format!(
                     "a success criterion names object '{object}', which is not in the scene"
+                )));
+            }
+            Criterion::ObjectInside { object, container }
+            | Criterion::ObjectOn {
+                object,
+                support: container,
+                ..
+            } if !in_scene(object) || !in_scene(container) => {
+                return Err(invalid(format!(
+                    "a success criterion names objects '{object}' and '{container}'; not both \
+                     are in the scene"
+                )));
+            }
+            Criterion::ObjectInside { container, .. }
+                if file
+                    .scene
+                    .objects
+                    .iter()
+                    .any(|o| &o.name == container && o.shape.hollow().is_none()) =>
+            {
+                return Err(invalid(format!(
+                    "object-inside: '{container}' is solid; an object can be inside a \
+                     container, a tray or a slotted box"
+                )));
+            }
+            Criterion::SlidDown { object, min_m }
+                if !file.scene.objects.iter().any(|o| {
+                    &o.name == object
+                        && matches!(o.shape, ShapeSpec::Slotted { travel, .. } if min_m.is_finite() && *min_m > 0.0 && *min_m <= travel)
+                }) =>
+            {
+                return Err(invalid(format!(
+                    "slid-down: '{object}' must be a slotted scene object, and min_m = {min_m} \
+                     within (0, its travel]"
                 )));
             }
             Criterion::OthersUndisturbed { except, .. } if except.iter().any(|o| !in_scene(o)) => {
@@ -556,6 +774,7 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
             .map(|d| path.parent().unwrap_or(Path::new(".")).join(d)),
         path: path.to_owned(),
         experiment: file.experiment,
+        known_gap: file.known_gap,
     })
 }
 

@@ -30,6 +30,25 @@ pub enum ShapeSpec {
         #[serde(default = "default_wall")]
         wall: f64,
     },
+    /// An open box (a box with no lid, a tray): a base and four walls `wall` thick, the outer
+    /// half extents given.
+    Tray {
+        half_extents: [f64; 3],
+        #[serde(default = "default_wall")]
+        wall: f64,
+    },
+    /// A box with a slot in its top and a carriage in the slot on a sprung slide, as a
+    /// toaster has: the outer half extents; the slot's half sizes along x and y; how far below
+    /// the top the raised carriage sits (`depth`); how far it slides down (`travel`). Pushed
+    /// down past `latch` it stays down, as a toaster's lever does; `latch` 0 springs back.
+    Slotted {
+        half_extents: [f64; 3],
+        slot: [f64; 2],
+        depth: f64,
+        travel: f64,
+        #[serde(default)]
+        latch: f64,
+    },
 }
 
 fn default_wall() -> f64 {
@@ -172,6 +191,98 @@ pub struct Scene {
     /// robot walks).
     #[serde(default)]
     pub moves: Vec<SceneMove>,
+    /// Where the objects are placed, drawn from the run's seed: anywhere in an area of the table
+    /// top, apart. Without it each object stands at its `position`, shifted by its `jitter`.
+    #[serde(default)]
+    pub placement: Option<Placement>,
+}
+
+/// Objects placed by the seed anywhere in an area of the table top, each at least `min_gap_m`
+/// from every other (their footprints' circles apart), their heights as their `position`s give.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Placement {
+    /// The area's corners, (x, y) low and high (m, world): where an object's centre may be.
+    pub area: [[f64; 2]; 2],
+    /// How far apart the objects' footprints stay (m).
+    pub min_gap_m: f64,
+}
+
+/// How many draws placing one object may take before the placement is refused.
+const PLACEMENT_DRAWS: usize = 10_000;
+
+impl Placement {
+    /// Each object's centre (x, y) drawn in the area from `rng`, in the scene's order, each
+    /// one's footprint (a circle of `radii`) at least `min_gap_m` from those placed before it
+    /// and, with a `table`, within the table top. The error says which object found no room.
+    pub fn draw(
+        &self,
+        names: &[&str],
+        radii: &[f64],
+        table: Option<&Table>,
+        rng: &mut impl rand::Rng,
+    ) -> Result<Vec<[f64; 2]>, String> {
+        use rand::RngExt;
+        let [[x0, y0], [x1, y1]] = self.area;
+        let mut placed: Vec<([f64; 2], f64)> = Vec::with_capacity(radii.len());
+        for (name, &r) in names.iter().zip(radii) {
+            // The area, within the table top by the object's radius.
+            let (mut lo, mut hi) = ([x0, y0], [x1, y1]);
+            if let Some(t) = table {
+                for k in 0..2 {
+                    lo[k] = lo[k].max(t.center[k] - t.half_extents[k] + r);
+                    hi[k] = hi[k].min(t.center[k] + t.half_extents[k] - r);
+                }
+            }
+            if lo[0] > hi[0] || lo[1] > hi[1] {
+                return Err(format!(
+                    "[scene.placement]: '{name}' ({r:.3} m across its footprint's radius) does \
+                     not fit in the area on the table"
+                ));
+            }
+            let spot = (0..PLACEMENT_DRAWS)
+                .map(|_| {
+                    [
+                        rng.random_range(lo[0]..=hi[0]),
+                        rng.random_range(lo[1]..=hi[1]),
+                    ]
+                })
+                .find(|p| {
+                    placed
+                        .iter()
+                        .all(|(q, rq)| (p[0] - q[0]).hypot(p[1] - q[1]) >= r + rq + self.min_gap_m)
+                })
+                .ok_or_else(|| {
+                    format!(
+                        "[scene.placement]: no room left for '{name}' {} m from the others in \
+                         the area",
+                        self.min_gap_m
+                    )
+                })?;
+            placed.push((spot, r));
+        }
+        Ok(placed.into_iter().map(|(p, _)| p).collect())
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let [[x0, y0], [x1, y1]] = self.area;
+        let ok = [x0, y0, x1, y1]
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= 100.0)
+            && x0 <= x1
+            && y0 <= y1
+            && self.min_gap_m.is_finite()
+            && (0.0..=1.0).contains(&self.min_gap_m);
+        if ok {
+            Ok(())
+        } else {
+            Err(
+                "[scene.placement] needs area = [[x0, y0], [x1, y1]] with x0 <= x1, y0 <= y1, \
+                 finite, and min_gap_m within [0, 1] m"
+                    .into(),
+            )
+        }
+    }
 }
 
 /// An object the experimenter moves during a run: at `at_s` it is shifted by `by`, with the
@@ -230,6 +341,44 @@ impl Scene {
                     }
                     vec![*radius, *height, *wall]
                 }
+                ShapeSpec::Tray { half_extents, wall } => {
+                    if !half_extents.iter().all(|h| *wall < *h) {
+                        return Err(format!(
+                            "scene object '{}': the wall ({wall} m) must be thinner than each \
+                             half extent",
+                            o.name
+                        ));
+                    }
+                    half_extents.iter().copied().chain([*wall]).collect()
+                }
+                ShapeSpec::Slotted {
+                    half_extents: h,
+                    slot,
+                    depth,
+                    travel,
+                    latch,
+                } => {
+                    // The slot inside the box's top, with a wall of at least 5 mm round it, and
+                    // the carriage's slide and a base of at least 1 cm below it.
+                    if !(slot[0] + 0.005 <= h[0]
+                        && slot[1] + 0.005 <= h[1]
+                        && depth + travel + 0.02 <= 2.0 * h[2]
+                        && latch.is_finite()
+                        && (0.0..=*travel).contains(latch))
+                    {
+                        return Err(format!(
+                            "scene object '{}': the slot ({}, {}) must fit in the top with 5 mm \
+                             of wall, depth + travel + 2 cm within the height, and the latch \
+                             within [0, travel]",
+                            o.name, slot[0], slot[1]
+                        ));
+                    }
+                    h.iter()
+                        .copied()
+                        .chain(*slot)
+                        .chain([*depth, *travel])
+                        .collect()
+                }
             };
             if !sizes
                 .iter()
@@ -269,7 +418,11 @@ impl Scene {
                 ));
             }
         }
-        self.check_overlaps()?;
+        if let Some(p) = &self.placement {
+            p.validate()?;
+        } else {
+            self.check_overlaps()?;
+        }
         for m in &self.moves {
             if !self.objects.iter().any(|o| o.name == m.object) {
                 return Err(format!(
@@ -305,13 +458,59 @@ impl Scene {
 impl ShapeSpec {
     /// The radius and height of the upright cylinder around the shape.
     pub fn extent(&self) -> (f64, f64) {
-        match *self {
+        match self.outer() {
             ShapeSpec::Box {
                 half_extents: [x, y, z],
             } => (x.hypot(y), 2.0 * z),
-            ShapeSpec::Cylinder { radius, height }
-            | ShapeSpec::Container { radius, height, .. } => (radius, height),
+            ShapeSpec::Cylinder { radius, height } => (radius, height),
             ShapeSpec::Sphere { radius } => (radius, 2.0 * radius),
+            _ => unreachable!("outer() is a box, a cylinder or a sphere"),
+        }
+    }
+
+    /// The closed shape the object fills from outside: a container's cylinder, a tray's or a
+    /// slotted box's box; the shape itself for the others.
+    pub fn outer(&self) -> ShapeSpec {
+        match *self {
+            ShapeSpec::Container { radius, height, .. } => ShapeSpec::Cylinder { radius, height },
+            ShapeSpec::Tray { half_extents, .. } | ShapeSpec::Slotted { half_extents, .. } => {
+                ShapeSpec::Box { half_extents }
+            }
+            ref s => s.clone(),
+        }
+    }
+
+    /// Where something put inside the object may rest, in its frame (its centre at the
+    /// origin, z up): the inner box of an open container, as (min, max) corners; `None` for a
+    /// solid. A slotted box's is its slot, from the carriage at its lowest up to the top.
+    pub fn hollow(&self) -> Option<([f64; 3], [f64; 3])> {
+        match *self {
+            ShapeSpec::Container {
+                radius,
+                height,
+                wall,
+            } => {
+                let r = radius - wall;
+                Some(([-r, -r, -height / 2.0 + wall], [r, r, height / 2.0]))
+            }
+            ShapeSpec::Tray {
+                half_extents: h,
+                wall,
+            } => Some((
+                [-h[0] + wall, -h[1] + wall, -h[2] + wall],
+                [h[0] - wall, h[1] - wall, h[2]],
+            )),
+            ShapeSpec::Slotted {
+                half_extents: h,
+                slot,
+                depth,
+                travel,
+                ..
+            } => Some((
+                [-slot[0], -slot[1], h[2] - depth - travel],
+                [slot[0], slot[1], h[2]],
+            )),
+            _ => None,
         }
     }
 }
@@ -325,11 +524,19 @@ enum Footprint {
 }
 
 impl SceneObject {
+    /// The radius of the circle its footprint stands in (m).
+    pub fn footprint_radius(&self) -> f64 {
+        match self.footprint().0 {
+            Footprint::Circle { r } => r,
+            Footprint::Rect { hx, hy } => hx.hypot(hy),
+        }
+    }
+
     /// Its footprint and its vertical extent (bottom, top), where it is placed (before jitter).
     fn footprint(&self) -> (Footprint, f64, f64) {
         let z = self.position[2];
         let turned = self.rpy.iter().any(|a| a.abs() > 1e-9);
-        let (f, h) = match self.shape {
+        let (f, h) = match self.shape.outer() {
             ShapeSpec::Box {
                 half_extents: [x, y, hz],
             } if !turned => (Footprint::Rect { hx: x, hy: y }, hz),
@@ -347,6 +554,7 @@ impl SceneObject {
                 }
             }
             ShapeSpec::Sphere { radius } => (Footprint::Circle { r: radius }, radius),
+            _ => unreachable!("outer() is a box, a cylinder or a sphere"),
         };
         (f, z - h, z + h)
     }
@@ -506,6 +714,7 @@ mod tests {
                 mass: 0.002,
             }],
             moves: Vec::new(),
+            placement: None,
         }
     }
 

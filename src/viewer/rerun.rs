@@ -218,8 +218,10 @@ impl Viewer {
         for o in &self.setup.scene.objects {
             let path = format!("world/truth/objects/{}/shape", o.name);
             let color = o.color.map(|c| (c.clamp(0.0, 1.0) * 255.0) as u8);
-            let _ = match o.shape {
-                ShapeSpec::Box { half_extents } => rec.log_static(
+            let _ = match o.shape.outer() {
+                ShapeSpec::Box { half_extents }
+                | ShapeSpec::Tray { half_extents, .. }
+                | ShapeSpec::Slotted { half_extents, .. } => rec.log_static(
                     path.as_str(),
                     &Boxes3D::from_half_sizes([half_extents.map(|v| v as f32)])
                         .with_colors([color])

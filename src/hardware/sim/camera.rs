@@ -343,17 +343,44 @@ impl RenderScene {
             );
         }
         for o in &scene.objects {
-            let hit = match &o.shape {
-                ShapeSpec::Box { half_extents: h } => Hit::Box(h.map(|v| v as f32)),
-                // The renderer draws a container as its closed cylinder.
-                ShapeSpec::Cylinder { radius, height }
-                | ShapeSpec::Container { radius, height, .. } => {
-                    Hit::Cylinder(*radius as f32, (*height / 2.0) as f32)
-                }
-                ShapeSpec::Sphere { radius } => Hit::Sphere(*radius as f32),
-            };
             let pose = pose_of(&o.name)
                 .unwrap_or_else(|| crate::model::isometry_from_xyz_rpy(o.position, o.rpy));
+            // An open box is drawn as its base and walls, so that what is in it is seen; a
+            // container as its closed cylinder, a slotted box as its closed box (the slot and
+            // what sinks into it are not drawn).
+            if let ShapeSpec::Tray {
+                half_extents: h,
+                wall,
+            } = o.shape
+            {
+                let w = wall / 2.0;
+                let parts = [
+                    ([0.0, 0.0, -h[2] + w], [h[0], h[1], w]),
+                    ([h[0] - w, 0.0, 0.0], [w, h[1], h[2]]),
+                    ([-h[0] + w, 0.0, 0.0], [w, h[1], h[2]]),
+                    ([0.0, h[1] - w, 0.0], [h[0] - wall, w, h[2]]),
+                    ([0.0, -h[1] + w, 0.0], [h[0] - wall, w, h[2]]),
+                ];
+                for (c, half) in parts {
+                    let at = pose * Isometry3::translation(c[0], c[1], c[2]);
+                    push(
+                        &o.name,
+                        &o.class,
+                        Hit::Box(half.map(|v| v as f32)),
+                        at,
+                        o.color,
+                    );
+                }
+                continue;
+            }
+            let hit = match o.shape.outer() {
+                ShapeSpec::Box { half_extents: h } => Hit::Box(h.map(|v| v as f32)),
+                ShapeSpec::Sphere { radius } => Hit::Sphere(radius as f32),
+                ShapeSpec::Cylinder { radius, height } => {
+                    Hit::Cylinder(radius as f32, (height / 2.0) as f32)
+                }
+                _ => unreachable!("outer() is a box, a cylinder or a sphere"),
+            };
             push(&o.name, &o.class, hit, pose, o.color);
         }
         Self { items }

@@ -49,6 +49,11 @@ pub trait SimTruth {
     fn particle_positions(&self) -> Vec<nalgebra::Point3<f64>>;
     /// Bodies rapier is simulating (awake).
     fn active_bodies(&self) -> usize;
+    /// How far a slotted object's carriage (a toaster's) has slid down (m); `None` for an
+    /// object with none.
+    fn slide(&self, _name: &str) -> Option<f64> {
+        None
+    }
     /// Wall time the simulator has spent so far (for the run report's time per stage; never
     /// in the event log).
     fn wall_times(&self) -> SimWallTimes {
@@ -848,6 +853,10 @@ impl SimTruth for SimHardware {
         self.world.active_bodies()
     }
 
+    fn slide(&self, name: &str) -> Option<f64> {
+        self.world.slide(name)
+    }
+
     fn wall_times(&self) -> SimWallTimes {
         self.wall
     }
@@ -868,6 +877,9 @@ impl<H: SimTruth + Hardware> SimTruth for crate::hardware::SafetyLimits<H> {
     }
     fn active_bodies(&self) -> usize {
         self.inner().active_bodies()
+    }
+    fn slide(&self, name: &str) -> Option<f64> {
+        self.inner().slide(name)
     }
     fn wall_times(&self) -> SimWallTimes {
         self.inner().wall_times()

@@ -52,6 +52,8 @@ pub struct SimWorld {
     pub base_pose: Isometry3<f64>,
     objects: Vec<(String, RigidBodyHandle)>,
     particles: Vec<RigidBodyHandle>,
+    /// The slotted objects' carriages, by object.
+    carriages: Vec<(String, Carriage)>,
     /// The objects the experimenter holds in place (posed; the robot passes through them).
     in_place: Vec<RigidBodyHandle>,
 }
@@ -104,6 +106,68 @@ fn container_parts(radius: f64, height: f64, wall: f64) -> Vec<(Pose, SharedShap
     parts
 }
 
+/// The base and four walls of an open box of outer half extents `h`, walls `wall` thick, in the
+/// object's frame.
+fn tray_parts(h: [f64; 3], wall: f64) -> Vec<(Pose, SharedShape)> {
+    let cuboid = |c: [f64; 3], half: [f64; 3]| {
+        (
+            to_pose(&Isometry3::translation(c[0], c[1], c[2])),
+            SharedShape::cuboid(half[0] as f32, half[1] as f32, half[2] as f32),
+        )
+    };
+    let w = wall / 2.0;
+    vec![
+        cuboid([0.0, 0.0, -h[2] + w], [h[0], h[1], w]),
+        cuboid([h[0] - w, 0.0, 0.0], [w, h[1], h[2]]),
+        cuboid([-h[0] + w, 0.0, 0.0], [w, h[1], h[2]]),
+        cuboid([0.0, h[1] - w, 0.0], [h[0] - wall, w, h[2]]),
+        cuboid([0.0, -h[1] + w, 0.0], [h[0] - wall, w, h[2]]),
+    ]
+}
+
+/// A box of half extents `h` with a slot of half sizes `slot` cut into its top, `cut` deep: four
+/// blocks round the slot and one under it, in the object's frame.
+fn slotted_parts(h: [f64; 3], slot: [f64; 2], cut: f64) -> Vec<(Pose, SharedShape)> {
+    let cuboid = |c: [f64; 3], half: [f64; 3]| {
+        (
+            to_pose(&Isometry3::translation(c[0], c[1], c[2])),
+            SharedShape::cuboid(half[0] as f32, half[1] as f32, half[2] as f32),
+        )
+    };
+    let (sx, sy) = (slot[0], slot[1]);
+    let wx = (h[0] - sx) / 2.0;
+    let wy = (h[1] - sy) / 2.0;
+    let below = (2.0 * h[2] - cut) / 2.0;
+    vec![
+        cuboid([sx + wx, 0.0, 0.0], [wx, h[1], h[2]]),
+        cuboid([-sx - wx, 0.0, 0.0], [wx, h[1], h[2]]),
+        cuboid([0.0, sy + wy, 0.0], [sx, wy, h[2]]),
+        cuboid([0.0, -sy - wy, 0.0], [sx, wy, h[2]]),
+        cuboid([0.0, 0.0, -h[2] + below], [sx, sy, below]),
+    ]
+}
+
+/// A slotted object's carriage: its body, its slide's joint and where it latches (m down).
+#[derive(Debug, Clone, Copy)]
+struct Carriage {
+    body: RigidBodyHandle,
+    joint: ImpulseJointHandle,
+    /// The parent's body.
+    parent: RigidBodyHandle,
+    /// How far down it latches (0: never), and how far it can go.
+    latch: f64,
+    travel: f64,
+    latched: bool,
+}
+
+/// The carriage's spring: stiffness (N/m) and damping (N s/m): it holds up a slice of bread
+/// (50 g sags it 1 mm) and gives way to a hand.
+const CARRIAGE_STIFFNESS: f32 = 500.0;
+const CARRIAGE_DAMPING: f32 = 20.0;
+/// The carriage plate's thickness (m) and its clearance in the slot on each side (m).
+const CARRIAGE_THICKNESS_M: f64 = 0.01;
+const CARRIAGE_CLEARANCE_M: f64 = 0.002;
+
 fn shape_collider(shape: &ShapeInstance, in_body: &Isometry3<f64>) -> ColliderBuilder {
     let pose = in_body * shape.origin;
     let (builder, pose) = match &shape.geometry {
@@ -123,6 +187,53 @@ fn shape_collider(shape: &ShapeInstance, in_body: &Isometry3<f64>) -> ColliderBu
         Geometry::Sphere { radius } => (ColliderBuilder::ball(*radius as f32), pose),
     };
     builder.position(to_pose(&pose))
+}
+
+/// The carriage of the slotted object `parent` (at `pose`, outer half extents `h`, slot `slot`):
+/// a plate `depth` below the top on a vertical slide of `travel`, sprung up, latching at
+/// `latch`.
+#[allow(clippy::too_many_arguments)]
+fn add_carriage(
+    physics: &mut PhysicsWorld,
+    parent: RigidBodyHandle,
+    pose: &Isometry3<f64>,
+    h: [f64; 3],
+    slot: [f64; 2],
+    depth: f64,
+    travel: f64,
+    latch: f64,
+) -> Carriage {
+    let at = h[2] - depth - CARRIAGE_THICKNESS_M / 2.0;
+    let body = physics.bodies.insert(
+        RigidBodyBuilder::dynamic().pose(to_pose(&(pose * Isometry3::translation(0.0, 0.0, at)))),
+    );
+    let c = ColliderBuilder::cuboid(
+        (slot[0] - CARRIAGE_CLEARANCE_M) as f32,
+        (slot[1] - CARRIAGE_CLEARANCE_M) as f32,
+        (CARRIAGE_THICKNESS_M / 2.0) as f32,
+    )
+    .mass(0.05)
+    .friction(0.8)
+    .collision_groups(object_groups());
+    physics
+        .colliders
+        .insert_with_parent(c, body, &mut physics.bodies);
+    // The slide's axis is the parent's -z: the joint's coordinate is how far it went down.
+    let joint = PrismaticJointBuilder::new(-Vector::Z)
+        .local_anchor1(Vector::new(0.0, 0.0, at as f32))
+        .local_anchor2(Vector::ZERO)
+        .limits([0.0, travel as f32])
+        .motor_position(0.0, CARRIAGE_STIFFNESS, CARRIAGE_DAMPING)
+        .contacts_enabled(false);
+    let joint = physics.impulse_joints.insert(parent, body, joint, true);
+    Carriage {
+        body,
+        joint,
+        parent,
+        latch,
+        travel,
+        latched: false,
+    }
 }
 
 impl SimWorld {
@@ -177,17 +288,27 @@ impl SimWorld {
                 .insert_with_parent(c, body, &mut physics.bodies);
         }
         let mut objects = Vec::new();
-        for o in &scene.objects {
-            let (dx, dy) = if o.jitter > 0.0 {
-                (
-                    rng.random_range(-o.jitter..=o.jitter),
-                    rng.random_range(-o.jitter..=o.jitter),
-                )
-            } else {
-                (0.0, 0.0)
-            };
+        let mut carriages = Vec::new();
+        // With a placement, every object anywhere in its area, apart (the scene was validated;
+        // a placement that finds no room leaves the objects where they stand).
+        let placed: Option<Vec<[f64; 2]>> = scene.placement.as_ref().and_then(|p| {
+            let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
+            let radii: Vec<f64> = scene.objects.iter().map(|o| o.footprint_radius()).collect();
+            p.draw(&names, &radii, scene.table.as_ref(), rng)
+                .map_err(|e| tracing::warn!("{e}"))
+                .ok()
+        });
+        for (i, o) in scene.objects.iter().enumerate() {
             let p = o.position;
-            let pose = crate::model::isometry_from_xyz_rpy([p[0] + dx, p[1] + dy, p[2]], o.rpy);
+            let (x, y) = match &placed {
+                Some(at) => (at[i][0], at[i][1]),
+                None if o.jitter > 0.0 => (
+                    p[0] + rng.random_range(-o.jitter..=o.jitter),
+                    p[1] + rng.random_range(-o.jitter..=o.jitter),
+                ),
+                None => (p[0], p[1]),
+            };
+            let pose = crate::model::isometry_from_xyz_rpy([x, y, p[2]], o.rpy);
             // Objects and particles may sleep (rapier's default: an island at rest for 2 s): a
             // hand, a held object or the experimenter moving one wakes what it touches, so a
             // table at rest costs nothing while the robot walks.
@@ -209,6 +330,20 @@ impl SimWorld {
                     height,
                     wall,
                 } => ColliderBuilder::compound(container_parts(*radius, *height, *wall)),
+                ShapeSpec::Tray { half_extents, wall } => {
+                    ColliderBuilder::compound(tray_parts(*half_extents, *wall))
+                }
+                ShapeSpec::Slotted {
+                    half_extents,
+                    slot,
+                    depth,
+                    travel,
+                    ..
+                } => ColliderBuilder::compound(slotted_parts(
+                    *half_extents,
+                    *slot,
+                    depth + travel + CARRIAGE_THICKNESS_M,
+                )),
             };
             let c = builder
                 .mass(o.mass as f32)
@@ -218,6 +353,28 @@ impl SimWorld {
                 .colliders
                 .insert_with_parent(c, body, &mut physics.bodies);
             objects.push((o.name.clone(), body));
+            if let ShapeSpec::Slotted {
+                half_extents: h,
+                slot,
+                depth,
+                travel,
+                latch,
+            } = &o.shape
+            {
+                carriages.push((
+                    o.name.clone(),
+                    add_carriage(
+                        &mut physics,
+                        body,
+                        &pose,
+                        *h,
+                        *slot,
+                        *depth,
+                        *travel,
+                        *latch,
+                    ),
+                ));
+            }
         }
         // Particles where their container stands.
         let mut particles = Vec::new();
@@ -339,7 +496,45 @@ impl SimWorld {
             base_pose,
             objects,
             particles,
+            carriages,
             in_place: Vec::new(),
+        }
+    }
+
+    /// How far each slotted object's carriage has slid down (m, 0 raised), by object.
+    pub fn slide(&self, name: &str) -> Option<f64> {
+        let (_, c) = self.carriages.iter().find(|(n, _)| n == name)?;
+        let parent = from_pose(self.physics.bodies.get(c.parent)?.position());
+        let at = from_pose(self.physics.bodies.get(c.body)?.position());
+        let raised = self
+            .physics
+            .impulse_joints
+            .get(c.joint)?
+            .data
+            .local_anchor1();
+        let rel = parent.inverse() * at;
+        Some((f64::from(raised.z) - rel.translation.vector.z).max(0.0))
+    }
+
+    /// Latches each carriage pushed down past its latch: its spring then holds it down.
+    fn latch_carriages(&mut self) {
+        let pushed: Vec<usize> = (0..self.carriages.len())
+            .filter(|&i| {
+                let (name, c) = &self.carriages[i];
+                !c.latched && c.latch > 0.0 && self.slide(name).is_some_and(|d| d >= c.latch)
+            })
+            .collect();
+        for i in pushed {
+            let c = &mut self.carriages[i].1;
+            c.latched = true;
+            if let Some(j) = self.physics.impulse_joints.get_mut(c.joint, true) {
+                j.data.set_motor_position(
+                    JointAxis::LinX,
+                    c.travel as f32,
+                    CARRIAGE_STIFFNESS,
+                    CARRIAGE_DAMPING,
+                );
+            }
         }
     }
 
@@ -373,6 +568,9 @@ impl SimWorld {
     /// Steps rapier once.
     pub fn step(&mut self) {
         self.physics.step();
+        if !self.carriages.is_empty() {
+            self.latch_carriages();
+        }
     }
 
     /// The pose of a scene object in the world.

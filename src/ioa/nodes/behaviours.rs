@@ -33,7 +33,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::grasping::{Grasp, GraspInput, Step};
-use super::manipulating::{Act, Carry, Holding, Pour, PourPhases, Tipping};
+use super::manipulating::{Act, Carry, Holding, Pour, PourPhases, Press, Tipping};
 use crate::config::{ApproachConfig, CarryConfig, GraspConfig, PourConfig};
 use crate::motion::bend::{Bend, waist_towards};
 use crate::motion::learned::LearnedMotion;
@@ -47,6 +47,20 @@ use crate::msg::{
 };
 use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
+
+/// A held object within this of the height a lift before walking would bring it to is lifted
+/// enough (m).
+const LIFTED_M: f64 = 0.01;
+
+/// How long after a walk ended an approach still chosen for the same target means the target
+/// is out of reach from the stance the approach finds (s): DoC-MoT sees the new stance within
+/// a few cycles.
+const STILL_FAR_S: f64 = 2.0;
+
+/// The cell of the table top seen that the approach keeps one point of (m), and how many
+/// cells it keeps (a 5 m by 5 m table).
+const TABLE_CELL_M: f64 = 0.05;
+const MAX_TABLE_CELLS: usize = 10_000;
 
 /// The behaviour generation node's ports.
 pub const BEHAVIOURS_SPEC: NodeSpec = NodeSpec {
@@ -101,6 +115,8 @@ pub struct Manipulation {
     pub carry: CarryConfig,
     /// Tilt and pour.
     pub pour: PourConfig,
+    /// Push down.
+    pub push: crate::config::PushConfig,
     /// The pour learned from the demonstrations (columns x, y, z, tilt: the bottle's mouth
     /// relative to the bowl, and its tilt).
     pub motion: LearnedMotion,
@@ -110,6 +126,7 @@ pub struct Manipulation {
 enum Manip {
     Carry(Carry),
     Pour(Pour),
+    Press(Press),
 }
 
 /// A stance closer than this to the goal (m, and a tenth of it in rad) is already there.
@@ -160,6 +177,10 @@ pub struct BehavioursNode {
     grasp: Option<(String, Grasp)>,
     /// The table top last perceived (points on it, world).
     table: Option<Vec<[f64; 3]>>,
+    /// Every part of the table top seen so far (world x, y, one point per 5 cm cell): where
+    /// the body may not stand. The table does not move; the latest scene sees only the part
+    /// of it in view.
+    table_seen: std::collections::BTreeSet<(i64, i64)>,
     legs: Legs,
     gait: Gait,
     /// Where the target should be from the stance (ahead, left; m).
@@ -180,6 +201,9 @@ pub struct BehavioursNode {
     reported: Option<(String, String)>,
     /// Where the target was when the robot last set out to approach it.
     approached: Option<[f64; 3]>,
+    /// When the last walk ended (s): an approach chosen again long after it, for a target that
+    /// has not moved, cannot be walked for.
+    walked_at: Option<f64>,
     /// Grasps begun for the procedure being served.
     grasps: usize,
     /// The (procedure, behaviour) last done: not begun again (the sequencing moves on).
@@ -195,7 +219,19 @@ pub struct BehavioursNode {
     /// The waist's DOF (bend body turns it).
     waist: Option<usize>,
     bending: Option<Bending>,
+    /// The hand that last held something (push down presses with it).
+    last_hand: Option<String>,
+    /// Where the robot stood when a behaviour could not be done from there, by procedure and
+    /// behaviour, and how many approaches it had made then.
+    failed_at: Vec<(String, String, Stance, usize)>,
+    /// How many approaches (walks, or finding itself within reach already) it has made.
+    walks: usize,
 }
+
+/// The procedure that sets the held object down.
+const PUT_DOWN: &str = "put-down";
+/// The behaviour (and the procedure) that pushes an object down.
+const PUSH_DOWN: &str = "push-down";
 
 /// The most grasps tried for one procedure before the behaviour generation gives up on it.
 const MAX_GRASPS: usize = 3;
@@ -242,6 +278,7 @@ impl BehavioursNode {
             seed,
             grasp: None,
             table: None,
+            table_seen: std::collections::BTreeSet::new(),
             legs,
             gait: config.gait(),
             // The right arm grasps: the target on the right.
@@ -256,6 +293,7 @@ impl BehavioursNode {
             task: None,
             reported: None,
             approached: None,
+            walked_at: None,
             grasps: 0,
             done: None,
             manipulation,
@@ -265,6 +303,9 @@ impl BehavioursNode {
             tipping: None,
             waist: None,
             bending: None,
+            last_hand: None,
+            failed_at: Vec::new(),
+            walks: 0,
         })
     }
 
@@ -450,7 +491,9 @@ impl BehavioursNode {
                 );
                 self.grasp = Some((procedure.to_string(), g));
             }
-            Err(e) => fail(io, e),
+            // No arm configuration holds the object from this stance (it does not reach, or
+            // only through the robot or the scene): moving may help.
+            Err(e) => self.cannot_from_here(io, procedure, "grasp", e),
         }
     }
 
@@ -537,6 +580,7 @@ impl BehavioursNode {
             top: top.into(),
             axis: axis.into(),
             origin: h.origin.into(),
+            height: h.held.height(),
         };
         io.publish(OUT_HELD, msg);
     }
@@ -562,10 +606,25 @@ impl BehavioursNode {
         let m = &self.manipulation;
         let begun = match behaviour {
             "move" => {
-                let goal = if procedure == "put-down" {
+                // A put down sets the object down where it was taken, or on (into) the aimed
+                // object as the demonstrations did: its bottom just over the seen top.
+                let onto = procedure == PUT_DOWN
+                    && self
+                        .step_of(procedure)
+                        .is_some_and(|s| self.puts_onto(io, s));
+                // A move brings its bottom over the aimed object's seen top.
+                let aimed_top = self
+                    .step_of(procedure)
+                    .and_then(|s| s.aimed_object.as_ref())
+                    .and_then(|c| objects.as_ref()?.best(c))
+                    .map(|o| Vector3::from(o.top()));
+                let h = holding.held.height();
+                let goal = if procedure == PUT_DOWN && !onto {
                     Some(holding.origin + Vector3::z() * m.carry.set_down_m)
+                } else if onto {
+                    aimed_top.map(|t| t + Vector3::z() * (h + m.carry.set_down_m))
                 } else {
-                    aimed.map(|a| a + Vector3::z() * m.carry.above_m)
+                    aimed_top.map(|t| t + Vector3::z() * (h + m.carry.clearance_m))
                 };
                 let Some(goal) = goal else {
                     return fail(io, "the aimed object is not tracked".into());
@@ -596,7 +655,7 @@ impl BehavioursNode {
                     goal,
                     &m.carry,
                     (&table, &others),
-                    procedure == "put-down",
+                    procedure == PUT_DOWN,
                     (t, self.dt),
                 )
                 .map(|c| {
@@ -616,8 +675,12 @@ impl BehavioursNode {
                     return fail(io, "the aimed object is not tracked".into());
                 };
                 let ph = self.phases;
-                // The tipping chooses how to tip so that the righting can follow it.
-                let (part, about, then) = if behaviour == "tilt" {
+                // The tipping chooses how to tip so that the righting can follow it. A tilt
+                // that is a procedure of its own (watering: no pour follows it) plays the
+                // whole learned motion, tipping and righting.
+                let (part, about, then) = if behaviour == "tilt" && procedure == "tilt" {
+                    ((ph.tip, ph.end), None, None)
+                } else if behaviour == "tilt" {
                     ((ph.tip, ph.steepest), None, Some((ph.steepest, ph.end)))
                 } else {
                     ((ph.steepest, ph.end), self.tipping, None)
@@ -661,22 +724,136 @@ impl BehavioursNode {
                 Self::status(io, procedure, behaviour, BehaviourState::Running, what);
                 self.manip = Some((procedure.to_string(), behaviour.to_string(), m));
             }
-            Err(e) => {
-                // Out of reach from where the robot stands: no choice of behaviour helps (the
-                // approach walks only for a grasp), and the run ends saying where.
-                if e.out_of_reach {
-                    io.request_stop(format!(
-                        "the task cannot be done from where the robot stands: {} ({}): {}",
-                        behaviour, procedure, e.why
-                    ));
-                }
-                fail(io, e.why)
+            // Out of reach from where the robot stands: DoC-MoT chooses another behaviour
+            // (approach: the robot walks, the object in its hand).
+            Err(e) if e.out_of_reach => self.cannot_from_here(io, procedure, behaviour, e.why),
+            Err(e) => fail(io, e.why),
+        }
+    }
+
+    /// Begins pushing down `procedure`'s moving object (the toast's bread, its lever under it),
+    /// or reports why it cannot: with the hand that last held something, else the arm whose
+    /// shoulder is nearest the object.
+    fn begin_push(&mut self, io: &mut Io<'_>, procedure: &str) {
+        let fail = |io: &mut Io<'_>, why: String| {
+            Self::status(io, procedure, PUSH_DOWN, BehaviourState::Failed, why);
+        };
+        if self.holding.is_some() {
+            return fail(
+                io,
+                "push down needs a free hand; this one still holds something".into(),
+            );
+        }
+        let (Some(step), Some(states)) = (
+            self.step_of(procedure).cloned(),
+            io.latest::<JointStates>(IN_STATES).cloned(),
+        ) else {
+            return fail(io, "no task or no joint states yet".into());
+        };
+        let Some(om) = step
+            .moving_object
+            .as_ref()
+            .and_then(|c| io.latest::<TrackedObjects>(IN_OBJECTS)?.best(c).cloned())
+        else {
+            return fail(
+                io,
+                format!(
+                    "no {} is tracked to push down",
+                    step.moving_object.as_deref().unwrap_or("object")
+                ),
+            );
+        };
+        let top = Vector3::new(
+            om.position[0],
+            om.position[1],
+            om.position[2] + om.half_extents[0],
+        );
+        let model = &self.spec.model;
+        let arm = self
+            .last_hand
+            .as_ref()
+            .and_then(|h| self.spec.arms.iter().find(|a| &a.name == h))
+            .or_else(|| {
+                self.spec.arms.iter().min_by(|a, b| {
+                    let d = |arm: &crate::robot::ArmSpec| {
+                        arm.dofs.first().map_or(f64::INFINITY, |&d0| {
+                            let l = model.dof_joint(d0).child;
+                            let p = self.spec.base_pose * model.link_pose(&states.position, l);
+                            (p.translation.vector - top).norm()
+                        })
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+            })
+            .cloned();
+        let Some(arm) = arm else {
+            return fail(io, "the robot has no arm".into());
+        };
+        let t = io.now().secs();
+        match Press::begin(
+            &self.spec,
+            &arm,
+            &states.position,
+            top,
+            &self.manipulation.push,
+            t,
+        ) {
+            Ok(p) => {
+                Self::hand(io, &arm.name, HandAction::Close);
+                Self::status(
+                    io,
+                    procedure,
+                    PUSH_DOWN,
+                    BehaviourState::Running,
+                    format!(
+                        "the closed {} hand down on the {}'s top at ({:.2}, {:.2}, {:.2}), {:.1} \
+                         cm down, {:.1} s",
+                        arm.name,
+                        om.class,
+                        top.x,
+                        top.y,
+                        top.z,
+                        self.manipulation.push.depth_m * 100.0,
+                        p.duration()
+                    ),
+                );
+                self.manip = Some((
+                    procedure.to_string(),
+                    PUSH_DOWN.to_string(),
+                    Manip::Press(p),
+                ));
             }
+            Err(e) if e.out_of_reach => self.cannot_from_here(io, procedure, PUSH_DOWN, e.why),
+            Err(e) => fail(io, e.why),
         }
     }
 
     /// One link cycle of a manipulation; `true` while it goes on, or when it ended this cycle.
     fn manip_on(&mut self, io: &mut Io<'_>) -> bool {
+        if let Some((procedure, behaviour, Manip::Press(p))) = self.manip.as_mut() {
+            let (procedure, behaviour) = (procedure.clone(), behaviour.clone());
+            let dofs = p.arm.dofs.clone();
+            match p.step(io.now().secs()) {
+                Act::Arm(q) => {
+                    let mut targets: Vec<Option<JointTarget>> = vec![None; self.dofs];
+                    for (&d, &v) in dofs.iter().zip(&q) {
+                        targets[d] = Some(JointTarget::Position(v));
+                    }
+                    io.publish(OUT_COMMANDS, JointCommand { targets });
+                }
+                Act::Done(what) => {
+                    self.manip = None;
+                    self.done = Some((procedure.clone(), behaviour.clone()));
+                    Self::status(io, &procedure, &behaviour, BehaviourState::Done, what);
+                }
+                Act::Failed(why) => {
+                    self.manip = None;
+                    Self::status(io, &procedure, &behaviour, BehaviourState::Failed, why);
+                }
+                Act::Open => {}
+            }
+            return true;
+        }
         let (Some((procedure, behaviour, m)), Some(holding)) =
             (self.manip.as_mut(), self.holding.as_ref())
         else {
@@ -690,6 +867,7 @@ impl BehavioursNode {
                 c.releases(),
             ),
             Manip::Pour(p) => (p.step(t), false),
+            Manip::Press(_) => unreachable!("a press is stepped above"),
         };
         let (procedure, behaviour) = (procedure.clone(), behaviour.clone());
         match act {
@@ -704,10 +882,19 @@ impl BehavioursNode {
                 let hand = holding.hand.clone();
                 Self::hand(io, &hand, HandAction::Open);
             }
+            // The lift before a walk: the walk follows.
+            Act::Done(_) if behaviour == "approach" => {
+                self.manip = None;
+                if let Some(here) = self.stance
+                    && let Err(e) = self.begin_approach(io, &procedure, here)
+                {
+                    Self::status(io, &procedure, &behaviour, BehaviourState::Failed, e.0);
+                }
+            }
             Act::Done(what) => {
                 self.manip = None;
                 if release {
-                    self.holding = None;
+                    self.last_hand = self.holding.take().map(|h| h.hand);
                 }
                 self.done = Some((procedure.clone(), behaviour.clone()));
                 Self::status(io, &procedure, &behaviour, BehaviourState::Done, what);
@@ -720,20 +907,72 @@ impl BehavioursNode {
         true
     }
 
-    /// Where the tracker sees `procedure`'s target, and its class.
+    /// Where `procedure`'s target is: where the tracker sees its object (OM for a grasp and a
+    /// push down, OA otherwise), but for a put down that takes the held object back where it
+    /// was taken ([`Self::puts_onto`]): there.
     fn target_of(&self, io: &Io<'_>, procedure: &str) -> Option<[f64; 3]> {
-        let step = self
-            .task
-            .as_ref()?
-            .procedures
-            .iter()
-            .find(|p| p.procedure == procedure)?;
-        let class = step.target()?;
+        let step = self.step_of(procedure)?;
+        if procedure == PUT_DOWN
+            && let Some(h) = &self.holding
+            && !self.puts_onto(io, step)
+        {
+            return Some(h.origin.into());
+        }
+        let class = if procedure == PUSH_DOWN {
+            step.moving_object.as_ref()?
+        } else {
+            step.target()?
+        };
         Some(
             io.latest::<TrackedObjects>(IN_OBJECTS)?
                 .best(class)?
                 .position,
         )
+    }
+
+    /// The recalled task's step for `procedure`.
+    fn step_of(&self, procedure: &str) -> Option<&crate::msg::ProcedureStep> {
+        self.task
+            .as_ref()?
+            .procedures
+            .iter()
+            .find(|p| p.procedure == procedure)
+    }
+
+    /// Whether a put down sets the held object down on (or into) the aimed object, not back
+    /// where it was taken ([`crate::msg::ProcedureStep::puts_onto`]).
+    fn puts_onto(&self, io: &Io<'_>, step: &crate::msg::ProcedureStep) -> bool {
+        io.latest::<TrackedObjects>(IN_OBJECTS)
+            .is_some_and(|o| step.puts_onto(o))
+    }
+
+    /// Reports that `behaviour` failed for `procedure` because it cannot be done from where
+    /// the robot stands: moving elsewhere may help (DoC-MoT then leaves it out until the
+    /// situation changes). Failed so again where it already failed so (the approach brought the
+    /// robot back to the same stance, the nearest it can stand), it cannot be done from
+    /// anywhere the robot can stand: the run ends saying why.
+    fn cannot_from_here(&mut self, io: &mut Io<'_>, procedure: &str, behaviour: &str, why: String) {
+        let here = self.stance;
+        let walked = self.walks;
+        let again = here.is_some_and(|h| {
+            self.failed_at.iter().any(|(p, b, s, w)| {
+                p == procedure && b == behaviour && *w < walked && {
+                    let r = s.relative(&h);
+                    r.x.hypot(r.y) < REPLAN_M && r.yaw.abs() < 0.1
+                }
+            })
+        });
+        if again {
+            io.request_stop(format!(
+                "the task cannot be done from where the robot stands, nor from where it walked \
+                 to for it: {behaviour} ({procedure}): {why}"
+            ));
+        }
+        if let Some(h) = here {
+            self.failed_at
+                .push((procedure.to_string(), behaviour.to_string(), h, walked));
+        }
+        Self::report(io, procedure, behaviour, BehaviourState::Failed, why, true);
     }
 
     fn status(
@@ -742,6 +981,17 @@ impl BehavioursNode {
         behaviour: &str,
         state: BehaviourState,
         detail: String,
+    ) {
+        Self::report(io, procedure, behaviour, state, detail, false);
+    }
+
+    fn report(
+        io: &mut Io<'_>,
+        procedure: &str,
+        behaviour: &str,
+        state: BehaviourState,
+        detail: String,
+        from_here: bool,
     ) {
         tracing::info!(t_s = io.now().secs(), procedure, behaviour, ?state, %detail, "behaviour");
         // The objects as memory bound them, from the task as this cycle has it.
@@ -759,6 +1009,7 @@ impl BehavioursNode {
                 state,
                 detail,
                 objects,
+                from_here,
             },
         );
     }
@@ -770,13 +1021,16 @@ impl BehavioursNode {
         procedure: &str,
         here: Stance,
     ) -> Result<(), NodeError> {
-        let step = self
-            .task
-            .as_ref()
-            .and_then(|t| t.procedures.iter().find(|p| p.procedure == procedure));
-        let class = step.and_then(|s| s.target());
-        let target = class.and_then(|c| io.latest::<TrackedObjects>(IN_OBJECTS)?.best(c));
-        let Some(target) = target else {
+        let step = self.step_of(procedure);
+        let class = step.and_then(|s| {
+            if procedure == PUSH_DOWN {
+                s.moving_object.as_ref()
+            } else {
+                s.target()
+            }
+        });
+        // What it walks to: the procedure's target (a put down's where the object goes).
+        let Some(p) = self.target_of(io, procedure) else {
             let what = class.map_or("no target".to_string(), |c| format!("no {c} is tracked"));
             Self::status(
                 io,
@@ -787,8 +1041,17 @@ impl BehavioursNode {
             );
             return Ok(());
         };
-        let p = target.position;
-        let table: Vec<[f64; 2]> = self.table.iter().flatten().map(|q| [q[0], q[1]]).collect();
+        let label = match (&self.holding, procedure) {
+            (Some(h), PUT_DOWN) if !step.is_some_and(|s| self.puts_onto(io, s)) => {
+                format!("where the {} was taken", h.class)
+            }
+            _ => class.map_or("target".to_string(), |c| format!("the {c}")),
+        };
+        let table: Vec<[f64; 2]> = self
+            .table_seen
+            .iter()
+            .map(|&(i, j)| [i as f64 * TABLE_CELL_M, j as f64 * TABLE_CELL_M])
+            .collect();
         let goal = here.to_reach([p[0], p[1]], self.reach).clear_of(
             &table,
             self.body_half_width,
@@ -796,6 +1059,7 @@ impl BehavioursNode {
         );
         let rel = here.relative(&goal);
         if rel.x.hypot(rel.y) < ARRIVED_M && rel.yaw.abs() < ARRIVED_M * 0.1 {
+            self.walks += 1;
             Self::status(
                 io,
                 procedure,
@@ -803,6 +1067,9 @@ impl BehavioursNode {
                 BehaviourState::Done,
                 "already standing within reach".into(),
             );
+            return Ok(());
+        }
+        if self.lift_before_walking(io, procedure) {
             return Ok(());
         }
         let pattern = WalkingPattern::to(rel, self.gait, self.legs.com_height(), self.dt)
@@ -814,14 +1081,16 @@ impl BehavioursNode {
             "approach",
             BehaviourState::Running,
             format!(
-                "walking to ({:.2}, {:.2}) facing {:.0} deg, {steps} steps, for the {} at \
-                 ({:.2}, {:.2})",
+                "walking to ({:.2}, {:.2}) facing {:.0} deg, {steps} steps, for {label} at \
+                 ({:.2}, {:.2}){}",
                 goal.x,
                 goal.y,
                 goal.yaw.to_degrees(),
-                target.class,
                 p[0],
-                p[1]
+                p[1],
+                self.holding
+                    .as_ref()
+                    .map_or(String::new(), |h| format!(", the {} in the hand", h.class))
             ),
         );
         let floor = Isometry3::from_parts(
@@ -865,6 +1134,84 @@ impl BehavioursNode {
         Ok(())
     }
 
+    /// Before the robot walks with an object in the hand, the object is lifted straight up
+    /// until its bottom clears, by the carry's `clearance_m`, the tallest object seen on the
+    /// table (or, where the arm cannot lift it so high, the table by less): walking sideways, a
+    /// hand that holds what it just took from the table would sweep it through whatever
+    /// stands beside it. `true` when the lift has begun (the walk
+    /// follows it, [`Self::manip_on`]); `false` when there is nothing to lift, or the arm
+    /// cannot lift it so high (then the robot walks with it where it is).
+    fn lift_before_walking(&mut self, io: &mut Io<'_>, procedure: &str) -> bool {
+        let Some(holding) = self.holding.clone() else {
+            return false;
+        };
+        let Some(states) = io.latest::<JointStates>(IN_STATES).cloned() else {
+            return false;
+        };
+        let Ok((top, _)) = holding.estimate(&self.spec, &states.position) else {
+            return false;
+        };
+        let table = self.table.clone().unwrap_or_default();
+        let table_z = table.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+        let tallest = io
+            .latest::<TrackedObjects>(IN_OBJECTS)
+            .map(|o| o.objects.as_slice())
+            .unwrap_or_default()
+            .iter()
+            .filter(|o| o.class != holding.class && o.touching.is_none())
+            .map(|o| o.top()[2])
+            .fold(table_z, f64::max);
+        if !tallest.is_finite() {
+            return false;
+        }
+        let carry = &self.manipulation.carry;
+        let h = holding.held.height();
+        // Clear of the tallest object if the arm can lift it so high, else of the table by
+        // twice the clearance, else by the clearance (what a dish or a tray needs).
+        let t = io.now().secs();
+        let heights = [
+            tallest + carry.clearance_m,
+            table_z + 2.0 * carry.clearance_m,
+            table_z + carry.clearance_m,
+        ];
+        for bottom in heights {
+            let want = bottom + h;
+            if top.z >= want - LIFTED_M {
+                return false;
+            }
+            let goal = Vector3::new(top.x, top.y, want);
+            let Ok(c) = Carry::begin(
+                &holding,
+                &self.spec,
+                &states.position,
+                goal,
+                carry,
+                (&table, &[]),
+                false,
+                (t, self.dt),
+            ) else {
+                continue;
+            };
+            Self::status(
+                io,
+                procedure,
+                "approach",
+                BehaviourState::Running,
+                format!(
+                    "lifting the {} {:.0} cm, its bottom {:.0} cm over the table, before \
+                     walking with it ({:.1} s)",
+                    holding.class,
+                    (want - top.z) * 100.0,
+                    (bottom - table_z) * 100.0,
+                    c.duration()
+                ),
+            );
+            self.manip = Some((procedure.to_string(), "approach".into(), Manip::Carry(c)));
+            return true;
+        }
+        false
+    }
+
     /// One link cycle of the walk; `true` while it goes on, or when it ended this cycle.
     fn walk_on(&mut self, io: &mut Io<'_>) -> bool {
         let Some(walk) = self.walk.as_mut() else {
@@ -874,6 +1221,8 @@ impl BehavioursNode {
             let (goal, procedure) = (walk.goal, walk.procedure.clone());
             self.walk = None;
             self.stance = Some(goal);
+            self.walks += 1;
+            self.walked_at = Some(io.now().secs());
             Self::status(
                 io,
                 &procedure,
@@ -910,10 +1259,14 @@ impl BehavioursNode {
         for &(d, v) in &pose.joints {
             targets[d] = Some(JointTarget::Position(v));
         }
-        // The grasping arm to its carrying posture, smoothly.
-        let u = crate::motion::learned::profile::min_jerk((io.now().secs() - walk.t0) / CARRY_S);
-        for (&(d, to), &from) in self.carry.iter().zip(&walk.arm_from) {
-            targets[d] = Some(JointTarget::Position(from + (to - from) * u));
+        // The grasping arm to its carrying posture, smoothly; an arm holding something is
+        // left where it holds it (upright).
+        if self.holding.is_none() {
+            let u =
+                crate::motion::learned::profile::min_jerk((io.now().secs() - walk.t0) / CARRY_S);
+            for (&(d, to), &from) in self.carry.iter().zip(&walk.arm_from) {
+                targets[d] = Some(JointTarget::Position(from + (to - from) * u));
+            }
         }
         io.publish(OUT_COMMANDS, JointCommand { targets });
         true
@@ -952,6 +1305,14 @@ impl Node for BehavioursNode {
             && !s.table.is_empty()
         {
             self.table = Some(s.table.clone());
+            for p in &s.table {
+                if self.table_seen.len() < MAX_TABLE_CELLS {
+                    self.table_seen.insert((
+                        (p[0] / TABLE_CELL_M).round() as i64,
+                        (p[1] / TABLE_CELL_M).round() as i64,
+                    ));
+                }
+            }
         }
         if let Some(b) = io.latest::<BasePose>(IN_BASE) {
             self.spec.base_pose = (&b.pose).into();
@@ -983,6 +1344,17 @@ impl Node for BehavioursNode {
                     self.approached = target;
                     self.begin_approach(io, &chosen.procedure, here)?;
                     self.walk_on(io);
+                } else if let Some(t) = self.walked_at
+                    && io.now().secs() - t > STILL_FAR_S
+                {
+                    // Walked for it, and the target is still out of reach from where it stood:
+                    // walking there again cannot help.
+                    io.request_stop(format!(
+                        "the task cannot be done from where the robot stands: the approach for \
+                         {} brought it to the stance it finds for the target, and the target is \
+                         still out of reach there",
+                        chosen.procedure
+                    ));
                 }
             }
             "grasp" => {
@@ -1006,6 +1378,13 @@ impl Node for BehavioursNode {
                 let key = (chosen.procedure.clone(), chosen.behaviour.clone());
                 if self.reported.as_ref() != Some(&key) {
                     self.begin_manip(io, &chosen.procedure, &chosen.behaviour);
+                    self.manip_on(io);
+                }
+            }
+            PUSH_DOWN => {
+                let key = (chosen.procedure.clone(), chosen.behaviour.clone());
+                if self.reported.as_ref() != Some(&key) {
+                    self.begin_push(io, &chosen.procedure);
                     self.manip_on(io);
                 }
             }

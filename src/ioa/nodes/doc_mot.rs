@@ -6,7 +6,9 @@
 
 use std::path::PathBuf;
 
-use crate::msg::{ChosenBehaviour, MsgType, Recommendation, Situation};
+use crate::msg::{
+    BehaviourState, BehaviourStatus, ChosenBehaviour, MsgType, Recommendation, Situation,
+};
 use crate::reasoning::{Behaviour, BehaviourSelector, DocMotConfig, LinkMatrix, links_path};
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 
@@ -19,12 +21,18 @@ pub const DOC_MOT_SPEC: NodeSpec = NodeSpec {
     inputs: &[
         Port::new("situation", MsgType::Situation),
         Port::new("recommendations", MsgType::Recommendation),
+        Port::new("status", MsgType::BehaviourStatus),
     ],
     outputs: &[Port::new("behaviour", MsgType::ChosenBehaviour)],
 };
 
 const IN_SITUATION: usize = 0;
 const IN_RECOMMENDATIONS: usize = 1;
+const IN_STATUS: usize = 2;
+
+/// How far the situation must change from where a behaviour failed (s1..s3 in m, s4 in deg)
+/// before that behaviour is a candidate again.
+const CHANGED: [f64; 4] = [0.05, 0.05, 0.05, 10.0];
 const OUT_BEHAVIOUR: usize = 0;
 
 /// DoC-MoT as a node.
@@ -36,6 +44,9 @@ pub struct DocMotNode {
     /// The recommendations learned in this run, in order: replayed on stop onto the link
     /// strengths saved by then, which another robotd may have changed since this run began.
     lessons: Vec<([f64; 4], Behaviour)>,
+    /// The behaviours that could not be done from where the robot stood, for the procedure
+    /// served, with the situation they failed in: left out until the situation changes.
+    failed: Vec<(String, Behaviour, [f64; 4])>,
 }
 
 impl DocMotNode {
@@ -51,6 +62,7 @@ impl DocMotNode {
             config: config.clone(),
             state: state.map(PathBuf::from),
             lessons: Vec::new(),
+            failed: Vec::new(),
         })
     }
 
@@ -79,7 +91,27 @@ impl Node for DocMotNode {
         while let Some(r) = io.pop::<Recommendation>(IN_RECOMMENDATIONS) {
             self.learn(&r);
         }
-        if !io.fresh(IN_SITUATION) {
+        // A behaviour that cannot be done from where the robot stands is left out until the
+        // situation changes; one done clears them all.
+        let mut news = io.fresh(IN_SITUATION);
+        if io.fresh(IN_STATUS)
+            && let Some(st) = io.latest::<BehaviourStatus>(IN_STATUS)
+        {
+            match st.state {
+                BehaviourState::Failed if st.from_here => {
+                    if let (Some(b), Some(s)) = (
+                        Behaviour::parse(&st.behaviour),
+                        io.latest::<Situation>(IN_SITUATION),
+                    ) {
+                        self.failed.push((st.procedure.clone(), b, s.s));
+                        news = true;
+                    }
+                }
+                BehaviourState::Done => self.failed.clear(),
+                _ => {}
+            }
+        }
+        if !news {
             return Ok(());
         }
         let Some(s) = io.latest::<Situation>(IN_SITUATION).cloned() else {
@@ -94,15 +126,40 @@ impl Node for DocMotNode {
                 )));
             }
         };
+        self.failed.retain(|(p, _, at)| {
+            *p == s.procedure
+                && at
+                    .iter()
+                    .zip(&s.s)
+                    .zip(CHANGED)
+                    .all(|((a, b), c)| (a - b).abs() <= c)
+        });
+        let left: Vec<Behaviour> = candidates
+            .iter()
+            .copied()
+            .filter(|b| !self.failed.iter().any(|(_, f, _)| f == b))
+            .collect();
+        let left = if left.is_empty() { candidates } else { left };
         let e = self
             .selector
-            .evaluate(&s.s, &candidates)
+            .evaluate(&s.s, &left)
             .map_err(|e| NodeError(format!("doc-mot: situation {:?}: {e}", s.s)))?;
+        // When what could be done here failed and nothing left is worth anything here (every
+        // E(b) is 0), the robot moves: approach, where it is a candidate. (An open choice:
+        // Table 1's situation does not say what the arm cannot reach from here.)
+        let winner = if !self.failed.is_empty()
+            && e.scores.iter().all(|(_, _, v)| *v <= 0.0)
+            && left.contains(&Behaviour::Approach)
+        {
+            Behaviour::Approach
+        } else {
+            e.winner
+        };
         io.publish(
             OUT_BEHAVIOUR,
             ChosenBehaviour {
                 procedure: s.procedure,
-                behaviour: e.winner.name().to_owned(),
+                behaviour: winner.name().to_owned(),
                 situation: e.situation,
                 evaluations: e
                     .scores

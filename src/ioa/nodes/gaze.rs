@@ -200,6 +200,26 @@ impl Node for GazeNode {
                         .and_then(|p| p.moving_object.as_deref())
                         .unwrap_or("object")
                 ),
+                // A task recalled, and what it handles lost from view: not found again.
+                None if step.is_some() => {
+                    let step = step.as_ref();
+                    let wanted: Vec<&str> = step
+                        .into_iter()
+                        .flat_map(|p| [p.moving_object.as_deref(), p.aimed_object.as_deref()])
+                        .flatten()
+                        .filter(|c| !visible(Some(&c.to_string())))
+                        .collect();
+                    format!(
+                        "task '{}': the {} {} lost from view, and not seen again",
+                        self.task.as_ref().map_or("", |t| t.task.as_str()),
+                        if wanted.is_empty() {
+                            "object it handles".to_string()
+                        } else {
+                            wanted.join(" and the ")
+                        },
+                        if wanted.len() > 1 { "were" } else { "was" }
+                    )
+                }
                 None if objects.is_some_and(|o| !o.objects.is_empty()) => {
                     let mut seen: Vec<&str> = objects
                         .map(|o| o.objects.iter().map(|x| x.class.as_str()).collect())

@@ -582,6 +582,7 @@ mod tests {
             sightings: 10,
             visible: true,
             touching: None,
+            missed_us: 0,
         }
     }
 

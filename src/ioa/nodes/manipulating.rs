@@ -1,8 +1,8 @@
 //! The behaviours with an object in the hand, as the behaviour generation carries them out
 //! (iOA Table 2, section 3.2):
 //!
-//! - **move**: the held object carried upright, its top to `[motion.carry] above_m` over the
-//!   perceived aimed object, along a path checked against the perceived scene
+//! - **move**: the held object carried upright, its bottom `[motion.carry] clearance_m` over
+//!   the perceived aimed object's top, along a path checked against the perceived scene
 //!   ([`crate::motion::carry`]);
 //! - **put down** (the put-down procedure's move): carried back to where it was taken, set down,
 //!   the hand opened until it lets go, and drawn back;
@@ -89,8 +89,8 @@ impl Holding {
 pub struct CannotBegin {
     /// What the behaviour reports.
     pub why: String,
-    /// The goal lies beyond the arm's reach from where the robot stands: trying again from
-    /// here cannot help.
+    /// The goal cannot be reached from where the robot stands (beyond the arm's reach, or
+    /// only through the body): trying again from here cannot help, from elsewhere it may.
     pub out_of_reach: bool,
 }
 
@@ -146,8 +146,15 @@ pub struct Carry {
     goal: Vector3<f64>,
 }
 
+/// A put down within this of where the object was taken puts it back (m).
+const SAME_PLACE_M: f64 = 0.03;
+
 /// How much wider than seen the other objects are kept clear of by the held one (m).
 const CLEARANCE_M: f64 = 0.01;
+
+/// A carry whose goal lies within this of straight above or below its start goes straight
+/// there, without first rising (m).
+const STRAIGHT_M: f64 = 0.05;
 
 impl Carry {
     /// Plans the carry of `holding`'s object, its top to `goal` (world), from the measured
@@ -216,7 +223,14 @@ impl Carry {
         let planning = perceived_scene(table, others);
         let problem = ArmProblem::new(spec, &holding.arm, q_full, &planning)?;
         let from = start_top;
-        let height = from.z.max(goal.z) + config.lift;
+        // The path rises to clear what stands between; straight over (or under) its goal, it
+        // goes straight there.
+        let across = (goal - from).xy().norm();
+        let height = if across < STRAIGHT_M {
+            from.z.max(goal.z)
+        } else {
+            (from.z + config.lift).max(goal.z)
+        };
         let points = carry::waypoints(&from, &goal, height);
         let clear = |q: &[f64], p: &Vector3<f64>| -> Option<String> {
             if !problem.checker.is_valid(q) {
@@ -240,8 +254,11 @@ impl Carry {
             dt,
             &clear,
         )
+        // Either way it cannot be done from this stance: out of the arm's reach, or only
+        // through the robot's own body or what stands beside the goal; from elsewhere it may
+        // (the right hand carrying across the body to a goal on the left, say).
         .map_err(|e| CannotBegin {
-            out_of_reach: matches!(e, carry::CarryError::Unreachable { .. }),
+            out_of_reach: true,
             why: e.to_string(),
         })?;
         let palm = problem.chain.clone();
@@ -321,10 +338,18 @@ impl Carry {
                         .ik_point_axis(&p, &axis, &Vector3::z(), &self.q, 30, 0.02);
                 self.q = q;
                 if u >= 1.0 {
-                    let o = holding.origin;
+                    let (o, g) = (holding.origin, self.goal);
+                    let back = (g.xy() - o.xy()).norm() < SAME_PLACE_M;
                     return Act::Done(format!(
-                        "the {} set down where it was taken, at ({:.2}, {:.2}), and let go",
-                        holding.class, o.x, o.y
+                        "the {} set down {}, at ({:.2}, {:.2}), and let go",
+                        holding.class,
+                        if back {
+                            "where it was taken"
+                        } else {
+                            "on the aimed object"
+                        },
+                        g.x,
+                        g.y
                     ));
                 }
                 Act::Arm(self.q.clone())
@@ -706,6 +731,126 @@ impl Pour {
         let (q, _, _) = self
             .top
             .ik_point_axis(&p, &self.axis, &d, &self.q, 30, 0.02);
+        self.q = q;
+        Act::Arm(self.q.clone())
+    }
+}
+
+/// Push down being carried out (section 2.2's behaviours; the toast's lever): the closed hand,
+/// held as for a grasp (the palm's x axis upright), goes over the object's top, comes down onto
+/// it and presses it `[motion.push] depth_m` down, then rises again. Its palm point follows
+/// straight segments, each along a minimum-jerk profile, solved by IK for the point with the
+/// axis upright each cycle from the arm's last command.
+///
+/// **Simplification.** The segments are not planned around the perceived scene: they rise
+/// from where the hand is to above the object's top and go straight down onto it, which is
+/// clear of a table top and of what stands lower than the object.
+pub struct Press {
+    /// The arm's chain to its palm point, and the arm.
+    palm: Chain,
+    /// The arm that presses.
+    pub arm: ArmSpec,
+    /// The palm point's waypoints (world) and when each is reached (s from `t0`).
+    points: Vec<(f64, Vector3<f64>)>,
+    t0: f64,
+    q: Vec<f64>,
+    /// Where the hand meets the object's top, and how far it presses it (m).
+    contact: Vector3<f64>,
+    depth: f64,
+}
+
+/// The palm point above the lowest point of a hand held upright (m): half the palm's 8 cm along
+/// its x axis (`robots/mybot-ksr.urdf`).
+const PALM_BELOW_M: f64 = 0.04;
+
+/// Largest miss of the push's IK that still presses (m).
+const PRESS_MISS_M: f64 = 0.015;
+
+impl Press {
+    /// Plans the press of the object whose top is at `top` (world) with `arm`, from the measured
+    /// joints `q_full`, as `config` says, from time `t`. Refuses a top the hand cannot reach
+    /// from where the robot stands (approaching helps then).
+    pub fn begin(
+        spec: &RobotSpec,
+        arm: &ArmSpec,
+        q_full: &[f64],
+        top: Vector3<f64>,
+        config: &crate::config::PushConfig,
+        t: f64,
+    ) -> Result<Self, CannotBegin> {
+        let palm = arm_chain(spec, arm, q_full)?;
+        let q0: Vec<f64> = arm.dofs.iter().map(|&d| q_full[d]).collect();
+        let from = palm.fk(&q0).translation.vector;
+        let contact = top + Vector3::z() * PALM_BELOW_M;
+        let over = contact + Vector3::z() * config.above_m;
+        let above = Vector3::new(from.x, from.y, from.z.max(over.z));
+        let pressed = contact - Vector3::z() * config.depth_m;
+        let route = [from, above, over, contact, pressed, over];
+        // Each waypoint reached within the miss, solved from the one before.
+        let axis = Vector3::x();
+        let mut q = q0.clone();
+        for p in &route[1..] {
+            let (qn, miss, _) = palm.ik_point_axis(p, &axis, &Vector3::z(), &q, 60, 0.02);
+            if miss > PRESS_MISS_M {
+                return Err(CannotBegin {
+                    why: format!(
+                        "the {} hand cannot press at ({:.2}, {:.2}, {:.2}): it misses by {:.1} cm \
+                         from where the robot stands",
+                        arm.name,
+                        p.x,
+                        p.y,
+                        p.z,
+                        miss * 100.0
+                    ),
+                    out_of_reach: true,
+                });
+            }
+            q = qn;
+        }
+        let mut points = vec![(0.0, from)];
+        for w in route.windows(2) {
+            let d = (w[1] - w[0]).norm();
+            let last = points.last().map_or(0.0, |p| p.0);
+            points.push((last + (d / config.speed).max(0.2), w[1]));
+        }
+        Ok(Self {
+            palm,
+            arm: arm.clone(),
+            points,
+            t0: t,
+            q: q0,
+            contact,
+            depth: config.depth_m,
+        })
+    }
+
+    /// How long it takes (s).
+    pub fn duration(&self) -> f64 {
+        self.points.last().map_or(0.0, |p| p.0)
+    }
+
+    /// The next step at time `t`.
+    pub fn step(&mut self, t: f64) -> Act {
+        let u = t - self.t0;
+        let Some(i) = self.points.iter().position(|(at, _)| *at >= u) else {
+            let c = self.contact;
+            return Act::Done(format!(
+                "pressed {:.1} cm down on the top at ({:.2}, {:.2}, {:.2})",
+                self.depth * 100.0,
+                c.x,
+                c.y,
+                c.z - PALM_BELOW_M
+            ));
+        };
+        let p = if i == 0 {
+            self.points[0].1
+        } else {
+            let ((t0, a), (t1, b)) = (self.points[i - 1], self.points[i]);
+            a + (b - a) * min_jerk((u - t0) / (t1 - t0))
+        };
+        let (q, _, _) =
+            self.palm
+                .ik_point_axis(&p, &Vector3::x(), &Vector3::z(), &self.q, 30, 0.02);
         self.q = q;
         Act::Arm(self.q.clone())
     }

@@ -120,6 +120,11 @@ impl Node for PerceptionNode {
                 plane: None,
                 table: Vec::new(),
                 objects: Vec::new(),
+                // No table seen: what was in view is missed.
+                view: Some(crate::msg::CameraView {
+                    pose: (&camera).into(),
+                    intrinsics: rgbd.intrinsics,
+                }),
             },
             Err(e) => return Err(NodeError(format!("table-perception: {e}"))),
         };
@@ -132,7 +137,8 @@ impl Node for PerceptionNode {
 pub const TRACKER_SPEC: NodeSpec = NodeSpec {
     kind: "object-tracker",
     about: "the perceived objects tracked across frames: associated by class and distance, \
-            smoothed, forgotten when unseen for [perception.tracking] forget_s",
+            smoothed, reported once seen in [perception.tracking] confirm_sightings frames, \
+            forgotten when unseen for forget_s",
     inputs: &[Port::new("scene", MsgType::TableScene)],
     outputs: &[Port::new("objects", MsgType::TrackedObjects)],
 };
@@ -160,12 +166,13 @@ impl Node for TrackerNode {
             return Ok(());
         };
         let stamp_us = scene.stamp_us;
-        self.tracker.update(stamp_us, &scene.objects);
+        self.tracker
+            .update(stamp_us, &scene.objects, scene.view.as_ref());
         io.publish(
             0,
             TrackedObjects {
                 stamp_us,
-                objects: self.tracker.tracks().to_vec(),
+                objects: self.tracker.confirmed(),
             },
         );
         Ok(())

@@ -51,10 +51,12 @@ const IN_HELD: usize = 5;
 /// goes (m), and the tilt the pour aims at (rad).
 #[derive(Debug, Clone, Copy)]
 pub struct CarryGoals {
-    /// Over the aimed object (m).
-    pub above_m: f64,
+    /// How far over the aimed object's top the held object's bottom goes (m).
+    pub clearance_m: f64,
     /// The pour's tilt (rad).
     pub pour_tilt: f64,
+    /// How far above the aimed object's top a put down onto it sets the held object (m).
+    pub set_down_m: f64,
 }
 
 /// The situation node.
@@ -65,6 +67,8 @@ pub struct SituationNode {
     procedures: Vec<Procedure>,
     goals: CarryGoals,
     task: Option<RecalledTask>,
+    /// The task whose procedures are being served.
+    serving: Option<String>,
     /// The task's procedure being served.
     index: usize,
     last: Option<(String, [f64; 4])>,
@@ -88,6 +92,7 @@ impl SituationNode {
             procedures,
             goals,
             task: None,
+            serving: None,
             index: 0,
             last: None,
         }
@@ -116,11 +121,19 @@ impl Node for SituationNode {
     fn process(&mut self, io: &mut Io<'_>) -> Result<(), NodeError> {
         if io.fresh(IN_TASK) {
             let task = io.latest::<RecalledTask>(IN_TASK).cloned();
-            // A different task starts from its first procedure.
-            if task.as_ref().map(|t| &t.task) != self.task.as_ref().map(|t| &t.task) {
+            // A different task that can be done starts from its first procedure; one that
+            // cannot (its objects are not all seen now) leaves the task served where it was.
+            if let Some(t) = task.as_ref().filter(|t| !t.procedures.is_empty())
+                && self.serving.as_deref() != Some(t.task.as_str())
+            {
                 self.index = 0;
+                self.serving = Some(t.task.clone());
             }
-            self.task = task;
+            // The procedures of the task served stay while it cannot be done (the selector's
+            // s1..s4 then say that its object is not seen, and DoC-MoT looks around).
+            if self.serving.is_none() || task.as_ref().is_some_and(|t| !t.procedures.is_empty()) {
+                self.task = task;
+            }
         }
         if io.fresh(IN_STATUS)
             && let Some(status) = io.latest::<BehaviourStatus>(IN_STATUS).cloned()
@@ -149,24 +162,43 @@ impl Node for SituationNode {
             .fresh(IN_HELD)
             .then(|| io.latest::<HeldObject>(IN_HELD))
             .flatten();
-        // A put down's target is the place the held object goes back to, where it was taken:
-        // it needs nothing else in view.
-        let putting_down = step.is_some_and(|p| p.procedure == "put-down");
-        let target_at = match held {
-            Some(h) if putting_down => Some(Vector3::from(h.origin)),
-            _ => step.and_then(|p| p.target()).and_then(|class| {
-                io.latest::<TrackedObjects>(IN_OBJECTS)?
-                    .best(class)
-                    .map(|o| Vector3::from(o.position))
-            }),
+        // A put down's target is the place the held object goes back to, where it was taken
+        // (it needs nothing else in view), or, as the demonstrations did, the aimed object it
+        // is set down on; a push down's is the moving object it pushes.
+        let objects = io.latest::<TrackedObjects>(IN_OBJECTS);
+        let onto = step
+            .zip(objects)
+            .is_some_and(|(p, o)| p.procedure == "put-down" && p.puts_onto(o));
+        let putting_back = step.is_some_and(|p| p.procedure == "put-down") && !onto;
+        let seen = |class: Option<&String>| {
+            class
+                .and_then(|c| objects?.best(c))
+                .map(|o| Vector3::from(o.position))
         };
+        let target_at = match (held, step) {
+            (Some(h), _) if putting_back => Some(Vector3::from(h.origin)),
+            (_, Some(p)) if p.procedure == "push-down" => seen(p.moving_object.as_ref()),
+            (_, p) => seen(p.and_then(|p| p.target())),
+        };
+        // The top of the aimed object, over which a move brings the held one and on which a
+        // put down onto it sets it.
+        let aimed_top = step
+            .and_then(|p| p.aimed_object.as_ref())
+            .and_then(|c| objects?.best(c))
+            .map(|o| Vector3::from(o.top()));
         let target = target_at.map(at);
         let grasped = match (held, step) {
             (Some(h), Some(step)) if step.procedure != "grasp" => {
                 let top = Vector3::from(h.top);
                 let tilt = crate::motion::carry::tilt_of(&Vector3::from(h.axis));
-                let over = |t: Vector3<f64>| t + Vector3::z() * self.goals.above_m;
+                let over = |_: Vector3<f64>| {
+                    aimed_top.map_or(top, |t| {
+                        t + Vector3::z() * (h.height + self.goals.clearance_m)
+                    })
+                };
                 match step.procedure.as_str() {
+                    "put-down" if onto => aimed_top
+                        .map(|t| (t + Vector3::z() * (h.height + self.goals.set_down_m), 0.0)),
                     "put-down" => Some((Vector3::from(h.origin), 0.0)),
                     "pour" | "tilt" => target_at.map(|t| (over(t), self.goals.pour_tilt)),
                     _ => target_at.map(|t| (over(t), 0.0)),

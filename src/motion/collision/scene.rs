@@ -193,17 +193,17 @@ impl PlanningScene {
             });
         }
         for o in &scene.objects {
-            let shape = match &o.shape {
-                ShapeSpec::Box { half_extents } => ObstacleShape::Box {
-                    half_extents: *half_extents,
-                },
-                // A container is avoided as its closed cylinder.
+            // A container, a tray or a slotted box is avoided as the closed shape it fills.
+            let shape = match o.shape.outer() {
+                ShapeSpec::Box { half_extents } => ObstacleShape::Box { half_extents },
+                ShapeSpec::Sphere { radius } => ObstacleShape::Sphere { radius },
                 ShapeSpec::Cylinder { radius, height }
-                | ShapeSpec::Container { radius, height, .. } => ObstacleShape::Cylinder {
-                    radius: *radius,
-                    height: *height,
-                },
-                ShapeSpec::Sphere { radius } => ObstacleShape::Sphere { radius: *radius },
+                | ShapeSpec::Container { radius, height, .. } => {
+                    ObstacleShape::Cylinder { radius, height }
+                }
+                ShapeSpec::Tray { half_extents, .. } | ShapeSpec::Slotted { half_extents, .. } => {
+                    ObstacleShape::Box { half_extents }
+                }
             };
             obstacles.push(Obstacle {
                 name: o.name.clone(),
