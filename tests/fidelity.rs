@@ -1,5 +1,5 @@
 //! The actuator model against full multibody dynamics on the same joint trajectory. The figures
-//! these tests print are the ones the README states.
+//! these tests print are the ones docs/simulated.md states.
 
 mod common;
 

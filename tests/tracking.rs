@@ -1,5 +1,5 @@
 //! Every joint of both robots tracks a step target within the settling specification stated in
-//! the README ("What is simulated, and how faithfully"):
+//! docs/simulated.md ("What is simulated, and how faithfully"):
 //!
 //! * step: 0.1 rad (less where the joint's range is smaller), commanded at t0 = 0.1 s;
 //! * overshoot at most 10 % of the step;

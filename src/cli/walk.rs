@@ -17,7 +17,7 @@ use super::{ConfigArgs, Context, Failure, bad_input, finite};
     Mybot-KSR walks straight ahead to stand with both feet --to metres from where it started. \
     The pattern: footsteps, the ZMP reference through them, the CoM by ZMP preview control \
     (Kajita et al. 2003), swing feet; the legs by IK, through the Hardware trait. The pelvis is \
-    posed kinematically under the planned CoM (see the README). Exit 1 when the ZMP leaves the \
+    posed kinematically under the planned CoM (see docs/simulated.md). Exit 1 when the ZMP leaves the \
     support polygon (a walk that would fall)."
 )]
 pub struct WalkArgs {

@@ -323,7 +323,7 @@ pub fn run_skill(
         .start(q0.clone())
         .build();
     // The demonstrator starts with the bottle in the hand: part of the scenario, set up on the
-    // simulation before the run (the grasp is a rigid attachment; see the README).
+    // simulation before the run (the grasp is a rigid attachment; see docs/simulated.md).
     sim.grasp("bottle", &spec.model.links[arm.tip].name)?;
     let loops = sim.schedule_loops(config);
     let link = sim.link_loop();

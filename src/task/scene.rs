@@ -286,7 +286,7 @@ impl Placement {
 }
 
 /// An object the experimenter moves during a run: at `at_s` it is shifted by `by`, with the
-/// particles inside it. (A teleport, not a push: see the README's "What is simulated".) An
+/// particles inside it. (A teleport, not a push: see docs/simulated.md.) An
 /// object a hand holds then is not moved.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]

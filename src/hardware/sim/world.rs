@@ -1,7 +1,7 @@
 //! The rapier world: floor, table and objects from the task's scene, and the robot's links as
 //! rigid bodies. Links joined by fixed joints share one body (a "group"); each movable joint
 //! starts a new group. The robot's colliders touch the task's objects only: robot-table and
-//! robot-robot contacts are not simulated (see the README).
+//! robot-robot contacts are not simulated (see docs/simulated.md).
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rand::RngExt;

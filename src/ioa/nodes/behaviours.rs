@@ -28,7 +28,7 @@
 //! gave as the reason.
 //!
 //! The right arm grasps, so the stance puts the target on the robot's right: the pour was
-//! demonstrated with the right hand (see the README).
+//! demonstrated with the right hand (see docs/simulated.md).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
