@@ -477,6 +477,17 @@ fn default_scene_duration() -> f64 {
     120.0
 }
 
+/// A task's or a scene's `duration_s`: finite, within (0, 3600] s.
+fn check_duration(duration_s: f64) -> Result<(), String> {
+    if duration_s.is_finite() && duration_s > 0.0 && duration_s <= 3600.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "duration_s = {duration_s} must be within (0, 3600]"
+        ))
+    }
+}
+
 /// Loads a scene file (`[scene]`, and `[start]`, `duration_s` and `description` if given).
 pub fn load_scene(path: &Path) -> Result<SceneSpec, TaskError> {
     let text = crate::persist::read_text(path).map_err(|source| TaskError::Io {
@@ -491,12 +502,7 @@ pub fn load_scene(path: &Path) -> Result<SceneSpec, TaskError> {
         path: path.to_owned(),
         message,
     };
-    if !(file.duration_s.is_finite() && file.duration_s > 0.0 && file.duration_s <= 3600.0) {
-        return Err(invalid(format!(
-            "duration_s = {} must be within (0, 3600]",
-            file.duration_s
-        )));
-    }
+    check_duration(file.duration_s).map_err(&invalid)?;
     file.scene.validate().map_err(&invalid)?;
     if let Some(st) = &file.start {
         st.validate().map_err(&invalid)?;
@@ -597,12 +603,7 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
         path: path.to_owned(),
         message,
     };
-    if !(file.duration_s.is_finite() && file.duration_s > 0.0 && file.duration_s <= 3600.0) {
-        return Err(invalid(format!(
-            "duration_s = {} must be within (0, 3600]",
-            file.duration_s
-        )));
-    }
+    check_duration(file.duration_s).map_err(&invalid)?;
     if file.robots.is_empty() {
         return Err(invalid("robots must name at least one robot".into()));
     }
