@@ -176,33 +176,39 @@ impl Criterion {
     /// scene's object of the same class); `None` if `map` has none for one of them.
     pub fn rebind(&self, map: &dyn Fn(&str) -> Option<String>) -> Option<Criterion> {
         let mut c = self.clone();
-        match &mut c {
+        for o in c.objects_mut() {
+            *o = map(o)?;
+        }
+        Some(c)
+    }
+
+    /// The scene objects the criterion names (by their `name`).
+    pub fn objects(&self) -> Vec<String> {
+        self.clone()
+            .objects_mut()
+            .into_iter()
+            .map(|o| o.clone())
+            .collect()
+    }
+
+    /// The scene objects the criterion names, to rename.
+    fn objects_mut(&mut self) -> Vec<&mut String> {
+        match self {
             Criterion::ObjectInRegion { object, .. }
             | Criterion::ObjectTiltedInRegion { object, .. }
             | Criterion::ObjectUpright { object, .. }
             | Criterion::ObjectBackInPlace { object, .. }
+            | Criterion::SlidDown { object, .. }
             | Criterion::ParticlesIn {
                 container: object, ..
-            } => *object = map(object)?,
-            Criterion::OthersUndisturbed { except, .. } => {
-                for o in except.iter_mut() {
-                    *o = map(o)?;
-                }
-            }
-            Criterion::ObjectInside { object, container } => {
-                *object = map(object)?;
-                *container = map(container)?;
-            }
+            } => vec![object],
+            Criterion::OthersUndisturbed { except, .. } => except.iter_mut().collect(),
+            Criterion::ObjectInside { object, container } => vec![object, container],
             Criterion::ObjectOn {
                 object, support, ..
-            } => {
-                *object = map(object)?;
-                *support = map(support)?;
-            }
-            Criterion::SlidDown { object, .. } => *object = map(object)?,
-            _ => {}
+            } => vec![object, support],
+            _ => Vec::new(),
         }
-        Some(c)
     }
 }
 
@@ -616,29 +622,12 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
     }
     let in_scene = |name: &str| file.scene.objects.iter().any(|o| o.name == name);
     for c in file.success.iter().chain(&file.diagnostics) {
+        if let Some(o) = c.objects().into_iter().find(|o| !in_scene(o)) {
+            return Err(invalid(format!(
+                "a success criterion names object '{o}', which is not in the scene"
+            )));
+        }
         match c {
-            Criterion::ObjectInRegion { object, .. }
-            | Criterion::ObjectTiltedInRegion { object, .. }
-            | Criterion::ObjectUpright { object, .. }
-            | Criterion::ObjectBackInPlace { object, .. }
-            | Criterion::ParticlesIn {
-                container: object, ..
-            } if !in_scene(object) => {
-                return Err(invalid(format!(
-                    "a success criterion names object '{object}', which is not in the scene"
-                )));
-            }
-            Criterion::ObjectInside { object, container }
-            | Criterion::ObjectOn {
-                object,
-                support: container,
-                ..
-            } if !in_scene(object) || !in_scene(container) => {
-                return Err(invalid(format!(
-                    "a success criterion names objects '{object}' and '{container}'; not both \
-                     are in the scene"
-                )));
-            }
             Criterion::ObjectInside { container, .. }
                 if file
                     .scene
@@ -660,11 +649,6 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
                 return Err(invalid(format!(
                     "slid-down: '{object}' must be a slotted scene object, and min_m = {min_m} \
                      within (0, its travel]"
-                )));
-            }
-            Criterion::OthersUndisturbed { except, .. } if except.iter().any(|o| !in_scene(o)) => {
-                return Err(invalid(format!(
-                    "others-undisturbed excepts {except:?}; not all are in the scene"
                 )));
             }
             Criterion::ParticlesIn { min_fraction, .. } if !(0.0..=1.0).contains(min_fraction) => {
@@ -886,6 +870,34 @@ kind = "no-faults"
         let t = parse_task(MINIMAL, Path::new("t.toml")).unwrap();
         assert_eq!(t.success, vec![Criterion::NoFaults]);
         assert!(t.missing_parts().is_empty());
+    }
+
+    #[test]
+    fn a_criterion_naming_an_object_not_in_the_scene_is_refused_and_rebinding_renames_all() {
+        let on = Criterion::ObjectOn {
+            object: "bread".into(),
+            support: "dish".into(),
+            max_gap_m: 0.015,
+            max_tilt_deg: 30.0,
+        };
+        assert_eq!(on.objects(), ["bread", "dish"]);
+        let renamed = on.rebind(&|n| Some(format!("{n}_2"))).unwrap();
+        assert_eq!(renamed.objects(), ["bread_2", "dish_2"]);
+        assert!(
+            on.rebind(&|n| (n == "bread").then(|| n.to_string()))
+                .is_none()
+        );
+        let bad = MINIMAL.replace(
+            "kind = \"no-faults\"",
+            "kind = \"object-on\"\nobject = \"bread\"\nsupport = \"dish\"",
+        );
+        let msg = parse_task(&bad, Path::new("t.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("names object 'bread', which is not in the scene"),
+            "{msg}"
+        );
     }
 
     #[test]
