@@ -593,6 +593,18 @@ impl ConfigLoader {
     /// check (`reasoning`), the last layer that set any of its keys; for a check of two keys
     /// together (`a.b/c`), their table's.
     fn source_of(&self, key: &str) -> String {
+        // An element of an array (`faults.dead_nodes[0]`) was set with its array.
+        let mut plain = String::with_capacity(key.len());
+        let mut depth = 0usize;
+        for c in key.chars() {
+            match c {
+                '[' => depth += 1,
+                ']' => depth = depth.saturating_sub(1),
+                c if depth == 0 => plain.push(c),
+                _ => {}
+            }
+        }
+        let key = plain.as_str();
         let key = match key.split_once('/') {
             Some((first, _)) => first.rsplit_once('.').map_or(first, |(table, _)| table),
             None => key,
@@ -632,10 +644,26 @@ impl ConfigLoader {
                 message,
             }
         })?;
+        config.check(&|key| self.source_of(key))?;
+        Ok(config)
+    }
+}
+
+impl Config {
+    /// Checks a configuration that was not built from layers (a recording's), as a config file
+    /// named `source_name` would be: every range, every section.
+    pub fn checked(self, source_name: &str) -> Result<Self, ConfigError> {
+        self.check(&|_| source_name.to_owned())?;
+        Ok(self)
+    }
+
+    /// Checks every range and every section; `source_of` names the layer that set a key.
+    fn check(&self, source_of: &dyn Fn(&str) -> String) -> Result<(), ConfigError> {
+        let config = self;
         config
             .validate()
             .map_err(|(key, value, allowed)| ConfigError::OutOfRange {
-                source_name: self.source_of(key),
+                source_name: source_of(key),
                 key: key.to_owned(),
                 value,
                 allowed,
@@ -658,12 +686,12 @@ impl ConfigLoader {
             ),
         ] {
             check.map_err(|message| ConfigError::Invalid {
-                source_name: self.source_of(section),
+                source_name: source_of(section),
                 section: section.to_owned(),
                 message,
             })?;
         }
-        Ok(config)
+        Ok(())
     }
 }
 

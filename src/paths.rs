@@ -45,6 +45,12 @@ impl DataRoot {
     }
 }
 
+/// Whether `name` names a file directly in a data directory: not empty, no path separator, no
+/// leading '.' (so never `..`).
+pub fn is_plain_name(name: &str) -> bool {
+    !name.is_empty() && !name.starts_with('.') && !name.contains(['/', '\\', '\0'])
+}
+
 /// The stems of the `*.toml` files directly in `dir`, sorted (empty if `dir` cannot be read).
 pub fn toml_stems(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)

@@ -11,6 +11,23 @@ pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 
+/// Checks that a figure can be written at `path`: its directory exists (the drawing backend
+/// would otherwise fail with an error that names neither).
+fn writable(path: &Path) -> Result<(), String> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(format!(
+            "{}: cannot write the figure: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        ));
+    }
+    Ok(())
+}
+
 fn font() -> Result<(), String> {
     FONT.get_or_init(|| {
         let bytes = std::fs::read(FONT_PATH).map_err(|e| {
@@ -39,6 +56,7 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series],
 ) -> Result<(), String> {
+    writable(path)?;
     font()?;
     let all = series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -134,6 +152,7 @@ pub fn task_tree_figure(
     task: &str,
     procedures: &[TreeProcedure],
 ) -> Result<(), String> {
+    writable(path)?;
     font()?;
     const ROW: i32 = 34;
     const BOX_H: i32 = 26;
@@ -225,6 +244,7 @@ pub fn feature_frame(
     desired: &[(f64, f64)],
     caption: &str,
 ) -> Result<(), String> {
+    writable(path)?;
     font()?;
     let (w, h) = (camera.width / 2, camera.height / 2);
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());

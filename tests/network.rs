@@ -438,7 +438,12 @@ fn wrong_credentials_are_refused_and_logged() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot reach the body"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("listens but did not accept this brain's handshake")
+            && err.contains("the credentials differ"),
+        "{err}"
+    );
     // The right ones are let in.
     let o = wave_brain(&dir, &endpoint)
         .args([
@@ -647,4 +652,97 @@ fn a_split_run_goes_in_real_time_one_tick_a_round_trip() {
     assert!(r["realtime"].is_array(), "each node's lateness is reported");
     let (code, _, _) = finish(b);
     assert_eq!(code, 0);
+}
+
+#[test]
+fn a_brain_whose_schedule_differs_from_the_bodys_is_refused_naming_both() {
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let dir = common::scratch("network-schedule");
+    let o = wave_brain(&dir, &endpoint)
+        .args(["--set", "schedule.can_cycle_us=20000"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the body runs its can-cycle loop every 10000 us, this brain's [schedule] every 20000 us"),
+        "{err}"
+    );
+    drop(b);
+}
+
+#[test]
+fn one_credentials_file_serves_both_sides_and_a_one_sided_auth_is_said_at_once() {
+    let dir = common::scratch("network-auth-spaces");
+    let auth = dir.join("auth.txt");
+    // Spaces around the user and the password are not theirs, on either side.
+    std::fs::write(&auth, "  alice : secret \n").unwrap();
+    let (b, endpoint) = body("mybot-ksr", &["--auth", auth.to_str().unwrap()]);
+    let o = wave_brain(&dir, &endpoint)
+        .args([
+            "--auth",
+            auth.to_str().unwrap(),
+            "--duration",
+            "0.5",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let r: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or_default())
+        .unwrap_or_else(|_| panic!("no JSON report: {}", String::from_utf8_lossy(&o.stderr)));
+    assert_eq!(r["stopped"]["stop"], "finished", "{out}");
+    let (code, _, err) = finish(b);
+    assert_eq!(code, 0, "{err}");
+    // A brain without --auth against a body that asks for it: the credentials are named.
+    let (b, endpoint) = body("mybot-ksr", &["--auth", auth.to_str().unwrap()]);
+    let o = wave_brain(&dir, &endpoint).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("this brain has no --auth, and the body asks for credentials"),
+        "{err}"
+    );
+    drop(b);
+    // And the reverse: a brain with --auth against a body without it.
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let o = wave_brain(&dir, &endpoint)
+        .args(["--auth", auth.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("the credentials differ"), "{err}");
+    drop(b);
+}
+
+#[test]
+fn a_body_stopped_by_sigterm_tells_its_brain_why() {
+    let (b, endpoint) = body("mybot-ksr", &[]);
+    let dir = common::scratch("network-body-sigterm");
+    let report = dir.join("report");
+    let brain = brain_running(
+        &dir,
+        &endpoint,
+        "wave",
+        1.0,
+        &["--duration", "100", "--report", report.to_str().unwrap()],
+    );
+    let pid = b.0.as_ref().expect("running").id();
+    // SAFETY: kill(2) on the body's own pid.
+    unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+    let (code, _, err) = finish(brain);
+    assert_eq!(code, 1, "{err}");
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
+    assert!(
+        r["summary"]
+            .as_str()
+            .unwrap()
+            .contains("the body was stopped by SIGTERM"),
+        "{}",
+        r["summary"]
+    );
+    let (code, _, _) = finish(b);
+    assert_eq!(code, 143);
 }

@@ -281,7 +281,12 @@ fn bad_pipelines_exit_2_from_the_command_line() {
         err.contains("node 'body': reads topic 'joint_commands', which no node publishes"),
         "{err}"
     );
-    // A pipeline whose kinds `robotd run` cannot build is refused before anything runs.
+    // A pipeline whose kinds `robotd run` cannot build is refused before anything runs: the
+    // built-in joint-limit pipeline, copied into the data directory under a name of its own.
+    let servo = std::fs::read_to_string(common::repo().join("src/crr/joint-limits.toml"))
+        .unwrap()
+        .replace("name = \"joint-limits\"", "name = \"servo-copy\"");
+    std::fs::write(d.join("pipelines/servo-copy.toml"), servo).unwrap();
     let (code, _, err) = common::run_robotd(
         &d,
         &d,
@@ -292,7 +297,7 @@ fn bad_pipelines_exit_2_from_the_command_line() {
             "--task",
             "hold",
             "--pipeline",
-            "joint-limits",
+            "servo-copy",
         ],
     );
     assert_eq!(code, 2, "{err}");
@@ -303,9 +308,27 @@ fn bad_pipelines_exit_2_from_the_command_line() {
     let (code, _, err) = common::run_robotd(&d, &d, &["graph", "--pipeline", "nope"]);
     assert_eq!(code, 2);
     assert!(
-        err.contains(
-            "no such pipeline 'nope'; the pipelines are controller, crr, ioa, joint-limits, posture, reach"
-        ),
+        err.contains("no such pipeline 'nope'; the pipelines in")
+            && err.contains("are crr, ioa, posture, servo-copy"),
+        "{err}"
+    );
+    // The built-in pipelines are not the data directory's: `run` refuses their names.
+    let (code, _, err) = common::run_robotd(
+        &d,
+        &d,
+        &[
+            "run",
+            "--robot",
+            "tx40",
+            "--task",
+            "hold",
+            "--pipeline",
+            "reach",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("'reach' is a pipeline built into robotd"),
         "{err}"
     );
 }

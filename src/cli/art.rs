@@ -109,7 +109,16 @@ fn cluster(a: &ClusterArgs) -> Result<u8, Failure> {
         let rec = rec.map_err(|e| bad_input(format!("{name}: {e}")))?;
         let parsed: Result<Vec<f64>, _> = rec.iter().map(|f| f.trim().parse::<f64>()).collect();
         match parsed {
-            Ok(v) => rows.push(v),
+            Ok(v) if v.iter().all(|x| x.is_finite()) => rows.push(v),
+            Ok(v) => {
+                let col = v.iter().position(|x| !x.is_finite()).unwrap_or(0);
+                return Err(bad_input(format!(
+                    "{name}: row {}, column {}: '{}' is not a finite number",
+                    i + 1,
+                    col + 1,
+                    rec[col].trim()
+                )));
+            }
             // A first row that is not numbers is a header.
             Err(_) if i == 0 => continue,
             Err(_) => {
@@ -142,9 +151,11 @@ fn cluster(a: &ClusterArgs) -> Result<u8, Failure> {
             let (lo, hi) = rows
                 .iter()
                 .fold((f64::MAX, f64::MIN), |(l, h), r| (l.min(r[c]), h.max(r[c])));
+            // Halved first: the range of values near f64::MAX would overflow to infinity.
+            let span = hi * 0.5 - lo * 0.5;
             for r in &mut rows {
-                r[c] = if hi > lo {
-                    (r[c] - lo) / (hi - lo)
+                r[c] = if span > 0.0 {
+                    ((r[c] * 0.5 - lo * 0.5) / span).clamp(0.0, 1.0)
                 } else {
                     0.0
                 };
@@ -197,26 +208,38 @@ fn cluster(a: &ClusterArgs) -> Result<u8, Failure> {
     let mut art = FusionArt::new(channels, norm).map_err(|e| bad_input(format!("art: {e}")))?;
     let mut counts: Vec<usize> = Vec::new();
     let mut out = String::new();
-    for r in &rows {
+    // A signal ends the clustering after the row under way; the rows done are printed.
+    let interrupt = super::interrupt()?;
+    let mut done = 0;
+    for (i, r) in rows.iter().enumerate() {
+        if interrupt.signal().is_some() {
+            break;
+        }
         let mut input = Vec::with_capacity(k);
         let mut at = 0;
         for &s in &sizes {
             input.push(r[at..at + s].to_vec());
             at += s;
         }
-        let res = art.learn(&input).map_err(bad_input)?;
+        let res = art
+            .learn(&input)
+            .map_err(|e| bad_input(format!("{name}: row {}: {e}", i + 1)))?;
         if res.node == counts.len() {
             counts.push(0);
         }
         counts[res.node] += 1;
         out.push_str(&format!("{}\n", res.node));
+        done += 1;
     }
     out!("{out}");
     eprintln!(
-        "{} rows, {} categories; rows per category: {:?}",
-        rows.len(),
+        "{done} rows, {} categories; rows per category: {:?}",
         counts.len(),
         counts
     );
+    if let Some(sig) = interrupt.signal() {
+        let what = format!("after {done} of {} rows", rows.len());
+        return Ok(super::stopped_by("art cluster", sig, &what));
+    }
     Ok(0)
 }

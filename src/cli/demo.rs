@@ -115,6 +115,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
     match &a.command {
         DemoCommand::Record { skill, seed, out } => {
+            robotd::run::builtin::announce("demo record", "controller");
             let d = skill::record(&spec, config, skill.skill(), *seed).map_err(task_failed)?;
             let csv = format!(
                 "# {} demonstration recorded by `robotd demo record --skill {} --seed {seed}`\n{}",
@@ -177,6 +178,7 @@ pub fn run(ctx: &Context, a: &DemoArgs) -> Result<u8, Failure> {
             csv,
             json,
         } => {
+            robotd::run::builtin::announce("demo run", "controller");
             let bowl = match bowl.as_deref() {
                 None => skill::BOWL,
                 Some(&[x, y, z]) => [x, y, z],

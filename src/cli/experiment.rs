@@ -12,6 +12,7 @@ use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
 use robotd::perception::speech::Recognizer;
 use robotd::robot::{Architecture, RobotSpec};
+use robotd::runtime::signal::Interrupt;
 
 use super::{ConfigArgs, Context, Failure, bad_input};
 
@@ -60,12 +61,13 @@ fn prepare(
     ctx: &Context,
     config: &Config,
     o: &EsOptions,
+    interrupt: &Interrupt,
 ) -> Result<(Mdp, SemanticMemory, BoxedReacher), Failure> {
     if o.responses == 0 {
         return Err(bad_input("--responses: at least 1"));
     }
     let (mdp, sem) = load(&ctx.data)?;
-    Ok((mdp, sem, reacher(ctx, config, o)?))
+    Ok((mdp, sem, reacher(ctx, config, o, interrupt)?))
 }
 
 fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
@@ -77,11 +79,7 @@ fn load(data: &DataRoot) -> Result<(Mdp, SemanticMemory), Failure> {
 
 /// Exit 0, or 128 + the signal that stopped `experiment` (after the response of ES2 or the case
 /// of ES1 under way) after `done`, saying so.
-fn stopped(
-    interrupt: &robotd::runtime::signal::Interrupt,
-    experiment: &str,
-    done: &str,
-) -> Result<u8, Failure> {
+fn stopped(interrupt: &Interrupt, experiment: &str, done: &str) -> Result<u8, Failure> {
     Ok(interrupt.signal().map_or(0, |sig| {
         super::stopped_by(
             &format!("experiment {experiment}"),
@@ -97,21 +95,35 @@ fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, F
 
 /// How a reach is decided: the decision layer alone (always reached), or the TX-40's visual
 /// servo reaching an object placed by the seed.
-fn reacher(ctx: &Context, config: &Config, o: &EsOptions) -> Result<BoxedReacher, Failure> {
+fn reacher(
+    ctx: &Context,
+    config: &Config,
+    o: &EsOptions,
+    interrupt: &Interrupt,
+) -> Result<BoxedReacher, Failure> {
     if !o.embodied {
         return Ok(Box::new(|_| true));
     }
     let spec = ctx.robot(o.robot.as_deref(), Architecture::Crr)?;
-    Ok(Box::new(embodied_reacher(spec, config, o.seed)))
+    Ok(Box::new(embodied_reacher(
+        spec,
+        config,
+        o.seed,
+        interrupt.clone(),
+    )))
 }
 
-/// A reacher that asks the TX-40's visual servo to reach an object placed by the seed.
+/// A reacher that asks the TX-40's visual servo to reach an object placed by the seed. A signal
+/// ends the reach under way at once (it counts as not reached, and the experiment stops after
+/// that response).
 fn embodied_reacher(
     spec: RobotSpec,
     config: &Config,
     seed: u64,
+    interrupt: Interrupt,
 ) -> impl FnMut(u64) -> bool + 'static {
-    use robotd::crr::servo::{ServoSettings, reach_setup, run};
+    use robotd::crr::servo::{ServoSettings, reach_setup, run_until};
+    robotd::run::builtin::announce("experiment --embodied", "reach");
     let config = config.clone();
     move |t: u64| {
         let Ok(r) = reach_setup(
@@ -128,8 +140,10 @@ fn embodied_reacher(
             joint_limits: None,
             duration_s: 6.0,
         };
-        run(&spec, &config, &r.q0, &r.vision, &r.desired, &settings)
-            .is_ok_and(|out| out.reached(spec.camera.fx, config.visuomotor.tolerance_px))
+        run_until(
+            &spec, &config, &r.q0, &r.vision, &r.desired, &settings, &interrupt,
+        )
+        .is_ok_and(|out| out.reached(spec.camera.fx, config.visuomotor.tolerance_px))
     }
 }
 
@@ -139,9 +153,9 @@ fn crr_es1(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
     let _held = ctx.hold_state()?;
     let (seed, responses, embodied, speech, json) =
         (o.seed, o.responses, o.embodied, o.speech, o.json);
-    let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
-    let mut ear = ear(config, speech)?;
     let interrupt = super::interrupt()?;
+    let (mdp, sem, mut reach) = prepare(ctx, config, o, &interrupt)?;
+    let mut ear = ear(config, speech)?;
     let (cases, learned) = es1(
         &mdp,
         &sem,
@@ -258,9 +272,9 @@ fn crr_es2(ctx: &Context, config: &Config, o: &EsOptions) -> Result<u8, Failure>
     let _held = ctx.hold_state()?;
     let (seed, responses, embodied, speech, json) =
         (o.seed, o.responses, o.embodied, o.speech, o.json);
-    let (mdp, sem, mut reach) = prepare(ctx, config, o)?;
-    let mut ear = ear(config, speech)?;
     let interrupt = super::interrupt()?;
+    let (mdp, sem, mut reach) = prepare(ctx, config, o, &interrupt)?;
+    let mut ear = ear(config, speech)?;
     let r = es2(
         &mdp,
         &sem,

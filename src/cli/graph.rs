@@ -13,11 +13,15 @@ use super::{Context, Failure, bad_input};
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  robotd graph --pipeline ioa\n  \
     robotd graph --pipeline crr --dot | dot -Tpng -o crr.png\n\n\
-    A pipeline is pipelines/<name>.toml: topics (a message type, sensor or command, logged or \
+    A pipeline is pipelines/<name>.toml (whose name = is its stem, with exactly one body node): topics (a message type, sensor or command, logged or \
     not, delayed or not) and nodes (a kind, a rate, and the topics bound to its ports). It is \
-    checked as it loads; an error names the file, the node and the topic, and exits 2.")]
+    checked as it loads; an error names the file, the node and the topic, and exits 2.\n\n\
+    The tools that close one loop over a body run pipelines built into robotd: controller \
+    (walk, demo), reach (servo reach, experiment --embodied) and joint-limits (servo \
+    experiment). `--pipeline controller` shows them; the data directory holds none.")]
 pub struct GraphArgs {
-    /// The pipeline (ioa, crr, ...; the files in pipelines/).
+    /// The pipeline (ioa, crr, posture: the files in pipelines/; controller, reach,
+    /// joint-limits: built in).
     #[arg(long, value_name = "NAME")]
     pub pipeline: String,
     /// Print Graphviz dot instead of text.
@@ -30,13 +34,29 @@ pub struct GraphArgs {
 
 /// Runs `robotd graph`.
 pub fn run(ctx: &Context, a: &GraphArgs) -> Result<u8, Failure> {
-    let g = load_pipeline(&ctx.data, &a.pipeline).map_err(|e| bad_input(format!("graph: {e}")))?;
+    let built_in = robotd::run::builtin::find(&a.pipeline);
+    let g = match built_in {
+        Some(b) => b.graph(),
+        None => load_pipeline(&ctx.data, &a.pipeline),
+    }
+    .map_err(|e| bad_input(format!("graph: {e}")))?;
+    let run_by = built_in.map(|b| b.run_by);
     let out = if a.dot {
         dot(&g)
     } else if a.json {
-        format!("{}\n", json(&g))
+        let mut j = json(&g);
+        j["built_in"] = serde_json::json!(built_in.is_some());
+        j["run_by"] = serde_json::json!(run_by);
+        format!("{j}\n")
     } else {
-        text(&g)
+        let mut t = text(&g);
+        if let Some(by) = run_by {
+            t.insert_str(
+                0,
+                &format!("built into robotd, not read from the data directory; run by {by}\n"),
+            );
+        }
+        t
     };
     out!("{out}");
     Ok(0)

@@ -109,6 +109,16 @@ fn recall(
     json: bool,
 ) -> Result<u8, Failure> {
     let memory = load_procedural(state, &config.memory.procedural).map_err(bad_input)?;
+    if memory.tasks().is_empty() {
+        return Err(Failure {
+            code: super::EXIT_TASK_FAILED,
+            message: format!(
+                "the procedural memory in {} holds no task, so nothing can be recalled; \
+                 `robotd learn` teaches it the tasks' demonstrations",
+                state.display()
+            ),
+        });
+    }
     let t = load_task(&data.tasks(), task).map_err(bad_input)?;
     let perceived = perceive(config, data, &t, seed)?;
     let mut classes: Vec<&str> = perceived.iter().map(|(c, _)| c.as_str()).collect();

@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robotd::motion::collision::scene::PlanningScene;
 use robotd::motion::planning::arm::{ArmProblem, GoalError, closer_arm};
-use robotd::motion::planning::planner::{Budget, PlanReport, PlannerKind, plan};
+use robotd::motion::planning::planner::{Budget, PlanReport, PlannerKind, plan_until};
 use robotd::motion::planning::post::shortcut;
 use robotd::motion::planning::rrt_star::RrtStarSettings;
 use robotd::motion::planning::space::path_length;
@@ -68,7 +68,8 @@ pub struct PlanArgs {
     /// The planner.
     #[arg(long, value_enum, default_value_t = PlannerArg::RrtStar)]
     pub planner: PlannerArg,
-    /// Wall-clock budget (s). RRT* uses all of it, improving the path.
+    /// Wall-clock budget (s, at most 3600). RRT* uses all of it, improving the path; Ctrl-C
+    /// or SIGTERM ends it at once, with the path it has.
     #[arg(
         long,
         value_name = "S",
@@ -228,12 +229,15 @@ fn prepare_robot(data: &DataRoot, a: &PlanArgs) -> Result<Prepared, Failure> {
     })
 }
 
+/// The longest `--time` (s): an hour.
+const MAX_TIME_S: f64 = 3600.0;
+
 /// Runs `robotd plan`.
 pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     let data = &ctx.data;
-    if !(a.time.is_finite() && a.time > 0.0) {
+    if !(a.time.is_finite() && a.time > 0.0 && a.time <= MAX_TIME_S) {
         return Err(bad_input(format!(
-            "--time {} must be a positive number of seconds",
+            "--time {} must be a number of seconds in (0, {MAX_TIME_S}]",
             a.time
         )));
     }
@@ -266,7 +270,8 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
         if a.runs > 1 && !a.json {
             eprint!("\rrun {}/{}", r + 1, a.runs);
         }
-        let mut rep = plan(
+        // A signal ends the run under way at once, with the path it has.
+        let mut rep = plan_until(
             &p.space,
             p.checker.as_ref(),
             &p.start,
@@ -275,6 +280,7 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
             &settings,
             budget,
             seed,
+            &|| interrupt.signal().is_some(),
         )
         .map_err(bad_input)?;
         let simplified = match (&rep.path, a.simplify) {
@@ -324,7 +330,18 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
         }
     }
     if let Some(sig) = interrupt.signal() {
-        let what = format!("after {} of {} runs", reports.len(), a.runs);
+        let last_s = reports.last().map_or(0.0, |(r, _)| r.elapsed_ms * 1e-3);
+        let what = format!(
+            "after {} of {} runs, the last cut short at {last_s:.2} s of its {} s ({})",
+            reports.len(),
+            a.runs,
+            a.time,
+            if reports.last().is_some_and(|(r, _)| r.success) {
+                "with the path it had then"
+            } else {
+                "no path yet"
+            }
+        );
         return Ok(super::stopped_by("plan", sig, &what));
     }
     if ok {

@@ -344,7 +344,8 @@ fn joint_limit_experiment(ctx: &Context, a: &JointLimitsArgs) -> Result<u8, Fail
     let (report, lambda, json) = (a.report.as_deref(), a.lambda, a.json);
     let rho = a.rho.unwrap_or(config.visuomotor.rho);
     let beta = a.beta.unwrap_or(config.visuomotor.beta);
-    use robotd::crr::servo::{ServoSettings, Vision, joint_limit_setup, run};
+    use robotd::crr::servo::{ServoSettings, Vision, joint_limit_setup, run_until};
+    robotd::run::builtin::announce("servo experiment", "joint-limits");
     if !(rho > 0.0
         && rho <= 0.5
         && beta.is_finite()
@@ -358,24 +359,30 @@ fn joint_limit_experiment(ctx: &Context, a: &JointLimitsArgs) -> Result<u8, Fail
     }
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Crr)?;
     let (spec, q0, points, desired) = joint_limit_setup(&spec, -10.0, 5.0);
+    // A signal ends the run under way; what was done is reported.
+    let interrupt = super::interrupt()?;
     let mut results = Vec::new();
     for (name, secondary) in [
         ("without-secondary", None),
         ("with-secondary", Some((rho, beta))),
     ] {
+        if interrupt.signal().is_some() {
+            break;
+        }
         let settings = ServoSettings {
             lambda,
             scheme: InteractionScheme::Current,
             joint_limits: secondary,
             duration_s: 12.0,
         };
-        let out = run(
+        let out = run_until(
             &spec,
             config,
             &q0,
             &Vision::Projected(points.clone()),
             &desired,
             &settings,
+            &interrupt,
         )
         .map_err(bad_input)?;
         if let Some(dir) = report {
@@ -447,6 +454,13 @@ fn joint_limit_experiment(ctx: &Context, a: &JointLimitsArgs) -> Result<u8, Fail
             outln!("CSV logs and PNG plots in {}", dir.display());
         }
     }
+    if let Some(sig) = interrupt.signal() {
+        let what = format!(
+            "after {} of 2 runs, the last cut short (its log and plots are of what it did)",
+            results.len()
+        );
+        return Ok(super::stopped_by("servo experiment", sig, &what));
+    }
     Ok(0)
 }
 
@@ -476,6 +490,7 @@ fn reach(ctx: &Context, a: &ReachArgs) -> Result<u8, Failure> {
         (a.seed, a.mode, a.report.as_deref(), a.duration, a.json);
     let lambda = a.lambda.unwrap_or(config.visuomotor.lambda);
     use robotd::crr::servo::{ServoSettings, Vision, reach_setup, run_until};
+    robotd::run::builtin::announce("servo reach", "reach");
     if !(lambda.is_finite() && lambda > 0.0) {
         return Err(bad_input(format!(
             "--lambda {lambda}: the gain must be positive"

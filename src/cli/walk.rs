@@ -50,6 +50,7 @@ pub struct WalkArgs {
 pub fn run(ctx: &Context, a: &WalkArgs) -> Result<u8, Failure> {
     let config = &a.cfg.load()?;
     let spec = ctx.robot(a.robot.as_deref(), Architecture::Ioa)?;
+    robotd::run::builtin::announce("walk", "controller");
     let gait = Gait {
         step_length: a.step_length,
         period: a.period,

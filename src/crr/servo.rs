@@ -1,8 +1,9 @@
 //! The TX-40's visual servo, on the executor (CRR section 2.5.3): the reach pipeline
-//! (`pipelines/reach.toml`: the eye's frames every servo period, the visual perception module's
+//! (`src/crr/reach.toml`: the eye's frames every servo period, the visual perception module's
 //! colour features, the visuomotor module's IBVS law, 66 Hz) or the joint-limit experiment's
-//! (`pipelines/joint-limits.toml`: the same law on exactly projected points), over the
-//! simulated TX-40. Both files are built into the binary.
+//! (`src/crr/joint-limits.toml`: the same law on exactly projected points), over the
+//! simulated TX-40. Both files are built into the binary (`robotd graph --pipeline reach`
+//! shows what runs).
 //!
 //! The visuomotor module computes the joint velocities of eq. (2.5) with J_e = L_e cVn nJ(q)
 //! (eq. (2.10)), optionally with the joint-limit task in the null space (eqs. (2.13)-(2.15)),
@@ -98,8 +99,27 @@ impl ServoOutcome {
     }
 }
 
-const REACH: &str = include_str!("../../pipelines/reach.toml");
-const JOINT_LIMITS: &str = include_str!("../../pipelines/joint-limits.toml");
+const REACH: &str = include_str!("reach.toml");
+const JOINT_LIMITS: &str = include_str!("joint-limits.toml");
+
+/// The built-in servo pipeline: `reach` (the eye's colour features) or `joint-limits` (exactly
+/// projected points), as built into the binary.
+pub fn servo_pipeline(eye: bool) -> Result<Graph, crate::runtime::GraphError> {
+    let (text, file) = if eye {
+        (REACH, "reach.toml (built into robotd)")
+    } else {
+        (JOINT_LIMITS, "joint-limits.toml (built into robotd)")
+    };
+    let spec_of = |k: &str| {
+        std::iter::once(BODY_SPEC)
+            .chain(KINDS)
+            .find(|s| s.kind == k)
+    };
+    let kinds = ["body", "color-features", "projected-features", "ibvs"];
+    let g = Graph::parse(Path::new(file), text, &spec_of, &kinds)?;
+    g.require_one("body", "the TX-40 it servos")?;
+    Ok(g)
+}
 
 /// The CRR modules' node kinds, with the body's.
 pub const KINDS: [crate::runtime::NodeSpec; 3] =
@@ -179,18 +199,8 @@ pub fn run_until(
     let loops = sim.schedule_loops(config);
     let link = sim.link_loop();
     let hw = Arc::new(Mutex::new(SafetyLimits::new(sim)));
-    let (text, file) = match vision {
-        Vision::Eye { .. } => (REACH, "pipelines/reach.toml"),
-        Vision::Projected(_) => (JOINT_LIMITS, "pipelines/joint-limits.toml"),
-    };
-    let spec_of = |k: &str| {
-        std::iter::once(BODY_SPEC)
-            .chain(KINDS)
-            .find(|s| s.kind == k)
-    };
-    let kinds = ["body", "color-features", "projected-features", "ibvs"];
     let mut graph =
-        Graph::parse(Path::new(file), text, &spec_of, &kinds).map_err(|e| e.to_string())?;
+        servo_pipeline(matches!(vision, Vision::Eye { .. })).map_err(|e| e.to_string())?;
     graph.check_rates(&loops, link).map_err(|e| e.to_string())?;
     let log = Arc::new(Mutex::new(ServoLog::default()));
     let kept = Arc::new(Mutex::new(Vec::new()));
@@ -224,7 +234,8 @@ pub fn run_until(
             )),
             (k, _) => {
                 return Err(format!(
-                    "{file}: node '{}' of kind '{k}' does not fit this vision",
+                    "{}: node '{}' of kind '{k}' does not fit this vision",
+                    graph.path.display(),
                     d.name
                 ));
             }

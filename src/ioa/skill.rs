@@ -498,6 +498,17 @@ pub fn load_demos(
         .filter(|p| p.extension().is_some_and(|x| x == "csv"))
         .collect();
     files.sort();
+    if files.is_empty() {
+        return Err(LearnError::File {
+            path: dir.display().to_string(),
+            message: format!(
+                "no demonstration here (no *.csv); `robotd demo record --skill {} --out {}/NAME.csv` \
+                 records one",
+                skill.name(),
+                dir.display()
+            ),
+        });
+    }
     files.iter().map(|f| Demonstration::load(f)).collect()
 }
 

@@ -294,6 +294,18 @@ fn argmax(v: &[f64]) -> usize {
 }
 
 impl ProceduralMemory {
+    /// Whether this memory was built with the settings `c` gives (its F2 and F3 networks' norms
+    /// and channel parameters, and its capacity): a memory keeps the settings it learned with.
+    pub fn built_with(&self, c: &ProceduralConfig) -> bool {
+        Self::new(c).is_ok_and(|fresh| {
+            fresh.f2.norm() == self.f2.norm()
+                && fresh.f2.channels() == self.f2.channels()
+                && fresh.f3.norm() == self.f3.norm()
+                && fresh.f3.channels() == self.f3.channels()
+                && fresh.max_procedures == self.max_procedures
+        })
+    }
+
     /// An empty memory.
     pub fn new(c: &ProceduralConfig) -> Result<Self, ArtError> {
         if !(1..=MAX_PROCEDURES).contains(&c.max_procedures) {

@@ -51,6 +51,14 @@ pub fn load_procedural(
     }
     let mut m = f.memory;
     m.check().map_err(|e| format!("{}: {e}", path.display()))?;
+    if !m.built_with(config) {
+        tracing::warn!(
+            "{}: this memory was learned with other [memory.procedural] settings than this \
+             run's, and keeps its own (learning and recall go on with them); to learn with the \
+             new ones, learn into an empty state directory (--state DIR)",
+            path.display()
+        );
+    }
     Ok(m)
 }
 

@@ -869,6 +869,29 @@ impl std::fmt::Display for MsgType {
     }
 }
 
+impl Msg {
+    /// Checks that a message from outside the process (the network, a recording) fits a robot
+    /// of `dofs` joints: joint states and commands carry one entry per DOF, and a part indexing
+    /// them by the robot's joints must never meet a shorter list.
+    pub fn check_dofs(&self, dofs: usize) -> Result<(), String> {
+        let (what, n) = match self {
+            Msg::JointStates(s) if s.position.len() != dofs || s.velocity.len() != dofs => (
+                "joint states",
+                if s.position.len() != dofs {
+                    s.position.len()
+                } else {
+                    s.velocity.len()
+                },
+            ),
+            Msg::JointCommand(c) if c.targets.len() != dofs => ("a joint command", c.targets.len()),
+            _ => return Ok(()),
+        };
+        Err(format!(
+            "{what} for {n} joints, and this robot has {dofs}: the message is of another body"
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,6 +11,7 @@ use zenoh::Wait;
 pub struct Endpoint {
     text: String,
     host: String,
+    port: u16,
 }
 
 /// What went wrong on the network.
@@ -57,6 +58,7 @@ impl Endpoint {
                 .trim_start_matches('[')
                 .trim_end_matches(']')
                 .to_owned(),
+            port,
         })
     }
 
@@ -66,6 +68,16 @@ impl Endpoint {
             Ok(ip) => ip.is_loopback(),
             Err(_) => self.host == "localhost",
         }
+    }
+
+    /// Whether something accepts a TCP connection at the endpoint within `within`.
+    fn accepts_tcp(&self, within: std::time::Duration) -> bool {
+        use std::net::ToSocketAddrs;
+        (self.host.as_str(), self.port)
+            .to_socket_addrs()
+            .into_iter()
+            .flatten()
+            .any(|a| std::net::TcpStream::connect_timeout(&a, within).is_ok())
     }
 
     /// The endpoint as written.
@@ -81,7 +93,8 @@ impl std::fmt::Display for Endpoint {
 }
 
 /// Credentials: a file of `user:password` lines. The body accepts any of its lines; the brain
-/// presents its file's first.
+/// presents its file's first. Spaces around a line, a user or a password are not theirs
+/// (Zenoh reads the body's file so), so `alice : secret` is alice's `secret` on both sides.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LinkAuth {
     path: PathBuf,
@@ -98,11 +111,14 @@ impl LinkAuth {
         };
         let text = crate::persist::read_text(path).map_err(|e| err(e.to_string()))?;
         let mut first = None;
+        // Read as Zenoh reads the body's dictionary (each line trimmed, split at its first ':',
+        // the user and the password trimmed), so that one file serves both sides.
         for (i, line) in text.lines().enumerate() {
-            if line.trim().is_empty() {
+            let line = line.trim();
+            if line.is_empty() {
                 continue;
             }
-            match line.split_once(':') {
+            match line.split_once(':').map(|(u, p)| (u.trim(), p.trim())) {
                 Some((u, p)) if !u.is_empty() && !p.is_empty() => {
                     first.get_or_insert((u.to_owned(), p.to_owned()));
                 }
@@ -184,8 +200,63 @@ pub fn open_body(listen: &Endpoint, auth: Option<&LinkAuth>) -> Result<zenoh::Se
     })
 }
 
-/// The brain's session, connected to the body at `body` (waiting up to `timeout_ms` for it).
+/// How long the Zenoh handshake with a body that listens may take (ms): far more than it does.
+pub const HANDSHAKE_MS: u64 = 3000;
+
+/// The brain's session, connected to the body at `body` (waiting up to `timeout_ms` for it to
+/// listen). A body that listens and does not complete the handshake within [`HANDSHAKE_MS`]
+/// refused it: the credentials differ, and the error says so then, not at the timeout.
 pub fn open_brain(
+    body: &Endpoint,
+    auth: Option<&LinkAuth>,
+    timeout_ms: u64,
+) -> Result<zenoh::Session, NetError> {
+    use std::time::{Duration, Instant};
+    let deadline = Instant::now() + Duration::from_millis(timeout_ms);
+    // Wait for the body to listen (it may be starting), then shake hands.
+    while !body.accepts_tcp(Duration::from_millis(500)) {
+        if Instant::now() >= deadline {
+            return Err(NetError::Open {
+                what: format!("cannot reach the body at {body}"),
+                message: format!(
+                    "nothing accepted a connection there within {timeout_ms} ms: is `robotd \
+                     body` running there, listening at that endpoint?"
+                ),
+            });
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let left = deadline
+        .saturating_duration_since(Instant::now())
+        .as_millis() as u64;
+    let handshake_ms = left.clamp(500, HANDSHAKE_MS);
+    connect(body, auth, handshake_ms).map_err(|e| match e {
+        NetError::Open { message, .. } => NetError::Open {
+            what: format!(
+                "the body at {body} listens but did not accept this brain's handshake within \
+                 {handshake_ms} ms: the credentials differ ({}; both sides need the same \
+                 --auth file, or neither)",
+                if auth.is_some() {
+                    "this brain presents --auth credentials the body does not accept, or the \
+                     body was started without --auth"
+                } else {
+                    "this brain has no --auth, and the body asks for credentials"
+                }
+            ),
+            // Zenoh's own words, without the source file it adds.
+            message: message
+                .split(" at /")
+                .next()
+                .unwrap_or(&message)
+                .trim_end_matches('.')
+                .to_owned(),
+        },
+        e => e,
+    })
+}
+
+/// Opens the brain's Zenoh session to `body`, waiting up to `timeout_ms`.
+fn connect(
     body: &Endpoint,
     auth: Option<&LinkAuth>,
     timeout_ms: u64,

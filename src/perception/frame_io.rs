@@ -35,6 +35,22 @@ pub enum FrameError {
     /// The depth image has no valid pixel.
     #[error("the depth image {0} is all zero (no valid return anywhere)")]
     NoDepth(PathBuf),
+    /// An image OpenCV refuses to decode (too many pixels, a damaged header).
+    #[error("{path}: OpenCV cannot decode it: {message}")]
+    Decode { path: PathBuf, message: String },
+    /// A frame too small to hold a table and an object.
+    #[error(
+        "the frame is {w} x {h} px; perception needs at least {MIN_SIDE_PX} x {MIN_SIDE_PX} px \
+         to find a table plane and the objects on it"
+    )]
+    TooSmall { w: u32, h: u32 },
+    /// A focal length no camera has.
+    #[error(
+        "focal lengths fx = {fx}, fy = {fy} px: each must be within [{}, {}] px",
+        FOCAL_PX.start(),
+        FOCAL_PX.end()
+    )]
+    Focal { fx: f64, fy: f64 },
     /// The principal point lies outside the image.
     #[error("the principal point ({cx}, {cy}) lies outside the {w}x{h} image")]
     Intrinsics { cx: f64, cy: f64, w: u32, h: u32 },
@@ -43,6 +59,12 @@ pub enum FrameError {
     OpenCv(#[from] opencv::Error),
 }
 
+/// The smallest side of a frame perception takes (px).
+pub const MIN_SIDE_PX: u32 = 16;
+
+/// The focal lengths a camera may have (px).
+pub const FOCAL_PX: std::ops::RangeInclusive<f64> = 1.0..=100_000.0;
+
 fn path_str(p: &Path) -> Result<&str, FrameError> {
     p.to_str().ok_or_else(|| FrameError::Unreadable(p.into()))
 }
@@ -50,7 +72,16 @@ fn path_str(p: &Path) -> Result<&str, FrameError> {
 fn read(p: &Path, flags: i32) -> Result<Mat, FrameError> {
     crate::persist::check_regular(p, crate::persist::MAX_FILE_BYTES)
         .map_err(|_| FrameError::Unreadable(p.into()))?;
-    let m = imgcodecs::imread(path_str(p)?, flags)?;
+    let m = imgcodecs::imread(path_str(p)?, flags).map_err(|e| FrameError::Decode {
+        path: p.into(),
+        message: e
+            .message
+            .rsplit("error: ")
+            .next()
+            .unwrap_or(&e.message)
+            .trim()
+            .to_owned(),
+    })?;
     if m.empty() {
         return Err(FrameError::Unreadable(p.into()));
     }
@@ -85,6 +116,12 @@ pub fn load_frame(rgb: &Path, depth: &Path, fxycxy: [f64; 4]) -> Result<RgbdFram
     }
     let (w, h) = size(&bgr);
     let [fx, fy, cx, cy] = fxycxy;
+    if w < MIN_SIDE_PX || h < MIN_SIDE_PX {
+        return Err(FrameError::TooSmall { w, h });
+    }
+    if !(FOCAL_PX.contains(&fx) && FOCAL_PX.contains(&fy)) {
+        return Err(FrameError::Focal { fx, fy });
+    }
     if !(0.0..w as f64).contains(&cx) || !(0.0..h as f64).contains(&cy) {
         return Err(FrameError::Intrinsics { cx, cy, w, h });
     }

@@ -29,8 +29,41 @@ impl SpeechConfig {
                 return Err(SpeechError::Model(p));
             }
         }
+        // pocketsphinx ends the process (exit 1, silently) on a parameter file it cannot
+        // parse: each binary one is checked for Sphinx-3's header first.
+        for f in ["means", "variances", "transition_matrices"] {
+            let p = self.hmm.join(f);
+            if let Err(why) = sphinx_header(&p) {
+                return Err(SpeechError::Damaged { path: p, why });
+            }
+        }
         Ok(())
     }
+}
+
+/// Checks that `path` opens as a Sphinx-3 binary parameter file: `s3` on its first line, its
+/// header ended by `endhdr`, then the byte-order word 0x11223344.
+fn sphinx_header(path: &Path) -> Result<(), String> {
+    use std::io::Read;
+    let mut head = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(64 << 10).read_to_end(&mut head))
+        .map_err(|e| e.to_string())?;
+    if !head.starts_with(b"s3\n") {
+        return Err("it does not begin with a Sphinx-3 header ('s3')".into());
+    }
+    let end = head
+        .windows(7)
+        .position(|w| w == b"endhdr\n")
+        .ok_or("its header has no 'endhdr' within 64 KiB")?;
+    let magic = head
+        .get(end + 7..end + 11)
+        .ok_or("it ends after its header")?;
+    let word = u32::from_le_bytes([magic[0], magic[1], magic[2], magic[3]]);
+    if word != 0x1122_3344 && word.swap_bytes() != 0x1122_3344 {
+        return Err("its byte-order word after the header is not 0x11223344".into());
+    }
+    Ok(())
 }
 
 /// The sample rate the acoustic model expects (Hz).
@@ -45,6 +78,12 @@ pub enum SpeechError {
          [perception.speech] hmm and dict)"
     )]
     Model(PathBuf),
+    /// A model file that is there but is not a Sphinx-3 parameter file.
+    #[error(
+        "the speech model file {path} is damaged ({why}); reinstall Debian's pocketsphinx-en-us \
+         or point [perception.speech] hmm at a whole model"
+    )]
+    Damaged { path: PathBuf, why: String },
     /// A cue word has no pronunciation.
     #[error("the cue word '{word}' is not in the dictionary {dict}")]
     UnknownWord { word: String, dict: PathBuf },

@@ -50,6 +50,10 @@ struct LinkFile {
     recommendations: u64,
 }
 
+/// The largest link strength a file may hold: far more than a trillion recommendations of
+/// eq. (5) make, and small enough that the 32 strengths sum without overflow.
+pub const MAX_STRENGTH: f64 = 1e12;
+
 const FORMAT: &str = "robotd-link-strengths";
 const VERSION: u32 = 1;
 
@@ -90,8 +94,16 @@ impl LinkMatrix {
                 Behaviour::ALL.len()
             ));
         }
-        if rows.iter().flatten().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err("link strengths must be finite and >= 0".into());
+        if let Some(v) = rows
+            .iter()
+            .flatten()
+            .find(|v| !(v.is_finite() && (0.0..=MAX_STRENGTH).contains(*v)))
+        {
+            return Err(format!(
+                "a link strength of {v:e}: each must be within [0, {MAX_STRENGTH:e}] (eq. (5) \
+                 adds at most eta per recommendation; larger sums overflow eq. (4)'s \
+                 normalisation, and every E(b) becomes 0)"
+            ));
         }
         if rows.iter().flatten().sum::<f64>() <= 0.0 {
             return Err("the link strengths sum to zero: nothing could be selected".into());

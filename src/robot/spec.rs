@@ -122,6 +122,19 @@ pub fn find_robot(
     let found = candidates();
     match found.as_slice() {
         [one] => load_robot(robots_dir, one),
+        // None runs it: a robot file that does not load may be the one meant; its error says
+        // what is wrong with it, where "0 robots" would hide it.
+        [] => match available_robots(robots_dir)
+            .iter()
+            .find_map(|n| load_robot(robots_dir, n).err())
+        {
+            Some(e) => Err(e),
+            None => Err(RobotError::Ambiguous {
+                dir: robots_dir.to_owned(),
+                needs,
+                candidates: found,
+            }),
+        },
         _ => Err(RobotError::Ambiguous {
             dir: robots_dir.to_owned(),
             needs,

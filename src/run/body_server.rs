@@ -553,8 +553,16 @@ fn run_session(
     // Faults about what the body could not read, sent with its next answer.
     let mut dropped: Vec<FaultEvent> = Vec::new();
     loop {
-        if interrupt.signal().is_some() {
+        if let Some(sig) = interrupt.signal() {
             s.served.ended = "interrupted".into();
+            // The brain is told why the body goes, rather than finding it silent.
+            let _ = link.send(Payload::Refused {
+                to: s.brain,
+                why: format!(
+                    "the body was stopped by {} (`robotd body` ended) and serves no more",
+                    crate::runtime::signal::name(sig)
+                ),
+            });
             return Ok(None);
         }
         let got = match link.try_recv_for(Duration::from_millis(100)) {

@@ -301,6 +301,28 @@ fn check_welcome(w: &Welcome, spec: &RobotSpec, config: &Config) -> Result<BodyS
     }
     let (loops, link_loop) = schedule_loops(config, w.tick_us, &w.loops, &w.link_loop)
         .map_err(|m| bad(format!("the body {m}")))?;
+    // The brain's nodes run at its own [schedule]'s rates: a body on another would silently
+    // run the brain at the body's.
+    let s = &config.schedule;
+    for (kind, period) in &loops {
+        let own = match kind {
+            LoopKind::Dsp => s.dsp_period_us,
+            LoopKind::CanCycle => s.can_cycle_us,
+            LoopKind::Controller => s.controller_period_us,
+            LoopKind::Servo => s.servo_period_us,
+            LoopKind::Camera => s.camera_period_us,
+            // The physics step is the body's simulation's own.
+            LoopKind::Physics => *period,
+        };
+        if own != *period {
+            return Err(bad(format!(
+                "the body runs its {} loop every {period} us, this brain's [schedule] every \
+                 {own} us: give both the same [schedule] (the same --config and --set \
+                 schedule.* on `robotd body` and `robotd run`)",
+                kind.name()
+            )));
+        }
+    }
     let fidelity = [Fidelity::Actuator, Fidelity::FullDynamics]
         .into_iter()
         .find(|f| f.name() == w.fidelity)
@@ -333,6 +355,9 @@ pub(crate) fn schedule_loops(
         LoopKind::named(name)
             .ok_or_else(|| format!("names a loop '{name}' this robotd does not know"))
     };
+    if named.is_empty() {
+        return Err("names no loops: a schedule has at least the body's".into());
+    }
     let mut loops = Vec::new();
     for (name, p) in named {
         if *p < tick || p % tick != 0 {

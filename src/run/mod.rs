@@ -10,6 +10,7 @@
 
 pub mod body_server;
 pub mod brain;
+pub mod builtin;
 pub mod criteria;
 mod events;
 pub mod experimenter;
@@ -346,24 +347,71 @@ struct StartEvent<'a> {
     resumed_at_us: Option<u64>,
 }
 
-/// Loads the pipeline `name` and checks it against the node kinds of [`nodes`].
+/// Loads the pipeline `name` (`pipelines/<name>.toml` under `data`) and checks it against the
+/// node kinds of [`nodes`]: a plain name, a regular file whose `name` is its stem, one body.
+/// The names of the pipelines built into the binary ([`builtin`]) are not data files'.
 pub fn load_pipeline(data: &DataRoot, name: &str) -> Result<Graph, GraphError> {
-    let path = data.pipelines().join(format!("{name}.toml"));
-    if !path.is_file() {
-        let have = crate::paths::toml_stems(&data.pipelines());
+    let dir = data.pipelines();
+    let path = dir.join(format!("{name}.toml"));
+    let listing = || {
+        let have = crate::paths::toml_stems(&dir);
+        format!(
+            "the pipelines in {} are {}",
+            dir.display(),
+            if have.is_empty() {
+                "none".to_string()
+            } else {
+                have.join(", ")
+            }
+        )
+    };
+    if !crate::paths::is_plain_name(name) {
         return Err(GraphError::Io {
             path,
             message: format!(
-                "no such pipeline '{name}'; the pipelines are {}",
-                if have.is_empty() {
-                    "none".to_string()
-                } else {
-                    have.join(", ")
-                }
+                "'{name}' is not a pipeline's name: a name is a file's stem in {}, with no \
+                 '/' and no leading '.'; {}",
+                dir.display(),
+                listing()
             ),
         });
     }
-    Graph::load(&path, &nodes::spec_of, &nodes::kind_names())
+    if let Some(b) = builtin::find(name) {
+        return Err(GraphError::Io {
+            path,
+            message: format!(
+                "'{name}' is a pipeline built into robotd, run by {} (`robotd graph --pipeline \
+                 {name}` shows it); a task runs the pipelines of the data directory: {}",
+                b.run_by,
+                listing()
+            ),
+        });
+    }
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Err(GraphError::Io {
+            path,
+            message: format!("no such pipeline '{name}'; {}", listing()),
+        });
+    }
+    let g = Graph::load(&path, &nodes::spec_of, &nodes::kind_names())?;
+    g.require_one("body", "the robot the run drives")?;
+    Ok(g)
+}
+
+/// Checks that `graph` can carry out `task`: a task with an `[experiment]` needs the
+/// experimenter who presents the object and speaks the cues.
+fn check_pipeline_for(graph: &Graph, task: &crate::task::TaskSpec) -> Result<(), GraphError> {
+    if task.experiment.is_some() && !graph.nodes.iter().any(|n| n.spec.kind == "experimenter") {
+        return Err(GraphError::Rule {
+            path: graph.path.clone(),
+            message: format!(
+                "task '{}' is an experiment, and this pipeline has no node of kind \
+                 'experimenter' to present the object and speak the cues: no trial would run",
+                task.name
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The pipeline a run of `task` on `spec` runs: `--pipeline`, else the task's, else the
@@ -573,6 +621,7 @@ fn run_session(
     let missing: Vec<&'static str> = task.missing_parts().iter().map(|p| p.name()).collect();
     let pipeline = pipeline_of(opts, &task, &spec);
     let mut graph = load_pipeline(data, &pipeline)?;
+    check_pipeline_for(&graph, &task)?;
 
     // The world: simulated here, or by the body's process at the other end of a link (which
     // may hand over a world it held, at its time).
@@ -743,6 +792,7 @@ fn run_session(
                     outputs,
                     reports.clone(),
                     trips.clone(),
+                    spec.dof_count(),
                 )) as Box<dyn crate::runtime::Node>)
             }
             _ => nodes::build(d, &parts),

@@ -30,6 +30,14 @@ pub const FORMAT: u32 = 1;
 /// The most learned state a recording carries (bytes).
 pub const MAX_STATE_BYTES: u64 = 64 << 20;
 
+/// The most one message of a recording decompresses to (bytes): a camera frame of the largest
+/// camera robotd builds (4096 x 4096 px, colour and depth) is less.
+pub const MAX_MESSAGE_BYTES: u64 = 256 << 20;
+
+/// The most a recording's header decompresses to (bytes): the learned state, and the config
+/// and schedule beside it.
+pub const MAX_HEADER_BYTES: u64 = MAX_STATE_BYTES + (1 << 20);
+
 /// The largest recording robotd reads (bytes, compressed).
 pub const MAX_RECORDING_BYTES: u64 = 16 << 30;
 
@@ -362,6 +370,40 @@ pub struct Recording {
     pub end: End,
 }
 
+/// A reader that lets each item of a recording decompress to at most `of` bytes.
+struct Budget<R> {
+    inner: R,
+    left: u64,
+    of: u64,
+}
+
+impl<R> Budget<R> {
+    /// The next item may take `of` bytes.
+    fn next_item(&mut self, of: u64) {
+        self.left = of;
+        self.of = of;
+    }
+}
+
+impl<R: Read> Read for Budget<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.left == 0 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::FileTooLarge,
+                format!(
+                    "decompresses to more than the {} MiB an item of a recording may take: \
+                     the recording is damaged or was edited",
+                    self.of >> 20
+                ),
+            ));
+        }
+        let n = buf.len().min(self.left.min(usize::MAX as u64) as usize);
+        let got = self.inner.read(&mut buf[..n])?;
+        self.left -= got as u64;
+        Ok(got)
+    }
+}
+
 impl Recording {
     /// Reads the recording in `dir`, whole. An item that does not read, a recording that ends
     /// without its end, or one of another format or robotd is an error naming the file and the
@@ -380,7 +422,13 @@ impl Recording {
         }
         crate::persist::check_regular(&path, MAX_RECORDING_BYTES).map_err(|e| io(e.to_string()))?;
         let file = std::fs::File::open(&path).map_err(|e| io(e.to_string()))?;
-        let mut r = BufReader::new(GzDecoder::new(BufReader::new(file)));
+        // Each item may decompress to a bounded size: a small file that claims gigabytes is
+        // refused as it reads, before anything is allocated for it.
+        let mut r = Budget {
+            inner: BufReader::new(GzDecoder::new(BufReader::new(file))),
+            left: MAX_HEADER_BYTES,
+            of: MAX_HEADER_BYTES,
+        };
         let bad = |item: u64, message: String| RecordingError::Malformed {
             path: path.clone(),
             item,
@@ -397,6 +445,11 @@ impl Recording {
                             "the recording ends here, without the end of its run: it was cut short"
                                 .into()
                         }
+                        ciborium::de::Error::Io(e)
+                            if e.kind() == std::io::ErrorKind::FileTooLarge =>
+                        {
+                            e.to_string()
+                        }
                         e => format!("does not read ({e}): the recording is damaged or was edited"),
                     },
                 )
@@ -405,11 +458,29 @@ impl Recording {
         let header = match read(&mut r, 1) {
             Ok(Item::Header(h)) => *h,
             Ok(_) => return Err(bad(1, "not a recording's header".into())),
+            Err(RecordingError::Malformed { message, .. })
+                if message.starts_with("decompresses") =>
+            {
+                return Err(bad(1, message));
+            }
             Err(RecordingError::Malformed { message, .. }) => {
                 return Err(bad(1, format!("not a robotd recording: {message}")));
             }
             Err(e) => return Err(e),
         };
+        if let Some(files) = &header.state {
+            let total: u64 = files.iter().map(|f| f.bytes.len() as u64).sum();
+            if total > MAX_STATE_BYTES {
+                return Err(bad(
+                    1,
+                    format!(
+                        "carries {total} bytes of learned state, more than the {} MiB a \
+                         recording keeps",
+                        MAX_STATE_BYTES >> 20
+                    ),
+                ));
+            }
+        }
         if header.format != FORMAT || header.robotd != env!("CARGO_PKG_VERSION") {
             return Err(RecordingError::Version {
                 path,
@@ -421,6 +492,7 @@ impl Recording {
         let mut item = 1;
         let end = loop {
             item += 1;
+            r.next_item(MAX_MESSAGE_BYTES);
             match read(&mut r, item)? {
                 Item::Message(m) => messages.push(Recorded {
                     phase: m.phase,
@@ -443,6 +515,7 @@ impl Recording {
                 ),
             ));
         }
+        r.next_item(1);
         let mut rest = [0u8; 1];
         if !matches!(r.read(&mut rest), Ok(0)) {
             return Err(bad(item + 1, "more follows the end of the run".into()));

@@ -78,8 +78,10 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
     let mut rec = Recording::read(dir).map_err(|e| RunError::Setup(e.to_string()))?;
     let h = &rec.header;
     let at = |m: String| RunError::Setup(format!("{}: {m}", rec.path.display()));
-    let config: Config = serde_json::from_str(&h.config)
-        .map_err(|e| at(format!("its config does not read: {e}")))?;
+    let config: Config = serde_json::from_str::<Config>(&h.config)
+        .map_err(|e| at(format!("its config does not read: {e}")))?
+        .checked(&format!("{}: the recording's config", rec.path.display()))
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     let spec = load_robot(&data.robots(), &h.robot)?;
     let task = load_task(&data.tasks(), &h.task)?;
     let world::Prepared { spec, script } = world::prepare(spec, &task, &config, h.seed)?;
@@ -154,7 +156,17 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
     let mut inputs: Vec<(String, Vec<_>)> =
         h.replayed.iter().map(|n| (n.clone(), Vec::new())).collect();
     // Moved out, not copied: a recording's messages are mostly camera frames.
-    for m in std::mem::take(&mut rec.messages) {
+    for (i, m) in std::mem::take(&mut rec.messages).into_iter().enumerate() {
+        m.msg.check_dofs(spec.dof_count()).map_err(|why| {
+            at(format!(
+                "message {} (node '{}' on '{}', t = {:.3} s): {why} (robot {})",
+                i + 1,
+                m.node,
+                m.topic,
+                (m.tick * tick_us) as f64 * 1e-6,
+                spec.name,
+            ))
+        })?;
         if replayed(&m.node) {
             if let Some((_, v)) = inputs.iter_mut().find(|(n, _)| *n == m.node) {
                 fed += 1;

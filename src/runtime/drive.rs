@@ -1,5 +1,5 @@
-//! One controller over the body: the `controller` pipeline (`pipelines/controller.toml`, built
-//! into the binary) run in lockstep, for the tools that close one loop over the body (walking,
+//! One controller over the body: the `controller` pipeline (`src/runtime/controller.toml`,
+//! built into the binary; `robotd graph --pipeline controller` shows it) run in lockstep, for the tools that close one loop over the body (walking,
 //! a skill, anytime motion execution, the visual servo).
 
 use std::path::Path;
@@ -49,24 +49,31 @@ pub mod outputs {
     pub const HANDS: usize = 2;
 }
 
-const PIPELINE: &str = include_str!("../../pipelines/controller.toml");
+const PIPELINE: &str = include_str!("controller.toml");
+
+/// The built-in controller pipeline, as built into the binary.
+pub fn controller_pipeline() -> Result<Graph, super::GraphError> {
+    let spec_of = |k: &str| {
+        [BODY_SPEC, CONTROLLER_SPEC]
+            .into_iter()
+            .find(|s| s.kind == k)
+    };
+    let g = Graph::parse(
+        Path::new("controller.toml (built into robotd)"),
+        PIPELINE,
+        &spec_of,
+        &["body", "controller"],
+    )?;
+    g.require_one("body", "the robot it drives")?;
+    Ok(g)
+}
 
 /// The built-in controller pipeline, checked against the body's schedule.
 pub fn controller_graph(
     loops: &[(LoopKind, u64)],
     link: LoopKind,
 ) -> Result<Graph, super::GraphError> {
-    let spec_of = |k: &str| {
-        [BODY_SPEC, CONTROLLER_SPEC]
-            .into_iter()
-            .find(|s| s.kind == k)
-    };
-    let mut g = Graph::parse(
-        Path::new("pipelines/controller.toml"),
-        PIPELINE,
-        &spec_of,
-        &["body", "controller"],
-    )?;
+    let mut g = controller_pipeline()?;
     g.check_rates(loops, link)?;
     Ok(g)
 }

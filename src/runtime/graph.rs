@@ -21,9 +21,12 @@
 //! ```
 //!
 //! Checks: every kind and port exists; a port's type is its topic's; every topic a node reads
-//! has a publisher; a command topic has one writer; the nodes can be ordered so that each runs
-//! after the publishers of its undelayed inputs (a cycle needs a delayed topic). The rates are
-//! checked against the body's schedule when the executor is built ([`Graph::check_rates`]).
+//! has a publisher; every topic has one writer (two trackers on one `objects` topic would
+//! leave its readers seeing whichever wrote last); the nodes can be ordered so that each runs
+//! after the publishers of its undelayed inputs (a cycle needs a delayed topic). A file's
+//! `name` is its file's stem ([`Graph::load`]). The rates are checked against the body's
+//! schedule when the executor is built ([`Graph::check_rates`]); what a robot's pipeline must
+//! hold (one body) is checked by [`Graph::require_one`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -159,6 +162,9 @@ pub enum GraphError {
         topic: String,
         message: String,
     },
+    /// The graph as a whole breaks a rule (no body node, a name that is not the file's).
+    #[error("{path}: {message}")]
+    Rule { path: PathBuf, message: String },
 }
 
 impl Graph {
@@ -172,7 +178,42 @@ impl Graph {
             path: path.to_owned(),
             message: e.to_string(),
         })?;
-        Self::parse(path, &text, spec_of, known_kinds)
+        let g = Self::parse(path, &text, spec_of, known_kinds)?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        if g.name != stem {
+            return Err(GraphError::Rule {
+                path: path.to_owned(),
+                message: format!(
+                    "the file says name = \"{}\", but a pipeline's name is its file's: \
+                     write name = \"{stem}\", or rename the file to {}.toml",
+                    g.name, g.name
+                ),
+            });
+        }
+        Ok(g)
+    }
+
+    /// Checks that exactly one node is of kind `kind` (`what` says what it is for): a robot's
+    /// pipeline has one body, and a task judged on a world nobody steps would be a false
+    /// success.
+    pub fn require_one(&self, kind: &str, what: &str) -> Result<(), GraphError> {
+        let of: Vec<&NodeDef> = self.nodes.iter().filter(|n| n.spec.kind == kind).collect();
+        match of.as_slice() {
+            [_] => Ok(()),
+            [] => Err(GraphError::Rule {
+                path: self.path.clone(),
+                message: format!("no node of kind '{kind}'; a pipeline needs exactly one ({what})"),
+            }),
+            [first, second, ..] => Err(GraphError::Node {
+                path: self.path.clone(),
+                node: second.name.clone(),
+                message: format!(
+                    "a second node of kind '{kind}' (the first is '{}'); a pipeline needs \
+                     exactly one ({what})",
+                    first.name
+                ),
+            }),
+        }
     }
 
     /// Checks the pipeline in `text` (read from `path`).
@@ -286,13 +327,17 @@ impl Graph {
             }
         }
         for (t, w) in writers.iter().enumerate() {
-            if topics[t].kind == TopicKind::Command && w.len() > 1 {
+            if w.len() > 1 {
+                let kind = match topics[t].kind {
+                    TopicKind::Command => "command",
+                    TopicKind::Sensor => "sensor",
+                };
                 return Err(GraphError::Node {
                     path: p(),
                     node: nodes[w[1]].name.clone(),
                     message: format!(
-                        "command topic '{}' has a writer already, node '{}'; a command topic \
-                         has one writer",
+                        "{kind} topic '{}' has a writer already, node '{}'; a topic has one \
+                         writer (publish to a topic of its own)",
                         topics[t].name, nodes[w[0]].name
                     ),
                 });

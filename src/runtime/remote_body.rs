@@ -57,6 +57,8 @@ pub struct RemoteBodyNode {
     outputs: Vec<Option<String>>,
     world: WorldReports,
     trips: SharedRoundTrips,
+    /// The robot's joints: joint states of another count are dropped as faults.
+    dofs: usize,
     /// The last tick the body has stepped.
     stepped: Option<u64>,
     /// Messages dropped so far (for the log's rate).
@@ -74,8 +76,10 @@ impl RemoteBodyNode {
         outputs: Vec<Option<String>>,
         world: WorldReports,
         trips: SharedRoundTrips,
+        dofs: usize,
     ) -> Self {
         Self {
+            dofs,
             link,
             inputs,
             outputs,
@@ -129,9 +133,21 @@ impl RemoteBodyNode {
         Ok(())
     }
 
-    fn publish_all(&mut self, io: &mut Io<'_>, msgs: Vec<(usize, Msg)>, faults: Vec<FaultEvent>) {
+    fn publish_all(
+        &mut self,
+        io: &mut Io<'_>,
+        msgs: Vec<(usize, Msg)>,
+        mut faults: Vec<FaultEvent>,
+    ) {
         for (port, m) in msgs {
-            io.publish(port, m);
+            match m.check_dofs(self.dofs) {
+                Ok(()) => io.publish(port, m),
+                Err(why) => faults.push(dropped(
+                    io.now().us(),
+                    self.outputs[port].as_deref().unwrap_or("?"),
+                    &why,
+                )),
+            }
         }
         for f in faults {
             self.drops += 1;

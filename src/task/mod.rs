@@ -431,9 +431,10 @@ impl TaskSpec {
 #[derive(Debug, thiserror::Error)]
 pub enum TaskError {
     /// No such task.
-    #[error("unknown task '{name}'; available tasks: {}", available.join(", "))]
+    #[error("unknown task '{name}'; {}", if available.is_empty() { format!("{} holds no task (no *.toml): is --data or ROBOTD_DATA right?", dir.display()) } else { format!("available tasks: {}", available.join(", ")) })]
     Unknown {
         name: String,
+        dir: PathBuf,
         available: Vec<String>,
     },
     /// The file could not be read.
@@ -588,6 +589,7 @@ pub fn load_task(tasks_dir: &Path, name: &str) -> Result<TaskSpec, TaskError> {
     if !available.iter().any(|a| a == name) {
         return Err(TaskError::Unknown {
             name: name.to_owned(),
+            dir: tasks_dir.to_owned(),
             available,
         });
     }
@@ -596,7 +598,18 @@ pub fn load_task(tasks_dir: &Path, name: &str) -> Result<TaskSpec, TaskError> {
         path: path.clone(),
         source,
     })?;
-    parse_task(&text, &path)
+    let task = parse_task(&text, &path)?;
+    if task.name != name {
+        return Err(TaskError::Invalid {
+            path,
+            message: format!(
+                "the file says name = \"{}\", but a task's name is its file's: write name = \
+                 \"{name}\", or rename the file to {}.toml",
+                task.name, task.name
+            ),
+        });
+    }
+    Ok(task)
 }
 
 /// Parses task TOML; `path` is used in messages and as the task's name.
@@ -619,6 +632,13 @@ pub fn parse_task(text: &str, path: &Path) -> Result<TaskSpec, TaskError> {
     }
     if let Some(s) = &file.script {
         s.validate().map_err(&invalid)?;
+        if let Some(w) = s.waypoints.iter().find(|w| w.t_s > file.duration_s) {
+            return Err(invalid(format!(
+                "a script waypoint at t_s = {} comes after the task's end (duration_s = {}): \
+                 the robot would never reach it",
+                w.t_s, file.duration_s
+            )));
+        }
     }
     let in_scene = |name: &str| file.scene.objects.iter().any(|o| o.name == name);
     for c in file.success.iter().chain(&file.diagnostics) {

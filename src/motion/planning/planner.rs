@@ -139,6 +139,25 @@ pub fn plan<V: Validity + ?Sized>(
     budget: Budget,
     seed: u64,
 ) -> Result<PlanReport, PlanError> {
+    plan_until(space, v, start, goal, kind, settings, budget, seed, &|| {
+        false
+    })
+}
+
+/// [`plan`], ending early (with what it has) as soon as `stop` says so: a signal, a caller
+/// that no longer needs the path. `stop` is asked every iteration.
+#[allow(clippy::too_many_arguments)]
+pub fn plan_until<V: Validity + ?Sized>(
+    space: &Space,
+    v: &V,
+    start: &[f64],
+    goal: &[f64],
+    kind: PlannerKind,
+    settings: &RrtStarSettings,
+    budget: Budget,
+    seed: u64,
+    stop: &dyn Fn() -> bool,
+) -> Result<PlanReport, PlanError> {
     check_query(v, start, goal)?;
     let t0 = Instant::now();
     let ms = |t0: Instant| t0.elapsed().as_secs_f64() * 1e3;
@@ -150,7 +169,9 @@ pub fn plan<V: Validity + ?Sized>(
         PlannerKind::RrtStar => {
             let mut t = RrtStar::new(space, v, start, goal, *settings, seed);
             if settings.connect_first {
-                t.solve_first(seed ^ 0x5eed, |it| it >= max_it || ms(t0) >= limit_ms);
+                t.solve_first(seed ^ 0x5eed, |it| {
+                    it >= max_it || ms(t0) >= limit_ms || stop()
+                });
             }
             let mut last = f64::INFINITY;
             loop {
@@ -160,7 +181,7 @@ pub fn plan<V: Validity + ?Sized>(
                     last = c;
                     improvements.push((ms(t0), c));
                 }
-                if t.iterations() >= max_it || ms(t0) >= limit_ms {
+                if t.iterations() >= max_it || ms(t0) >= limit_ms || stop() {
                     break;
                 }
                 t.step();
@@ -170,7 +191,8 @@ pub fn plan<V: Validity + ?Sized>(
         }
         PlannerKind::RrtConnect => {
             let mut t = RrtConnect::new(space, v, start, goal, settings.range, seed);
-            while t.solution().is_none() && t.iterations() < max_it && ms(t0) < limit_ms {
+            while t.solution().is_none() && t.iterations() < max_it && ms(t0) < limit_ms && !stop()
+            {
                 t.step();
             }
             if let Some(p) = t.solution() {
