@@ -415,6 +415,59 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    #[test]
+    fn edited_recordings_replay_or_are_refused_never_panic(
+        edits in prop::collection::vec((0u8..6, any::<usize>(), any::<u64>()), 1..5),
+    ) {
+        static REC: std::sync::OnceLock<(PathBuf, PathBuf)> = std::sync::OnceLock::new();
+        let (d, rec) = REC.get_or_init(|| recorded_wave("surf-prop-replay"));
+        let dir = common::scratch(&format!("surf-prop-replay-{}", std::process::id()));
+        let edited = edited(rec, &dir, |r| {
+            for &(op, at, v) in &edits {
+                if r.messages.is_empty() {
+                    break;
+                }
+                let i = at % r.messages.len();
+                match op {
+                    0 => {
+                        r.messages.remove(i);
+                    }
+                    1 => {
+                        let m = r.messages[i].clone();
+                        r.messages.insert(i, m);
+                    }
+                    2 => r.messages[i].tick = v % (r.end.last_tick + 10),
+                    3 => r.messages[i].topic = format!("t{}", v % 3),
+                    4 => r.messages[i].node = ["body", "posture", "nobody"][(v % 3) as usize].into(),
+                    _ => {
+                        if let Msg::JointStates(s) = &mut r.messages[i].msg
+                            && let Some(q) = s.position.first_mut()
+                        {
+                            *q = f64::from_bits(v);
+                        }
+                    }
+                }
+            }
+            r.end.messages = r.messages.len() as u64;
+        });
+        let got = std::panic::catch_unwind(|| {
+            robotd::run::replay::replay(
+                &DataRoot::at(d),
+                &edited,
+                &robotd::run::replay::ReplayOptions {
+                    until_s: None,
+                    interrupt: robotd::runtime::signal::Interrupt::never(),
+                    rerun: None,
+                },
+            )
+        });
+        prop_assert!(got.is_ok(), "replay panicked on {edits:?}");
+    }
+}
+
 #[test]
 fn the_header_fields_of_a_recording_are_checked_before_a_replay_runs() {
     let (d, rec) = recorded_wave("surf-replay-header");

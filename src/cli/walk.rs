@@ -58,6 +58,12 @@ pub fn run(ctx: &Context, a: &WalkArgs) -> Result<u8, Failure> {
     };
     let change = match a.change_at.as_deref() {
         None => None,
+        Some(&[t, ..]) if !(t.is_finite() && t >= 0.0) => {
+            return Err(bad_input(format!(
+                "--change-at {t}:...: the time of the change must be a number of seconds, at \
+                 least 0"
+            )));
+        }
         Some(&[t, step_length, period]) => Some((
             t,
             Gait {

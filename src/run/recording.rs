@@ -404,11 +404,23 @@ impl<R: Read> Read for Budget<R> {
     }
 }
 
-impl Recording {
-    /// Reads the recording in `dir`, whole. An item that does not read, a recording that ends
-    /// without its end, or one of another format or robotd is an error naming the file and the
-    /// item.
-    pub fn read(dir: &Path) -> Result<Self, RecordingError> {
+/// A recording read item by item: its header at once, then each message as it is asked for,
+/// never the whole (a recording is mostly camera frames).
+pub struct RecordingStream {
+    /// Its file.
+    pub path: PathBuf,
+    /// What the brain's nodes were built from.
+    pub header: Header,
+    r: Budget<BufReader<GzDecoder<BufReader<std::fs::File>>>>,
+    item: u64,
+    messages: u64,
+    end: Option<End>,
+}
+
+impl RecordingStream {
+    /// Opens the recording in `dir` and reads its header. A recording of another format or
+    /// robotd, or a header that does not read, is an error naming the file.
+    pub fn open(dir: &Path) -> Result<Self, RecordingError> {
         let path = dir.join(FILE);
         let io = |message: String| RecordingError::Io {
             path: path.clone(),
@@ -424,105 +436,168 @@ impl Recording {
         let file = std::fs::File::open(&path).map_err(|e| io(e.to_string()))?;
         // Each item may decompress to a bounded size: a small file that claims gigabytes is
         // refused as it reads, before anything is allocated for it.
-        let mut r = Budget {
-            inner: BufReader::new(GzDecoder::new(BufReader::new(file))),
-            left: MAX_HEADER_BYTES,
-            of: MAX_HEADER_BYTES,
+        let mut s = Self {
+            r: Budget {
+                inner: BufReader::new(GzDecoder::new(BufReader::new(file))),
+                left: MAX_HEADER_BYTES,
+                of: MAX_HEADER_BYTES,
+            },
+            path,
+            header: empty_header(),
+            item: 0,
+            messages: 0,
+            end: None,
         };
-        let bad = |item: u64, message: String| RecordingError::Malformed {
-            path: path.clone(),
-            item,
-            message,
-        };
-        let read = |r: &mut dyn Read, item: u64| -> Result<Item, RecordingError> {
-            ciborium::from_reader(r).map_err(|e| {
-                bad(
-                    item,
-                    match e {
-                        ciborium::de::Error::Io(e)
-                            if e.kind() == std::io::ErrorKind::UnexpectedEof =>
-                        {
-                            "the recording ends here, without the end of its run: it was cut short"
-                                .into()
-                        }
-                        ciborium::de::Error::Io(e)
-                            if e.kind() == std::io::ErrorKind::FileTooLarge =>
-                        {
-                            e.to_string()
-                        }
-                        e => format!("does not read ({e}): the recording is damaged or was edited"),
-                    },
-                )
-            })
-        };
-        let header = match read(&mut r, 1) {
+        let header = match s.item() {
             Ok(Item::Header(h)) => *h,
-            Ok(_) => return Err(bad(1, "not a recording's header".into())),
+            Ok(_) => return Err(s.bad("not a recording's header".into())),
             Err(RecordingError::Malformed { message, .. })
                 if message.starts_with("decompresses") =>
             {
-                return Err(bad(1, message));
+                return Err(s.bad(message));
             }
             Err(RecordingError::Malformed { message, .. }) => {
-                return Err(bad(1, format!("not a robotd recording: {message}")));
+                return Err(s.bad(format!("not a robotd recording: {message}")));
             }
             Err(e) => return Err(e),
         };
         if let Some(files) = &header.state {
             let total: u64 = files.iter().map(|f| f.bytes.len() as u64).sum();
             if total > MAX_STATE_BYTES {
-                return Err(bad(
-                    1,
-                    format!(
-                        "carries {total} bytes of learned state, more than the {} MiB a \
-                         recording keeps",
-                        MAX_STATE_BYTES >> 20
-                    ),
-                ));
+                return Err(s.bad(format!(
+                    "carries {total} bytes of learned state, more than the {} MiB a recording \
+                     keeps",
+                    MAX_STATE_BYTES >> 20
+                )));
             }
         }
         if header.format != FORMAT || header.robotd != env!("CARGO_PKG_VERSION") {
             return Err(RecordingError::Version {
-                path,
+                path: s.path,
                 robotd: header.robotd,
                 format: header.format,
             });
         }
-        let mut messages = Vec::new();
-        let mut item = 1;
-        let end = loop {
-            item += 1;
-            r.next_item(MAX_MESSAGE_BYTES);
-            match read(&mut r, item)? {
-                Item::Message(m) => messages.push(Recorded {
+        s.header = header;
+        Ok(s)
+    }
+
+    fn bad(&self, message: String) -> RecordingError {
+        RecordingError::Malformed {
+            path: self.path.clone(),
+            item: self.item,
+            message,
+        }
+    }
+
+    /// Reads the next item (at most [`MAX_HEADER_BYTES`] for the header, [`MAX_MESSAGE_BYTES`]
+    /// for the others).
+    fn item(&mut self) -> Result<Item, RecordingError> {
+        self.item += 1;
+        if self.item > 1 {
+            self.r.next_item(MAX_MESSAGE_BYTES);
+        }
+        ciborium::from_reader(&mut self.r).map_err(|e| {
+            self.bad(match e {
+                ciborium::de::Error::Io(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+                    "the recording ends here, without the end of its run: it was cut short".into()
+                }
+                ciborium::de::Error::Io(e) if e.kind() == std::io::ErrorKind::FileTooLarge => {
+                    e.to_string()
+                }
+                e => format!("does not read ({e}): the recording is damaged or was edited"),
+            })
+        })
+    }
+
+    /// The next message; `None` once the end of the run is read (which must count the messages
+    /// before it, and be the last item).
+    pub fn next_message(&mut self) -> Result<Option<Recorded>, RecordingError> {
+        if self.end.is_some() {
+            return Ok(None);
+        }
+        match self.item()? {
+            Item::Message(m) => {
+                self.messages += 1;
+                let msg = m.msg.into_msg().map_err(|e| self.bad(e.to_string()))?;
+                Ok(Some(Recorded {
                     phase: m.phase,
                     tick: m.tick,
                     node: m.node,
                     topic: m.topic,
-                    msg: m.msg.into_msg().map_err(|e| bad(item, e.to_string()))?,
-                }),
-                Item::End(e) => break e,
-                Item::Header(_) => return Err(bad(item, "a second header".into())),
+                    msg,
+                }))
             }
-        };
-        if end.messages != messages.len() as u64 {
-            return Err(bad(
-                item,
-                format!(
-                    "the end counts {} messages, but {} precede it",
-                    end.messages,
-                    messages.len()
-                ),
-            ));
+            Item::End(e) => {
+                if e.messages != self.messages {
+                    return Err(self.bad(format!(
+                        "the end counts {} messages, but {} precede it",
+                        e.messages, self.messages
+                    )));
+                }
+                self.r.next_item(1);
+                let mut rest = [0u8; 1];
+                if !matches!(self.r.read(&mut rest), Ok(0)) {
+                    self.item += 1;
+                    return Err(self.bad("more follows the end of the run".into()));
+                }
+                self.end = Some(e);
+                Ok(None)
+            }
+            Item::Header(_) => Err(self.bad("a second header".into())),
         }
-        r.next_item(1);
-        let mut rest = [0u8; 1];
-        if !matches!(r.read(&mut rest), Ok(0)) {
-            return Err(bad(item + 1, "more follows the end of the run".into()));
+    }
+
+    /// How the run ended, once every message has been read.
+    pub fn end(&self) -> Option<&End> {
+        self.end.as_ref()
+    }
+}
+
+impl crate::runtime::replay::Records for RecordingStream {
+    fn next_record(&mut self) -> Result<Option<Recorded>, String> {
+        self.next_message().map_err(|e| e.to_string())
+    }
+}
+
+/// A header to stand in until the real one is read.
+fn empty_header() -> Header {
+    Header {
+        format: 0,
+        robotd: String::new(),
+        robot: String::new(),
+        task: String::new(),
+        seed: 0,
+        pipeline: String::new(),
+        duration_s: 0.0,
+        config: String::new(),
+        tick_us: 0,
+        loops: Vec::new(),
+        link_loop: String::new(),
+        first_tick: 0,
+        ticks: 0,
+        replayed: Vec::new(),
+        state: None,
+    }
+}
+
+impl Recording {
+    /// Reads the recording in `dir`, whole ([`RecordingStream`] reads it message by message).
+    /// An item that does not read, a recording that ends without its end, or one of another
+    /// format or robotd is an error naming the file and the item.
+    pub fn read(dir: &Path) -> Result<Self, RecordingError> {
+        let mut s = RecordingStream::open(dir)?;
+        let mut messages = Vec::new();
+        while let Some(m) = s.next_message()? {
+            messages.push(m);
         }
+        let end = s
+            .end
+            .take()
+            .ok_or_else(|| s.bad("no end of the run".into()))?;
         Ok(Self {
-            path,
-            header,
+            path: s.path,
+            header: s.header,
             messages,
             end,
         })

@@ -11,13 +11,13 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::recording::{Recording, restore_state};
+use super::recording::{RecordingError, RecordingStream, restore_state};
 use super::{RunError, load_pipeline, nodes, world};
 use crate::clock::Schedule;
 use crate::config::Config;
 use crate::paths::DataRoot;
 use crate::robot::load_robot;
-use crate::runtime::replay::{Check, Divergence, RecordedEnd, ReplayNode};
+use crate::runtime::replay::{Check, Divergence, Feed, RecordedEnd, ReplayNode};
 use crate::runtime::signal::Interrupt;
 use crate::runtime::{Lockstep, Node, Phase, Stop};
 use crate::task::load_task;
@@ -75,12 +75,18 @@ pub struct ReplayReport {
 /// Replays the recording in `dir`, with robots, tasks and pipelines from `data`.
 pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<ReplayReport, RunError> {
     let wall = Instant::now();
-    let mut rec = Recording::read(dir).map_err(|e| RunError::Setup(e.to_string()))?;
-    let h = &rec.header;
-    let at = |m: String| RunError::Setup(format!("{}: {m}", rec.path.display()));
+    let setup = |e: RecordingError| RunError::Setup(e.to_string());
+    // Two passes over the file, neither holding it whole: the first checks every message and
+    // finds how the run ended; the second feeds the replay.
+    let mut scan = RecordingStream::open(dir).map_err(setup)?;
+    let state_files = scan.header.state.take();
+    let h = scan.header.clone();
+    let h = &h;
+    let path = scan.path.clone();
+    let at = |m: String| RunError::Setup(format!("{}: {m}", path.display()));
     let config: Config = serde_json::from_str::<Config>(&h.config)
         .map_err(|e| at(format!("its config does not read: {e}")))?
-        .checked(&format!("{}: the recording's config", rec.path.display()))
+        .checked(&format!("{}: the recording's config", path.display()))
         .map_err(|e| RunError::Setup(e.to_string()))?;
     let spec = load_robot(&data.robots(), &h.robot)?;
     let task = load_task(&data.tasks(), &h.task)?;
@@ -93,7 +99,60 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
     let mut schedule = Schedule::new(config.schedule.dsp_period_us, &loops);
     let tick_us = schedule.tick_us();
     schedule.skip_to(h.first_tick);
-    let last = rec.end.last_tick;
+    for n in &h.replayed {
+        if !graph.nodes.iter().any(|d| d.name == *n) {
+            return Err(at(format!(
+                "the recording's node '{n}' is not in pipeline '{}' now",
+                graph.name
+            )));
+        }
+    }
+    // The first pass: every message fits the robot, and a replayed node's are on its outputs.
+    let outputs_of = |node: &str| -> Option<Vec<&str>> {
+        let d = graph.nodes.iter().find(|d| d.name == node)?;
+        Some(
+            d.outputs
+                .iter()
+                .flatten()
+                .map(|&t| graph.topics[t].name.as_str())
+                .collect(),
+        )
+    };
+    let replayed_outputs: Vec<(&str, Vec<&str>)> = h
+        .replayed
+        .iter()
+        .filter_map(|n| Some((n.as_str(), outputs_of(n)?)))
+        .collect();
+    let mut fed = 0;
+    let mut i = 0u64;
+    while let Some(m) = scan.next_message().map_err(setup)? {
+        i += 1;
+        m.msg.check_dofs(spec.dof_count()).map_err(|why| {
+            at(format!(
+                "message {i} (node '{}' on '{}', t = {:.3} s): {why} (robot {})",
+                m.node,
+                m.topic,
+                (m.tick * tick_us) as f64 * 1e-6,
+                spec.name,
+            ))
+        })?;
+        if let Some((_, outs)) = replayed_outputs.iter().find(|(n, _)| *n == m.node) {
+            if !outs.contains(&m.topic.as_str()) {
+                return Err(at(format!(
+                    "the recording has node '{}' publish on topic '{}', which none of its \
+                     outputs is bound to in pipeline '{}'",
+                    m.node, m.topic, graph.name
+                )));
+            }
+            fed += 1;
+        }
+    }
+    let recorded_end = scan
+        .end()
+        .cloned()
+        .ok_or_else(|| at("the recording has no end of its run".into()))?;
+    drop(scan);
+    let last = recorded_end.last_tick;
     let until = match opts.until_s {
         Some(s) if !(s.is_finite() && s >= 0.0) => {
             return Err(RunError::Setup(format!(
@@ -112,18 +171,9 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
             (h.first_tick * tick_us) as f64 * 1e-6
         )));
     }
-    for n in &h.replayed {
-        if !graph.nodes.iter().any(|d| d.name == *n) {
-            return Err(at(format!(
-                "the recording's node '{n}' is not in pipeline '{}' now",
-                graph.name
-            )));
-        }
-    }
-
     // The learned state the run's nodes loaded, in a directory of the replay's own: what they
     // save as they stop goes there, never into the state the run learned into.
-    let state = match &h.state {
+    let state = match &state_files {
         Some(files) => {
             let d = TempDir::new().map_err(|e| RunError::Setup(format!("replay: {e}")))?;
             restore_state(d.path(), files).map_err(at)?;
@@ -149,35 +199,16 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
             crr,
         };
 
-    // The world's messages feed its replayed nodes; the brain's are what the check expects.
+    // The second pass: the world's messages feed its replayed nodes; the brain's are what the
+    // check expects.
     let replayed = |node: &str| h.replayed.iter().any(|n| n == node);
-    let mut fed = 0;
-    let mut expected = Vec::new();
-    let mut inputs: Vec<(String, Vec<_>)> =
-        h.replayed.iter().map(|n| (n.clone(), Vec::new())).collect();
-    // Moved out, not copied: a recording's messages are mostly camera frames.
-    for (i, m) in std::mem::take(&mut rec.messages).into_iter().enumerate() {
-        m.msg.check_dofs(spec.dof_count()).map_err(|why| {
-            at(format!(
-                "message {} (node '{}' on '{}', t = {:.3} s): {why} (robot {})",
-                i + 1,
-                m.node,
-                m.topic,
-                (m.tick * tick_us) as f64 * 1e-6,
-                spec.name,
-            ))
-        })?;
-        if replayed(&m.node) {
-            if let Some((_, v)) = inputs.iter_mut().find(|(n, _)| *n == m.node) {
-                fed += 1;
-                v.push(m);
-            }
-        } else if cut.is_none_or(|c| m.tick <= c && m.phase != Phase::Stop) {
-            expected.push(m);
-        }
-    }
+    let feed = Feed::new(
+        Box::new(RecordingStream::open(dir).map_err(setup)?),
+        h.replayed.clone(),
+        Box::new(move |m| cut.is_none_or(|c| m.tick <= c && m.phase != Phase::Stop)),
+    );
     // A replayed node that ended the run ends the replay at the same tick.
-    let ended_by = match &rec.end.stop {
+    let ended_by = match &recorded_end.stop {
         Stop::Requested { node, why } => Some((node.clone(), RecordedEnd::Requested(why.clone()))),
         Stop::Completed { node, why } => Some((node.clone(), RecordedEnd::Completed(why.clone()))),
         Stop::NodeFailed { node, error } => {
@@ -189,23 +220,18 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
     let mut built: Vec<Box<dyn Node>> = Vec::new();
     for d in &graph.nodes {
         if replayed(&d.name) {
-            let records = inputs
-                .iter_mut()
-                .find(|(n, _)| *n == d.name)
-                .map(|(_, v)| std::mem::take(v))
-                .unwrap_or_default();
             let end = ended_by
                 .as_ref()
                 .filter(|(n, _)| *n == d.name)
                 .map(|(_, e)| (last, e.clone()));
             built.push(Box::new(
-                ReplayNode::new(d, &graph, records, end).map_err(at)?,
+                ReplayNode::new(d, &graph, feed.clone(), end).map_err(at)?,
             ));
         } else {
             built.push(nodes::build(d, &parts).map_err(RunError::Setup)?);
         }
     }
-    let (check, found) = Check::new(expected, h.replayed.clone(), tick_us);
+    let (check, found) = Check::new(feed, h.replayed.clone(), tick_us);
     let check = if cut.is_some() {
         check.ignoring_stop()
     } else {
@@ -227,7 +253,7 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
         found.finish(tick_us);
     }
     // The run must end as it did: at the same tick, for the same reason.
-    let recorded_stop = match &rec.end.stop {
+    let recorded_stop = match &recorded_end.stop {
         Stop::Signal { .. } => Stop::Finished,
         s => s.clone(),
     };
@@ -246,7 +272,7 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
             recorded: Some(format!(
                 "at t = {:.4} s: {}",
                 (last * tick_us) as f64 * 1e-6,
-                rec.end.stop.describe()
+                recorded_end.stop.describe()
             )),
             replayed: Some(stopped.describe()),
         });
@@ -281,7 +307,7 @@ pub fn replay(data: &DataRoot, dir: &Path, opts: &ReplayOptions) -> Result<Repla
     };
     Ok(ReplayReport {
         same,
-        recording: rec.path.clone(),
+        recording: path.clone(),
         robot: h.robot.clone(),
         task: h.task.clone(),
         seed: h.seed,

@@ -6,6 +6,10 @@
 //! first difference. In lockstep the same inputs give the same messages, so a brain that has not
 //! changed replays with no difference; a change in a part, a config or a learned file shows as the
 //! first message it changed.
+//!
+//! The records stream: a [`Feed`] deals them, in recorded order, to the replayed node each feeds
+//! or to the check, as each asks for its next, so that only what lies between the slowest reader
+//! and the fastest is held (a few ticks), never the whole recording.
 
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
@@ -41,24 +45,143 @@ pub enum RecordedEnd {
     Failed(String),
 }
 
+/// A recording's messages, in recorded order.
+pub trait Records: Send {
+    /// The next message; `None` at the end. An error says what in the recording is wrong.
+    fn next_record(&mut self) -> Result<Option<Recorded>, String>;
+}
+
+impl Records for std::vec::IntoIter<Recorded> {
+    fn next_record(&mut self) -> Result<Option<Recorded>, String> {
+        Ok(self.next())
+    }
+}
+
+/// Who a record is for: a replayed node (by its place in the feed's list), or the check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reader {
+    /// The replayed node of this index.
+    Node(usize),
+    /// The check of the brain's messages.
+    Check,
+}
+
+/// Deals a recording's messages to their readers as each asks for its next: the messages of a
+/// replayed node to that node, those the check expects to the check, the rest dropped.
+pub struct Feed {
+    source: Box<dyn Records>,
+    replayed: Vec<String>,
+    queues: Vec<VecDeque<Recorded>>,
+    expected: VecDeque<Recorded>,
+    expects: Box<dyn Fn(&Recorded) -> bool + Send>,
+    done: bool,
+    /// Where the last record read lies: ([`order`] of its phase, its tick).
+    last: Option<(u8, u64)>,
+}
+
+/// The order of the phases in a recording: the start, the ticks, the stop.
+fn order(p: Phase) -> u8 {
+    match p {
+        Phase::Start => 0,
+        Phase::Process => 1,
+        Phase::Stop => 2,
+    }
+}
+
+/// A feed shared by the replayed nodes and the check.
+pub type SharedFeed = Arc<Mutex<Feed>>;
+
+impl Feed {
+    /// A feed of `source` to the nodes `replayed`; the check gets every other node's message
+    /// that `expects` keeps.
+    pub fn new(
+        source: Box<dyn Records>,
+        replayed: Vec<String>,
+        expects: Box<dyn Fn(&Recorded) -> bool + Send>,
+    ) -> SharedFeed {
+        Arc::new(Mutex::new(Self {
+            source,
+            queues: vec![VecDeque::new(); replayed.len()],
+            replayed,
+            expected: VecDeque::new(),
+            expects,
+            done: false,
+            last: None,
+        }))
+    }
+
+    /// The reader that is node `name`, if it is replayed.
+    pub fn reader(&self, name: &str) -> Option<Reader> {
+        self.replayed
+            .iter()
+            .position(|n| n == name)
+            .map(Reader::Node)
+    }
+
+    fn queue(&mut self, r: Reader) -> &mut VecDeque<Recorded> {
+        match r {
+            Reader::Node(i) => &mut self.queues[i],
+            Reader::Check => &mut self.expected,
+        }
+    }
+
+    /// The next record for `reader`, read from the source as far as needed.
+    pub fn front(&mut self, reader: Reader) -> Result<Option<&Recorded>, String> {
+        self.front_until(reader, None)
+    }
+
+    /// The next record for `reader` if one comes at or before `phase` and `tick`: the source
+    /// is read no further than its first record after them (records come in phase and tick
+    /// order), so that a node that publishes seldom holds nothing of the ticks between.
+    pub fn front_until(
+        &mut self,
+        reader: Reader,
+        until: Option<(Phase, u64)>,
+    ) -> Result<Option<&Recorded>, String> {
+        let limit = until.map(|(p, t)| (order(p), t));
+        while self.queue(reader).is_empty()
+            && !self.done
+            && !matches!((self.last, limit), (Some(l), Some(u)) if l > u)
+        {
+            let Some(m) = self.source.next_record()? else {
+                self.done = true;
+                break;
+            };
+            self.last = Some((order(m.phase), m.tick));
+            match self.reader(&m.node) {
+                Some(r) => self.queue(r).push_back(m),
+                None if (self.expects)(&m) => self.expected.push_back(m),
+                None => {}
+            }
+        }
+        Ok(self.queue(reader).front())
+    }
+
+    /// Takes the next record for `reader`.
+    pub fn pop(&mut self, reader: Reader) -> Result<Option<Recorded>, String> {
+        self.front(reader)?;
+        Ok(self.queue(reader).pop_front())
+    }
+}
+
 /// A node of the recorded run's world, replayed: it publishes the recorded messages of the node
 /// it stands for, at their ticks, on the ports bound to their topics, and reads nothing.
 pub struct ReplayNode {
     name: String,
     /// Each output port's topic.
     ports: Vec<Option<String>>,
-    queue: VecDeque<Recorded>,
+    feed: SharedFeed,
+    reader: Reader,
     end: Option<(u64, RecordedEnd)>,
 }
 
 impl ReplayNode {
-    /// The replay of node `def` of `graph` from `records` (its own, in order), ending the run
-    /// as `end` says at that tick. A record on a topic none of the node's ports is bound to is
-    /// an error that names it.
+    /// The replay of node `def` of `graph` from `feed`, ending the run as `end` says at that
+    /// tick. A record on a topic none of the node's ports is bound to is an error that names it.
     pub fn new(
         def: &NodeDef,
         graph: &Graph,
-        records: Vec<Recorded>,
+        feed: SharedFeed,
         end: Option<(u64, RecordedEnd)>,
     ) -> Result<Self, String> {
         let ports: Vec<Option<String>> = def
@@ -66,27 +189,30 @@ impl ReplayNode {
             .iter()
             .map(|t| t.map(|t| graph.topics[t].name.clone()))
             .collect();
-        if let Some(r) = records
-            .iter()
-            .find(|r| !ports.iter().flatten().any(|p| *p == r.topic))
-        {
-            return Err(format!(
-                "the recording has node '{}' publish on topic '{}', which none of its outputs \
-                 is bound to in pipeline '{}'",
-                def.name, r.topic, graph.name
-            ));
-        }
+        let reader = feed
+            .lock()
+            .map_err(|_| "the replay's feed was poisoned by a panic".to_string())?
+            .reader(&def.name)
+            .ok_or_else(|| format!("node '{}' is not replayed from the recording", def.name))?;
         Ok(Self {
             name: def.name.clone(),
             ports,
-            queue: records.into(),
+            feed,
+            reader,
             end,
         })
     }
 
     fn publish_due(&mut self, io: &mut Io<'_>, phase: Phase) -> Result<(), NodeError> {
         let now = io.tick().index;
-        while let Some(r) = self.queue.front() {
+        let mut feed = self
+            .feed
+            .lock()
+            .map_err(|_| NodeError("the replay's feed was poisoned by a panic".into()))?;
+        while let Some(r) = feed
+            .front_until(self.reader, Some((phase, now)))
+            .map_err(NodeError)?
+        {
             let due = match (phase, r.phase) {
                 (Phase::Start, Phase::Start) => true,
                 (Phase::Process, Phase::Process) => r.tick == now,
@@ -102,12 +228,18 @@ impl ReplayNode {
                 }
                 break;
             }
-            // Every record's topic is one of the ports' (checked in `new`).
-            let port = self
+            let Some(port) = self
                 .ports
                 .iter()
-                .position(|p| p.as_deref() == Some(r.topic.as_str()));
-            if let (Some(port), Some(r)) = (port, self.queue.pop_front()) {
+                .position(|p| p.as_deref() == Some(r.topic.as_str()))
+            else {
+                return Err(NodeError(format!(
+                    "the recording has node '{}' publish on topic '{}', which none of its \
+                     outputs is bound to",
+                    self.name, r.topic
+                )));
+            };
+            if let Some(r) = feed.pop(self.reader).map_err(NodeError)? {
                 io.publish(port, r.msg);
             }
         }
@@ -160,10 +292,9 @@ pub struct Divergence {
 }
 
 /// What a replay's check found.
-#[derive(Debug, Default)]
 pub struct CheckState {
     /// The brain's messages still to come, in the recorded order.
-    expected: VecDeque<Recorded>,
+    feed: SharedFeed,
     /// The messages found the same.
     pub checked: u64,
     /// The first difference.
@@ -174,8 +305,28 @@ impl CheckState {
     /// The end of the replay: a recorded message that never came is the difference, if none
     /// was found before.
     pub fn finish(&mut self, tick_us: u64) {
+        let next = self
+            .feed
+            .lock()
+            .map_err(|_| "the replay's feed was poisoned by a panic".to_string())
+            .and_then(|mut f| f.pop(Reader::Check));
+        let next = match next {
+            Ok(n) => n,
+            Err(e) => {
+                self.divergence.get_or_insert(Divergence {
+                    tick: 0,
+                    t_s: 0.0,
+                    phase: Phase::Stop,
+                    node: "(the recording)".into(),
+                    topic: "(the recording)".into(),
+                    recorded: Some(e),
+                    replayed: None,
+                });
+                return;
+            }
+        };
         if self.divergence.is_none()
-            && let Some(r) = self.expected.pop_front()
+            && let Some(r) = next
         {
             self.divergence = Some(Divergence {
                 tick: r.tick,
@@ -203,16 +354,13 @@ pub struct Check {
 }
 
 impl Check {
-    /// A check that the brain's nodes publish `expected` (every recorded message of the nodes
-    /// not in `replayed`, in order), on a schedule of `tick_us`.
-    pub fn new(
-        expected: Vec<Recorded>,
-        replayed: Vec<String>,
-        tick_us: u64,
-    ) -> (Self, SharedCheck) {
+    /// A check that the brain's nodes publish what `feed` expects of them (every recorded
+    /// message of the nodes not in `replayed`, in order), on a schedule of `tick_us`.
+    pub fn new(feed: SharedFeed, replayed: Vec<String>, tick_us: u64) -> (Self, SharedCheck) {
         let state = Arc::new(Mutex::new(CheckState {
-            expected: expected.into(),
-            ..CheckState::default()
+            feed,
+            checked: 0,
+            divergence: None,
         }));
         (
             Self {
@@ -250,7 +398,11 @@ impl Tap for Check {
         if s.divergence.is_some() {
             return Err("diverged".into());
         }
-        let found = s.expected.pop_front();
+        let found = s
+            .feed
+            .lock()
+            .map_err(|_| "the replay's feed was poisoned by a panic".to_string())?
+            .pop(Reader::Check)?;
         let same = found.as_ref().is_some_and(|r| {
             r.phase == p.phase
                 && r.tick == p.tick.index
