@@ -363,3 +363,36 @@ fn bad_mdps_name_the_file_and_key() {
         assert!(e.starts_with("bad.toml: ") && e.contains(says), "{e}");
     }
 }
+
+/// #43: a run that starts from an earlier run's episodic memory recalls its own last release,
+/// not the earlier run's. The episodes' clock went back to 1 in each run, so that until a run
+/// had remembered as many releases as the one before it, "the most recent" was the earlier
+/// run's, and the think-release decisions acted on a stale location.
+#[test]
+fn a_run_from_an_earlier_runs_memory_recalls_its_own_last_release() {
+    use robotd::decision::Cognition;
+    use robotd::memory::{Episode, EpisodicMemory};
+    let (mdp, sem, c) = world();
+    let mut mind = Cognition::new(mdp.clone(), sem, c.decision.clone(), 1);
+    // The earlier run's memory: five releases, the last into location 2 (a7).
+    let mut earlier = EpisodicMemory::new();
+    for t in 1..=5 {
+        earlier.record(Episode {
+            time: t,
+            state: std::collections::BTreeMap::from([("phase".into(), "release".into())]),
+            action: if t % 2 == 0 { "a6" } else { "a7" }.into(),
+            outcome: 2.0,
+        });
+    }
+    mind.episodic = earlier;
+    assert_eq!(mind.recall(), "recalled:a7");
+    // This run reaches, grasps and releases into location 1 (a6), and is praised.
+    mind.begin();
+    for a in ["a0", "a1", "a2", "a4", "a6"] {
+        mind.outcome(mdp.action(a).unwrap(), "done");
+    }
+    mind.feedback(Some("great"));
+    assert_eq!(mind.recall(), "recalled:a6");
+    let last = mind.episodic.episodes().last().unwrap();
+    assert_eq!((last.action.as_str(), last.time), ("a6", 6));
+}

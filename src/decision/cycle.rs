@@ -51,8 +51,6 @@ pub struct Cognition {
     /// The learner.
     pub agent: Agent,
     rng: ChaCha8Rng,
-    /// The episodes' clock (one tick per remembered release).
-    time: u64,
     /// How many times each (state, action) was decided.
     chosen: BTreeMap<(usize, usize), usize>,
     /// The current state.
@@ -80,7 +78,6 @@ impl Cognition {
             semantic,
             episodic: EpisodicMemory::new(),
             rng: ChaCha8Rng::seed_from_u64(seed),
-            time: 0,
             chosen: BTreeMap::new(),
             state: start,
             heard: None,
@@ -237,9 +234,11 @@ impl Cognition {
             && self.mdp.skills[a].0 == Skill::Release
             && !self.remembered
         {
-            self.time += 1;
+            // The episodes' clock goes on from the memory's latest, which may be an earlier
+            // run's: one tick per remembered release.
+            let time = self.episodic.latest_time().map_or(1, |t| t + 1);
             self.episodic.record(Episode {
-                time: self.time,
+                time,
                 state: BTreeMap::from([("phase".to_string(), "release".to_string())]),
                 action: self.mdp.actions[a].0.clone(),
                 outcome: r.unwrap_or(0.0),

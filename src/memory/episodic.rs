@@ -30,6 +30,8 @@ pub struct EpisodicMemory {
     /// Whether every episode's time is at least its predecessor's (the backwards search may
     /// then stop at the first perfect match).
     in_time_order: bool,
+    /// The largest time of any episode (`None`: no episode).
+    latest: Option<u64>,
 }
 
 /// The memory as it is stored: its episodes, oldest first.
@@ -41,9 +43,11 @@ struct EpisodeLog {
 impl From<EpisodeLog> for EpisodicMemory {
     fn from(log: EpisodeLog) -> Self {
         let in_time_order = log.episodes.windows(2).all(|w| w[0].time <= w[1].time);
+        let latest = log.episodes.iter().map(|e| e.time).max();
         Self {
             episodes: log.episodes,
             in_time_order,
+            latest,
         }
     }
 }
@@ -81,7 +85,15 @@ impl EpisodicMemory {
         Self {
             episodes: Vec::new(),
             in_time_order: true,
+            latest: None,
         }
+    }
+
+    /// The time of the most recent episode (`None`: none yet). An episode recorded after a
+    /// memory loaded from an earlier run must come later than all of that run's, or a query
+    /// for the most recent would answer with the earlier run's.
+    pub fn latest_time(&self) -> Option<u64> {
+        self.latest
     }
 
     /// Records an episode.
@@ -89,6 +101,7 @@ impl EpisodicMemory {
         if self.episodes.last().is_some_and(|last| last.time > e.time) {
             self.in_time_order = false;
         }
+        self.latest = Some(self.latest.map_or(e.time, |t| t.max(e.time)));
         self.episodes.push(e);
     }
 
