@@ -1,6 +1,8 @@
 //! Reliability: what a careless or unlucky user does to robotd (a closed or full stdout, ...)
 //! ends in a clear message and a defined exit code, never a panic, a hang or a false success.
 
+mod common;
+
 use std::process::{Command, Stdio};
 
 fn robotd() -> Command {
@@ -233,29 +235,7 @@ fn a_procedural_memory_that_does_not_hold_together_is_refused_naming_the_file() 
     }
 }
 
-/// A copy of the data root (robots, tasks, pipelines, config; models linked) to edit.
-fn data_copy(name: &str) -> std::path::PathBuf {
-    fn copy(from: &std::path::Path, to: &std::path::Path) {
-        std::fs::create_dir_all(to).unwrap();
-        for e in std::fs::read_dir(from).unwrap() {
-            let e = e.unwrap();
-            let target = to.join(e.file_name());
-            if e.file_type().unwrap().is_dir() {
-                copy(&e.path(), &target);
-            } else {
-                std::fs::copy(e.path(), target).unwrap();
-            }
-        }
-    }
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let d = scratch(name);
-    for dir in ["robots", "tasks", "pipelines", "config"] {
-        copy(&root.join(dir), &d.join(dir));
-    }
-    std::os::unix::fs::symlink(root.join("models"), d.join("models")).unwrap();
-    d
-}
-
+/// Replaces the first `from` in the file at `path` with `to`.
 fn edit(path: &std::path::Path, from: &str, to: &str) {
     let text = std::fs::read_to_string(path).unwrap();
     assert!(text.contains(from), "{}: no {from}", path.display());
@@ -285,7 +265,7 @@ fn bad(data: Option<&std::path::Path>, args: &[&str], code: i32, says: &[&str]) 
 #[test]
 fn no_false_success_from_nan_or_no_time_at_all() {
     // A NaN in a URDF origin once filled the simulation with NaN, and the sweep was "done".
-    let d = data_copy("nan-urdf");
+    let d = common::data_copy("nan-urdf");
     edit(
         &d.join("robots/tx40.urdf"),
         "<origin xyz=\"0 0 ",
@@ -319,7 +299,7 @@ fn no_false_success_from_nan_or_no_time_at_all() {
 
 #[test]
 fn absurd_numbers_are_refused_naming_the_file_and_key() {
-    let d = data_copy("absurd");
+    let d = common::data_copy("absurd");
     edit(
         &d.join("tasks/pour.toml"),
         "color = [0.80, 0.10, 0.10]",
@@ -428,7 +408,7 @@ fn errors_are_neither_swallowed_nor_blamed_on_the_wrong_file() {
         2,
         &["--iterations"],
     );
-    let d = data_copy("camera");
+    let d = common::data_copy("camera");
     edit(&d.join("robots/tx40.toml"), "width = ", "width = 60000 #");
     bad(Some(&d), &["robots"], 2, &["60000 x", "1 to 4096 px"]);
     // An output directory that cannot be made is bad input.
@@ -439,7 +419,7 @@ fn errors_are_neither_swallowed_nor_blamed_on_the_wrong_file() {
         &["/dev/null/x"],
     );
     // `learn` with no --task does not skip a task file it cannot read.
-    let d = data_copy("learn-broken");
+    let d = common::data_copy("learn-broken");
     std::fs::write(d.join("tasks/broken.toml"), "name = \"broken\"\nrobots = [").unwrap();
     bad(Some(&d), &["learn"], 2, &["broken.toml"]);
 }

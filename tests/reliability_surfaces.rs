@@ -12,28 +12,6 @@ use robotd::msg::Msg;
 use robotd::paths::DataRoot;
 use robotd::run::recording::{Recording, StateFile};
 
-/// A copy of the repository's data (robots, tasks, pipelines, config; models linked).
-fn data_copy(name: &str) -> PathBuf {
-    fn copy(from: &Path, to: &Path) {
-        std::fs::create_dir_all(to).unwrap();
-        for e in std::fs::read_dir(from).unwrap() {
-            let e = e.unwrap();
-            let target = to.join(e.file_name());
-            if e.file_type().unwrap().is_dir() {
-                copy(&e.path(), &target);
-            } else {
-                std::fs::copy(e.path(), target).unwrap();
-            }
-        }
-    }
-    let d = common::scratch(name);
-    for dir in ["robots", "tasks", "pipelines", "config"] {
-        copy(&common::repo().join(dir), &d.join(dir));
-    }
-    std::os::unix::fs::symlink(common::repo().join("models"), d.join("models")).unwrap();
-    d
-}
-
 /// The text of `file` with the `[[nodes]]` block that names `node` taken out.
 fn without_node(text: &str, node: &str) -> String {
     let start = text
@@ -62,7 +40,7 @@ fn refused(data: &Path, args: &[&str], says: &[&str]) {
 
 #[test]
 fn a_pipeline_without_its_body_is_refused_rather_than_judged_done() {
-    let d = data_copy("surf-no-body");
+    let d = common::data_copy("surf-no-body");
     let posture = d.join("pipelines/posture.toml");
     let text = std::fs::read_to_string(&posture).unwrap();
     // What the hunt found: a hold "done" on a world nobody stepped (n055).
@@ -102,7 +80,7 @@ fn a_pipeline_without_its_body_is_refused_rather_than_judged_done() {
 
 #[test]
 fn pipeline_files_that_are_ambiguous_or_not_pipelines_are_refused_naming_the_rule() {
-    let d = data_copy("surf-pipelines");
+    let d = common::data_copy("surf-pipelines");
     let ioa = d.join("pipelines/ioa.toml");
     let text = std::fs::read_to_string(&ioa).unwrap();
     // Two publishers of one sensor topic (n006).
@@ -187,7 +165,7 @@ fn pipeline_files_that_are_ambiguous_or_not_pipelines_are_refused_naming_the_rul
 
 #[test]
 fn the_built_in_pipelines_are_shown_as_what_the_tools_run() {
-    let d = data_copy("surf-built-in");
+    let d = common::data_copy("surf-built-in");
     for (name, by) in [
         ("controller", "robotd walk"),
         ("reach", "robotd servo reach"),
@@ -299,7 +277,7 @@ proptest! {
 
 /// A short recorded wave run, and the data it ran on.
 fn recorded_wave(name: &str) -> (PathBuf, PathBuf) {
-    let d = data_copy(name);
+    let d = common::data_copy(name);
     let rec = d.join("rec");
     let (code, out, err) = robotd(
         &d,
@@ -517,7 +495,7 @@ fn the_header_fields_of_a_recording_are_checked_before_a_replay_runs() {
 
 #[test]
 fn the_rest_of_the_first_sweep_is_refused_with_the_file_or_flag_at_fault() {
-    let d = data_copy("surf-rest");
+    let d = common::data_copy("surf-rest");
     // Config errors in an array element are blamed on the --set that gave them (a032, h041).
     refused(
         &d,

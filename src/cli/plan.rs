@@ -262,6 +262,8 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     // done.
     let interrupt = super::interrupt()?;
     let mut reports = Vec::new();
+    // Whether the signal came while the last run was planning (it then ended at once).
+    let mut last_cut = false;
     for r in 0..a.runs {
         if interrupt.signal().is_some() {
             break;
@@ -283,6 +285,7 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
             &|| interrupt.signal().is_some(),
         )
         .map_err(bad_input)?;
+        last_cut = interrupt.signal().is_some();
         let simplified = match (&rep.path, a.simplify) {
             (Some(path), n) if n > 0 => {
                 let s = shortcut(&p.space, p.checker.as_ref(), path, n, seed);
@@ -331,17 +334,21 @@ pub fn run(ctx: &Context, a: &PlanArgs) -> Result<u8, Failure> {
     }
     if let Some(sig) = interrupt.signal() {
         let last_s = reports.last().map_or(0.0, |(r, _)| r.elapsed_ms * 1e-3);
-        let what = format!(
-            "after {} of {} runs, the last cut short at {last_s:.2} s of its {} s ({})",
-            reports.len(),
-            a.runs,
-            a.time,
-            if reports.last().is_some_and(|(r, _)| r.success) {
-                "with the path it had then"
-            } else {
-                "no path yet"
-            }
-        );
+        let found = if reports.last().is_some_and(|(r, _)| r.success) {
+            "with the path it had then"
+        } else {
+            "no path yet"
+        };
+        let what = if last_cut {
+            format!(
+                "after {} of {} runs, the last cut short at {last_s:.2} s of its {} s ({found})",
+                reports.len(),
+                a.runs,
+                a.time,
+            )
+        } else {
+            format!("after {} of {} runs", reports.len(), a.runs)
+        };
         return Ok(super::stopped_by("plan", sig, &what));
     }
     if ok {

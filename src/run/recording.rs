@@ -436,35 +436,26 @@ impl RecordingStream {
         let file = std::fs::File::open(&path).map_err(|e| io(e.to_string()))?;
         // Each item may decompress to a bounded size: a small file that claims gigabytes is
         // refused as it reads, before anything is allocated for it.
-        let mut s = Self {
-            r: Budget {
-                inner: BufReader::new(GzDecoder::new(BufReader::new(file))),
-                left: MAX_HEADER_BYTES,
-                of: MAX_HEADER_BYTES,
-            },
-            path,
-            header: empty_header(),
-            item: 0,
-            messages: 0,
-            end: None,
+        let mut r = Budget {
+            inner: BufReader::new(GzDecoder::new(BufReader::new(file))),
+            left: MAX_HEADER_BYTES,
+            of: MAX_HEADER_BYTES,
         };
-        let header = match s.item() {
+        let bad = |message: String| RecordingError::Malformed {
+            path: path.clone(),
+            item: 1,
+            message,
+        };
+        let header = match read_item(&mut r) {
             Ok(Item::Header(h)) => *h,
-            Ok(_) => return Err(s.bad("not a recording's header".into())),
-            Err(RecordingError::Malformed { message, .. })
-                if message.starts_with("decompresses") =>
-            {
-                return Err(s.bad(message));
-            }
-            Err(RecordingError::Malformed { message, .. }) => {
-                return Err(s.bad(format!("not a robotd recording: {message}")));
-            }
-            Err(e) => return Err(e),
+            Ok(_) => return Err(bad("not a recording's header".into())),
+            Err(m) if m.starts_with("decompresses") => return Err(bad(m)),
+            Err(m) => return Err(bad(format!("not a robotd recording: {m}"))),
         };
         if let Some(files) = &header.state {
             let total: u64 = files.iter().map(|f| f.bytes.len() as u64).sum();
             if total > MAX_STATE_BYTES {
-                return Err(s.bad(format!(
+                return Err(bad(format!(
                     "carries {total} bytes of learned state, more than the {} MiB a recording \
                      keeps",
                     MAX_STATE_BYTES >> 20
@@ -473,13 +464,19 @@ impl RecordingStream {
         }
         if header.format != FORMAT || header.robotd != env!("CARGO_PKG_VERSION") {
             return Err(RecordingError::Version {
-                path: s.path,
+                path,
                 robotd: header.robotd,
                 format: header.format,
             });
         }
-        s.header = header;
-        Ok(s)
+        Ok(Self {
+            path,
+            header,
+            r,
+            item: 1,
+            messages: 0,
+            end: None,
+        })
     }
 
     fn bad(&self, message: String) -> RecordingError {
@@ -490,24 +487,11 @@ impl RecordingStream {
         }
     }
 
-    /// Reads the next item (at most [`MAX_HEADER_BYTES`] for the header, [`MAX_MESSAGE_BYTES`]
-    /// for the others).
+    /// Reads the next item after the header (at most [`MAX_MESSAGE_BYTES`]).
     fn item(&mut self) -> Result<Item, RecordingError> {
         self.item += 1;
-        if self.item > 1 {
-            self.r.next_item(MAX_MESSAGE_BYTES);
-        }
-        ciborium::from_reader(&mut self.r).map_err(|e| {
-            self.bad(match e {
-                ciborium::de::Error::Io(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
-                    "the recording ends here, without the end of its run: it was cut short".into()
-                }
-                ciborium::de::Error::Io(e) if e.kind() == std::io::ErrorKind::FileTooLarge => {
-                    e.to_string()
-                }
-                e => format!("does not read ({e}): the recording is damaged or was edited"),
-            })
-        })
+        self.r.next_item(MAX_MESSAGE_BYTES);
+        read_item(&mut self.r).map_err(|m| self.bad(m))
     }
 
     /// The next message; `None` once the end of the run is read (which must count the messages
@@ -560,25 +544,15 @@ impl crate::runtime::replay::Records for RecordingStream {
     }
 }
 
-/// A header to stand in until the real one is read.
-fn empty_header() -> Header {
-    Header {
-        format: 0,
-        robotd: String::new(),
-        robot: String::new(),
-        task: String::new(),
-        seed: 0,
-        pipeline: String::new(),
-        duration_s: 0.0,
-        config: String::new(),
-        tick_us: 0,
-        loops: Vec::new(),
-        link_loop: String::new(),
-        first_tick: 0,
-        ticks: 0,
-        replayed: Vec::new(),
-        state: None,
-    }
+/// Reads one item of a recording; an error says why it does not read.
+fn read_item(r: &mut impl Read) -> Result<Item, String> {
+    ciborium::from_reader(r).map_err(|e| match e {
+        ciborium::de::Error::Io(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+            "the recording ends here, without the end of its run: it was cut short".into()
+        }
+        ciborium::de::Error::Io(e) if e.kind() == std::io::ErrorKind::FileTooLarge => e.to_string(),
+        e => format!("does not read ({e}): the recording is damaged or was edited"),
+    })
 }
 
 impl Recording {

@@ -84,6 +84,30 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// A data root of the test's own: a copy of the repository's robots, tasks, pipelines and
+/// config (to edit), its models linked.
+#[allow(dead_code)]
+pub fn data_copy(name: &str) -> std::path::PathBuf {
+    fn copy(from: &std::path::Path, to: &std::path::Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            let target = to.join(e.file_name());
+            if e.file_type().unwrap().is_dir() {
+                copy(&e.path(), &target);
+            } else {
+                std::fs::copy(e.path(), target).unwrap();
+            }
+        }
+    }
+    let d = scratch(name);
+    for dir in ["robots", "tasks", "pipelines", "config"] {
+        copy(&repo().join(dir), &d.join(dir));
+    }
+    std::os::unix::fs::symlink(repo().join("models"), d.join("models")).unwrap();
+    d
+}
+
 /// The repository (the data root of the shipped robots and tasks).
 pub fn repo() -> &'static std::path::Path {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
