@@ -51,7 +51,7 @@ fn taught_state(data: &DataRoot) -> std::path::PathBuf {
     let sem = robotd::memory::SemanticMemory::load(&data.tasks().join("memory/crr-stimuli.toml"))
         .unwrap();
     let w = practise(&mdp, &sem, &Config::builtin().decision, 300, 7).unwrap();
-    robotd::decision::store::save_q_table(&dir, &w.q_entries(), "crr-reach").unwrap();
+    robotd::decision::store::save_q_table(&dir, &w.learned(), "crr-reach").unwrap();
     robotd::memory::store::save_episodic(&dir, &w.mind.episodic).unwrap();
     dir
 }

@@ -187,6 +187,12 @@ pub struct CrrConfig {
     /// the cue in a listening state (s).
     pub feedback_s: f64,
     pub cue_s: f64,
+    /// The eye's height above the floor when it centres over a container it saw (m), how near
+    /// the image's centre the container's centroid must come (normalised image coordinates),
+    /// and the most centring looks per container.
+    pub centre_height_m: f64,
+    pub centred_within: f64,
+    pub centre_looks: u32,
 }
 
 /// The sections the simulated body reads, and no others: `[sim]`, `[schedule]`, `[can]` and
@@ -815,6 +821,9 @@ impl Config {
             ("crr.min_move_s", c.min_move_s, 0.05, 30.0),
             ("crr.feedback_s", c.feedback_s, 0.1, 60.0),
             ("crr.cue_s", c.cue_s, 0.1, 60.0),
+            ("crr.centre_height_m", c.centre_height_m, 0.15, 2.0),
+            ("crr.centred_within", c.centred_within, 0.001, 0.3),
+            ("crr.centre_looks", f64::from(c.centre_looks), 1.0, 20.0),
         ] {
             check(
                 (lo..=hi).contains(&v),

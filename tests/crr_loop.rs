@@ -5,7 +5,8 @@
 //! semantic memory), the visuomotor module servos the eye onto the ball, the gripper closes on
 //! it, the arm drops it above a container, and the experimenter judges where it lies in the
 //! physics and says "great" or "stop". What a run learned carries over to the next through the
-//! state directory. A container moved from under its release point fails the releases there.
+//! state directory. The eye finds the containers by their colours: one moved between runs is
+//! found where it stands, and one out of view stops the run.
 
 mod common;
 
@@ -36,7 +37,7 @@ fn model_learned_state(name: &str, n: usize) -> std::path::PathBuf {
     let sem = robotd::memory::SemanticMemory::load(&data.tasks().join("memory/crr-stimuli.toml"))
         .unwrap();
     let w = practise(&mdp, &sem, &Config::builtin().decision, n, 7).unwrap();
-    robotd::decision::store::save_q_table(&dir, &w.q_entries(), "crr-reach").unwrap();
+    robotd::decision::store::save_q_table(&dir, &w.learned(), "crr-reach").unwrap();
     robotd::memory::store::save_episodic(&dir, &w.mind.episodic).unwrap();
     dir
 }
@@ -134,45 +135,88 @@ fn the_robot_hears_the_cue_reaches_grasps_and_drops_the_ball_where_it_learned_to
     assert_eq!(q.experiment, "crr-reach");
 }
 
-#[test]
-fn a_container_moved_from_under_its_release_point_fails_the_releases_there() {
-    // Container 2 stands 25 cm farther out: a ball let go above where it was lies on the
-    // floor, and the experimenter punishes it.
-    let dir = crr_task_with("crr-moved", |t| {
-        trials(6, 0)(t);
+/// The shipped crr-reach task with container 2 standing at `at` (x, y on the floor).
+fn container_2_at(name: &str, n: i64, at: [f64; 2]) -> std::path::PathBuf {
+    crr_task_with(name, |t| {
+        trials(n, 0)(t);
         let objects = t["scene"]["objects"].as_array_mut().unwrap();
         let c2 = objects
             .iter_mut()
             .find(|o| o["name"].as_str() == Some("container_2"))
             .unwrap();
-        c2["position"] = toml::Value::try_from([0.30, -0.45, 0.05]).unwrap();
-    });
-    let state = model_learned_state("crr-moved-state", 300);
-    let opts = RunOptions {
-        seed: 3,
-        state: Some(state),
-        ..RunOptions::new("tx40", "crr-reach")
-    };
-    let out = run_task(
-        &robotd::paths::DataRoot::at(&dir),
-        &Config::builtin(),
-        &opts,
-    )
-    .unwrap();
-    let t = out.report.experiment.as_ref().unwrap();
-    let outside: Vec<_> = t.trial_log.iter().filter(|v| v.landed == Some(0)).collect();
-    assert!(!outside.is_empty(), "{:#?}", t.trial_log);
-    assert!(outside.iter().all(|v| !v.success));
-    assert!(!out.report.success, "{}", out.report.summary);
-    let c = &out.report.criteria[0];
-    assert!(c.kind == "trial-success-rate" && !c.passed, "{c:?}");
+        c2["position"] = toml::Value::try_from([at[0], at[1], 0.05]).unwrap();
+    })
 }
 
 #[test]
-fn a_release_location_out_of_reach_is_refused_before_the_run() {
-    let dir = crr_task_with("crr-far", |t| {
-        t["experiment"]["release"] =
-            toml::Value::try_from(vec![[0.30, 0.20, 0.30], [1.2, -0.2, 0.3]]).unwrap();
+fn a_container_moved_between_two_runs_is_found_where_it_now_stands() {
+    // The first run learns on the shipped layout; between the runs container 2 is moved 10 cm
+    // (from y = -0.20 to -0.30). The second run's eye finds it there, and every release lands
+    // in a container: none on the floor where container 2 stood.
+    let state = common::scratch("crr-moved-state");
+    let run = |dir: &std::path::Path, seed: u64| {
+        let opts = RunOptions {
+            seed,
+            state: Some(state.clone()),
+            ..RunOptions::new("tx40", "crr-reach")
+        };
+        run_task(&robotd::paths::DataRoot::at(dir), &Config::builtin(), &opts).unwrap()
+    };
+    let first = run(&container_2_at("crr-moved-before", 10, [0.30, -0.20]), 3);
+    let seen = |out: &robotd::run::RunOutput, k: usize| {
+        out.report.learned.as_ref().unwrap().containers_seen[k].unwrap()
+    };
+    assert!(
+        (seen(&first, 1)[1] + 0.20).abs() < 0.01,
+        "{:?}",
+        seen(&first, 1)
+    );
+    let second = run(&container_2_at("crr-moved-after", 10, [0.30, -0.30]), 4);
+    let c2 = seen(&second, 1);
+    assert!(
+        (c2[0] - 0.30).abs() < 0.01 && (c2[1] + 0.30).abs() < 0.01,
+        "container 2 seen at {c2:?}, not where it stands"
+    );
+    let t = second.report.experiment.as_ref().unwrap();
+    let landed: Vec<u8> = t.trial_log.iter().filter_map(|v| v.landed).collect();
+    println!("second run: landed {landed:?}");
+    assert!(landed.contains(&2), "{:#?}", t.trial_log);
+    assert!(!landed.contains(&0), "a release missed: {:#?}", t.trial_log);
+}
+
+#[test]
+fn a_container_the_eye_cannot_find_stops_the_run_naming_it_and_where_it_looked() {
+    // Container 2 stands far out of the eye's view: the run stops before any trial, saying which
+    // container and from where the eye looked, and fails. No release is made.
+    let dir = container_2_at("crr-unseen-container", 4, [0.30, -0.90]);
+    let out = run_task(
+        &robotd::paths::DataRoot::at(&dir),
+        &Config::builtin(),
+        &RunOptions::new("tx40", "crr-reach"),
+    )
+    .unwrap();
+    let r = &out.report;
+    assert!(!r.success);
+    assert!(
+        r.summary.contains("container 2")
+            && r.summary.contains("looked down from (0.25, 0.00, 0.55) m"),
+        "{}",
+        r.summary
+    );
+    let steps = common::messages(out.events.bytes(), "steps");
+    assert!(
+        steps.iter().all(|s| s["msg"]["skill"] != "release"),
+        "{steps:?}"
+    );
+}
+
+#[test]
+fn a_task_with_typed_release_locations_is_refused_with_the_way_out() {
+    let dir = crr_task_with("crr-typed-release", |t| {
+        t["experiment"].as_table_mut().unwrap().insert(
+            "release".into(),
+            toml::Value::try_from(vec![[0.30, 0.20, 0.30], [0.30, -0.2, 0.3]]).unwrap(),
+        );
     });
     let e = run_task(
         &robotd::paths::DataRoot::at(&dir),
@@ -182,7 +226,7 @@ fn a_release_location_out_of_reach_is_refused_before_the_run() {
     .unwrap_err()
     .to_string();
     assert!(
-        e.contains("release location 2") && e.contains("out of the arm's reach"),
+        e.contains("container_colors") && e.contains("no longer typed"),
         "{e}"
     );
 }
@@ -245,4 +289,97 @@ fn the_moving_target_term_keeps_the_reach_on_a_ball_the_experimenter_moves() {
     let why = without["msg"]["why"].as_str().unwrap();
     assert!(why.contains("did not converge"), "{why}");
     println!("with de/dt: reached at {} us; without: {why}", with["t_us"]);
+}
+
+#[test]
+fn a_sleep_with_the_eye_still_on_the_ball_is_judged_not_asleep() {
+    // The sleep posture taught as the ready one: the arm "sleeps" with its eye on the ball. The
+    // experimenter looks, and punishes it whatever the cue; the shipped sleep posture (the eye
+    // turned away) is rewarded after "wait" in the same trials.
+    let verdicts = |name: &str, sleep_is_ready: bool| {
+        let dir = crr_task_with(name, |t| {
+            trials(4, 0)(t);
+            t["experiment"]["cues"] = toml::Value::String("C1".into());
+            if sleep_is_ready {
+                t["experiment"]["sleep"] = t["experiment"]["ready"].clone();
+            }
+        });
+        let state = model_learned_state(&format!("{name}-state"), 300);
+        let opts = RunOptions {
+            seed: 3,
+            state: Some(state),
+            ..RunOptions::new("tx40", "crr-reach")
+        };
+        let out = run_task(
+            &robotd::paths::DataRoot::at(&dir),
+            &Config::builtin(),
+            &opts,
+        )
+        .unwrap();
+        out.report.experiment.unwrap().trial_log
+    };
+    let sleeps = |log: &[robotd::run::experimenter::TrialVerdict]| -> Vec<(bool, String)> {
+        log.iter()
+            .filter(|v| v.cue == "wait")
+            .filter_map(|v| {
+                v.judged
+                    .iter()
+                    .find(|(_, a)| a.starts_with("sleep"))
+                    .map(|(w, a)| (w == "great", a.clone()))
+            })
+            .collect()
+    };
+    let shipped = sleeps(&verdicts("crr-sleep-away", false));
+    assert!(
+        !shipped.is_empty() && shipped.iter().all(|(ok, _)| *ok),
+        "{shipped:?}"
+    );
+    let staring = sleeps(&verdicts("crr-sleep-staring", true));
+    assert!(!staring.is_empty(), "{staring:?}");
+    for (ok, why) in &staring {
+        assert!(
+            !ok && why.contains("not asleep: the eye still looks at the ball"),
+            "{why}"
+        );
+    }
+}
+
+#[test]
+fn a_q_table_of_an_older_format_or_another_mdp_is_refused_naming_the_file() {
+    let state = model_learned_state("crr-foreign-state", 40);
+    let path = robotd::decision::store::q_table_path(&state);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let run = || {
+        run_task(
+            &common::data(),
+            &Config::builtin(),
+            &RunOptions {
+                state: Some(state.clone()),
+                ..RunOptions::new("tx40", "crr-reach")
+            },
+        )
+        .map(|_| ())
+        .unwrap_err()
+        .to_string()
+    };
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["mdp"] = "crr-es1".into();
+    std::fs::write(&path, v.to_string()).unwrap();
+    let e = run();
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("learned on MDP 'crr-es1'"),
+        "{e}"
+    );
+    // The format before the decision counts: version 1, no MDP, no counts.
+    let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
+    old["version"] = 1.into();
+    let o = old.as_object_mut().unwrap();
+    o.remove("mdp");
+    o.remove("decisions");
+    std::fs::write(&path, old.to_string()).unwrap();
+    let e = run();
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("version 1") && e.contains("older"),
+        "{e}"
+    );
 }

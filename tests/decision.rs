@@ -228,6 +228,24 @@ fn an_mdp_with_a_third_container_runs_with_no_rust_change() {
   { from = "S3", action = "a9", to = "S11", p = 0.98 }, { from = "S3", action = "a9", to = "S0", p = 0.02, on = "failed" },
   { from = "S11", action = "a8", to = "S0", p = 1.0 },"#,
         )
+        // Thinking knows the third location too: recalling a release there is a thinking
+        // state of its own, and every thinking state may release there.
+        .replace(
+            r#"  { id = "S11", name = "object released in location 3" },"#,
+            r#"  { id = "S11", name = "object released in location 3" },
+  { id = "S8C", name = "thinking: last released in location 3" },"#,
+        )
+        .replace(
+            r#"{ from = "S3", action = "a5", to = "S8A", p = 0.49, on = "recalled:a7" },"#,
+            r#"{ from = "S3", action = "a5", to = "S8A", p = 0.33, on = "recalled:a7" },
+  { from = "S3", action = "a5", to = "S8C", p = 0.32, on = "recalled:a9" },
+  { from = "S8C", action = "a6", to = "S9", p = 1.0 }, { from = "S8C", action = "a7", to = "S10", p = 1.0 },
+  { from = "S8A", action = "a9", to = "S11", p = 1.0 }, { from = "S8B", action = "a9", to = "S11", p = 1.0 },"#,
+        )
+        .replace(
+            r#"{ from = "S3", action = "a5", to = "S8B", p = 0.49,"#,
+            r#"{ from = "S3", action = "a5", to = "S8B", p = 0.33,"#,
+        )
     });
     let (_, sem, c) = world();
     let r = es2(
@@ -244,6 +262,7 @@ fn an_mdp_with_a_third_container_runs_with_no_rust_change() {
     // The agent tried the new release and learned a value for it.
     assert!(
         r.learned
+            .q
             .iter()
             .any(|(s, _, a, q)| s == "S3" && a == "release-loc-3" && *q != 0.0),
         "{:?}",

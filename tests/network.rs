@@ -233,11 +233,12 @@ fn a_pour_split_across_two_processes_logs_what_one_process_logs() {
 #[test]
 fn a_crr_trial_split_across_two_processes_logs_what_one_process_logs() {
     // The experimenter, part of the world, runs in the body's process: it presents the ball,
-    // speaks into the microphone and judges, at the ticks it would in one process.
+    // speaks into the microphone and judges, at the ticks it would in one process. (The eye
+    // finds the containers in the run's first 10 s; the first trial follows.)
     let (one, two, served) = both_ways(
         "tx40",
         "crr-reach",
-        &["--seed", "2", "--duration", "12"],
+        &["--seed", "2", "--duration", "22"],
         None,
     );
     let said = common::messages(&one, "said");

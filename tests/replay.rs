@@ -103,8 +103,16 @@ fn a_recorded_wave_replays_the_same_and_recording_leaves_the_event_log_as_it_was
 fn a_recorded_crr_trial_replays_the_same_and_an_edited_sensor_value_diverges_at_or_after_it() {
     let dir = common::scratch("replay-crr");
     let state = dir.join("state");
-    // Seed 0: the first cue is "go"; by 14 s the robot reaches for the ball by visual servoing.
-    record("tx40", "crr-reach", 0, 16.0, Some(state), &dir.join("rec"));
+    // Seed 961: the eye has found the containers by 10 s; the first cue is "go", and from
+    // 10.6 s to 13.7 s the robot reaches for the ball by visual servoing.
+    record(
+        "tx40",
+        "crr-reach",
+        961,
+        16.0,
+        Some(state),
+        &dir.join("rec"),
+    );
     let r = replayed(&dir.join("rec"), None);
     assert!(r.same, "{}: {:?}", r.summary, r.divergence);
     assert_eq!(r.replayed_nodes, ["body", "experimenter"]);
@@ -120,14 +128,14 @@ fn a_recorded_crr_trial_replays_the_same_and_an_edited_sensor_value_diverges_at_
         );
     }
 
-    // One joint angle of the proprioception 0.05 rad off for 0.1 s from 14.5 s, while the
+    // One joint angle of the proprioception 0.05 rad off for 0.1 s from 12 s, while the
     // visuomotor module servos on it (prs is a sensor topic: a reader sees the newest).
     let mut edited = rec.clone();
     let mut first = None;
     for m in edited
         .messages
         .iter_mut()
-        .filter(|m| m.node == "body" && m.topic == "prs" && (29_000..29_200).contains(&m.tick))
+        .filter(|m| m.node == "body" && m.topic == "prs" && (24_000..24_200).contains(&m.tick))
     {
         let Msg::JointStates(s) = &mut m.msg else {
             panic!("prs carries joint states")
@@ -135,7 +143,7 @@ fn a_recorded_crr_trial_replays_the_same_and_an_edited_sensor_value_diverges_at_
         s.position[1] += 0.05;
         first.get_or_insert(m.tick);
     }
-    let tick = first.expect("joint states after 14.5 s");
+    let tick = first.expect("joint states after 12 s");
     edited.write(&dir.join("edited")).unwrap();
     let r = replayed(&dir.join("edited"), None);
     let d = r.divergence.expect("the brain reads the edited angle");

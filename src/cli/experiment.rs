@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
 use robotd::config::Config;
+use robotd::decision::LearnedTable;
 use robotd::decision::Mdp;
-use robotd::decision::experiment::{Ear, QEntry, es1, es2, text_ear};
+use robotd::decision::experiment::{Ear, es1, es2, text_ear};
 use robotd::hardware::{Voice, speak};
 use robotd::memory::SemanticMemory;
 use robotd::paths::DataRoot;
@@ -89,7 +90,7 @@ fn stopped(interrupt: &Interrupt, experiment: &str, done: &str) -> Result<u8, Fa
     }))
 }
 
-fn save(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, Failure> {
+fn save(state: &Path, learned: &LearnedTable, experiment: &str) -> Result<PathBuf, Failure> {
     robotd::decision::store::save_q_table(state, learned, experiment).map_err(bad_input)
 }
 

@@ -197,6 +197,7 @@ pub fn run(ctx: &Context, a: &RunArgs) -> Result<u8, Failure> {
         if learning_curve(&dir.join("learning.png"), &out.report).map_err(figures)? {
             drawn.push("learning.png".to_string());
         }
+        drawn.extend(crr_learning(dir, &out.report).map_err(figures)?);
     }
     print_report(&out.report)?;
     if let (Some(dir), false) = (&a.report, drawn.is_empty()) {
@@ -261,6 +262,28 @@ fn learning_curve(path: &std::path::Path, r: &RunReport) -> Result<bool, String>
     Ok(true)
 }
 
+/// How a CRR run learned, into `dir`: the trials as CSV, the release decisions' Q-values over
+/// the trials, Tables 2.1 and 2.2 beside the paper's. The files written.
+fn crr_learning(dir: &std::path::Path, r: &RunReport) -> Result<Vec<String>, String> {
+    use robotd::run::learning;
+    let mut written = Vec::new();
+    if let Some(e) = r.experiment.as_ref().filter(|e| !e.trial_log.is_empty()) {
+        learning::write_trials_csv(&dir.join("learning.csv"), &e.trial_log)?;
+        written.push("learning.csv".to_string());
+    }
+    if let Some(l) = r.learned.as_ref().filter(|l| !l.q_by_trial.is_empty()) {
+        learning::write_release_q(&dir.join("release-q.csv"), &dir.join("release-q.png"), l)?;
+        written.extend(["release-q.csv".to_string(), "release-q.png".to_string()]);
+    }
+    let tables = learning::tables_beside_paper(&r.table_2_1, r.learned.as_ref());
+    if !tables.is_empty() {
+        let p = dir.join("tables.md");
+        std::fs::write(&p, tables).map_err(|e| format!("{}: {e}", p.display()))?;
+        written.push("tables.md".to_string());
+    }
+    Ok(written)
+}
+
 /// The experimenter's trials: each session's, Table 2.1, Table 2.2.
 fn print_trials(r: &RunReport) -> Result<(), Failure> {
     if let Some(e) = &r.experiment {
@@ -302,17 +325,37 @@ fn print_trials(r: &RunReport) -> Result<(), Failure> {
         );
     }
     if !r.table_2_1.is_empty() {
-        outln!("  Table 2.1 (embodied):");
-        outln!("    Test   RL-S   RL-C   R-S    R-C");
+        outln!("  Table 2.1 (embodied; the paper's in brackets):");
+        outln!("    Test   RL-S         RL-C          R-S          R-C");
         for c in &r.table_2_1 {
+            let p = robotd::run::learning::PAPER_TABLE_2_1
+                .iter()
+                .find(|p| p.0 == c.case);
+            let paper = |f: &dyn Fn(&robotd::run::learning::Es1Row) -> String| {
+                p.map_or_else(|| "(-)".to_string(), |p| format!("({})", f(p)))
+            };
             outln!(
-                "    {:<6} {:>4} {:>6.2} {:>5} {:>6.2}",
+                "    {:<6} {:>4} {:<6} {:>6.2} {:<6} {:>5} {:<6} {:>6.2} {:<6}",
                 c.case,
                 c.rl_successes,
+                paper(&|p| p.1.to_string()),
                 c.rl_rate,
+                paper(&|p| format!("{:.2}", p.2)),
                 c.random_successes,
-                c.random_rate
+                paper(&|p| p.3.to_string()),
+                c.random_rate,
+                paper(&|p| format!("{:.2}", p.4)),
             );
+        }
+    }
+    if let Some(l) = &r.learned {
+        for (k, p) in l.containers_seen.iter().enumerate() {
+            if let Some([x, y, _]) = p {
+                outln!(
+                    "  container {} seen by the eye at ({x:.3}, {y:.3}) m",
+                    k + 1
+                );
+            }
         }
     }
     // Table 2.2 once a labelled decision was made (ES2's release decisions).
@@ -321,10 +364,26 @@ fn print_trials(r: &RunReport) -> Result<(), Failure> {
         .as_ref()
         .filter(|l| l.decisions.iter().any(|d| d.frequency > 0))
     {
-        outln!("  Table 2.2 (embodied):");
-        outln!("    {:<24} {:>9}  {:>9}", "Action", "Frequency", "Q-value");
+        outln!("  Table 2.2 (embodied; the paper's in brackets, on its own reward scale):");
+        outln!(
+            "    {:<24} {:>14}  {:>20}",
+            "Action",
+            "Frequency",
+            "Q-value"
+        );
         for d in &l.decisions {
-            outln!("    {:<24} {:>9}  {:>9.4}", d.action, d.frequency, d.q);
+            let p = robotd::run::learning::PAPER_TABLE_2_2
+                .iter()
+                .find(|p| p.0 == d.action);
+            let (pf, pq) = p.map_or(("-".to_string(), "-".to_string()), |p| {
+                (p.1.to_string(), format!("{:.4}", p.2))
+            });
+            outln!(
+                "    {:<24} {:>9} ({pf:>2})  {:>9.4} ({pq:>7})",
+                d.action,
+                d.frequency,
+                d.q
+            );
         }
     }
     Ok(())

@@ -7,7 +7,14 @@
 //!
 //! The skills (the paper names them, section 2.5.4, but does not say how they move the arm;
 //! these are the choices made here):
-//! - **initialize**: open the gripper and go to the home posture.
+//! - **initialize**: open the gripper and go to the home posture. At the start of a run whose
+//!   trials release, the eye first finds the containers: it looks down over the floor from the
+//!   task's `look_from`, finds each container's colour region (`perception::color::region`),
+//!   and places it where the centroid's ray meets the floor; then, for each one, it centres
+//!   over it, looking straight down from `crr.centre_height_m`, and places it again, until its
+//!   centroid is within `crr.centred_within` of the image's centre. Centred, the ray is
+//!   vertical, so the container's unknown height does not bias where it stands. A container the
+//!   eye cannot find, or not centre over, stops the run saying which and where it looked.
 //! - **localize**: the object is found when the visual module sees it.
 //! - **reach**: the visuomotor module servos until the feature error stays within the
 //!   tolerance (eq. 2.4's e, pixels), and fails if the features are lost or time runs out.
@@ -16,8 +23,8 @@
 //!   it along the tool's axis, then onto it, both by inverse kinematics, and the jaws close
 //!   until they touch. It fails unless the grip state says the gripper holds it.
 //! - **recall**: episodic memory's last release.
-//! - **release at k**: the grasp point goes above the taught location k, the tool pointing
-//!   down, and the jaws open.
+//! - **release at k**: the grasp point goes to the taught release height above where the eye
+//!   found container k, the tool pointing down, and the jaws open.
 //! - **sleep**: the arm goes to its sleep posture (the eye turned away).
 //! - **restart**: open, home, and the trial ends.
 //!
@@ -38,9 +45,10 @@ use crate::decision::{Cognition, Feedback, Skill};
 use crate::model::LinkId;
 use crate::motion::learned::profile::min_jerk;
 use crate::msg::{
-    AuditoryCommand, CognitiveStep, GripState, HandAction, HandCommand, HeardCue, ImageFeatures,
-    JointCommand, JointStates, JointTarget, MsgType, ServoCommand, ServoStatus,
+    AuditoryCommand, CameraFrame, CognitiveStep, GripState, HandAction, HandCommand, HeardCue,
+    ImageFeatures, JointCommand, JointStates, JointTarget, MsgType, ServoCommand, ServoStatus,
 };
+use crate::perception::color::{HsvRange, on_plane, region};
 use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
 use crate::visuomotor::joint_space::depth_from_area;
@@ -57,6 +65,7 @@ pub const COGNITIVE_SPEC: NodeSpec = NodeSpec {
         Port::new("states", MsgType::JointStates),
         Port::new("servo", MsgType::ServoStatus),
         Port::new("grip", MsgType::GripState),
+        Port::new("eye", MsgType::CameraFrame),
     ],
     outputs: &[
         Port::new("vic", MsgType::ServoCommand),
@@ -72,11 +81,18 @@ const IN_FEATURES: usize = 1;
 const IN_STATES: usize = 2;
 const IN_SERVO: usize = 3;
 const IN_GRIP: usize = 4;
+const IN_EYE: usize = 5;
+
 const OUT_VIC: usize = 0;
 const OUT_PRC: usize = 1;
 const OUT_HANDS: usize = 2;
 const OUT_STEPS: usize = 3;
 const OUT_AUC: usize = 4;
+
+/// A joint motion has arrived when every arm joint measures within this of its goal (rad).
+const ARRIVED_RAD: f64 = 0.02;
+/// How long after its profile's end a motion may take to arrive before it fails (s).
+const ARRIVE_TIMEOUT_S: f64 = 2.0;
 
 /// What the cognitive module knew when it stopped (reported by the run).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -87,6 +103,20 @@ pub struct Learned {
     pub q_table: Vec<crate::decision::QEntry>,
     /// Releases in episodic memory.
     pub remembered_releases: usize,
+    /// Where the eye found each container, location 1, 2, ... (its centre on the floor, world,
+    /// m); `None` for one it did not look for.
+    pub containers_seen: Vec<Option<[f64; 3]>>,
+    /// The Q-values of the labelled decisions (in `decisions`' order) as each trial ended.
+    pub q_by_trial: Vec<QAtTrial>,
+}
+
+/// The labelled decisions' Q-values when a trial ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QAtTrial {
+    /// The trial (from 1).
+    pub trial: u32,
+    /// Q of each labelled decision.
+    pub q: Vec<f64>,
 }
 
 /// One row of Table 2.2.
@@ -111,8 +141,14 @@ pub struct SkillSettings {
     pub home: Vec<f64>,
     /// The sleep posture (all DOFs).
     pub sleep: Vec<f64>,
-    /// Where the grasp point lets go above each location (world, m), location k at k - 1.
-    pub locations: Vec<Point3<f64>>,
+    /// Each container's colour, location k at k - 1.
+    pub colors: Vec<HsvRange>,
+    /// Where the eye looks down over the floor from to find them (world, m).
+    pub look_from: Point3<f64>,
+    /// The grasp point's height when it lets go above a container (m).
+    pub release_height: f64,
+    /// Whether the run's trials release (then the eye finds the containers first).
+    pub survey: bool,
     /// The arm's DOFs (the rest, the jaws, belong to the gripper).
     pub arm: Vec<usize>,
     /// The gripper's name.
@@ -135,7 +171,10 @@ impl SkillSettings {
         Self {
             home: Vec::new(),
             sleep: Vec::new(),
-            locations: Vec::new(),
+            colors: Vec::new(),
+            look_from: Point3::origin(),
+            release_height: 0.0,
+            survey: false,
             arm: Vec::new(),
             gripper: String::new(),
             camera: 0,
@@ -158,6 +197,12 @@ enum Phase {
     See,
     /// Close the jaws until the gripper holds something.
     Close,
+    /// Find every container in the eye's next frame (looking over the floor), and queue the
+    /// centring over each.
+    Find,
+    /// Place container k again from the eye's next frame, looking down over where it was
+    /// placed; look again (at most `crr.centre_looks` times) until it is centred.
+    Centre { k: usize, looks: u32 },
     /// Open the jaws and wait `s`.
     Open(f64),
 }
@@ -170,8 +215,12 @@ enum Goal {
     Object {
         behind_m: f64,
     },
-    /// Above location k, the tool pointing down.
+    /// The grasp point at the release height above container k, the tool pointing down.
     Location(usize),
+    /// The eye at the task's `look_from`, looking down.
+    Look,
+    /// The eye `crr.centre_height_m` above where container k was placed, looking down.
+    Above(usize),
 }
 
 /// A skill under way.
@@ -215,10 +264,16 @@ pub struct CognitiveNode {
     punished: bool,
     /// The object's position estimated by the last reach (world).
     object: Option<Point3<f64>>,
+    /// Where the eye placed each container (its centre on the floor, world); `None` until seen.
+    places: Vec<Option<Point3<f64>>>,
+    /// Why the run cannot go on (a container not found): the node fails with it.
+    fatal: Option<String>,
     /// Where learned state is saved at the end, and under which name.
     save: Option<(PathBuf, String)>,
     /// Where what it learned is reported at the end.
     report: Option<LearnedSlot>,
+    /// The labelled decisions' values as each trial ended.
+    q_by_trial: Vec<QAtTrial>,
 }
 
 impl CognitiveNode {
@@ -230,6 +285,7 @@ impl CognitiveNode {
         skills: SkillSettings,
         given: Vec<Skill>,
     ) -> Self {
+        let places = vec![None; skills.colors.len()];
         Self {
             mind,
             model: spec.model.clone(),
@@ -247,8 +303,11 @@ impl CognitiveNode {
             decided_in_trial: false,
             punished: false,
             object: None,
+            places,
+            fatal: None,
             save: None,
             report: None,
+            q_by_trial: Vec::new(),
         }
     }
 
@@ -294,14 +353,87 @@ impl CognitiveNode {
                 )
             }
             Goal::Location(k) => {
-                let p = self
-                    .skills
-                    .locations
-                    .get(*k)
-                    .ok_or_else(|| format!("no release location {}", k + 1))?;
-                self.ik(self.skills.grasp_point, &release_pose(p), q)
+                let p = self.place(*k)?;
+                let h = self.floor_z() + self.skills.release_height;
+                self.down_over(self.skills.grasp_point, &p, &[h, h - 0.03, h - 0.06], q)
+                    .map_err(|e| {
+                        format!(
+                            "container {} stands at ({:.3}, {:.3}) m, where the arm cannot let go above it: {e}",
+                            k + 1,
+                            p.x,
+                            p.y
+                        )
+                    })
+            }
+            Goal::Look => self
+                .ik(self.skills.camera, &release_pose(&self.skills.look_from), q)
+                .map_err(|e| format!("the eye cannot look down from look_from: {e}")),
+            Goal::Above(k) => {
+                let p = self.place(*k)?;
+                let h = self.floor_z() + self.skills.timing.centre_height_m;
+                self.down_over(self.skills.camera, &p, &[h, h - 0.05, h - 0.1], q)
+                    .map_err(|e| {
+                        format!(
+                            "the eye cannot look down over container {} at ({:.3}, {:.3}) m: {e}",
+                            k + 1,
+                            p.x,
+                            p.y
+                        )
+                    })
             }
         }
+    }
+
+    /// The arm's joints putting `link` over `p` (x, y), its z axis pointing down: the first
+    /// pose the arm can take at the `heights` (world z) in turn, the link facing away from the
+    /// base or turned a quarter or a half turn about the vertical (which a look straight down
+    /// and a release do not mind).
+    fn down_over(
+        &self,
+        link: LinkId,
+        p: &Point3<f64>,
+        heights: &[f64],
+        q: &[f64],
+    ) -> Result<Vec<f64>, String> {
+        let mut last = String::new();
+        for &z in heights {
+            for turn in [0.0, 0.5, -0.5, 1.0] {
+                let pose = looking_down(
+                    &Point3::new(p.x, p.y, z),
+                    p.y.atan2(p.x) + turn * std::f64::consts::PI,
+                );
+                match self.ik(link, &pose, q) {
+                    Ok(goal) => return Ok(goal),
+                    Err(e) => last = e,
+                }
+            }
+        }
+        Err(last)
+    }
+
+    /// Where the eye placed container k (`k` from 0).
+    fn place(&self, k: usize) -> Result<Point3<f64>, String> {
+        self.places
+            .get(k)
+            .copied()
+            .flatten()
+            .ok_or_else(|| format!("container {} has not been seen", k + 1))
+    }
+
+    /// The floor's height: the plane the robot's base stands on.
+    fn floor_z(&self) -> f64 {
+        self.base.translation.z
+    }
+
+    /// The eye's pose (world) at joints `q`.
+    fn eye_pose(&self, q: &[f64]) -> Isometry3<f64> {
+        self.base * self.model.link_pose(q, self.skills.camera)
+    }
+
+    /// The eye's frame exposed after `since` (us), if one came.
+    fn frame_since<'a>(io: &'a Io<'_>, since: u64) -> Option<&'a CameraFrame> {
+        io.latest::<CameraFrame>(IN_EYE)
+            .filter(|f| f.stamp_us >= since)
     }
 
     /// Starts the skill of `action` (or the arm going home after a punishment).
@@ -309,6 +441,16 @@ impl CognitiveNode {
         let skill = action.map(|a| self.mind.mdp().skills[a]);
         let home = Goal::Posture(self.skills.home.clone());
         let phases: Vec<Phase> = match skill {
+            Some((Skill::Initialize, _))
+                if self.skills.survey && self.places.iter().any(Option::is_none) =>
+            {
+                vec![
+                    Phase::Open(0.3),
+                    Phase::Move(Goal::Look),
+                    Phase::Find,
+                    Phase::Move(home),
+                ]
+            }
             None | Some((Skill::Restart | Skill::Initialize, _)) => {
                 vec![Phase::Open(0.3), Phase::Move(home)]
             }
@@ -476,12 +618,132 @@ impl CognitiveNode {
                     )));
                 }
             }
+            Phase::Find => {
+                let Some(f) = Self::frame_since(io, since) else {
+                    if elapsed > self.skills.timing.localize_timeout_s {
+                        self.fatal = Some(format!(
+                            "the eye gave no frame in {} s, so the containers cannot be found \
+                             (is the pipeline's cognitive node's input 'eye' wired to the camera?)",
+                            self.skills.timing.localize_timeout_s
+                        ));
+                        return Some(Err("the eye gave no frame".into()));
+                    }
+                    return None;
+                };
+                let (rgb, k) = (f.image.rgb(), f.image.intrinsics());
+                let eye = self.eye_pose(q);
+                let mut centring = Vec::new();
+                for (i, range) in self.skills.colors.iter().enumerate() {
+                    let placed = region(rgb, k, range)
+                        .ok()
+                        .and_then(|r| on_plane(&eye, r.centroid, self.floor_z()));
+                    let Some(p) = placed else {
+                        let ahead = on_plane(&eye, [0.0, 0.0], self.floor_z())
+                            .map_or_else(String::new, |c| {
+                                format!(" over the floor around ({}, {}) m", cm(c.x), cm(c.y))
+                            });
+                        self.fatal = Some(format!(
+                            "container {} ({range}) is not in the eye's view: it looked down \
+                             from {}{ahead}; no release is made without seeing where it stands",
+                            i + 1,
+                            metres(&eye.translation.vector.into()),
+                        ));
+                        return Some(Err(format!("container {} was not found", i + 1)));
+                    };
+                    self.places[i] = Some(p);
+                    centring.push(Phase::Move(Goal::Above(i)));
+                    centring.push(Phase::Centre { k: i, looks: 1 });
+                }
+                let act = self.act.as_mut()?;
+                next(act);
+                for p in centring.into_iter().rev() {
+                    act.phases.push_front(p);
+                }
+            }
+            Phase::Centre { k: i, looks } => {
+                let Some(f) = Self::frame_since(io, since) else {
+                    if elapsed > self.skills.timing.localize_timeout_s {
+                        self.fatal = Some(format!(
+                            "the eye gave no frame in {} s while centring over container {}",
+                            self.skills.timing.localize_timeout_s,
+                            i + 1
+                        ));
+                        return Some(Err("the eye gave no frame".into()));
+                    }
+                    return None;
+                };
+                let eye = self.eye_pose(q);
+                let range = self.skills.colors[i];
+                let seen = region(f.image.rgb(), f.image.intrinsics(), &range).ok();
+                let placed = seen.as_ref().and_then(|r| {
+                    on_plane(&eye, r.centroid, self.floor_z()).map(|p| (p, r.centroid, r.cut))
+                });
+                let Some((p, c, cut)) = placed else {
+                    self.fatal = Some(format!(
+                        "container {} ({range}) left the eye's view when it looked down from {} \
+                         over where it had seen it",
+                        i + 1,
+                        metres(&eye.translation.vector.into()),
+                    ));
+                    return Some(Err(format!("container {} was lost", i + 1)));
+                };
+                self.places[i] = Some(p);
+                let off = c[0].hypot(c[1]);
+                tracing::debug!(
+                    container = i + 1,
+                    looks,
+                    eye_x = eye.translation.x,
+                    eye_y = eye.translation.y,
+                    eye_z = eye.translation.z,
+                    x = p.x,
+                    y = p.y,
+                    off,
+                    cut,
+                    "a centring look"
+                );
+                let act = self.act.as_mut()?;
+                next(act);
+                if cut || off > self.skills.timing.centred_within {
+                    if looks >= self.skills.timing.centre_looks {
+                        self.fatal = Some(format!(
+                            "the eye could not centre over container {} ({range}) in {looks} \
+                             looks: its centroid stayed {off:.3} from the image's centre{}",
+                            i + 1,
+                            if cut {
+                                ", cut by the image's border"
+                            } else {
+                                ""
+                            }
+                        ));
+                        return Some(Err(format!("container {} was not centred", i + 1)));
+                    }
+                    act.phases.push_front(Phase::Centre {
+                        k: i,
+                        looks: looks + 1,
+                    });
+                    act.phases.push_front(Phase::Move(Goal::Above(i)));
+                } else {
+                    tracing::info!(
+                        container = i + 1,
+                        x = p.x,
+                        y = p.y,
+                        looks,
+                        "the eye found the container"
+                    );
+                }
+            }
             Phase::Move(goal) => {
                 if act.motion.is_none() {
                     let from: Vec<f64> = self.skills.arm.iter().map(|&d| q[d]).collect();
                     let to = match self.goal_of(&goal, q) {
                         Ok(t) => t,
-                        Err(e) => return Some(Err(e)),
+                        Err(e) => {
+                            if matches!(goal, Goal::Look | Goal::Above(_)) {
+                                // Not finding the containers, the robot cannot release at all.
+                                self.fatal = Some(format!("the containers cannot be found: {e}"));
+                            }
+                            return Some(Err(e));
+                        }
                     };
                     let far = from
                         .iter()
@@ -503,7 +765,23 @@ impl CognitiveNode {
                     },
                 );
                 if elapsed >= dur + 0.3 {
-                    next(self.act.as_mut()?);
+                    // Arrived when every arm joint measures within ARRIVED_RAD of its goal.
+                    let off = self
+                        .skills
+                        .arm
+                        .iter()
+                        .zip(&to)
+                        .map(|(&d, g)| (q[d] - g).abs())
+                        .fold(0.0, f64::max);
+                    tracing::debug!(off, "a move's end");
+                    if off <= ARRIVED_RAD {
+                        next(self.act.as_mut()?);
+                    } else if elapsed >= dur + 0.3 + ARRIVE_TIMEOUT_S {
+                        return Some(Err(format!(
+                            "the arm did not arrive: a joint stayed {off:.3} rad from its goal \
+                             {ARRIVE_TIMEOUT_S} s after the motion's end"
+                        )));
+                    }
                 }
             }
         }
@@ -563,6 +841,10 @@ impl CognitiveNode {
 
     fn new_trial(&mut self, now: u64) {
         self.mind.begin();
+        self.q_by_trial.push(QAtTrial {
+            trial: self.trial,
+            q: self.mind.labelled_decisions().iter().map(|d| d.2).collect(),
+        });
         self.trial += 1;
         self.cue = self.next_cue.take();
         self.cue_used = false;
@@ -590,7 +872,11 @@ impl CognitiveNode {
 
 /// The tool pointing down with the grasp point at `p`, turned to face it from the base.
 fn release_pose(p: &Point3<f64>) -> Isometry3<f64> {
-    let yaw = p.y.atan2(p.x);
+    looking_down(p, p.y.atan2(p.x))
+}
+
+/// A frame at `p` whose z axis points down, its x axis at heading `yaw` (world).
+fn looking_down(p: &Point3<f64>, yaw: f64) -> Isometry3<f64> {
     let rot = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, yaw)
         * nalgebra::UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
     Isometry3::from_parts(p.coords.into(), rot)
@@ -609,6 +895,19 @@ fn locate(f: &ImageFeatures, (z_star, m00_star): (f64, f64)) -> Option<Point3<f6
     Some(Point3::new(x * z, y * z, z))
 }
 
+/// A point as "(x, y, z) m" to the centimetre.
+fn metres(p: &Point3<f64>) -> String {
+    format!("({}, {}, {}) m", cm(p.x), cm(p.y), cm(p.z))
+}
+
+/// A length in metres to the centimetre, with no "-0.00".
+fn cm(v: f64) -> String {
+    match format!("{v:.2}") {
+        s if s == "-0.00" => "0.00".into(),
+        s => s,
+    }
+}
+
 fn skill_name(s: Skill) -> &'static str {
     match s {
         Skill::Initialize => "initialize",
@@ -620,24 +919,6 @@ fn skill_name(s: Skill) -> &'static str {
         Skill::Release => "release",
         Skill::Restart => "restart",
     }
-}
-
-/// Checks that every taught location can be reached with the tool pointing down from `q`,
-/// naming the first that cannot.
-pub fn check_locations(spec: &RobotSpec, skills: &SkillSettings, q: &[f64]) -> Result<(), String> {
-    for (k, p) in skills.locations.iter().enumerate() {
-        super::servo::link_ik(&spec.model, &spec.base_pose, skills.grasp_point, &release_pose(p), q)
-            .map_err(|e| {
-                format!(
-                    "release location {} at ({:.3}, {:.3}, {:.3}) m is out of the arm's reach with the tool pointing down: {e}",
-                    k + 1,
-                    p.x,
-                    p.y,
-                    p.z
-                )
-            })?;
-    }
-    Ok(())
 }
 
 impl Node for CognitiveNode {
@@ -679,6 +960,9 @@ impl Node for CognitiveNode {
                 }
                 _ => {}
             }
+        }
+        if let Some(why) = self.fatal.take() {
+            return Err(NodeError(why));
         }
         let Some(q) = io
             .latest::<JointStates>(IN_STATES)
@@ -747,13 +1031,19 @@ impl Node for CognitiveNode {
                     .collect(),
                 q_table: self.mind.q_entries(),
                 remembered_releases: self.mind.episodic.episodes().len(),
+                containers_seen: self
+                    .places
+                    .iter()
+                    .map(|p| p.map(|p| [p.x, p.y, p.z]))
+                    .collect(),
+                q_by_trial: self.q_by_trial.clone(),
             };
             *slot
                 .lock()
                 .map_err(|_| NodeError("the learned report was poisoned".into()))? = Some(learned);
         }
         if let Some((dir, learner)) = &self.save {
-            crate::decision::store::save_q_table(dir, &self.mind.q_entries(), learner)
+            crate::decision::store::save_q_table(dir, &self.mind.learned(), learner)
                 .map_err(NodeError)?;
             crate::memory::store::save_episodic(dir, &self.mind.episodic).map_err(NodeError)?;
         }

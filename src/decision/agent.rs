@@ -1,8 +1,11 @@
 //! Tabular reinforcement learning (CRR section 2.5.4): Q-learning, or SARSA, over the MDP's
 //! states (refined by context: the cue heard), with epsilon-greedy or Boltzmann exploration.
 //!
-//! Defaults follow Soar-RL, which CRR used: learning rate 0.3, discount 0.9, epsilon-greedy with
-//! epsilon 0.1, Q-values starting at 0.
+//! Defaults follow Soar-RL, which CRR used: learning rate 0.3, discount 0.9, Q-values starting
+//! at 0, epsilon-greedy with epsilon 0.1 at first. Where robotd departs from it, the epsilon
+//! decays with the decisions made in each state (GLIE, "greedy in the limit with infinite
+//! exploration", Singh et al. 2000): a fixed 0.1 explores at each of a trial's three choices and
+//! caps a learned policy's success rate near 0.87, below CRR's "at least 90 %" once learned.
 
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -23,6 +26,10 @@ pub enum Algorithm {
 pub enum Policy {
     /// The best action, or a uniformly random one with probability epsilon.
     EpsilonGreedy { epsilon: f64 },
+    /// GLIE: epsilon-greedy whose epsilon in a state (with its cue) decays with the decisions
+    /// already made there, n: epsilon_n = epsilon * decay / (decay + n). It goes to 0, and its
+    /// sum over n diverges, so every action is still tried infinitely often.
+    DecayingEpsilonGreedy { epsilon: f64, decay: f64 },
     /// Softmax over Q / temperature.
     Boltzmann { temperature: f64 },
     /// Uniformly random (the baseline of Table 2.1).
@@ -50,8 +57,16 @@ impl DecisionConfig {
             return Err("learning_rate and discount must be in [0, 1]".into());
         }
         match self.policy {
-            Policy::EpsilonGreedy { epsilon } if !unit(epsilon) => {
+            Policy::EpsilonGreedy { epsilon } | Policy::DecayingEpsilonGreedy { epsilon, .. }
+                if !unit(epsilon) =>
+            {
                 Err("epsilon must be in [0, 1]".into())
+            }
+            Policy::DecayingEpsilonGreedy { decay, .. } if !(decay.is_finite() && decay > 0.0) => {
+                Err(format!(
+                    "decay = {decay}: the decisions in a state after which its epsilon has \
+                     halved must be a positive number"
+                ))
             }
             Policy::Boltzmann { temperature }
                 if !(temperature.is_finite() && temperature > 0.0) =>
@@ -63,26 +78,56 @@ impl DecisionConfig {
     }
 }
 
-/// A Q-table agent over `states` x `actions`.
+/// A Q-table agent over `states` x `actions`, with the number of decisions made in each state
+/// (what a decaying exploration decays with).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Agent {
     q: Vec<Vec<f64>>,
+    decisions: Vec<u64>,
     config: DecisionConfig,
 }
 
 impl Agent {
-    /// An agent knowing nothing (all Q = 0).
+    /// An agent knowing nothing (all Q = 0, no decision made).
     pub fn new(states: usize, actions: usize, config: DecisionConfig) -> Self {
         Self {
             q: vec![vec![0.0; actions]; states],
+            decisions: vec![0; states],
             config,
         }
     }
 
     /// An agent with the values `q` (rows of states, columns of actions: what
-    /// [`Agent::table`] gave).
-    pub fn from_table(q: Vec<Vec<f64>>, config: DecisionConfig) -> Self {
-        Self { q, config }
+    /// [`Agent::table`] gave) and the decisions made in each state (what
+    /// [`Agent::decisions`] gave).
+    pub fn from_table(q: Vec<Vec<f64>>, decisions: Vec<u64>, config: DecisionConfig) -> Self {
+        Self {
+            q,
+            decisions,
+            config,
+        }
+    }
+
+    /// How many decisions were made in each state.
+    pub fn decisions(&self) -> &[u64] {
+        &self.decisions
+    }
+
+    /// Counts one decision made in state `s`.
+    pub fn decided(&mut self, s: usize) {
+        self.decisions[s] = self.decisions[s].saturating_add(1);
+    }
+
+    /// The probability of exploring in state `s` now (0 for Boltzmann and random, which have
+    /// none of their own).
+    pub fn epsilon(&self, s: usize) -> f64 {
+        match self.config.policy {
+            Policy::EpsilonGreedy { epsilon } => epsilon,
+            Policy::DecayingEpsilonGreedy { epsilon, decay } => {
+                epsilon * decay / (decay + self.decisions[s] as f64)
+            }
+            Policy::Boltzmann { .. } | Policy::Random => 0.0,
+        }
     }
 
     /// Q(s, a).
@@ -105,8 +150,8 @@ impl Agent {
         let random = |rng: &mut dyn rand::Rng| available[rng.random_range(0..available.len())];
         match self.config.policy {
             Policy::Random => random(rng),
-            Policy::EpsilonGreedy { epsilon } => {
-                if rng.random::<f64>() < epsilon {
+            Policy::EpsilonGreedy { .. } | Policy::DecayingEpsilonGreedy { .. } => {
+                if rng.random::<f64>() < self.epsilon(s) {
                     return random(rng);
                 }
                 let best = available
@@ -224,5 +269,46 @@ mod tests {
         assert!((stated(&[false]) + 1.2).abs() < 5e-5);
         assert!((stated(&[false, true]) + 0.24).abs() < 5e-5);
         assert!((stated(&[true, true, false]) + 0.486).abs() < 5e-5);
+    }
+
+    #[test]
+    fn decaying_epsilon_halves_after_decay_decisions_in_that_state_only() {
+        let policy = Policy::DecayingEpsilonGreedy {
+            epsilon: 0.1,
+            decay: 4.0,
+        };
+        let mut a = Agent::new(
+            2,
+            2,
+            DecisionConfig {
+                policy,
+                ..cfg(Algorithm::QLearning)
+            },
+        );
+        assert_eq!(a.epsilon(0), 0.1);
+        for _ in 0..4 {
+            a.decided(0);
+        }
+        assert!((a.epsilon(0) - 0.05).abs() < 1e-15);
+        assert_eq!(a.epsilon(1), 0.1, "state 1 was never decided in");
+        // Measured over draws: with Q(0, 1) best, state 0 explores (takes action 0) at half the
+        // rate of the fresh state 1, epsilon / 2 of the time.
+        a.q[0][1] = 1.0;
+        a.q[1][1] = 1.0;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
+        let n = 200_000;
+        let rate = |a: &Agent, s: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+            (0..n).filter(|_| a.choose(s, &[0, 1], rng) == 0).count() as f64 / n as f64
+        };
+        assert!((rate(&a, 0, &mut rng) - 0.025).abs() < 0.002);
+        assert!((rate(&a, 1, &mut rng) - 0.05).abs() < 0.002);
+        let bad = DecisionConfig {
+            policy: Policy::DecayingEpsilonGreedy {
+                epsilon: 0.1,
+                decay: 0.0,
+            },
+            ..cfg(Algorithm::QLearning)
+        };
+        assert!(bad.validate().unwrap_err().contains("decay = 0"));
     }
 }

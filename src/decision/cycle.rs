@@ -22,6 +22,22 @@ use crate::memory::{Episode, EpisodicMemory, SemanticMemory, Valence};
 /// One learned value with readable keys: state id, cue heard ("" for none), action name, Q.
 pub type QEntry = (String, String, String, f64);
 
+/// How many decisions were made in a state with readable keys: state id, cue heard ("" for
+/// none), count (what a decaying exploration decays with).
+pub type DecisionCount = (String, String, u64);
+
+/// What the learner knows, with readable keys: what a state directory keeps between runs
+/// (`decision/q-table.json`).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct LearnedTable {
+    /// The MDP it was learned on.
+    pub mdp: String,
+    /// Every non-zero Q-value.
+    pub q: Vec<QEntry>,
+    /// The decisions made in each state decided in.
+    pub decisions: Vec<DecisionCount>,
+}
+
 /// A decision waiting for its update: its key, action and the reward since.
 #[derive(Debug, Clone)]
 struct Pending {
@@ -175,6 +191,7 @@ impl Cognition {
         };
         let k = self.key(s, context);
         let a = self.agent.choose(k, &avail, &mut self.rng);
+        self.agent.decided(k);
         if let Some(p) = self.pending.take() {
             self.agent
                 .update(p.key, p.action, p.reward, Some((k, &avail, a)));
@@ -275,43 +292,86 @@ impl Cognition {
         self.agent.q(self.key(state, None), action)
     }
 
+    /// The readable keys of every Q-table row: (row, state id, cue heard ("" for none)).
+    fn rows(&self) -> Vec<(usize, &str, &str)> {
+        let contexts: Vec<&str> = std::iter::once("")
+            .chain(self.mdp.cues.iter().map(String::as_str))
+            .collect();
+        let mut v = Vec::new();
+        for (s, (sid, _)) in self.mdp.states.iter().enumerate() {
+            for (c, ctx) in contexts.iter().enumerate() {
+                v.push((s * contexts.len() + c, sid.as_str(), *ctx));
+            }
+        }
+        v
+    }
+
     /// The agent's table with readable keys: (state id, cue heard ("" for none), action name,
     /// Q) for every non-zero entry.
     pub fn q_entries(&self) -> Vec<QEntry> {
         let mut v = Vec::new();
-        let contexts: Vec<&str> = std::iter::once("")
-            .chain(self.mdp.cues.iter().map(String::as_str))
-            .collect();
-        for (s, (sid, _)) in self.mdp.states.iter().enumerate() {
-            for (c, ctx) in contexts.iter().enumerate() {
-                for (a, (_, aname)) in self.mdp.actions.iter().enumerate() {
-                    let q = self.agent.q(s * contexts.len() + c, a);
-                    if q != 0.0 {
-                        v.push((sid.clone(), (*ctx).to_string(), aname.clone(), q));
-                    }
+        for (row, sid, ctx) in self.rows() {
+            for (a, (_, aname)) in self.mdp.actions.iter().enumerate() {
+                let q = self.agent.q(row, a);
+                if q != 0.0 {
+                    v.push((sid.to_string(), ctx.to_string(), aname.clone(), q));
                 }
             }
         }
         v
     }
 
-    /// Sets the values of `entries` (as [`Self::q_entries`] gives them: what an earlier run
-    /// learned). An entry naming a state, cue or action this MDP lacks is an error naming it.
-    pub fn load_q(&mut self, entries: &[QEntry]) -> Result<(), String> {
-        let contexts = 1 + self.mdp.cues.len();
-        let mut table = self.agent.table().to_vec();
-        for (s, c, a, q) in entries {
-            let si = self
+    /// The decisions made in each state with readable keys, for every state decided in.
+    pub fn decision_counts(&self) -> Vec<DecisionCount> {
+        let n = self.agent.decisions();
+        self.rows()
+            .into_iter()
+            .filter(|(row, ..)| n[*row] > 0)
+            .map(|(row, sid, ctx)| (sid.to_string(), ctx.to_string(), n[row]))
+            .collect()
+    }
+
+    /// What the learner knows: the Q-values and the decision counts.
+    pub fn learned(&self) -> LearnedTable {
+        LearnedTable {
+            mdp: self.mdp.name.clone(),
+            q: self.q_entries(),
+            decisions: self.decision_counts(),
+        }
+    }
+
+    /// The Q-table row of state id `s` with cue `c` ("" for none); an error names what this MDP
+    /// lacks.
+    fn row_of(&self, s: &str, c: &str) -> Result<usize, String> {
+        let si = self
+            .mdp
+            .state(s)
+            .ok_or_else(|| format!("state '{s}' is not in MDP '{}'", self.mdp.name))?;
+        let ci = if c.is_empty() {
+            0
+        } else {
+            1 + self
                 .mdp
-                .state(s)
-                .ok_or_else(|| format!("state '{s}' is not in MDP '{}'", self.mdp.name))?;
-            let ci = if c.is_empty() {
-                0
-            } else {
-                1 + self.mdp.cue_index(c).ok_or_else(|| {
-                    format!("cue '{c}' is not among MDP '{}''s cues", self.mdp.name)
-                })?
-            };
+                .cue_index(c)
+                .ok_or_else(|| format!("cue '{c}' is not among MDP '{}''s cues", self.mdp.name))?
+        };
+        Ok(si * (1 + self.mdp.cues.len()) + ci)
+    }
+
+    /// Sets what an earlier run learned (as [`Self::learned`] gave it). A table learned on
+    /// another MDP, or an entry naming a state, cue or action this MDP lacks, is an error naming
+    /// it.
+    pub fn load_q(&mut self, learned: &LearnedTable) -> Result<(), String> {
+        if learned.mdp != self.mdp.name {
+            return Err(format!(
+                "learned on MDP '{}', not on this task's MDP '{}'",
+                learned.mdp, self.mdp.name
+            ));
+        }
+        let mut table = self.agent.table().to_vec();
+        let mut decisions = self.agent.decisions().to_vec();
+        for (s, c, a, q) in &learned.q {
+            let row = self.row_of(s, c)?;
             let ai = self
                 .mdp
                 .actions
@@ -321,9 +381,12 @@ impl Cognition {
             if !q.is_finite() {
                 return Err(format!("Q({s}, {c}, {a}) = {q}: not a finite number"));
             }
-            table[si * contexts + ci][ai] = *q;
+            table[row][ai] = *q;
         }
-        self.agent = Agent::from_table(table, self.agent.config().clone());
+        for (s, c, n) in &learned.decisions {
+            decisions[self.row_of(s, c)?] = *n;
+        }
+        self.agent = Agent::from_table(table, decisions, self.agent.config().clone());
         Ok(())
     }
 }

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::agent::{DecisionConfig, Policy};
 pub use super::cycle::QEntry;
-use super::cycle::{Cognition, Feedback};
+use super::cycle::{Cognition, Feedback, LearnedTable};
 use super::mdp::{Mdp, Skill};
 use crate::memory::SemanticMemory;
 
@@ -404,6 +404,11 @@ impl<'a> World<'a> {
         self.mind.q_entries()
     }
 
+    /// What the agent learned: its values and the decisions made in each state.
+    pub fn learned(&self) -> LearnedTable {
+        self.mind.learned()
+    }
+
     /// Table 2.2: each labelled decision (the MDP's `labels`), how often it was made, and its
     /// Q-value.
     pub fn labelled_decisions(&self) -> Vec<(String, usize, f64)> {
@@ -434,9 +439,9 @@ pub fn es1(
     reach: &mut Reacher,
     ear: &mut Ear,
     interrupted: &dyn Fn() -> bool,
-) -> Result<(Vec<Es1Case>, Vec<QEntry>), String> {
+) -> Result<(Vec<Es1Case>, LearnedTable), String> {
     let mut out = Vec::new();
-    let mut learned = Vec::new();
+    let mut learned = LearnedTable::default();
     for (ci, (case, cues)) in es1_cases(responses, seed).into_iter().enumerate() {
         if interrupted() {
             break;
@@ -445,7 +450,7 @@ pub fn es1(
                      salt: u64,
                      reach: &mut Reacher,
                      ear: &mut Ear|
-         -> Result<(usize, Vec<QEntry>), String> {
+         -> Result<(usize, LearnedTable), String> {
             let mut c = config.clone();
             if let Some(p) = policy {
                 c.policy = p;
@@ -460,7 +465,7 @@ pub fn es1(
                 .iter()
                 .filter(|&&cue| w.es1_response(cue, reach, ear).success)
                 .count();
-            Ok((n, w.q_entries()))
+            Ok((n, w.learned()))
         };
         let (rl, q) = count(None, 0, reach, ear)?;
         learned = q;
@@ -481,8 +486,8 @@ pub fn es1(
 pub struct Es2Result {
     pub rows: Vec<(String, usize, f64)>,
     pub responses: Vec<Es2Response>,
-    /// The learned table.
-    pub learned: Vec<QEntry>,
+    /// What was learned.
+    pub learned: LearnedTable,
 }
 
 /// ES2 from no prior knowledge: `responses` releases (each after a reach by `reach`), or those
@@ -506,7 +511,7 @@ pub fn es2(
     Ok(Es2Result {
         rows,
         responses: rs,
-        learned: w.q_entries(),
+        learned: w.learned(),
     })
 }
 

@@ -8,5 +8,5 @@ pub mod mdp;
 pub mod store;
 
 pub use agent::{Agent, Algorithm, DecisionConfig, Policy};
-pub use cycle::{Cognition, Feedback, QEntry};
+pub use cycle::{Cognition, DecisionCount, Feedback, LearnedTable, QEntry};
 pub use mdp::{Mdp, Skill};

@@ -4,10 +4,14 @@
 
 use std::path::{Path, PathBuf};
 
-use super::cycle::QEntry;
+use super::cycle::LearnedTable;
 
 /// The format tag of the Q-table file.
 pub const Q_TABLE_FORMAT: &str = "robotd-q-table";
+
+/// The file's version: 2 added the MDP's name and the decisions made in each state. A file of
+/// version 1 knew neither, and is refused rather than read as one that never explored.
+pub const Q_TABLE_VERSION: u32 = 2;
 
 /// What may have learned a Q-table: the model's experiments (`robotd experiment`) and the
 /// TX-40's run tasks of the same names (`robotd run --task`), and the whole task.
@@ -24,12 +28,28 @@ pub fn q_table_path(state: &Path) -> PathBuf {
 pub struct QTableFile {
     /// [`Q_TABLE_FORMAT`].
     pub format: String,
-    /// 1.
+    /// [`Q_TABLE_VERSION`].
     pub version: u32,
     /// The experiment or task that learned it (one of [`LEARNERS`]).
     pub experiment: String,
+    /// The name of the MDP it was learned on.
+    pub mdp: String,
     /// Its entries.
     pub entries: Vec<QTableEntry>,
+    /// How many decisions were made in each state (what exploration decays with).
+    pub decisions: Vec<QTableDecisions>,
+}
+
+/// How many decisions were made in one state.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QTableDecisions {
+    /// The MDP state's id.
+    pub state: String,
+    /// The cue heard ("" for none).
+    pub heard: String,
+    /// The number of decisions.
+    pub n: u64,
 }
 
 /// One learned value.
@@ -52,14 +72,30 @@ impl QTableFile {
     pub fn load(path: &Path) -> Result<Self, String> {
         let at = |e: String| format!("{}: {e}", path.display());
         let bytes = crate::persist::read_bytes(path).map_err(|e| at(e.to_string()))?;
-        let f: Self =
+        // The format and version first, so that an older file is named as one, not as a file
+        // missing a field.
+        #[derive(serde::Deserialize)]
+        struct Tag {
+            format: Option<String>,
+            version: Option<u32>,
+        }
+        let tag: Tag =
             serde_json::from_slice(&bytes).map_err(|e| at(format!("not a Q-table file: {e}")))?;
-        if f.format != Q_TABLE_FORMAT || f.version != 1 {
+        let (format, version) = (tag.format.unwrap_or_default(), tag.version.unwrap_or(0));
+        if format != Q_TABLE_FORMAT || version != Q_TABLE_VERSION {
             return Err(at(format!(
-                "format '{}' version {}, expected '{Q_TABLE_FORMAT}' version 1",
-                f.format, f.version
+                "format '{format}' version {version}, expected '{Q_TABLE_FORMAT}' version \
+                 {Q_TABLE_VERSION}{}",
+                if format == Q_TABLE_FORMAT && version < Q_TABLE_VERSION {
+                    " (an older robotd's, which did not keep the decisions made in each state: \
+                     remove it to learn again from nothing)"
+                } else {
+                    ""
+                }
             )));
         }
+        let f: Self =
+            serde_json::from_slice(&bytes).map_err(|e| at(format!("not a Q-table file: {e}")))?;
         if !LEARNERS.contains(&f.experiment.as_str()) {
             return Err(at(format!(
                 "experiment '{}': one of {}",
@@ -67,8 +103,9 @@ impl QTableFile {
                 LEARNERS.join(", ")
             )));
         }
+        let cue = |c: &str| c.chars().all(|c| c.is_ascii_lowercase());
         for (i, e) in f.entries.iter().enumerate() {
-            if !e.heard.chars().all(|c| c.is_ascii_lowercase()) || !e.q.is_finite() {
+            if !cue(&e.heard) || !e.q.is_finite() {
                 return Err(at(format!(
                     "entry {i} ({} {} {}): heard must be \"\" or a lowercase cue word and q a \
                      finite number, got {:?} and {}",
@@ -76,31 +113,63 @@ impl QTableFile {
                 )));
             }
         }
+        for (i, d) in f.decisions.iter().enumerate() {
+            if !cue(&d.heard) {
+                return Err(at(format!(
+                    "decisions {i} ({} {}): heard must be \"\" or a lowercase cue word",
+                    d.state, d.heard
+                )));
+            }
+        }
         Ok(f)
     }
 
-    /// The entries as the cognitive cycle takes them.
-    pub fn entries(&self) -> Vec<QEntry> {
-        self.entries
-            .iter()
-            .map(|e| (e.state.clone(), e.heard.clone(), e.action.clone(), e.q))
-            .collect()
+    /// What it holds, as the cognitive cycle takes it.
+    pub fn learned(&self) -> LearnedTable {
+        LearnedTable {
+            mdp: self.mdp.clone(),
+            q: self
+                .entries
+                .iter()
+                .map(|e| (e.state.clone(), e.heard.clone(), e.action.clone(), e.q))
+                .collect(),
+            decisions: self
+                .decisions
+                .iter()
+                .map(|d| (d.state.clone(), d.heard.clone(), d.n))
+                .collect(),
+        }
     }
 }
 
 /// Saves `learned` (learned by `experiment`) into `state` atomically.
-pub fn save_q_table(state: &Path, learned: &[QEntry], experiment: &str) -> Result<PathBuf, String> {
+pub fn save_q_table(
+    state: &Path,
+    learned: &LearnedTable,
+    experiment: &str,
+) -> Result<PathBuf, String> {
     let v = QTableFile {
         format: Q_TABLE_FORMAT.into(),
-        version: 1,
+        version: Q_TABLE_VERSION,
         experiment: experiment.into(),
+        mdp: learned.mdp.clone(),
         entries: learned
+            .q
             .iter()
             .map(|(s, c, a, q)| QTableEntry {
                 state: s.clone(),
                 heard: c.clone(),
                 action: a.clone(),
                 q: *q,
+            })
+            .collect(),
+        decisions: learned
+            .decisions
+            .iter()
+            .map(|(s, c, n)| QTableDecisions {
+                state: s.clone(),
+                heard: c.clone(),
+                n: *n,
             })
             .collect(),
     };

@@ -2,11 +2,15 @@
 //! between two thresholds (eqs. (2.6)-(2.7)), the binary image's moments and centroid
 //! (eqs. (2.8)-(2.9)), and the two feature points beside the centroid on a line of -45 degrees,
 //! apart in proportion to the region's size, in pixels and in normalised image coordinates.
+//! The same binarisation finds a region of any colour (a container's, [`region`]), and
+//! [`on_plane`] places its centroid where its ray meets a horizontal plane.
 
 use opencv::core::{self, Mat, Scalar};
 use opencv::imgproc;
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
+
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::msg::Intrinsics;
 
@@ -21,6 +25,84 @@ pub struct ColorConfig {
     pub upper: [u8; 3],
     /// Each feature point lies this many times sqrt(m00) pixels from the centroid.
     pub spread: f64,
+}
+
+impl ColorConfig {
+    /// The object's colour range.
+    pub fn range(&self) -> HsvRange {
+        HsvRange {
+            lower: self.lower,
+            upper: self.upper,
+        }
+    }
+}
+
+/// A colour as the eye tells it apart: the HSV range between two thresholds (eq. 2.7's
+/// epsilon_i and epsilon_f, OpenCV's scale: H 0-180, S and V 0-255; a lower hue above the upper
+/// one wraps around red).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HsvRange {
+    pub lower: [u8; 3],
+    pub upper: [u8; 3],
+}
+
+impl std::fmt::Display for HsvRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [h0, s0, v0] = self.lower;
+        let [h1, s1, v1] = self.upper;
+        write!(f, "HSV ({h0}, {s0}, {v0}) to ({h1}, {s1}, {v1})")
+    }
+}
+
+/// The region of one colour in an image (eqs. 2.8-2.9 on its binary image).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Region {
+    /// m00: its area (px).
+    pub m00: f64,
+    /// Its centroid (u, v) in pixels.
+    pub centroid_px: [f64; 2],
+    /// The same in normalised image coordinates.
+    pub centroid: [f64; 2],
+    /// Whether it touches the image's border (then it is seen in part, and its centroid is
+    /// pulled towards the image).
+    pub cut: bool,
+}
+
+/// The region of `range`'s colour in `rgb`: its area, centroid and whether the border cuts it.
+pub fn region(rgb: &[u8], k: &Intrinsics, range: &HsvRange) -> Result<Region, ColorError> {
+    let mask = binarize(rgb, k, range)?;
+    let m = imgproc::moments(&mask, true)?;
+    if m.m00 < 1.0 {
+        return Err(ColorError::NotFound);
+    }
+    let mut nz = core::Vector::<core::Point>::new();
+    core::find_non_zero(&mask, &mut nz)?;
+    let b = imgproc::bounding_rect(&nz)?;
+    let cut = b.x == 0
+        || b.y == 0
+        || b.x + b.width >= k.width as i32
+        || b.y + b.height >= k.height as i32;
+    let (u, v) = (m.m10 / m.m00, m.m01 / m.m00);
+    Ok(Region {
+        m00: m.m00,
+        centroid_px: [u, v],
+        centroid: [(u - k.cx) / k.fx, (v - k.cy) / k.fy],
+        cut,
+    })
+}
+
+/// Where the ray through the normalised image point `xy` of a camera at `camera` (its optical
+/// frame: z ahead, x right, y down) meets the horizontal plane at height `z` (world); `None` if
+/// the ray runs parallel to it or away from it.
+pub fn on_plane(camera: &Isometry3<f64>, xy: [f64; 2], z: f64) -> Option<Point3<f64>> {
+    let o = camera.translation.vector;
+    let d = camera.rotation * Vector3::new(xy[0], xy[1], 1.0);
+    if d.z.abs() < 1e-9 {
+        return None;
+    }
+    let t = (z - o.z) / d.z;
+    (t > 0.0).then(|| Point3::from(o + d * t))
 }
 
 /// The features of one image.
@@ -56,7 +138,7 @@ pub enum ColorError {
 }
 
 /// The binary image of eq. (2.7): 255 where lower < HSV < upper (strictly, per channel).
-pub fn binarize(rgb: &[u8], k: &Intrinsics, c: &ColorConfig) -> Result<Mat, ColorError> {
+pub fn binarize(rgb: &[u8], k: &Intrinsics, c: &HsvRange) -> Result<Mat, ColorError> {
     let (w, h) = (k.width as i32, k.height as i32);
     let want = (w * h * 3) as usize;
     if rgb.len() != want {
@@ -105,7 +187,7 @@ pub fn binarize(rgb: &[u8], k: &Intrinsics, c: &ColorConfig) -> Result<Mat, Colo
 
 /// The features of eqs. (2.8)-(2.9) and the two points.
 pub fn features(rgb: &[u8], k: &Intrinsics, c: &ColorConfig) -> Result<ColorFeatures, ColorError> {
-    let mask = binarize(rgb, k, c)?;
+    let mask = binarize(rgb, k, &c.range())?;
     let m = imgproc::moments(&mask, true)?;
     if m.m00 < 1.0 {
         return Err(ColorError::NotFound);
@@ -121,4 +203,83 @@ pub fn features(rgb: &[u8], k: &Intrinsics, c: &ColorConfig) -> Result<ColorFeat
         points_px,
         points: [norm(points_px[0]), norm(points_px[1])],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn intrinsics(w: u32, h: u32) -> Intrinsics {
+        Intrinsics {
+            fx: 100.0,
+            fy: 100.0,
+            cx: (w as f64 - 1.0) / 2.0,
+            cy: (h as f64 - 1.0) / 2.0,
+            width: w,
+            height: h,
+        }
+    }
+
+    /// A grey image with a blue square of side `n` at column `u0`, row `v0`.
+    fn square(w: u32, h: u32, u0: u32, v0: u32, n: u32) -> Vec<u8> {
+        let mut rgb = vec![110u8; (w * h * 3) as usize];
+        for v in v0..(v0 + n).min(h) {
+            for u in u0..(u0 + n).min(w) {
+                let i = ((v * w + u) * 3) as usize;
+                rgb[i..i + 3].copy_from_slice(&[51, 89, 191]);
+            }
+        }
+        rgb
+    }
+
+    const BLUE: HsvRange = HsvRange {
+        lower: [100, 100, 40],
+        upper: [125, 255, 255],
+    };
+
+    #[test]
+    fn a_region_has_its_centroid_and_says_when_the_border_cuts_it() {
+        let k = intrinsics(64, 48);
+        let r = region(&square(64, 48, 10, 20, 8), &k, &BLUE).unwrap();
+        assert_eq!(r.m00, 64.0);
+        assert_eq!(r.centroid_px, [13.5, 23.5]);
+        assert!((r.centroid[0] - (13.5 - 31.5) / 100.0).abs() < 1e-12);
+        assert!(!r.cut);
+        assert!(region(&square(64, 48, 60, 20, 8), &k, &BLUE).unwrap().cut);
+        let green = HsvRange {
+            lower: [55, 100, 40],
+            upper: [80, 255, 255],
+        };
+        assert!(matches!(
+            region(&square(64, 48, 10, 20, 8), &k, &green),
+            Err(ColorError::NotFound)
+        ));
+    }
+
+    #[test]
+    fn a_ray_meets_the_plane_below_and_never_one_behind_or_beside() {
+        // Looking straight down from 0.5 m: the optical z along world -z.
+        let down = nalgebra::UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+        let cam = Isometry3::from_parts(nalgebra::Translation3::new(0.3, 0.1, 0.5), down);
+        let p = on_plane(&cam, [0.0, 0.0], 0.0).unwrap();
+        assert!((p - Point3::new(0.3, 0.1, 0.0)).norm() < 1e-12);
+        // x right in the image is world +x; y down is world -y (rolled by pi about x).
+        let p = on_plane(&cam, [0.2, 0.1], 0.1).unwrap();
+        assert!(
+            (p - Point3::new(0.3 + 0.08, 0.1 - 0.04, 0.1)).norm() < 1e-12,
+            "{p}"
+        );
+        assert!(
+            on_plane(&cam, [0.0, 0.0], 0.6).is_none(),
+            "the plane is behind the camera"
+        );
+        let ahead = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.0, 0.0, 0.5),
+            nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+        );
+        assert!(
+            on_plane(&ahead, [0.0, 0.0], 0.0).is_none(),
+            "a level ray never meets it"
+        );
+    }
 }

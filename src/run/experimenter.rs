@@ -8,7 +8,9 @@
 //! sees the arm start to reach or go to sleep), and the result of each in the physics:
 //! - a reach is one when the ball truly lies 8 to 22 cm ahead of the eye, within 15 degrees of
 //!   its axis; a reach after "go" is rewarded, after "wait" punished;
-//! - a sleep after "wait" is rewarded, after "go" punished;
+//! - a sleep is one when the arm truly rests (every joint slower than 0.05 rad/s) with its eye
+//!   turned away from the ball (more than 45 degrees off its axis); a sleep after "wait" is
+//!   rewarded, after "go" punished, and one that is not a sleep is punished;
 //! - a grasp is punished unless the gripper truly holds the ball;
 //! - a release is judged once the ball has come to rest (or after 3 s): rewarded when it lies
 //!   in a container (within its wall, below its rim) other than the one it landed in last time
@@ -46,6 +48,11 @@ pub const EXPERIMENTER_SPEC: NodeSpec = NodeSpec {
     inputs: &[Port::new("steps", MsgType::CognitiveStep)],
     outputs: &[Port::new("said", MsgType::Said)],
 };
+
+/// A sleeping arm's joints are all slower than this (rad/s).
+const SLEEP_REST_RAD_S: f64 = 0.05;
+/// A sleeping eye looks more than this far from the ball (degrees).
+const SLEEP_AWAY_DEG: f64 = 45.0;
 
 /// How long the experimenter waits for the arm to rest at home before presenting (s).
 const HOME_REST_S: f64 = 1.0;
@@ -382,7 +389,36 @@ impl ExperimenterNode {
                     format!("reached after '{cue}': {seen}"),
                 )
             }
-            "sleep" => self.judge(io, skill, cue == "wait", format!("slept after '{cue}'")),
+            "sleep" => {
+                // The experimenter looks: is the arm still, its eye turned from the ball?
+                let asleep = {
+                    let hw = self.lock()?;
+                    let sim = hw.inner();
+                    let fastest = sim
+                        .true_velocities()
+                        .iter()
+                        .fold(0.0_f64, |m, v| m.max(v.abs()));
+                    let camera = self.camera_pose(sim.true_positions(), sim);
+                    let off = sim.object_pose(&self.plan.object).map(|b| {
+                        let p = camera.inverse() * Point3::from(b.translation.vector);
+                        (p.z / p.coords.norm()).clamp(-1.0, 1.0).acos().to_degrees()
+                    });
+                    if fastest >= SLEEP_REST_RAD_S {
+                        Err(format!("the arm still moves ({fastest:.2} rad/s)"))
+                    } else if off.is_some_and(|a| a <= SLEEP_AWAY_DEG) {
+                        Err(format!(
+                            "the eye still looks at the ball ({:.0} deg off its axis)",
+                            off.unwrap_or_default()
+                        ))
+                    } else {
+                        Ok(())
+                    }
+                };
+                match asleep {
+                    Err(why) => self.judge(io, skill, false, format!("not asleep: {why}")),
+                    Ok(()) => self.judge(io, skill, cue == "wait", format!("slept after '{cue}'")),
+                }
+            }
             "grasp" => {
                 let holds = {
                     let hw = self.lock()?;

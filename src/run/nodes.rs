@@ -151,7 +151,7 @@ pub fn crr_parts(
         let q = crate::decision::store::q_table_path(dir);
         if q.exists() {
             let f = crate::decision::store::QTableFile::load(&q)?;
-            mind.load_q(&f.entries())
+            mind.load_q(&f.learned())
                 .map_err(|m| format!("{}: {m}", q.display()))?;
         }
         mind.episodic = crate::memory::store::load_episodic(dir)?;
@@ -196,11 +196,10 @@ pub fn crr_parts(
     let skills = crate::crr::cognitive::SkillSettings {
         home: ready.clone(),
         sleep,
-        locations: e
-            .release
-            .iter()
-            .map(|p| nalgebra::Point3::from(*p))
-            .collect(),
+        colors: e.container_colors.clone(),
+        look_from: nalgebra::Point3::from(e.look_from),
+        release_height: e.release_height,
+        survey: e.ends_after.iter().any(|s| s == "release"),
         arm,
         gripper,
         camera: spec.camera_link,
@@ -208,8 +207,6 @@ pub fn crr_parts(
         taught: (GRASP_DEPTH_M, m00_star),
         ..crate::crr::cognitive::SkillSettings::timing(&config.crr, config.visuomotor.tolerance_px)
     };
-    crate::crr::cognitive::check_locations(spec, &skills, &ready)
-        .map_err(|m| format!("{}: [experiment] {m}", task.path.display()))?;
     Ok(Some(CrrParts {
         desired,
         m00_star,

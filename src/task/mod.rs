@@ -244,8 +244,8 @@ pub struct Sessions {
 }
 
 /// CRR's experiment on the TX-40 (section 2.5.1, Fig. 2.3): what the simulated experimenter
-/// does, trial after trial, and what the robot was taught (its release locations and
-/// postures). The robot learns everything else.
+/// does, trial after trial, and what the robot was taught (its postures, and each container's
+/// colour). The robot sees where the containers stand, and learns everything else.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Experiment {
@@ -280,8 +280,16 @@ pub struct Experiment {
     /// Skills the robot takes without choosing (ES2: `reach`).
     #[serde(default)]
     pub given: Vec<String>,
-    /// Taught to the robot: where the grasp point lets go above each location (world, m).
-    pub release: Vec<[f64; 3]>,
+    /// What the robot knows of the containers, locations 1, 2, ...: each one's colour. Where
+    /// each stands, its eye finds at the start of a run whose trials release.
+    pub container_colors: Vec<crate::perception::color::HsvRange>,
+    /// Taught to the robot: where its eye looks over the table from, looking down (world, m).
+    pub look_from: [f64; 3],
+    /// Taught to the robot: the grasp point's height when it lets go above a container (m).
+    pub release_height: f64,
+    /// Older task files typed the release locations in; they are refused with the way out.
+    #[serde(default, skip_serializing)]
+    pub release: Option<toml::Value>,
     /// Taught to the robot: the posture it waits in for the object, its eye on where the
     /// experimenter presents it (joint name to position; the rest at home).
     pub ready: std::collections::BTreeMap<String, f64>,
@@ -811,11 +819,38 @@ impl Experiment {
         if object(&self.object).is_none() {
             return Err(format!("object '{}' is not in the scene", self.object));
         }
-        if self.containers.is_empty() || self.containers.len() != self.release.len() {
+        if self.release.is_some() {
+            return Err(
+                "release: the release locations are no longer typed in; the robot's \
+                        eye finds each container by its colour: give container_colors (one HSV \
+                        range per container), look_from and release_height (see \
+                        tasks/crr-reach.toml)"
+                    .into(),
+            );
+        }
+        if self.containers.is_empty() || self.containers.len() != self.container_colors.len() {
             return Err(format!(
-                "{} containers and {} release locations: as many of each, at least one",
+                "{} containers and {} container_colors: as many of each, at least one",
                 self.containers.len(),
-                self.release.len()
+                self.container_colors.len()
+            ));
+        }
+        for (i, c) in self.container_colors.iter().enumerate() {
+            if c.lower[0] > 180 || c.upper[0] > 180 {
+                return Err(format!(
+                    "container_colors[{i}]: a hue is at most 180 (OpenCV's scale), got {c}"
+                ));
+            }
+            if c.lower[1] > c.upper[1] || c.lower[2] > c.upper[2] {
+                return Err(format!(
+                    "container_colors[{i}]: {c}: each lower saturation and value at most the upper"
+                ));
+            }
+        }
+        if !(self.release_height.is_finite() && self.release_height > 0.0) {
+            return Err(format!(
+                "release_height = {}: a height above the floor (m)",
+                self.release_height
             ));
         }
         for c in &self.containers {
@@ -841,14 +876,14 @@ impl Experiment {
         if self.present_min[2] <= 0.0 {
             return Err("present_min's z must be positive: in front of the camera".into());
         }
-        if !self.release.iter().all(|p| finite(p))
+        if !finite(&self.look_from)
             || !self
                 .sleep
                 .values()
                 .chain(self.ready.values())
                 .all(|v| v.is_finite())
         {
-            return Err("release, ready and sleep must be finite numbers".into());
+            return Err("look_from, ready and sleep must be finite numbers".into());
         }
         let skills = [
             "initialize",
