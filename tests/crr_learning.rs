@@ -45,9 +45,7 @@ fn alternated_after_recall(trials: &[TrialVerdict], from: u32) -> (usize, usize)
     let (mut last, mut right, mut all) = (None, 0, 0);
     for v in trials {
         let Some(k) = v.landed else { continue };
-        let recall = v.acts.iter().position(|a| a == "recall");
-        let release = v.acts.iter().position(|a| a == "release");
-        if v.trial >= from && matches!((recall, release), (Some(t), Some(r)) if t < r) {
+        if v.trial >= from && v.recalled_before_release() {
             all += 1;
             right += usize::from(k != 0 && last != Some(k));
         }

@@ -430,6 +430,20 @@ impl CognitiveNode {
         self.base * self.model.link_pose(q, self.skills.camera)
     }
 
+    /// No frame yet after `elapsed` s of a look: wait, or, once `crr.localize_timeout_s` has
+    /// passed, fail the run (the containers cannot be found without the eye).
+    fn no_frame(&mut self, elapsed: f64, what: &str) -> Option<Result<(), String>> {
+        let limit = self.skills.timing.localize_timeout_s;
+        if elapsed <= limit {
+            return None;
+        }
+        self.fatal = Some(format!(
+            "the eye gave no frame in {limit} s {what} (is the pipeline's cognitive node's input \
+             'eye' wired to the camera?)"
+        ));
+        Some(Err("the eye gave no frame".into()))
+    }
+
     /// The eye's frame exposed after `since` (us), if one came.
     fn frame_since<'a>(io: &'a Io<'_>, since: u64) -> Option<&'a CameraFrame> {
         io.latest::<CameraFrame>(IN_EYE)
@@ -620,15 +634,7 @@ impl CognitiveNode {
             }
             Phase::Find => {
                 let Some(f) = Self::frame_since(io, since) else {
-                    if elapsed > self.skills.timing.localize_timeout_s {
-                        self.fatal = Some(format!(
-                            "the eye gave no frame in {} s, so the containers cannot be found \
-                             (is the pipeline's cognitive node's input 'eye' wired to the camera?)",
-                            self.skills.timing.localize_timeout_s
-                        ));
-                        return Some(Err("the eye gave no frame".into()));
-                    }
-                    return None;
+                    return self.no_frame(elapsed, "to find the containers");
                 };
                 let (rgb, k) = (f.image.rgb(), f.image.intrinsics());
                 let eye = self.eye_pose(q);
@@ -662,15 +668,7 @@ impl CognitiveNode {
             }
             Phase::Centre { k: i, looks } => {
                 let Some(f) = Self::frame_since(io, since) else {
-                    if elapsed > self.skills.timing.localize_timeout_s {
-                        self.fatal = Some(format!(
-                            "the eye gave no frame in {} s while centring over container {}",
-                            self.skills.timing.localize_timeout_s,
-                            i + 1
-                        ));
-                        return Some(Err("the eye gave no frame".into()));
-                    }
-                    return None;
+                    return self.no_frame(elapsed, &format!("to centre over container {}", i + 1));
                 };
                 let eye = self.eye_pose(q);
                 let range = self.skills.colors[i];
@@ -773,7 +771,6 @@ impl CognitiveNode {
                         .zip(&to)
                         .map(|(&d, g)| (q[d] - g).abs())
                         .fold(0.0, f64::max);
-                    tracing::debug!(off, "a move's end");
                     if off <= ARRIVED_RAD {
                         next(self.act.as_mut()?);
                     } else if elapsed >= dur + 0.3 + ARRIVE_TIMEOUT_S {

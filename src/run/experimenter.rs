@@ -85,13 +85,18 @@ pub struct TrialVerdict {
 }
 
 impl TrialVerdict {
+    /// Whether the robot recalled the last release before it released in this trial.
+    pub fn recalled_before_release(&self) -> bool {
+        let recall = self.acts.iter().position(|a| a == "recall");
+        let release = self.acts.iter().position(|a| a == "release");
+        matches!((recall, release), (Some(t), Some(r)) if t < r)
+    }
+
     /// Whether the robot remembered the last release before releasing, and the release was
     /// rewarded (the ball lay in the other container): ES2 learned.
     pub fn thought_and_alternated(&self) -> bool {
-        let recall = self.acts.iter().position(|a| a == "recall");
-        let release = self.acts.iter().position(|a| a == "release");
         self.success
-            && matches!((recall, release), (Some(t), Some(r)) if t < r)
+            && self.recalled_before_release()
             && self
                 .judged
                 .last()

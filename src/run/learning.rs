@@ -44,9 +44,7 @@ pub fn write_trials_csv(path: &Path, trials: &[TrialVerdict]) -> Result<(), Stri
     let mut out = String::from("trial,cue,acts,recalled,rewarded,landed,moving_success_rate\n");
     let mut judged: Vec<bool> = Vec::new();
     for v in trials {
-        let recall = v.acts.iter().position(|a| a == "recall");
-        let release = v.acts.iter().position(|a| a == "release");
-        let recalled = matches!((recall, release), (Some(t), Some(r)) if t < r);
+        let recalled = v.recalled_before_release();
         let (rewarded, moving) = if v.unseen.is_some() {
             (String::from("not judged"), String::new())
         } else {
