@@ -196,6 +196,13 @@ impl Foot {
     }
 }
 
+/// How far from the straight line to the target the approach's goal may face (rad): a
+/// quarter turn either way, enough to face any edge of a table from its side.
+pub const HEADING_SPAN: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The step between the headings the approach's goal is looked for at (rad, 15 degrees).
+pub const HEADING_STEP: f64 = std::f64::consts::PI / 12.0;
+
 /// Where the robot stands on the floor: the point between its ankles and its heading.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Stance {
@@ -232,7 +239,51 @@ impl Stance {
     /// stands now): the approach behaviour's goal, "the area in which the target object is
     /// close enough to grasp" (iOA section 3.2).
     pub fn to_reach(&self, target: [f64; 2], reach: [f64; 2]) -> Stance {
-        let yaw = (target[1] - self.y).atan2(target[0] - self.x);
+        Stance::placed(
+            target,
+            reach,
+            (target[1] - self.y).atan2(target[0] - self.x),
+        )
+    }
+
+    /// The approach's goal around a table: of the stances that put `target` `reach` ahead and
+    /// to the side, facing headings within [`HEADING_SPAN`] of the straight line from here to
+    /// the target (in [`HEADING_STEP`]s), each backed off the `table` as [`Self::clear_of`]
+    /// does, the one that leaves the target nearest where `reach` puts it; of those within a
+    /// centimetre of it, the one turned least from the straight line. Walking straight at a
+    /// target across a table's corner would back the robot off along the diagonal until the
+    /// target is out of reach; a heading square to the table's edge stands it close.
+    pub fn to_reach_clear_of(
+        &self,
+        target: [f64; 2],
+        reach: [f64; 2],
+        table: &[[f64; 2]],
+        half_width: f64,
+        clearance: f64,
+    ) -> Stance {
+        let straight = (target[1] - self.y).atan2(target[0] - self.x);
+        let n = (HEADING_SPAN / HEADING_STEP).round() as i32;
+        let candidates: Vec<(f64, f64, Stance)> = (-n..=n)
+            .map(|k| {
+                let turn = f64::from(k) * HEADING_STEP;
+                let s = Stance::placed(target, reach, straight + turn)
+                    .clear_of(table, half_width, clearance);
+                let l = s.local(target);
+                let off = (l[0] - reach[0]).hypot(l[1] - reach[1]);
+                (off, turn.abs(), s)
+            })
+            .collect();
+        let best = candidates.iter().map(|c| c.0).fold(f64::INFINITY, f64::min);
+        candidates
+            .iter()
+            .filter(|c| c.0 <= best + 0.01)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|c| c.2)
+            .unwrap_or_else(|| self.to_reach(target, reach))
+    }
+
+    /// The stance facing `yaw` from which `target` lies `reach` ahead and to the side.
+    fn placed(target: [f64; 2], reach: [f64; 2], yaw: f64) -> Stance {
         let (c, s) = (yaw.cos(), yaw.sin());
         Stance::new(
             target[0] - c * reach[0] + s * reach[1],
@@ -778,6 +829,36 @@ mod tests {
             "{off:?}"
         );
         assert!(off.x < 0.3 || off.y < -0.25, "{off:?}");
+    }
+
+    #[test]
+    fn a_stance_across_a_table_corner_faces_its_edge_to_stay_within_reach() {
+        // A table top from x = 0.3 to 0.8, y = -0.45 to 0.45; the robot stands off its left
+        // corner and the target is on the right half.
+        let table: Vec<[f64; 2]> = (0..=10)
+            .flat_map(|i| {
+                (0..=18).map(move |j| [0.3 + 0.05 * f64::from(i), -0.45 + 0.05 * f64::from(j)])
+            })
+            .collect();
+        let (here, dish, reach) = (Stance::new(0.08, 0.31, 0.0), [0.44, -0.12], [0.30, -0.20]);
+        let off = |s: &Stance| {
+            let l = s.local(dish);
+            (l[0] - reach[0]).hypot(l[1] - reach[1])
+        };
+        // Facing the dish straight from here, the table's corner backs the stance off out of
+        // reach.
+        let straight = here.to_reach(dish, reach).clear_of(&table, 0.30, 0.15);
+        assert!(off(&straight) > 0.15, "{straight:?}: {}", off(&straight));
+        let goal = here.to_reach_clear_of(dish, reach, &table, 0.30, 0.15);
+        assert!(off(&goal) < 0.01, "{goal:?}: {}", off(&goal));
+        assert_eq!(goal.clear_of(&table, 0.30, 0.15), goal);
+        // Where facing straight needs no backing off, it is what is chosen.
+        let open = Stance::new(-1.0, 0.0, 0.0);
+        let target = [0.45, 0.0];
+        assert!(
+            open.to_reach_clear_of(target, reach, &table, 0.30, 0.15)
+                .same(&open.to_reach(target, reach).clear_of(&table, 0.30, 0.15))
+        );
     }
 
     #[test]

@@ -191,6 +191,10 @@ pub struct SeenObject {
     /// are not its own.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub truncated: bool,
+    /// Whether something nearer the camera hides part of it (the robot's arm, or an object held
+    /// over it): its seen centre and extent are those of the part left in view.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub occluded: bool,
 }
 
 /// The perceived table scene: the plane and the objects on it.

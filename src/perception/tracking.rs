@@ -1,7 +1,9 @@
 //! Objects tracked across frames (iOA Fig. 1: "objects are tracked across frames"): each frame's
 //! objects, already in the world frame, are associated with the tracks by class and distance
 //! (greedy nearest first, within a gate), and a matched track's position is smoothed
-//! exponentially. An object seen again keeps its id; one missed for `forget_s` where the camera
+//! exponentially. A sighting of part of an object (cut by the image's border, or hidden in part
+//! by something nearer) is matched within a wider gate and keeps the track where it was seen
+//! whole. An object seen again keeps its id; one missed for `forget_s` where the camera
 //! would have seen it is dropped, and one out of view is kept (object permanence: the robot
 //! turns to a cup and back, and the bowl is still where it was) for `out_of_view_forget_s`.
 //!
@@ -12,6 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::cnn::UNKNOWN;
 use crate::msg::{CameraView, SeenObject, TrackedObject};
 
 /// `[perception.tracking]` settings.
@@ -167,36 +170,48 @@ impl ObjectTracker {
         for t in &mut self.tracks {
             t.visible = false;
         }
-        // Every (distance, track, sighting) pair within the gate with a matching class; a
-        // sighting the image's border cuts within a gate as wide as the part of the object it
-        // may miss.
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        // Every (class differs, distance, track, sighting) pair within the gate with a
+        // matching class. A sighting of part of an object (cut by the image's border, or hidden
+        // in part) is matched within a gate as wide as the part it may miss, and to a track of
+        // another class too, after those of its own: the classifier cannot name an object from
+        // a part of it (the near wall of a box, seen from close). So is a sighting the
+        // classifier would not name (`unknown`, the open-set rejection): the track keeps its
+        // class.
+        let mut pairs: Vec<(bool, f64, usize, usize)> = Vec::new();
         for (ti, t) in self.tracks.iter().enumerate() {
             for (si, s) in seen.iter().enumerate() {
                 let d = distance(&t.position, &s.position);
-                let gate = if s.truncated {
+                let partial = s.truncated || s.occluded;
+                let gate = if partial {
                     self.settings.gate_m.max(TRUNCATED_GATE_M)
                 } else {
                     self.settings.gate_m
                 };
-                if d <= gate && t.class == s.class {
-                    pairs.push((d, ti, si));
+                let other = t.class != s.class;
+                if d <= gate && (!other || partial || s.class == UNKNOWN) {
+                    pairs.push((other, d, ti, si));
                 }
             }
         }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        pairs.sort_by(|a, b| {
+            a.0.cmp(&b.0)
+                .then(a.1.total_cmp(&b.1))
+                .then(a.2.cmp(&b.2))
+                .then(a.3.cmp(&b.3))
+        });
         let mut track_used = vec![false; self.tracks.len()];
         let mut seen_used = vec![false; seen.len()];
         let a = self.settings.smoothing;
-        for (_, ti, si) in pairs {
+        for (_, _, ti, si) in pairs {
             if track_used[ti] || seen_used[si] {
                 continue;
             }
             track_used[ti] = true;
             seen_used[si] = true;
             let (t, s) = (&mut self.tracks[ti], &seen[si]);
-            // Part of an object: it is still there, where it was seen whole.
-            if s.truncated {
+            // Part of an object (cut by the border, or hidden in part by something nearer):
+            // it is still there, where it was seen whole.
+            if s.truncated || s.occluded {
                 t.last_seen_us = stamp_us;
                 t.missed_us = 0;
                 t.visible = true;
@@ -223,8 +238,9 @@ impl ObjectTracker {
             }
         }
         for (si, s) in seen.iter().enumerate() {
-            // An object first seen cut by the border is tracked once it is seen whole.
-            if seen_used[si] || s.truncated {
+            // An object first seen in part is tracked once it is seen whole: the part of a
+            // dish a hand leaves in view may look like another class.
+            if seen_used[si] || s.truncated || s.occluded {
                 continue;
             }
             self.tracks.push(TrackedObject {
@@ -255,6 +271,39 @@ impl ObjectTracker {
             };
             t.missed_us <= missed_limit && unseen <= away_us.max(missed_limit)
         });
+        self.merge_overlapping();
+    }
+
+    /// Two tracks of one class, one's centre within the other's footprint, are one object
+    /// seen twice (a sliver of a dish the arm left in view, tracked apart): two objects on a
+    /// table do not stand in each other. The track seen in fewer frames is dropped.
+    fn merge_overlapping(&mut self) {
+        let footprint = |t: &TrackedObject| t.half_extents[1].max(t.half_extents[2]);
+        let within = |a: &TrackedObject, b: &TrackedObject| {
+            a.class == b.class
+                && (a.position[0] - b.position[0]).hypot(a.position[1] - b.position[1])
+                    < footprint(a).max(footprint(b))
+        };
+        let mut drop = vec![false; self.tracks.len()];
+        for i in 0..self.tracks.len() {
+            for j in 0..self.tracks.len() {
+                let (a, b) = (&self.tracks[i], &self.tracks[j]);
+                // i is dropped for j: seen in fewer frames, or as often and younger.
+                if i != j
+                    && !drop[j]
+                    && within(a, b)
+                    && (a.sightings, std::cmp::Reverse(a.id))
+                        < (b.sightings, std::cmp::Reverse(b.id))
+                {
+                    drop[i] = true;
+                }
+            }
+        }
+        let mut k = 0;
+        self.tracks.retain(|_| {
+            k += 1;
+            !drop[k - 1]
+        });
     }
 }
 
@@ -274,6 +323,7 @@ mod tests {
             region: [0, 0, 1, 1],
             touching: None,
             truncated: false,
+            occluded: false,
         }
     }
 
@@ -320,6 +370,64 @@ mod tests {
             t.tracks()
         );
         assert_eq!(t.tracks().len(), 1);
+    }
+
+    #[test]
+    fn a_sighting_in_part_keeps_the_track_where_it_was_seen_whole() {
+        let mut t = ObjectTracker::new(TrackerSettings::default());
+        t.update(0, &[seen("dish", [0.44, -0.12, 0.71])], None);
+        // A hand over it: the part in view 6 cm off, then 12 cm (beyond the gate).
+        for (k, dx) in [(1u64, 0.06), (2, 0.12)] {
+            let mut s = seen("dish", [0.44 + dx, -0.12, 0.71]);
+            s.occluded = true;
+            t.update(k * 33_000, &[s], None);
+            assert_eq!(t.tracks().len(), 1, "one dish: {:?}", t.tracks());
+            let o = &t.tracks()[0];
+            assert_eq!(o.position, [0.44, -0.12, 0.71]);
+            assert!(o.visible && o.missed_us == 0);
+        }
+        // A part of it the classifier cannot name is still it.
+        let mut part = seen("unknown", [0.52, -0.12, 0.71]);
+        part.truncated = true;
+        t.update(99_000, &[part], None);
+        assert_eq!(t.tracks().len(), 1);
+        assert_eq!(t.tracks()[0].class, "dish");
+        assert_eq!(t.tracks()[0].position, [0.44, -0.12, 0.71]);
+        assert_eq!(t.tracks()[0].last_seen_us, 99_000);
+        // Nor is one seen whole: it is the dish, seen where it is.
+        t.update(132_000, &[seen("unknown", [0.44, -0.12, 0.71])], None);
+        assert_eq!(t.tracks().len(), 1);
+        assert_eq!(t.tracks()[0].class, "dish");
+        // Seen whole again, it is smoothed towards where it is seen.
+        t.update(165_000, &[seen("dish", [0.46, -0.12, 0.71])], None);
+        assert!((t.tracks()[0].position[0] - 0.45).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_object_tracked_twice_is_merged_into_the_track_seen_more() {
+        let mut t = ObjectTracker::new(TrackerSettings::default());
+        let mut dish = seen("dish", [0.43, 0.10, 0.72]);
+        dish.box_half_extents = [0.005, 0.10, 0.10];
+        for k in 0..3 {
+            t.update(k * 33_000, std::slice::from_ref(&dish), None);
+        }
+        // A sliver of it, 9 cm off (beyond the gate), seen apart.
+        let mut sliver = seen("dish", [0.48, 0.03, 0.72]);
+        sliver.box_half_extents = [0.001, 0.034, 0.003];
+        t.update(99_000, &[sliver], None);
+        assert_eq!(t.tracks().len(), 1, "{:?}", t.tracks());
+        assert_eq!(t.tracks()[0].id, 1);
+        // Two bottles 8 cm apart are two.
+        let mut t = ObjectTracker::new(TrackerSettings::default());
+        t.update(
+            0,
+            &[
+                seen("bottle", [0.4, 0.0, 0.8]),
+                seen("bottle", [0.48, 0.0, 0.8]),
+            ],
+            None,
+        );
+        assert_eq!(t.tracks().len(), 2);
     }
 
     #[test]

@@ -35,15 +35,64 @@ pub fn perceive_in_world(
     stamp_us: u64,
     frame_seq: u64,
 ) -> Result<TableScene, super::recognize::RecognizeError> {
+    let unfiltered = frame.depth_mm.clone();
     body.apply(frame, camera, links);
     let found = super::recognize::recognize(frame, settings, classifier)?;
     let mut scene = in_world(&found, frame, camera, stamp_us, frame_seq);
-    for seen in &mut scene.objects {
+    for (seen, o) in scene.objects.iter_mut().zip(&found.objects) {
         seen.touching = body
             .touching(links, seen.box_center, seen.box_axes, seen.box_half_extents)
             .map(str::to_owned);
+        // What a hand holds is hidden by the hand, and moves with it: it is seen as it is.
+        seen.occluded =
+            seen.touching.is_none() && occluded(&o.object.pixels, &unfiltered, frame.intrinsics);
     }
     Ok(scene)
+}
+
+/// A pixel this much nearer the camera than an object's pixel beside it lies in front of the
+/// object (mm): more than an object's own relief between neighbouring pixels.
+const IN_FRONT_MM: u16 = 30;
+
+/// How far beside an object (px) the pixel that may hide it is looked for: a depth camera
+/// returns nothing at the far side of an edge (the shadow a structured-light sensor casts), so
+/// the first pixel with a depth may lie a pixel or two off.
+const BESIDE_PX: i64 = 3;
+
+/// Whether something nearer the camera borders the object of `pixels` (row-major indices) in
+/// the depth image `depth_mm` as it was before the robot's body was filtered out of it: the
+/// first pixel with a depth, not the object's own, within [`BESIDE_PX`] of it in a row or a
+/// column, is [`IN_FRONT_MM`] or more nearer. The robot's arm over an object, or an object
+/// held over another, hides part of it, and the part left in view has another centre: the
+/// tracker keeps where it saw the object whole.
+pub fn occluded(pixels: &[usize], depth_mm: &[u16], k: crate::msg::Intrinsics) -> bool {
+    let (w, h) = (k.width as usize, k.height as usize);
+    if depth_mm.len() != w * h {
+        return false;
+    }
+    let mut own = vec![false; w * h];
+    for &i in pixels {
+        if let Some(o) = own.get_mut(i) {
+            *o = true;
+        }
+    }
+    let (w, h) = (w as i64, h as i64);
+    pixels.iter().filter(|&&i| i < own.len()).any(|&i| {
+        let d = depth_mm[i];
+        let (u, v) = ((i as i64) % w, (i as i64) / w);
+        d > 0
+            && [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+                .iter()
+                .any(|&(du, dv)| {
+                    (1..=BESIDE_PX)
+                        .map(|r| (u + r * du, v + r * dv))
+                        .take_while(|&(x, y)| x >= 0 && y >= 0 && x < w && y < h)
+                        .map(|(x, y)| (y * w + x) as usize)
+                        .take_while(|&j| !own[j])
+                        .find(|&j| depth_mm[j] > 0)
+                        .is_some_and(|j| depth_mm[j].saturating_add(IN_FRONT_MM) <= d)
+                })
+    })
 }
 
 /// Every link's pose in the world at joints `q`, the robot's base at `base`.
@@ -112,6 +161,7 @@ pub fn in_world(
                 let k = &frame.intrinsics;
                 u0 == 0 || v0 == 0 || u1 + 1 >= k.width || v1 + 1 >= k.height
             },
+            occluded: false,
         })
         .collect();
     TableScene {
@@ -132,6 +182,41 @@ mod tests {
     use super::*;
     use crate::perception::plane::Plane;
     use crate::perception::recognize::StageTimes;
+
+    #[test]
+    fn an_object_is_occluded_by_what_is_nearer_beside_it() {
+        let k = crate::msg::Intrinsics {
+            width: 5,
+            height: 3,
+            fx: 1.0,
+            fy: 1.0,
+            cx: 0.0,
+            cy: 0.0,
+        };
+        // The object: pixels 6 and 7 (row 1, columns 1 and 2) at 1 m; the table behind at
+        // 1.2 m.
+        let object = [6, 7];
+        let mut depth = vec![1200u16; 15];
+        depth[6] = 1000;
+        depth[7] = 1010;
+        assert!(!occluded(&object, &depth, k));
+        // Something 5 cm nearer above it (row 0, column 2): hidden in part.
+        depth[2] = 950;
+        assert!(occluded(&object, &depth, k));
+        // 2 cm nearer is the object's own relief, not something in front.
+        depth[2] = 990;
+        assert!(!occluded(&object, &depth, k));
+        // Behind the edge's shadow (a pixel with no depth), the nearer pixel is found.
+        depth[8] = 0;
+        assert!(!occluded(&object, &depth, k));
+        depth[9] = 950;
+        assert!(occluded(&object, &depth, k));
+        // Its own pixels never hide it.
+        depth[9] = 1200;
+        depth[7] = 900;
+        assert!(!occluded(&object, &depth, k));
+        assert!(!occluded(&object, &depth[..14], k));
+    }
 
     #[test]
     fn the_plane_and_points_move_with_the_camera() {

@@ -355,9 +355,15 @@ impl<'a> Scorer<'a> {
                     Criterion::ObjectInside { object, container } => {
                         let hollow = self.shape_of(container).and_then(ShapeSpec::hollow);
                         let (o, c) = (hw.object_pose(object), hw.object_pose(container));
-                        let at = match (o, c, hollow) {
-                            (Some(o), Some(c), Some((lo, hi))) => {
-                                let q = c.inverse() * Point3::from(o.translation.vector);
+                        let h = self.shape_of(object).map(|s| s.extent().1);
+                        let at = match (o, c, hollow, h) {
+                            (Some(o), Some(c), Some((lo, hi)), Some(h)) => {
+                                // The object's base: its bottom's middle, along its own axis.
+                                let base = o * Point3::new(0.0, 0.0, -h / 2.0);
+                                let q = c.inverse() * base;
+                                // Resting on the floor of the hollow, the contact sinks it
+                                // by up to a few millimetres (as object-on allows).
+                                let lo = [lo[0], lo[1], lo[2] - 0.005];
                                 Some(((0..3).all(|k| q[k] >= lo[k] && q[k] <= hi[k]), q))
                             }
                             _ => None,
@@ -368,7 +374,7 @@ impl<'a> Scorer<'a> {
                             match at {
                                 Some((true, _)) => format!("{object} ended inside {container}"),
                                 Some((false, q)) => format!(
-                                    "{object} ended outside {container}: at ({:.3}, {:.3}, {:.3}) in its frame",
+                                    "{object} ended outside {container}: its base at ({:.3}, {:.3}, {:.3}) in its frame",
                                     q.x, q.y, q.z
                                 ),
                                 None => format!("{object} or {container} is not in the world"),

@@ -118,8 +118,10 @@ pub enum Criterion {
         max_move_m: f64,
         max_tilt_deg: f64,
     },
-    /// At the end the object's centre lies inside the hollow of `container` (an open
-    /// container, a tray, a slotted box's slot), wherever the container stands.
+    /// At the end the object's base (the middle of its bottom, along its own axis) lies inside
+    /// the hollow of `container` (an open container, a tray, a slotted box's slot), wherever
+    /// the container stands: a bottle in a box, or bread down in a toaster's slot, stands in it
+    /// however far it reaches out of the top.
     ObjectInside { object: String, container: String },
     /// At the end the object rests on `support`: its bottom within `max_gap_m` above the
     /// support's top, its centre over the support, and it stands within `max_tilt_deg`.

@@ -4,10 +4,11 @@
 //! Carried out today:
 //! - **approach** (section 3.2): the walking pattern generator ([`WalkingPattern`]) to the
 //!   stance from which the procedure's target, where the tracker sees it, lies
-//!   `[motion.approach] reach` ahead and to the grasping arm's side ([`Stance::to_reach`]),
-//!   turning in place as it needs; the legs follow the pattern ([`Legs`]) and the pelvis is
-//!   placed under the planned centre of mass. The stance backs off to keep the perceived table
-//!   clear of the body ([`Stance::clear_of`]), and the grasping arm is carried raised
+//!   `[motion.approach] reach` ahead and to the grasping arm's side, turning in place as it
+//!   needs; the legs follow the pattern ([`Legs`]) and the pelvis is placed under the planned
+//!   centre of mass. The stance backs off to keep the perceived table clear of the body, and
+//!   of the headings that do so the one that leaves the target nearest reach is taken
+//!   ([`Stance::to_reach_clear_of`]); the grasping arm is carried raised
 //!   (`[motion.approach] carry`). A walk, once begun, is finished before another behaviour is
 //!   taken up: a biped cannot stop in mid-stride.
 //! - **grasp** (section 3.2, Fig. 4): the closer arm by RRT* around the perceived table and
@@ -47,6 +48,10 @@ use crate::msg::{
 };
 use crate::robot::RobotSpec;
 use crate::runtime::{Io, Node, NodeError, NodeSpec, Port};
+
+/// A tracked object within this of where the hand let go of an object of its class is that
+/// object (m, across).
+const PLACED_SEEN_M: f64 = 0.05;
 
 /// A held object within this of the height a lift before walking would bring it to is lifted
 /// enough (m).
@@ -197,6 +202,10 @@ pub struct BehavioursNode {
     stance: Option<Stance>,
     walk: Option<Walk>,
     task: Option<RecalledTask>,
+    /// The recalled task's put downs seen to go onto (into) the aimed object: once seen so,
+    /// they stay so while the task runs (the aimed object seen from another stance, or partly
+    /// hidden by the held one, may look narrower than the demonstrations' positions over it).
+    onto: Vec<String>,
     /// The (procedure, behaviour) last reported, so that a choice is reported once.
     reported: Option<(String, String)>,
     /// Where the target was when the robot last set out to approach it.
@@ -221,6 +230,9 @@ pub struct BehavioursNode {
     bending: Option<Bending>,
     /// The hand that last held something (push down presses with it).
     last_hand: Option<String>,
+    /// What the hand last let go of, and where its top was then (world, from the measured
+    /// joints): where it stands, though the camera may see little of it (in a slot, say).
+    placed: Option<(String, Vector3<f64>)>,
     /// Where the robot stood when a behaviour could not be done from there, by procedure and
     /// behaviour, and how many approaches it had made then.
     failed_at: Vec<(String, String, Stance, usize)>,
@@ -291,6 +303,7 @@ impl BehavioursNode {
             stance: None,
             walk: None,
             task: None,
+            onto: Vec::new(),
             reported: None,
             approached: None,
             walked_at: None,
@@ -304,6 +317,7 @@ impl BehavioursNode {
             waist: None,
             bending: None,
             last_hand: None,
+            placed: None,
             failed_at: Vec::new(),
             walks: 0,
         })
@@ -542,6 +556,7 @@ impl BehavioursNode {
                 let mut detail = format!("the {hand} hand holds what it closed on");
                 if let Some((_, g)) = self.grasp.as_ref() {
                     self.holding = Some(Holding::from_grasp(g));
+                    self.placed = None;
                     for (first, last, switches) in g.improvements() {
                         detail.push_str(&format!(
                             "; the path to the pre-grasp {first:.2} rad when the arm set out, \
@@ -613,11 +628,12 @@ impl BehavioursNode {
                         .step_of(procedure)
                         .is_some_and(|s| self.puts_onto(io, s));
                 // A move brings its bottom over the aimed object's seen top.
-                let aimed_top = self
+                let aimed_seen = self
                     .step_of(procedure)
                     .and_then(|s| s.aimed_object.as_ref())
-                    .and_then(|c| objects.as_ref()?.best(c))
-                    .map(|o| Vector3::from(o.top()));
+                    .and_then(|c| objects.as_ref()?.best(c));
+                let aimed_id = aimed_seen.map(|o| o.id);
+                let aimed_top = aimed_seen.map(|o| Vector3::from(o.top()));
                 let h = holding.held.height();
                 let goal = if procedure == PUT_DOWN && !onto {
                     Some(holding.origin + Vector3::z() * m.carry.set_down_m)
@@ -642,10 +658,14 @@ impl BehavioursNode {
                 };
                 // Nor what was last seen touching a hand: it was held (a part of the held
                 // object the fingers hid the rest of), and moves with the hand.
+                // Nor, for a put down onto the aimed object, that object: the held one is set
+                // down on its seen top, which the carry's check would call a hit, and the
+                // carry comes down onto it from straight above.
                 let others: Vec<&crate::msg::TrackedObject> = objects
                     .iter()
                     .flat_map(|o| &o.objects)
                     .filter(|o| o.class != holding.class && !by_the_hand(o) && o.touching.is_none())
+                    .filter(|o| !(onto && Some(o.id) == aimed_id))
                     .collect();
                 let table = self.table.clone().unwrap_or_default();
                 Carry::begin(
@@ -750,24 +770,13 @@ impl BehavioursNode {
         ) else {
             return fail(io, "no task or no joint states yet".into());
         };
-        let Some(om) = step
+        let om = step
             .moving_object
-            .as_ref()
-            .and_then(|c| io.latest::<TrackedObjects>(IN_OBJECTS)?.best(c).cloned())
-        else {
-            return fail(
-                io,
-                format!(
-                    "no {} is tracked to push down",
-                    step.moving_object.as_deref().unwrap_or("object")
-                ),
-            );
+            .clone()
+            .unwrap_or_else(|| "object".into());
+        let Some((_, top)) = self.to_push(io, &om) else {
+            return fail(io, format!("no {om} is tracked to push down"));
         };
-        let top = Vector3::new(
-            om.position[0],
-            om.position[1],
-            om.position[2] + om.half_extents[0],
-        );
         let model = &self.spec.model;
         let arm = self
             .last_hand
@@ -809,7 +818,7 @@ impl BehavioursNode {
                         "the closed {} hand down on the {}'s top at ({:.2}, {:.2}, {:.2}), {:.1} \
                          cm down, {:.1} s",
                         arm.name,
-                        om.class,
+                        om,
                         top.x,
                         top.y,
                         top.z,
@@ -879,6 +888,14 @@ impl BehavioursNode {
                 io.publish(OUT_COMMANDS, JointCommand { targets });
             }
             Act::Open => {
+                // Where the object is let go of: where its top is as the hand opens.
+                let q = io
+                    .latest::<JointStates>(IN_STATES)
+                    .map(|s| s.position.clone());
+                self.placed = q.and_then(|q| {
+                    let (top, _) = holding.estimate(&self.spec, &q).ok()?;
+                    Some((holding.class.clone(), top))
+                });
                 let hand = holding.hand.clone();
                 Self::hand(io, &hand, HandAction::Open);
             }
@@ -918,16 +935,42 @@ impl BehavioursNode {
         {
             return Some(h.origin.into());
         }
-        let class = if procedure == PUSH_DOWN {
-            step.moving_object.as_ref()?
-        } else {
-            step.target()?
-        };
+        if procedure == PUSH_DOWN {
+            return self
+                .to_push(io, step.moving_object.as_ref()?)
+                .map(|(p, _)| p.into());
+        }
         Some(
             io.latest::<TrackedObjects>(IN_OBJECTS)?
-                .best(class)?
+                .best(step.target()?)?
                 .position,
         )
+    }
+
+    /// The object of class `class` a push down presses, as (where it is, its top), world: the
+    /// one the hand last let go of, as the tracker sees it near where it was let go, or, where
+    /// the camera sees too little of it to track (the bread down in a toaster's slot), where
+    /// the hand let go of it; else the track of that class seen in the most frames.
+    fn to_push(&self, io: &Io<'_>, class: &str) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let objects = io.latest::<TrackedObjects>(IN_OBJECTS);
+        let top = |o: &crate::msg::TrackedObject| {
+            let p = Vector3::from(o.position);
+            (p, p + Vector3::z() * o.half_extents[0])
+        };
+        if let Some((c, at)) = &self.placed
+            && c == class
+        {
+            let seen = objects.and_then(|o| {
+                o.objects
+                    .iter()
+                    .filter(|o| o.class == class)
+                    .map(|o| (top(o), (Vector3::from(o.position) - at).xy().norm()))
+                    .filter(|(_, d)| *d < PLACED_SEEN_M)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+            });
+            return Some(seen.map_or((*at, *at), |(t, _)| t));
+        }
+        objects?.best(class).map(top)
     }
 
     /// The recalled task's step for `procedure`.
@@ -941,9 +984,12 @@ impl BehavioursNode {
 
     /// Whether a put down sets the held object down on (or into) the aimed object, not back
     /// where it was taken ([`crate::msg::ProcedureStep::puts_onto`]).
+    /// Once seen so, it stays so while the task runs ([`Self::onto`]).
     fn puts_onto(&self, io: &Io<'_>, step: &crate::msg::ProcedureStep) -> bool {
-        io.latest::<TrackedObjects>(IN_OBJECTS)
-            .is_some_and(|o| step.puts_onto(o))
+        self.onto.contains(&step.procedure)
+            || io
+                .latest::<TrackedObjects>(IN_OBJECTS)
+                .is_some_and(|o| step.puts_onto(o))
     }
 
     /// Reports that `behaviour` failed for `procedure` because it cannot be done from where
@@ -1052,7 +1098,9 @@ impl BehavioursNode {
             .iter()
             .map(|&(i, j)| [i as f64 * TABLE_CELL_M, j as f64 * TABLE_CELL_M])
             .collect();
-        let goal = here.to_reach([p[0], p[1]], self.reach).clear_of(
+        let goal = here.to_reach_clear_of(
+            [p[0], p[1]],
+            self.reach,
             &table,
             self.body_half_width,
             self.table_clearance,
@@ -1069,7 +1117,7 @@ impl BehavioursNode {
             );
             return Ok(());
         }
-        if self.lift_before_walking(io, procedure) {
+        if self.lift_before_walking(io, procedure, (&here, &goal)) {
             return Ok(());
         }
         let pattern = WalkingPattern::to(rel, self.gait, self.legs.com_height(), self.dt)
@@ -1136,12 +1184,19 @@ impl BehavioursNode {
 
     /// Before the robot walks with an object in the hand, the object is lifted straight up
     /// until its bottom clears, by the carry's `clearance_m`, the tallest object seen on the
-    /// table (or, where the arm cannot lift it so high, the table by less): walking sideways, a
-    /// hand that holds what it just took from the table would sweep it through whatever
-    /// stands beside it. `true` when the lift has begun (the walk
-    /// follows it, [`Self::manip_on`]); `false` when there is nothing to lift, or the arm
+    /// table; where the arm cannot lift it so high, the tallest of those the hand passes over
+    /// as the robot walks `from` one stance `to` the other (the held object's straight line
+    /// between where it is and where it will be, widened by each object's footprint); else the
+    /// table by less. Walking sideways, a hand that holds what it just took from the table
+    /// would sweep it through whatever stands beside it. `true` when the lift has begun (the
+    /// walk follows it, [`Self::manip_on`]); `false` when there is nothing to lift, or the arm
     /// cannot lift it so high (then the robot walks with it where it is).
-    fn lift_before_walking(&mut self, io: &mut Io<'_>, procedure: &str) -> bool {
+    fn lift_before_walking(
+        &mut self,
+        io: &mut Io<'_>,
+        procedure: &str,
+        (from, to): (&Stance, &Stance),
+    ) -> bool {
         let Some(holding) = self.holding.clone() else {
             return false;
         };
@@ -1153,24 +1208,43 @@ impl BehavioursNode {
         };
         let table = self.table.clone().unwrap_or_default();
         let table_z = table.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
-        let tallest = io
+        let on_table: Vec<&crate::msg::TrackedObject> = io
             .latest::<TrackedObjects>(IN_OBJECTS)
             .map(|o| o.objects.as_slice())
             .unwrap_or_default()
             .iter()
             .filter(|o| o.class != holding.class && o.touching.is_none())
-            .map(|o| o.top()[2])
-            .fold(table_z, f64::max);
+            .collect();
+        let tallest = on_table.iter().map(|o| o.top()[2]).fold(table_z, f64::max);
         if !tallest.is_finite() {
             return false;
         }
         let carry = &self.manipulation.carry;
+        // Where the held object will be once walked, the arm held as it is.
+        let [ahead, left] = from.local([top.x, top.y]);
+        let (c, s) = (to.yaw.cos(), to.yaw.sin());
+        let (a, b) = (
+            nalgebra::Vector2::new(top.x, top.y),
+            nalgebra::Vector2::new(to.x + c * ahead - s * left, to.y + s * ahead + c * left),
+        );
+        let passed_over = on_table
+            .iter()
+            .filter(|o| {
+                let p = nalgebra::Vector2::new(o.position[0], o.position[1]);
+                let along = (p - a).dot(&(b - a)) / (b - a).norm_squared().max(1e-12);
+                let d = (p - (a + (b - a) * along.clamp(0.0, 1.0))).norm();
+                d < o.half_extents[1].max(o.half_extents[2]) + holding.radius + carry.clearance_m
+            })
+            .map(|o| o.top()[2])
+            .fold(table_z, f64::max);
         let h = holding.held.height();
-        // Clear of the tallest object if the arm can lift it so high, else of the table by
-        // twice the clearance, else by the clearance (what a dish or a tray needs).
+        // Clear of the tallest object if the arm can lift it so high, else of the tallest it
+        // passes over (and of the table by twice the clearance), else of the table by twice
+        // the clearance, else by the clearance (what a dish or a tray needs).
         let t = io.now().secs();
         let heights = [
             tallest + carry.clearance_m,
+            (passed_over + carry.clearance_m).max(table_z + 2.0 * carry.clearance_m),
             table_z + 2.0 * carry.clearance_m,
             table_z + carry.clearance_m,
         ];
@@ -1291,7 +1365,18 @@ impl Node for BehavioursNode {
             }
         }
         if io.fresh(IN_TASK) {
-            self.task = io.latest::<RecalledTask>(IN_TASK).cloned();
+            let task = io.latest::<RecalledTask>(IN_TASK).cloned();
+            if task.as_ref().map(|t| &t.task) != self.task.as_ref().map(|t| &t.task) {
+                self.onto.clear();
+            }
+            self.task = task;
+        }
+        if let (Some(task), Some(seen)) = (&self.task, io.latest::<TrackedObjects>(IN_OBJECTS)) {
+            for step in &task.procedures {
+                if !self.onto.contains(&step.procedure) && step.puts_onto(seen) {
+                    self.onto.push(step.procedure.clone());
+                }
+            }
         }
         if self.stance.is_none()
             && let Some(b) = io.latest::<BasePose>(IN_BASE)

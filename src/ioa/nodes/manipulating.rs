@@ -785,9 +785,20 @@ impl Press {
         let over = contact + Vector3::z() * config.above_m;
         let above = Vector3::new(from.x, from.y, from.z.max(over.z));
         let pressed = contact - Vector3::z() * config.depth_m;
-        let route = [from, above, over, contact, pressed, over];
-        // Each waypoint reached within the miss, solved from the one before.
+        // Each waypoint reached within the miss, solved from the one before. The hand rises
+        // where it is before it crosses over the top; where it cannot rise so high there (it
+        // has just let go of what it now presses, and is drawn back beside it), it rises as
+        // it crosses.
         let axis = Vector3::x();
+        let rises = palm
+            .ik_point_axis(&above, &axis, &Vector3::z(), &q0, 60, 0.02)
+            .1
+            <= PRESS_MISS_M;
+        let route: Vec<Vector3<f64>> = if rises {
+            vec![from, above, over, contact, pressed, over]
+        } else {
+            vec![from, over, contact, pressed, over]
+        };
         let mut q = q0.clone();
         for p in &route[1..] {
             let (qn, miss, _) = palm.ik_point_axis(p, &axis, &Vector3::z(), &q, 60, 0.02);
