@@ -1009,6 +1009,57 @@ fn the_pour_succeeds_in_at_least_19_of_20_seeded_placements() {
 }
 
 #[test]
+fn toy_on_dish_learned_after_the_other_five_is_inferred_and_done_in_11_of_12_seeds() {
+    // The sixth task, learned after the other five (iOA's memory stays stable): from a start
+    // turned away from the table, the robot infers it from the scene (no task is named to the
+    // memory: the run's task only places the objects), takes the toy on its left in the right
+    // hand, walks round to stand square to the table's edge for the dish on its right, and
+    // sets the toy on it. Measured: 12 of seeds 1 to 12 (before the approach faced the table's
+    // edge, 0 of 4: the back-off across the table's corner left the dish out of reach).
+    let seeds: Vec<u64> = (1..=12).collect();
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for part in seeds.chunks(6) {
+            let results = &results;
+            s.spawn(move || {
+                for &seed in part {
+                    let state = common::learned_state(
+                        &format!("toy-on-dish-{seed}"),
+                        &[
+                            "pour",
+                            "toast",
+                            "water-flowers",
+                            "toy-in-box",
+                            "bread-on-dish",
+                            "toy-on-dish",
+                        ],
+                    );
+                    let opts = RunOptions {
+                        seed,
+                        state: Some(state),
+                        ..RunOptions::new("mybot-ksr", "toy-on-dish")
+                    };
+                    let out = run_task(&common::data(), &Config::builtin(), &opts).unwrap();
+                    let failed: Vec<String> = out
+                        .report
+                        .criteria
+                        .iter()
+                        .filter(|c| !c.passed)
+                        .map(|c| format!("{}: {}", c.kind, c.detail))
+                        .collect();
+                    results.lock().unwrap().push((seed, failed));
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap();
+    results.sort();
+    let passed = results.iter().filter(|(_, f)| f.is_empty()).count();
+    assert_eq!(results.len(), 12);
+    assert!(passed >= 11, "{passed} of 12 passed: {results:?}");
+}
+
+#[test]
 fn an_object_of_no_known_class_on_the_table_is_seen_as_unknown_and_the_pour_goes_on() {
     // A purple can, of none of the CNN's eleven classes, stands at the table's far corner.
     let out = run_changed_pour("novel-object", |task| {

@@ -131,6 +131,10 @@ pub struct ObjectTracker {
 /// (m): the part of a table-top object out of view shifts its seen centre by up to about this.
 const TRUNCATED_GATE_M: f64 = 0.2;
 
+/// A sighting whose footprint (the product of its two half extents across the table) is less
+/// than this share of its track's is a part of the object, not the object moved.
+const PART_OF_FOOTPRINT: f64 = 0.5;
+
 fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -209,9 +213,15 @@ impl ObjectTracker {
             track_used[ti] = true;
             seen_used[si] = true;
             let (t, s) = (&mut self.tracks[ti], &seen[si]);
-            // Part of an object (cut by the border, or hidden in part by something nearer):
-            // it is still there, where it was seen whole.
-            if s.truncated || s.occluded {
+            // Part of an object (cut by the border, hidden in part by something nearer, or
+            // covering less than a share of the footprint it was seen with, where what hides
+            // it does not border it in the image): it is still there, where it was seen whole.
+            // What a hand holds is seen as it is.
+            let footprint = |h: &[f64; 3]| h[1] * h[2];
+            let sliver = s.touching.is_none()
+                && t.touching.is_none()
+                && footprint(&s.box_half_extents) < PART_OF_FOOTPRINT * footprint(&t.half_extents);
+            if s.truncated || s.occluded || sliver {
                 t.last_seen_us = stamp_us;
                 t.missed_us = 0;
                 t.visible = true;

@@ -632,7 +632,15 @@ impl BehavioursNode {
                     .step_of(procedure)
                     .and_then(|s| s.aimed_object.as_ref())
                     .and_then(|c| objects.as_ref()?.best(c));
-                let aimed_id = aimed_seen.map(|o| o.id);
+                // The aimed object's footprint (centre across, radius): what is seen standing
+                // in it, for a put down onto it, is it, misnamed in part, or what the held
+                // object is set on with it.
+                let aimed_footprint = aimed_seen.map(|o| {
+                    (
+                        Vector3::from(o.position).xy(),
+                        o.half_extents[1].max(o.half_extents[2]),
+                    )
+                });
                 let aimed_top = aimed_seen.map(|o| Vector3::from(o.top()));
                 let h = holding.held.height();
                 let goal = if procedure == PUT_DOWN && !onto {
@@ -658,14 +666,20 @@ impl BehavioursNode {
                 };
                 // Nor what was last seen touching a hand: it was held (a part of the held
                 // object the fingers hid the rest of), and moves with the hand.
-                // Nor, for a put down onto the aimed object, that object: the held one is set
-                // down on its seen top, which the carry's check would call a hit, and the
-                // carry comes down onto it from straight above.
+                // Nor, for a put down onto the aimed object, that object (nor what is seen
+                // standing in its footprint): the held one is set down on its seen top, which
+                // the carry's check would call a hit, and the carry comes down onto it from
+                // straight above.
                 let others: Vec<&crate::msg::TrackedObject> = objects
                     .iter()
                     .flat_map(|o| &o.objects)
                     .filter(|o| o.class != holding.class && !by_the_hand(o) && o.touching.is_none())
-                    .filter(|o| !(onto && Some(o.id) == aimed_id))
+                    .filter(|o| {
+                        !(onto
+                            && aimed_footprint.is_some_and(|(c, r)| {
+                                (Vector3::from(o.position).xy() - c).norm() < r
+                            }))
+                    })
                     .collect();
                 let table = self.table.clone().unwrap_or_default();
                 Carry::begin(
