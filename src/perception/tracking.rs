@@ -414,6 +414,27 @@ mod tests {
     }
 
     #[test]
+    fn a_sighting_of_under_half_the_footprint_is_a_part_and_moves_no_track() {
+        let mut t = ObjectTracker::new(TrackerSettings::default());
+        let mut dish = seen("dish", [0.45, 0.14, 0.72]);
+        dish.box_half_extents = [0.005, 0.10, 0.10];
+        t.update(0, std::slice::from_ref(&dish), None);
+        // A strip of it, 6 cm off, with nothing nearer beside it in the image.
+        let mut strip = seen("dish", [0.51, 0.10, 0.72]);
+        strip.box_half_extents = [0.001, 0.07, 0.015];
+        t.update(33_000, std::slice::from_ref(&strip), None);
+        assert_eq!(t.tracks()[0].position, [0.45, 0.14, 0.72]);
+        assert_eq!(t.tracks()[0].half_extents, [0.005, 0.10, 0.10]);
+        // Seen whole, it moves; and what a hand holds is seen as it is, however small.
+        dish.position = [0.47, 0.14, 0.72];
+        t.update(66_000, std::slice::from_ref(&dish), None);
+        assert!((t.tracks()[0].position[0] - 0.46).abs() < 1e-12);
+        strip.touching = Some("r_hand".into());
+        t.update(99_000, &[strip], None);
+        assert!((t.tracks()[0].position[0] - 0.485).abs() < 1e-12);
+    }
+
+    #[test]
     fn one_object_tracked_twice_is_merged_into_the_track_seen_more() {
         let mut t = ObjectTracker::new(TrackerSettings::default());
         let mut dish = seen("dish", [0.43, 0.10, 0.72]);
