@@ -958,25 +958,29 @@ fn a_bowl_out_of_reach_fails_the_move_saying_where_the_bottle_would_have_to_be()
     assert!(!poured.passed, "{}", poured.detail);
 }
 
-#[test]
-fn the_pour_succeeds_in_at_least_19_of_20_seeded_placements() {
-    // Seeds 1 to 20: each draws the robot's start pose and the objects' placements within the
-    // task's ranges. A pour succeeds when every criterion passes: the balls in the bowl, the
-    // bottle back upright where it stood, nothing else knocked, no faults. (Two workers: each
-    // run takes about 40 s.)
-    let seeds: Vec<u64> = (1..=20).collect();
+/// Runs `task` on Mybot-KSR for each of `seeds` (on two workers), each from a state that has
+/// learned `learned` in that order, for `duration_s` or the task's own; by seed, the criteria
+/// each run failed.
+fn seeded_runs(
+    task: &str,
+    seeds: std::ops::RangeInclusive<u64>,
+    learned: &[&str],
+    duration_s: Option<f64>,
+) -> Vec<(u64, Vec<String>)> {
+    let seeds: Vec<u64> = seeds.collect();
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
-        for part in seeds.chunks(10) {
+        for part in seeds.chunks(seeds.len().div_ceil(2).max(1)) {
             let results = &results;
             s.spawn(move || {
                 for &seed in part {
-                    let state = common::learned_state(&format!("placements-{seed}"), &["pour"]);
+                    let state =
+                        common::learned_state(&format!("{task}-placements-{seed}"), learned);
                     let opts = RunOptions {
                         seed,
-                        duration_s: Some(50.0),
+                        duration_s,
                         state: Some(state),
-                        ..RunOptions::new("mybot-ksr", "pour")
+                        ..RunOptions::new("mybot-ksr", task)
                     };
                     let out = run_task(&common::data(), &Config::builtin(), &opts).unwrap();
                     let failed: Vec<String> = out
@@ -993,6 +997,16 @@ fn the_pour_succeeds_in_at_least_19_of_20_seeded_placements() {
     });
     let mut results = results.into_inner().unwrap();
     results.sort();
+    results
+}
+
+#[test]
+fn the_pour_succeeds_in_at_least_19_of_20_seeded_placements() {
+    // Seeds 1 to 20: each draws the robot's start pose and the objects' placements within the
+    // task's ranges. A pour succeeds when every criterion passes: the balls in the bowl, the
+    // bottle back upright where it stood, nothing else knocked, no faults. (Two workers: each
+    // run takes about 40 s.)
+    let results = seeded_runs("pour", 1..=20, &["pour"], Some(50.0));
     for (seed, failed) in &results {
         println!(
             "seed {seed:2}: {}",
@@ -1016,44 +1030,19 @@ fn toy_on_dish_learned_after_the_other_five_is_inferred_and_done_in_11_of_12_see
     // hand, walks round to stand square to the table's edge for the dish on its right, and
     // sets the toy on it. Measured: 12 of seeds 1 to 12 (before the approach faced the table's
     // edge, 0 of 4: the back-off across the table's corner left the dish out of reach).
-    let seeds: Vec<u64> = (1..=12).collect();
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for part in seeds.chunks(6) {
-            let results = &results;
-            s.spawn(move || {
-                for &seed in part {
-                    let state = common::learned_state(
-                        &format!("toy-on-dish-{seed}"),
-                        &[
-                            "pour",
-                            "toast",
-                            "water-flowers",
-                            "toy-in-box",
-                            "bread-on-dish",
-                            "toy-on-dish",
-                        ],
-                    );
-                    let opts = RunOptions {
-                        seed,
-                        state: Some(state),
-                        ..RunOptions::new("mybot-ksr", "toy-on-dish")
-                    };
-                    let out = run_task(&common::data(), &Config::builtin(), &opts).unwrap();
-                    let failed: Vec<String> = out
-                        .report
-                        .criteria
-                        .iter()
-                        .filter(|c| !c.passed)
-                        .map(|c| format!("{}: {}", c.kind, c.detail))
-                        .collect();
-                    results.lock().unwrap().push((seed, failed));
-                }
-            });
-        }
-    });
-    let mut results = results.into_inner().unwrap();
-    results.sort();
+    let results = seeded_runs(
+        "toy-on-dish",
+        1..=12,
+        &[
+            "pour",
+            "toast",
+            "water-flowers",
+            "toy-in-box",
+            "bread-on-dish",
+            "toy-on-dish",
+        ],
+        None,
+    );
     let passed = results.iter().filter(|(_, f)| f.is_empty()).count();
     assert_eq!(results.len(), 12);
     assert!(passed >= 11, "{passed} of 12 passed: {results:?}");
