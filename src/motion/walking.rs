@@ -321,11 +321,28 @@ impl Stance {
         [c * dx + s * dy, -s * dx + c * dy]
     }
 
+    /// The point `p` (world x, y) carried with the robot as it walks from this stance to `to`:
+    /// where it is in the world once the robot stands at `to`, held where it is relative to
+    /// the body.
+    pub fn carried_to(&self, to: &Stance, p: [f64; 2]) -> [f64; 2] {
+        let [ahead, left] = self.local(p);
+        let (c, s) = (to.yaw.cos(), to.yaw.sin());
+        [to.x + c * ahead - s * left, to.y + s * ahead + c * left]
+    }
+
     /// `other` (a stance in the world) in this stance's frame.
     pub fn relative(&self, other: &Stance) -> Stance {
         let [x, y] = self.local([other.x, other.y]);
         Stance::new(x, y, wrap(other.yaw - self.yaw))
     }
+}
+
+/// The distance (m) from the point `p` to the segment from `a` to `b` on the floor.
+pub fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
+    let along = ((ap[0] * ab[0] + ap[1] * ab[1]) / (ab[0] * ab[0] + ab[1] * ab[1]).max(1e-12))
+        .clamp(0.0, 1.0);
+    (ap[0] - along * ab[0]).hypot(ap[1] - along * ab[1])
 }
 
 /// An angle wrapped into (-pi, pi].
@@ -859,6 +876,23 @@ mod tests {
             open.to_reach_clear_of(target, reach, &table, 0.30, 0.15)
                 .same(&open.to_reach(target, reach).clear_of(&table, 0.30, 0.15))
         );
+    }
+
+    #[test]
+    fn a_point_carried_to_another_stance_keeps_its_place_on_the_body() {
+        let (from, to) = (
+            Stance::new(0.0, 0.0, 0.0),
+            Stance::new(1.0, 2.0, std::f64::consts::FRAC_PI_2),
+        );
+        // 0.3 ahead and 0.1 to the left of the first stance: so of the second.
+        let p = from.carried_to(&to, [0.3, 0.1]);
+        assert!(
+            (p[0] - 0.9).abs() < 1e-12 && (p[1] - 2.3).abs() < 1e-12,
+            "{p:?}"
+        );
+        assert!((distance_to_segment([0.5, 1.0], [0.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
+        assert!((distance_to_segment([2.0, 0.0], [0.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
+        assert!((distance_to_segment([0.0, 3.0], [0.0, 0.0], [0.0, 0.0]) - 3.0).abs() < 1e-12);
     }
 
     #[test]

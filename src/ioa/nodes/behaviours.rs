@@ -40,7 +40,7 @@ use crate::motion::bend::{Bend, waist_towards};
 use crate::motion::learned::LearnedMotion;
 use crate::motion::legs::Legs;
 use crate::motion::planning::rrt_star::RrtStarSettings;
-use crate::motion::walking::{Foot, Gait, Stance, WalkingPattern};
+use crate::motion::walking::{Foot, Gait, Stance, WalkingPattern, distance_to_segment};
 use crate::msg::{
     BasePose, BehaviourState, BehaviourStatus, ChosenBehaviour, Fault, FaultEvent, Footstep,
     Footsteps, GripState, HandAction, HandCommand, HeldObject, JointCommand, JointStates,
@@ -967,10 +967,7 @@ impl BehavioursNode {
     /// the hand let go of it; else the track of that class seen in the most frames.
     fn to_push(&self, io: &Io<'_>, class: &str) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let objects = io.latest::<TrackedObjects>(IN_OBJECTS);
-        let top = |o: &crate::msg::TrackedObject| {
-            let p = Vector3::from(o.position);
-            (p, p + Vector3::z() * o.half_extents[0])
-        };
+        let top = |o: &crate::msg::TrackedObject| (Vector3::from(o.position), o.top().into());
         if let Some((c, at)) = &self.placed
             && c == class
         {
@@ -1234,19 +1231,12 @@ impl BehavioursNode {
             return false;
         }
         let carry = &self.manipulation.carry;
-        // Where the held object will be once walked, the arm held as it is.
-        let [ahead, left] = from.local([top.x, top.y]);
-        let (c, s) = (to.yaw.cos(), to.yaw.sin());
-        let (a, b) = (
-            nalgebra::Vector2::new(top.x, top.y),
-            nalgebra::Vector2::new(to.x + c * ahead - s * left, to.y + s * ahead + c * left),
-        );
+        // From where the held object is to where it will be once walked, the arm held as it is.
+        let (a, b) = ([top.x, top.y], from.carried_to(to, [top.x, top.y]));
         let passed_over = on_table
             .iter()
             .filter(|o| {
-                let p = nalgebra::Vector2::new(o.position[0], o.position[1]);
-                let along = (p - a).dot(&(b - a)) / (b - a).norm_squared().max(1e-12);
-                let d = (p - (a + (b - a) * along.clamp(0.0, 1.0))).norm();
+                let d = distance_to_segment([o.position[0], o.position[1]], a, b);
                 d < o.half_extents[1].max(o.half_extents[2]) + holding.radius + carry.clearance_m
             })
             .map(|o| o.top()[2])
@@ -1385,7 +1375,9 @@ impl Node for BehavioursNode {
             }
             self.task = task;
         }
-        if let (Some(task), Some(seen)) = (&self.task, io.latest::<TrackedObjects>(IN_OBJECTS)) {
+        if io.fresh(IN_OBJECTS)
+            && let (Some(task), Some(seen)) = (&self.task, io.latest::<TrackedObjects>(IN_OBJECTS))
+        {
             for step in &task.procedures {
                 if !self.onto.contains(&step.procedure) && step.puts_onto(seen) {
                     self.onto.push(step.procedure.clone());
