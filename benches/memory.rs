@@ -1,5 +1,6 @@
 //! iOA procedural memory: one retrieval among 1,000 committed F2 nodes (eq. (1) for each node,
-//! then vigilance, eq. (2), on the best), and learning 10,000 samples of the five channels.
+//! then vigilance, eq. (2), on the best); a recall from a perceived scene, the CNN naming the
+//! objects the table-top perception found; and learning 10,000 samples of the five channels.
 //!
 //! cargo bench --bench memory
 
@@ -9,8 +10,11 @@ use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 
 use robotd::config::Config;
+use robotd::hardware::sim::camera::{CameraNoise, Intrinsics, RenderScene};
 use robotd::memory::procedural::{ACTIONS, AIMED, MOVING};
 use robotd::memory::{ChannelParams, FusionArt, ProceduralConfig, ProceduralMemory, Situation};
+use robotd::perception::cnn::{Classifier, crop_input};
+use robotd::perception::{SegmentSettings, perceive_table};
 
 fn situation(rng: &mut ChaCha8Rng) -> Situation {
     Situation {
@@ -100,6 +104,46 @@ fn bench(c: &mut Criterion) {
     let scene = ["red bottle", "bowl", "mustard", "yellow bottle"];
     c.bench_function("procedural_recall_1000_f2_nodes", |b| {
         b.iter(|| black_box(memory.recall(black_box(&scene)).unwrap().procedures.len()))
+    });
+    // From a perceived scene: the pour's table seen by the head camera, its objects found by
+    // the table-top perception (outside the timing: `plane_and_clusters_640x480` in the
+    // perception bench), then each object cropped and named by the CNN, and the task recalled
+    // from the names, with the same 1,000 F2 nodes.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let spec = robotd::robot::load_robot(&root.join("robots"), "mybot-ksr").unwrap();
+    let task = robotd::task::load_task(&root.join("tasks"), "pour").unwrap();
+    let mut q = spec.home.clone();
+    q[spec.dof("neck_pitch").unwrap()] = 0.9;
+    let cam = spec.base_pose * spec.model.link_pose(&q, spec.camera_link);
+    let k = Intrinsics::of(&spec.camera);
+    let frame = RenderScene::from_scene(&task.scene, &|_| None).render(
+        &cam,
+        &k,
+        &CameraNoise::default(),
+        1,
+    );
+    let found = perceive_table(&frame, &SegmentSettings::default()).unwrap();
+    let mut cnn = Classifier::load(&root.join("models/object-cnn.onnx")).unwrap();
+    let recall_seen = |cnn: &mut Classifier| {
+        let crops: Vec<Vec<f32>> = found
+            .objects
+            .iter()
+            .map(|o| crop_input(&frame, o).unwrap())
+            .collect();
+        let named = cnn.classify(&crops).unwrap();
+        let classes: Vec<&str> = named
+            .iter()
+            .map(|r| cnn.classes[r.index].as_str())
+            .collect();
+        memory.recall(&classes).map(|r| r.task)
+    };
+    assert_eq!(
+        recall_seen(&mut cnn).as_deref(),
+        Some("task0"),
+        "the pour's table recalls the bottle-bowl task"
+    );
+    c.bench_function("recall_from_perceived_scene_cnn_1000_f2_nodes", |b| {
+        b.iter(|| black_box(recall_seen(&mut cnn)))
     });
     // 10,000 samples from 40 procedures with noise, into a fresh memory with the default vigilance.
     let protos: Vec<Situation> = (0..40).map(|_| situation(&mut rng)).collect();

@@ -233,6 +233,80 @@ pub fn task_tree_figure(
     Ok(())
 }
 
+/// Draws a confusion matrix into a PNG at `path`: one row per true label (`rows`), one column
+/// per predicted label (`columns`, which begin with the rows' labels), each cell its count,
+/// shaded by its share of its row; the diagonal's cells in blue, the others in red.
+pub fn confusion_figure(
+    path: &Path,
+    title: &str,
+    rows: &[String],
+    columns: &[String],
+    counts: &[Vec<usize>],
+) -> Result<(), String> {
+    writable(path)?;
+    font()?;
+    const CELL: i32 = 74;
+    const LEFT: i32 = 150;
+    const TOP: i32 = 120;
+    let w = (LEFT + CELL * columns.len() as i32 + 24) as u32;
+    let h = (TOP + CELL * rows.len() as i32 + 50) as u32;
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let text = |s: &str, x: i32, y: i32, size: i32, colour: RGBColor| {
+        root.draw(&Text::new(
+            s.to_string(),
+            (x, y),
+            ("sans-serif", size).into_font().color(&colour),
+        ))
+        .map_err(|e| err(&e))
+    };
+    text(title, 12, 12, 17, BLACK)?;
+    text("inferred", LEFT, 44, 14, RGBColor(90, 90, 90))?;
+    text("scene of", 12, TOP - 22, 14, RGBColor(90, 90, 90))?;
+    for (j, c) in columns.iter().enumerate() {
+        for (k, l) in wrap(&c.replace('-', "- "), 10).iter().enumerate() {
+            let l = l.replace("- ", "-");
+            text(
+                &l,
+                LEFT + CELL * j as i32 + 4,
+                66 + 16 * k as i32,
+                13,
+                BLACK,
+            )?;
+        }
+    }
+    for (i, (r, row)) in rows.iter().zip(counts).enumerate() {
+        let y = TOP + CELL * i as i32;
+        text(r, 12, y + CELL / 2 - 8, 14, BLACK)?;
+        let total = row.iter().sum::<usize>().max(1) as f64;
+        for (j, &n) in row.iter().enumerate() {
+            let x = LEFT + CELL * j as i32;
+            let share = n as f64 / total;
+            let fade = |c: u8| (255.0 - (255.0 - c as f64) * share) as u8;
+            let fill = if i == j {
+                RGBColor(fade(40), fade(90), fade(170))
+            } else {
+                RGBColor(fade(190), fade(40), fade(40))
+            };
+            root.draw(&Rectangle::new(
+                [(x, y), (x + CELL, y + CELL)],
+                fill.filled(),
+            ))
+            .map_err(|e| err(&e))?;
+            root.draw(&Rectangle::new(
+                [(x, y), (x + CELL, y + CELL)],
+                RGBColor(160, 160, 160).stroke_width(1),
+            ))
+            .map_err(|e| err(&e))?;
+            let ink = if share > 0.5 { WHITE } else { BLACK };
+            text(&n.to_string(), x + CELL / 2 - 8, y + CELL / 2 - 9, 18, ink)?;
+        }
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
 /// A camera frame with the current (red) and desired (green) point features drawn, at half the
 /// camera's resolution (CRR's VSI mode). The scene itself is not drawn: image rendering comes
 /// with the perception part.

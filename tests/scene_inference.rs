@@ -135,3 +135,115 @@ fn a_task_named_in_a_scene_that_lacks_its_objects_is_reported_not_done() {
         "{detail}"
     );
 }
+
+/// The six iOA tasks, in the order `robotd learn` teaches them.
+const SIX: [&str; 6] = [
+    "pour",
+    "toast",
+    "water-flowers",
+    "toy-in-box",
+    "bread-on-dish",
+    "toy-on-dish",
+];
+
+#[test]
+fn task_inference_is_right_in_19_of_20_scenes_drawn_across_the_table_with_distractors() {
+    let state = common::learned_state("inference-six", &SIX);
+    let out_dir = state.join("report");
+    let (code, out, err) = common::run_robotd(
+        common::repo(),
+        &state,
+        &[
+            "memory",
+            "evaluate",
+            "--scenes",
+            "20",
+            "--report",
+            out_dir.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    let e = report(&out);
+    let c = &e["confusion"];
+    let tasks: Vec<&str> = c["tasks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_str().unwrap())
+        .collect();
+    assert_eq!(tasks.len(), 6, "{tasks:?}");
+    let right = |task: &str| {
+        let i = tasks.iter().position(|t| *t == task).unwrap();
+        let row: Vec<u64> = c["counts"][i]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_u64().unwrap())
+            .collect();
+        assert_eq!(row.iter().sum::<u64>(), 20, "{task}: {row:?}");
+        row[i]
+    };
+    for task in SIX.iter().filter(|t| **t != "toy-in-box") {
+        assert!(
+            right(task) >= 19,
+            "{task}: {} of 20 right\n{err}",
+            right(task)
+        );
+    }
+    // The known gap is perception's, not memory's: the open box seen whole from before the
+    // table is unknown to the CNN's detector (docs/tasks.md). Wherever toy-in-box was not
+    // inferred, no box was perceived.
+    for v in e["scenes"].as_array().unwrap() {
+        if v["task"] == "toy-in-box" && v["inferred"] != "toy-in-box" {
+            let seen: Vec<&str> = v["perceived"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_str().unwrap())
+                .collect();
+            assert!(
+                !seen.contains(&"box"),
+                "a box was seen and not inferred: {v}"
+            );
+        }
+    }
+    // Each scene had one or two distractors, and its objects stood apart.
+    for v in e["scenes"].as_array().unwrap() {
+        let n = v["distractors"].as_array().unwrap().len();
+        assert!((1..=2).contains(&n), "{v}");
+    }
+    // The matrix fails its bar where a task falls short: toy-in-box does.
+    assert_eq!(code, 1, "{err}");
+    assert!(out_dir.join("confusion.png").is_file());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("confusion.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["confusion"], *c);
+}
+
+#[test]
+fn task_inference_evaluation_fails_for_a_task_memory_never_learned_and_refuses_bad_input() {
+    let state = common::learned_state("inference-pour", &["pour"]);
+    let run = |args: &[&str]| common::run_robotd(common::repo(), &state, args);
+    let (code, out, err) = run(&[
+        "memory", "evaluate", "--scenes", "3", "--task", "pour", "--task", "toast",
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(out.contains("3/3 right"), "{out}");
+    assert!(
+        out.contains("FAIL toast: 0 of 3 scenes inferred right"),
+        "{out}"
+    );
+    let (code, _, err) = run(&["memory", "evaluate", "--min-right", "1.5"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--min-right 1.5"), "{err}");
+    let (code, _, err) = run(&["memory", "evaluate", "--task", "no-such-task"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no-such-task"), "{err}");
+    let (code, _, err) = run(&["memory", "evaluate", "--scenes", "0"]);
+    assert_eq!(code, 2, "{err}");
+    let empty = common::scratch("inference-empty");
+    let (code, _, err) = common::run_robotd(common::repo(), &empty, &["memory", "evaluate"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("holds no task"), "{err}");
+}

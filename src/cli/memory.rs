@@ -1,6 +1,7 @@
-//! `robotd memory show|recall`: the procedural memory, and recall from a perceived scene.
+//! `robotd memory show|recall|evaluate`: the procedural memory, recall from a perceived scene,
+//! and task inference measured over seeded evaluation scenes.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
 use robotd::config::Config;
@@ -43,6 +44,36 @@ pub enum MemoryCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Measure task inference: for each task memory holds, SCENES seeded scenes, its objects
+    /// drawn anywhere on the table 8 cm apart with one or two distractors added, glanced at
+    /// (left, ahead, right) and a task recalled from what is seen; prints the confusion matrix.
+    /// Exit status 1 when a task's scenes are inferred right less often than --min-right.
+    #[command(
+        after_help = "Example: robotd memory evaluate --scenes 20 --report out/\n\
+                      writes out/confusion.png and out/confusion.json"
+    )]
+    Evaluate {
+        /// Scenes per task (seeds FIRST_SEED, FIRST_SEED + 1, ...).
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+        scenes: u64,
+        /// The first scene's seed.
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
+        /// Only these tasks (repeatable); by default every task memory holds.
+        #[arg(long = "task")]
+        tasks: Vec<String>,
+        /// The share of each task's scenes that must be inferred right (0 to 1).
+        #[arg(long, default_value_t = 0.95)]
+        min_right: f64,
+        /// Write the confusion matrix as confusion.png and confusion.json into this directory.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Print JSON: every scene's verdict and the matrix.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// Runs `robotd memory`.
@@ -55,6 +86,26 @@ pub fn run(ctx: &Context, a: &MemoryArgs) -> Result<u8, Failure> {
             cfg,
             json,
         } => recall(&cfg.load()?, &ctx.data, &ctx.state, task, *seed, *json),
+        MemoryCommand::Evaluate {
+            scenes,
+            first_seed,
+            tasks,
+            min_right,
+            report,
+            cfg,
+            json,
+        } => evaluate(
+            &cfg.load()?,
+            ctx,
+            Evaluate {
+                scenes: *scenes,
+                first_seed: *first_seed,
+                tasks,
+                min_right: *min_right,
+                report: report.as_deref(),
+                json: *json,
+            },
+        ),
     }
 }
 
@@ -183,5 +234,143 @@ fn perceive(
     glance(config, data, task, seed, &mut classifier).map_err(|e| match e {
         GlanceError::Input(why) => bad_input(why),
         e @ GlanceError::NoTable(_) => super::task_failed(e.to_string()),
+    })
+}
+
+/// What `robotd memory evaluate` was asked.
+struct Evaluate<'a> {
+    scenes: u64,
+    first_seed: u64,
+    tasks: &'a [String],
+    min_right: f64,
+    report: Option<&'a Path>,
+    json: bool,
+}
+
+/// `robotd memory evaluate`: [`robotd::run::inference::evaluate`], printed and written.
+fn evaluate(config: &Config, ctx: &Context, a: Evaluate) -> Result<u8, Failure> {
+    use robotd::run::inference::{NONE, evaluate};
+    if !(0.0..=1.0).contains(&a.min_right) {
+        return Err(bad_input(format!(
+            "--min-right {} is not a share within [0, 1]",
+            a.min_right
+        )));
+    }
+    let last_seed = a.first_seed.checked_add(a.scenes - 1).ok_or_else(|| {
+        bad_input(format!(
+            "--first-seed {} with --scenes {} runs past the largest seed",
+            a.first_seed, a.scenes
+        ))
+    })?;
+    if let Some(dir) = a.report {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(format!("--report {}: {e}", dir.display())))?;
+    }
+    let memory = load_procedural(&ctx.state, &config.memory.procedural).map_err(bad_input)?;
+    if memory.tasks().is_empty() {
+        return Err(super::task_failed(format!(
+            "the procedural memory in {} holds no task, so no task can be inferred; \
+             `robotd learn` teaches it the tasks' demonstrations",
+            ctx.state.display()
+        )));
+    }
+    let names: Vec<String> = if a.tasks.is_empty() {
+        memory.tasks().iter().map(|t| t.names[0].clone()).collect()
+    } else {
+        a.tasks.to_vec()
+    };
+    let specs = names
+        .iter()
+        .map(|n| load_task(&ctx.data.tasks(), n))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(bad_input)?;
+    let model = config.perception.cnn.model_path(ctx.data.path());
+    let mut classifier = robotd::perception::cnn::Classifier::load(&model).map_err(bad_input)?;
+    let total = a.scenes as usize * specs.len();
+    let mut done = 0;
+    let e = evaluate(
+        config,
+        &ctx.data,
+        &memory,
+        &specs,
+        a.first_seed..=last_seed,
+        &mut classifier,
+        |v| {
+            done += 1;
+            if !v.right() {
+                eprintln!(
+                    "[{done}/{total}] {} seed {}: inferred {} from {} (distractors {})",
+                    v.task,
+                    v.seed,
+                    v.inferred.as_deref().unwrap_or(NONE),
+                    v.perceived.join(", "),
+                    v.distractors.join(", ")
+                );
+            } else if done % 10 == 0 || done == total {
+                eprintln!("[{done}/{total}] scenes glanced at");
+            }
+        },
+    )
+    .map_err(|e| match e {
+        robotd::run::glance::GlanceError::Input(why) => bad_input(why),
+        e @ robotd::run::glance::GlanceError::NoTable(_) => super::task_failed(e),
+    })?;
+    let c = &e.confusion;
+    let mut columns = c.tasks.clone();
+    columns.push(NONE.to_string());
+    let short: Vec<usize> = (0..c.tasks.len())
+        .filter(|&i| {
+            let (right, all) = c.right(i);
+            (right as f64) < a.min_right * all as f64
+        })
+        .collect();
+    if let Some(dir) = a.report {
+        let png = dir.join("confusion.png");
+        robotd::plot::confusion_figure(
+            &png,
+            &format!(
+                "Task inference over {} scenes a task (seeds {}-{last_seed}), one or two distractors each",
+                a.scenes, a.first_seed
+            ),
+            &c.tasks,
+            &columns,
+            &c.counts,
+        )
+        .map_err(super::task_failed)?;
+        let json = serde_json::to_string_pretty(&e).map_err(super::task_failed)?;
+        robotd::persist::write_atomic(&dir.join("confusion.json"), json.as_bytes())
+            .map_err(super::task_failed)?;
+    }
+    if a.json {
+        outln!("{}", serde_json::to_string(&e).map_err(super::task_failed)?);
+    } else {
+        let width = columns.iter().map(String::len).max().unwrap_or(8).max(8);
+        outln!(
+            "task inference, {} scenes a task (rows: the scene's task; columns: the task inferred)",
+            a.scenes
+        );
+        let head: Vec<String> = columns.iter().map(|c| format!("{c:>width$}")).collect();
+        outln!("{:width$}  {}", "", head.join(" "));
+        for (i, t) in c.tasks.iter().enumerate() {
+            let (right, all) = c.right(i);
+            let cells: Vec<String> = c.counts[i].iter().map(|n| format!("{n:>width$}")).collect();
+            outln!("{t:>width$}  {}   {right}/{all} right", cells.join(" "));
+        }
+        for &i in &short {
+            let (right, all) = c.right(i);
+            outln!(
+                "FAIL {}: {right} of {all} scenes inferred right, fewer than {:.0} %",
+                c.tasks[i],
+                100.0 * a.min_right
+            );
+        }
+        if let Some(dir) = a.report {
+            outln!("wrote {}", dir.join("confusion.png").display());
+        }
+    }
+    Ok(if short.is_empty() {
+        0
+    } else {
+        super::EXIT_TASK_FAILED
     })
 }

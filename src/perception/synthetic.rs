@@ -105,6 +105,68 @@ pub fn table() -> Table {
     }
 }
 
+/// A class's shape at `scale` times its nominal size, with its centre's height above the table
+/// top and its footprint's radius (m).
+fn shape_of(kind: ShapeKind, size: [f64; 3], scale: f64) -> (ShapeSpec, f64, f64) {
+    match kind {
+        ShapeKind::Cylinder => (
+            ShapeSpec::Cylinder {
+                radius: size[0] * scale,
+                height: size[1] * scale,
+            },
+            size[1] * scale / 2.0,
+            size[0] * scale,
+        ),
+        ShapeKind::Box | ShapeKind::Tray => {
+            let h = [size[0] * scale, size[1] * scale, size[2] * scale];
+            (
+                if kind == ShapeKind::Tray {
+                    ShapeSpec::Tray {
+                        half_extents: h,
+                        wall: 0.006,
+                    }
+                } else {
+                    ShapeSpec::Box { half_extents: h }
+                },
+                h[2],
+                (h[0] * h[0] + h[1] * h[1]).sqrt(),
+            )
+        }
+        ShapeKind::Sphere => (
+            ShapeSpec::Sphere {
+                radius: size[0] * scale,
+            },
+            size[0] * scale,
+            size[0] * scale,
+        ),
+    }
+}
+
+/// An object of `class` (one of [`CLASSES`]) at `scale` times its nominal size, in its nominal
+/// colour, turned by `yaw` about the vertical, standing on `table` at (x, y); `None` for a
+/// class that is not one of [`CLASSES`].
+pub fn class_object(
+    class: &str,
+    name: &str,
+    scale: f64,
+    yaw: f64,
+    (x, y): (f64, f64),
+    t: &Table,
+) -> Option<SceneObject> {
+    let &(class, kind, size, color) = CLASSES.iter().find(|c| c.0 == class)?;
+    let (shape, half_h, _) = shape_of(kind, size, scale);
+    Some(SceneObject {
+        name: name.into(),
+        class: class.into(),
+        shape,
+        mass: 0.3,
+        position: [x, y, t.center[2] + t.half_extents[2] + half_h],
+        rpy: [0.0, 0.0, yaw],
+        color,
+        jitter: 0.0,
+    })
+}
+
 /// A scene of `n` objects drawn with `seed`.
 pub fn random_scene(n: usize, seed: u64) -> Scene {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -117,38 +179,7 @@ pub fn random_scene(n: usize, seed: u64) -> Scene {
         attempts += 1;
         let (class, kind, size, color) = CLASSES[rng.random_range(0..CLASSES.len())];
         let scale = rng.random_range(0.85..1.15);
-        let (shape, half_h, r_foot) = match kind {
-            ShapeKind::Cylinder => (
-                ShapeSpec::Cylinder {
-                    radius: size[0] * scale,
-                    height: size[1] * scale,
-                },
-                size[1] * scale / 2.0,
-                size[0] * scale,
-            ),
-            ShapeKind::Box | ShapeKind::Tray => {
-                let h = [size[0] * scale, size[1] * scale, size[2] * scale];
-                (
-                    if kind == ShapeKind::Tray {
-                        ShapeSpec::Tray {
-                            half_extents: h,
-                            wall: 0.006,
-                        }
-                    } else {
-                        ShapeSpec::Box { half_extents: h }
-                    },
-                    h[2],
-                    (h[0] * h[0] + h[1] * h[1]).sqrt(),
-                )
-            }
-            ShapeKind::Sphere => (
-                ShapeSpec::Sphere {
-                    radius: size[0] * scale,
-                },
-                size[0] * scale,
-                size[0] * scale,
-            ),
-        };
+        let (shape, half_h, r_foot) = shape_of(kind, size, scale);
         let x = rng.random_range(0.36..0.66);
         let y = rng.random_range(-0.28..0.28);
         if placed

@@ -6,11 +6,11 @@
 use crate::config::Config;
 use crate::hardware::SimBuilder;
 use crate::paths::DataRoot;
-use crate::perception::SegmentSettings;
 use crate::perception::cnn::Classifier;
 use crate::perception::self_filter::SelfFilter;
 use crate::perception::world::{camera_pose, link_poses, perceive_in_world};
-use crate::task::TaskSpec;
+use crate::perception::{Plane, SegmentSettings};
+use crate::task::{Scene, TaskSpec};
 
 /// Why a glance saw nothing.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -37,47 +37,98 @@ pub fn glance(
         .robots
         .first()
         .ok_or_else(|| GlanceError::Input(format!("task '{}' names no robot", task.name)))?;
-    let mut spec = crate::robot::load_robot(&data.robots(), robot)
-        .map_err(|e| GlanceError::Input(e.to_string()))?;
-    let table = task.scene.table.as_ref().ok_or_else(|| {
-        GlanceError::Input(format!(
+    if task.scene.table.is_none() {
+        return Err(GlanceError::Input(format!(
             "task '{}' has no table to look at; its scene cannot be perceived",
             task.name
-        ))
-    })?;
+        )));
+    }
+    glance_at(
+        config,
+        data,
+        robot,
+        &task.scene,
+        seed,
+        &[(0.8, 0.0)],
+        classifier,
+    )
+}
+
+/// Two sightings of one class closer than this are one object seen from two head poses (m).
+const SAME_OBJECT_M: f64 = 0.06;
+
+/// The classes and world positions `robot`'s head camera perceives of `scene` (placed with
+/// `seed`), standing 0.35 m before the table's near edge, facing it, looking down at it with the
+/// neck at each of `head` (pitch down, yaw left; rad) in turn; an object seen from two head
+/// poses is listed once, where it was first seen. Objects of class "unknown" are left out, and
+/// so are sightings of a part of an object (truncated by the image's edge, or occluded).
+pub fn glance_at(
+    config: &Config,
+    data: &DataRoot,
+    robot: &str,
+    scene: &Scene,
+    seed: u64,
+    head: &[(f64, f64)],
+    classifier: &mut Classifier,
+) -> Result<Vec<(String, [f64; 3])>, GlanceError> {
+    let mut spec = crate::robot::load_robot(&data.robots(), robot)
+        .map_err(|e| GlanceError::Input(e.to_string()))?;
+    let table = scene
+        .table
+        .as_ref()
+        .ok_or_else(|| GlanceError::Input("the scene has no table to look at".to_string()))?;
     let (x, y) = (
         table.center[0] - table.half_extents[0] - 0.35,
         table.center[1],
     );
     spec.base_pose = nalgebra::Isometry3::translation(x, y, spec.base_pose.translation.z);
-    let mut q = spec.home.clone();
-    if let Some(d) = spec.dof("neck_pitch") {
-        q[d] = 0.8;
+    let filter = SelfFilter::new(&spec.model, &config.perception.self_filter);
+    let mut seen: Vec<(String, [f64; 3])> = Vec::new();
+    for &(pitch, yaw) in head {
+        let mut q = spec.home.clone();
+        if let Some(d) = spec.dof("neck_pitch") {
+            q[d] = pitch;
+        }
+        if let Some(d) = spec.dof("neck_yaw") {
+            q[d] = yaw;
+        }
+        let sim = SimBuilder::new(spec.clone(), config)
+            .scene(scene)
+            .seed(seed)
+            .start(q.clone())
+            .camera_binning(config.run.camera_binning)
+            .build();
+        let mut frame = sim.render_camera(&Default::default(), seed);
+        let camera = camera_pose(&spec.model, &spec.base_pose, &q, spec.camera_link);
+        // The robot's own arms out of the depth, and the floor it stands on known, as the
+        // perception node filters and knows them.
+        let settings = SegmentSettings {
+            floor: Some(Plane::floor_seen_from(&camera)),
+            ..SegmentSettings::default()
+        };
+        let perceived = perceive_in_world(
+            &mut frame,
+            &camera,
+            &link_poses(&spec.model, &spec.base_pose, &q),
+            &filter,
+            &settings,
+            classifier,
+            0,
+            0,
+        )
+        .map_err(|e| GlanceError::NoTable(e.to_string()))?;
+        for o in perceived.objects {
+            let p = o.position;
+            let again = seen
+                .iter()
+                .any(|(c, q)| *c == o.class && (p[0] - q[0]).hypot(p[1] - q[1]) < SAME_OBJECT_M);
+            // A part (cut by the image's edge, or hidden behind something nearer) is not
+            // classified as the whole: the tracker makes no track of one either.
+            let part = o.truncated;
+            if o.class != crate::perception::cnn::UNKNOWN && !part && !again {
+                seen.push((o.class, p));
+            }
+        }
     }
-    let sim = SimBuilder::new(spec.clone(), config)
-        .scene(&task.scene)
-        .seed(seed)
-        .start(q.clone())
-        .camera_binning(config.run.camera_binning)
-        .build();
-    let mut frame = sim.render_camera(&Default::default(), seed);
-    let camera = camera_pose(&spec.model, &spec.base_pose, &q, spec.camera_link);
-    // The robot's own arms out of the depth, as the perception node filters them.
-    let scene = perceive_in_world(
-        &mut frame,
-        &camera,
-        &link_poses(&spec.model, &spec.base_pose, &q),
-        &SelfFilter::new(&spec.model, &config.perception.self_filter),
-        &SegmentSettings::default(),
-        classifier,
-        0,
-        0,
-    )
-    .map_err(|e| GlanceError::NoTable(e.to_string()))?;
-    Ok(scene
-        .objects
-        .into_iter()
-        .filter(|o| o.class != crate::perception::cnn::UNKNOWN)
-        .map(|o| (o.class, o.position))
-        .collect())
+    Ok(seen)
 }

@@ -16,6 +16,7 @@ mod events;
 pub mod experimenter;
 pub mod frames;
 pub mod glance;
+pub mod inference;
 pub mod learning;
 pub mod lessons;
 pub mod nodes;

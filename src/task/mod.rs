@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use scene::{ParticleFill, Scene, SceneMove, SceneObject, ShapeSpec, Table};
+pub use scene::{ParticleFill, Placement, Scene, SceneMove, SceneObject, ShapeSpec, Table};
 pub use script::{ResolvedScript, Script, Waypoint};
 
 /// A part of the brain, as named in the papers' architecture figures.
