@@ -183,37 +183,20 @@ fn task_inference_is_right_in_19_of_20_scenes_drawn_across_the_table_with_distra
         assert_eq!(row.iter().sum::<u64>(), 20, "{task}: {row:?}");
         row[i]
     };
-    for task in SIX.iter().filter(|t| **t != "toy-in-box") {
+    for task in SIX {
         assert!(
             right(task) >= 19,
             "{task}: {} of 20 right\n{err}",
             right(task)
         );
     }
-    // The known gap is perception's, not memory's: the open box seen whole from before the
-    // table is unknown to the CNN's detector (docs/tasks.md). Wherever toy-in-box was not
-    // inferred, no box was perceived.
-    for v in e["scenes"].as_array().unwrap() {
-        if v["task"] == "toy-in-box" && v["inferred"] != "toy-in-box" {
-            let seen: Vec<&str> = v["perceived"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|c| c.as_str().unwrap())
-                .collect();
-            assert!(
-                !seen.contains(&"box"),
-                "a box was seen and not inferred: {v}"
-            );
-        }
-    }
     // Each scene had one or two distractors, and its objects stood apart.
     for v in e["scenes"].as_array().unwrap() {
         let n = v["distractors"].as_array().unwrap().len();
         assert!((1..=2).contains(&n), "{v}");
     }
-    // The matrix fails its bar where a task falls short: toy-in-box does.
-    assert_eq!(code, 1, "{err}");
+    // Every task meets the bar (95 %): exit 0. (The next test shows one falling short.)
+    assert_eq!(code, 0, "{err}");
     assert!(out_dir.join("confusion.png").is_file());
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("confusion.json")).unwrap())

@@ -169,12 +169,20 @@ fn seen_crops(
     let Ok(found) = perceive_table(&frame, &settings) else {
         return Ok(Vec::new());
     };
+    // The pixels are counted by the scene object they show: an open box is drawn as five
+    // items (its base and walls), and counted by item no cluster of a whole box was pure
+    // enough to be labelled (boxes were 1.5 % of the crops, and only their views of one wall).
+    let object_of: Vec<usize> = rs
+        .items
+        .iter()
+        .map(|it| rs.items.iter().position(|o| o.name == it.name).unwrap_or(0))
+        .collect();
     let mut out = Vec::new();
     for obj in &found.objects {
         let mut counts = vec![0usize; rs.items.len()];
         for &p in &obj.pixels {
-            if let Some(c) = counts.get_mut(labels[p] as usize) {
-                *c += 1;
+            if let Some(&o) = object_of.get(labels[p] as usize) {
+                counts[o] += 1;
             }
         }
         let Some((item, &hits)) = counts.iter().enumerate().max_by_key(|c| *c.1) else {

@@ -167,6 +167,9 @@ pub fn class_object(
     })
 }
 
+/// How many spots an object drawn for a [`random_scene`] is tried at.
+const PLACE_TRIES: usize = 50;
+
 /// A scene of `n` objects drawn with `seed`.
 pub fn random_scene(n: usize, seed: u64) -> Scene {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -174,20 +177,29 @@ pub fn random_scene(n: usize, seed: u64) -> Scene {
     let top = t.center[2] + t.half_extents[2];
     let mut objects: Vec<SceneObject> = Vec::new();
     let mut placed: Vec<(f64, f64, f64)> = Vec::new();
-    let mut attempts = 0;
-    while objects.len() < n && attempts < 1000 {
-        attempts += 1;
-        let (class, kind, size, color) = CLASSES[rng.random_range(0..CLASSES.len())];
-        let scale = rng.random_range(0.85..1.15);
-        let (shape, half_h, r_foot) = shape_of(kind, size, scale);
-        let x = rng.random_range(0.36..0.66);
-        let y = rng.random_range(-0.28..0.28);
-        if placed
-            .iter()
-            .any(|&(px, py, pr)| ((px - x).powi(2) + (py - y).powi(2)).sqrt() < pr + r_foot + 0.03)
-        {
+    // The classes and sizes first, then the widest placed first, each tried at PLACE_TRIES
+    // spots (one that finds none is left out). Drawn and placed one by one, a class redrawn at
+    // the first overlap, the wide objects had been rare in the CNN's training data: the box
+    // was 1.5 % of its crops, a bottle 12 %.
+    let mut drawn: Vec<_> = (0..n)
+        .map(|_| {
+            let (class, kind, size, color) = CLASSES[rng.random_range(0..CLASSES.len())];
+            let scale = rng.random_range(0.85..1.15);
+            (class, shape_of(kind, size, scale), color)
+        })
+        .collect();
+    drawn.sort_by(|a, b| (b.1).2.total_cmp(&(a.1).2));
+    for (class, (shape, half_h, r_foot), color) in drawn {
+        let spot = (0..PLACE_TRIES)
+            .map(|_| (rng.random_range(0.36..0.66), rng.random_range(-0.28..0.28)))
+            .find(|&(x, y)| {
+                placed.iter().all(|&(px, py, pr)| {
+                    ((px - x).powi(2) + (py - y).powi(2)).sqrt() >= pr + r_foot + 0.03
+                })
+            });
+        let Some((x, y)) = spot else {
             continue;
-        }
+        };
         placed.push((x, y, r_foot));
         let tint = |c: f64, rng: &mut rand_chacha::ChaCha8Rng| {
             (c + rng.random_range(-0.05..0.05)).clamp(0.0, 1.0)
