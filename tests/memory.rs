@@ -68,26 +68,14 @@ impl Seen {
 }
 
 fn check_recall(memory: &ProceduralMemory, task: &str, actions: &[String], seen: &mut Seen) {
-    let mut unseen = 0;
     for (seed, p) in seen.scenes(task).iter().enumerate() {
-        let mut classes: Vec<&str> = p.iter().map(String::as_str).collect();
-        // The toy box, open at the top, is not yet perceived as one object (a known gap,
-        // tasks/toy-in-box.toml): where it was not seen, memory is asked with the box added
-        // to what was seen (memory, not perception, is what this test checks).
-        if task == "toy-in-box" && !classes.contains(&"box") {
-            unseen += 1;
-            classes.push("box");
-            classes.sort_unstable();
-        }
+        let classes: Vec<&str> = p.iter().map(String::as_str).collect();
         let r = memory
             .recall(&classes)
             .unwrap_or_else(|| panic!("{task}, seed {seed}: nothing recalled"));
         assert_eq!(r.task, task, "seed {seed}: perceived {classes:?}");
         let got: Vec<&str> = r.procedures.iter().map(|p| p.action).collect();
         assert_eq!(got, actions, "{task}: procedure order");
-    }
-    if unseen > 0 {
-        eprintln!("{task}: the box not seen in {unseen} of 50 scenes, added for the recall");
     }
 }
 
