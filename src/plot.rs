@@ -117,6 +117,24 @@ pub fn line_chart(
     Ok(())
 }
 
+/// Draws `s` on `root` (the figure at `path`) with its top left at `at`, in the sans-serif font
+/// `size` pixels high.
+fn label(
+    root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    path: &Path,
+    s: &str,
+    at: (i32, i32),
+    size: i32,
+    colour: RGBColor,
+) -> Result<(), String> {
+    root.draw(&Text::new(
+        s.to_string(),
+        at,
+        ("sans-serif", size).into_font().color(&colour),
+    ))
+    .map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// A procedure of a [`task_tree_figure`]: its label and its rows, each a behaviour and the
 /// objects it acted on.
 pub struct TreeProcedure {
@@ -168,12 +186,7 @@ pub fn task_tree_figure(
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let text = |s: &str, x: i32, y: i32, size: i32, colour: RGBColor| {
-        root.draw(&Text::new(
-            s.to_string(),
-            (x, y),
-            ("sans-serif", size).into_font().color(&colour),
-        ))
-        .map_err(|e| err(&e))
+        label(&root, path, s, (x, y), size, colour)
     };
     let boxed = |x: i32, y: i32, bw: i32, bh: i32| -> Result<(), String> {
         root.draw(&Rectangle::new(
@@ -254,12 +267,7 @@ pub fn confusion_figure(
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let text = |s: &str, x: i32, y: i32, size: i32, colour: RGBColor| {
-        root.draw(&Text::new(
-            s.to_string(),
-            (x, y),
-            ("sans-serif", size).into_font().color(&colour),
-        ))
-        .map_err(|e| err(&e))
+        label(&root, path, s, (x, y), size, colour)
     };
     text(title, 12, 12, 17, BLACK)?;
     text("inferred", LEFT, 44, 14, RGBColor(90, 90, 90))?;

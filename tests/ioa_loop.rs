@@ -1030,19 +1030,7 @@ fn toy_on_dish_learned_after_the_other_five_is_inferred_and_done_in_11_of_12_see
     // hand, walks round to stand square to the table's edge for the dish on its right, and
     // sets the toy on it. Measured: 12 of seeds 1 to 12 (before the approach faced the table's
     // edge, 0 of 4: the back-off across the table's corner left the dish out of reach).
-    let results = seeded_runs(
-        "toy-on-dish",
-        1..=12,
-        &[
-            "pour",
-            "toast",
-            "water-flowers",
-            "toy-in-box",
-            "bread-on-dish",
-            "toy-on-dish",
-        ],
-        None,
-    );
+    let results = seeded_runs("toy-on-dish", 1..=12, &common::IOA_TASKS, None);
     let passed = results.iter().filter(|(_, f)| f.is_empty()).count();
     assert_eq!(results.len(), 12);
     assert!(passed >= 11, "{passed} of 12 passed: {results:?}");

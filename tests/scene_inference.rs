@@ -136,15 +136,7 @@ fn a_task_named_in_a_scene_that_lacks_its_objects_is_reported_not_done() {
     );
 }
 
-/// The six iOA tasks, in the order `robotd learn` teaches them.
-const SIX: [&str; 6] = [
-    "pour",
-    "toast",
-    "water-flowers",
-    "toy-in-box",
-    "bread-on-dish",
-    "toy-on-dish",
-];
+use common::IOA_TASKS as SIX;
 
 #[test]
 fn task_inference_is_right_in_19_of_20_scenes_drawn_across_the_table_with_distractors() {

@@ -164,3 +164,14 @@ pub fn messages(log: &[u8], topic: &str) -> Vec<serde_json::Value> {
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
         .collect()
 }
+
+/// The six iOA tasks, in the order `robotd learn` teaches them (toy-on-dish last).
+#[allow(dead_code)]
+pub const IOA_TASKS: [&str; 6] = [
+    "pour",
+    "toast",
+    "water-flowers",
+    "toy-in-box",
+    "bread-on-dish",
+    "toy-on-dish",
+];
