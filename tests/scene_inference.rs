@@ -189,6 +189,8 @@ fn task_inference_is_right_in_19_of_20_scenes_drawn_across_the_table_with_distra
     }
     // Every task meets the bar (95 %): exit 0. (The next test shows one falling short.)
     assert_eq!(code, 0, "{err}");
+    assert_eq!(e["short"], serde_json::json!([]));
+    assert_eq!(e["min_right"], 0.95);
     assert!(out_dir.join("confusion.png").is_file());
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("confusion.json")).unwrap())

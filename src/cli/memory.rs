@@ -342,7 +342,11 @@ fn evaluate(config: &Config, ctx: &Context, a: Evaluate) -> Result<u8, Failure> 
             .map_err(super::task_failed)?;
     }
     if a.json {
-        outln!("{}", serde_json::to_string(&e).map_err(super::task_failed)?);
+        // The evaluation, with the bar and the tasks that fall short of it.
+        let mut v = serde_json::to_value(&e).map_err(super::task_failed)?;
+        v["min_right"] = a.min_right.into();
+        v["short"] = short.iter().map(|&i| c.tasks[i].clone()).collect();
+        outln!("{v}");
     } else {
         let width = columns.iter().map(String::len).max().unwrap_or(8).max(8);
         outln!(
@@ -355,6 +359,13 @@ fn evaluate(config: &Config, ctx: &Context, a: Evaluate) -> Result<u8, Failure> 
             let (right, all) = c.right(i);
             let cells: Vec<String> = c.counts[i].iter().map(|n| format!("{n:>width$}")).collect();
             outln!("{t:>width$}  {}   {right}/{all} right", cells.join(" "));
+        }
+        let other: usize = c.other.iter().sum();
+        if other > 0 {
+            outln!(
+                "{other} scene(s) inferred as a task memory holds that was not evaluated \
+                 (counted as wrong)"
+            );
         }
         for &i in &short {
             let (right, all) = c.right(i);

@@ -61,7 +61,7 @@ const SAME_OBJECT_M: f64 = 0.06;
 /// `seed`), standing 0.35 m before the table's near edge, facing it, looking down at it with the
 /// neck at each of `head` (pitch down, yaw left; rad) in turn; an object seen from two head
 /// poses is listed once, where it was first seen. Objects of class "unknown" are left out, and
-/// so are sightings of a part of an object (truncated by the image's edge, or occluded).
+/// so are sightings cut by the image's edge.
 pub fn glance_at(
     config: &Config,
     data: &DataRoot,
@@ -122,10 +122,11 @@ pub fn glance_at(
             let again = seen
                 .iter()
                 .any(|(c, q)| *c == o.class && (p[0] - q[0]).hypot(p[1] - q[1]) < SAME_OBJECT_M);
-            // A part (cut by the image's edge, or hidden behind something nearer) is not
-            // classified as the whole: the tracker makes no track of one either.
-            let part = o.truncated;
-            if o.class != crate::perception::cnn::UNKNOWN && !part && !again {
+            // A part cut by the image's edge is not classified as the whole (half a dish was
+            // read as a bowl), and the tracker makes no track of one either. An occluded
+            // sighting is kept: a nearer object hides its base, and its class is read right
+            // (left out too, five tasks fell to 15 to 18 of 20 in `robotd memory evaluate`).
+            if o.class != crate::perception::cnn::UNKNOWN && !o.truncated && !again {
                 seen.push((o.class, p));
             }
         }
