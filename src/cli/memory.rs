@@ -318,12 +318,7 @@ fn evaluate(config: &Config, ctx: &Context, a: Evaluate) -> Result<u8, Failure> 
     let c = &e.confusion;
     let mut columns = c.tasks.clone();
     columns.push(NONE.to_string());
-    let short: Vec<usize> = (0..c.tasks.len())
-        .filter(|&i| {
-            let (right, all) = c.right(i);
-            (right as f64) < a.min_right * all as f64
-        })
-        .collect();
+    let short = c.short_of(a.min_right);
     if let Some(dir) = a.report {
         let png = dir.join("confusion.png");
         robotd::plot::confusion_figure(

@@ -169,14 +169,10 @@ fn seen_crops(
     let Ok(found) = perceive_table(&frame, &settings) else {
         return Ok(Vec::new());
     };
-    // The pixels are counted by the scene object they show: an open box is drawn as five
-    // items (its base and walls), and counted by item no cluster of a whole box was pure
-    // enough to be labelled (boxes were 1.5 % of the crops, and only their views of one wall).
-    let object_of: Vec<usize> = rs
-        .items
-        .iter()
-        .map(|it| rs.items.iter().position(|o| o.name == it.name).unwrap_or(0))
-        .collect();
+    // The pixels are counted by the scene object they show: counted by drawn item, no cluster
+    // of a whole open box (five items) was pure enough to be labelled (boxes were 1.5 % of the
+    // crops, and only their views of one wall).
+    let object_of = rs.object_items();
     let mut out = Vec::new();
     for obj in &found.objects {
         let mut counts = vec![0usize; rs.items.len()];

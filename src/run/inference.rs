@@ -114,6 +114,17 @@ impl Confusion {
         }
     }
 
+    /// The tasks (row indices) whose scenes are inferred right less often than `min_right`
+    /// (a share in [0, 1]): those short of the bar.
+    pub fn short_of(&self, min_right: f64) -> Vec<usize> {
+        (0..self.tasks.len())
+            .filter(|&i| {
+                let (right, all) = self.right(i);
+                (right as f64) < min_right * all as f64
+            })
+            .collect()
+    }
+
     /// Task `i`'s scenes inferred right, and all its scenes.
     pub fn right(&self, i: usize) -> (usize, usize) {
         (
@@ -305,5 +316,8 @@ mod tests {
         assert_eq!(c.other, vec![0, 1]);
         assert_eq!(c.right(0), (1, 2));
         assert_eq!(c.right(1), (0, 2));
+        assert_eq!(c.short_of(0.5), vec![1]);
+        assert_eq!(c.short_of(0.95), vec![0, 1]);
+        assert!(c.short_of(0.0).is_empty());
     }
 }

@@ -398,6 +398,22 @@ impl RenderScene {
         self.trace(camera, k, noise, seed, Outputs::DEPTH).0
     }
 
+    /// For each of [`RenderScene::items`], the index of the first item of its scene object: an
+    /// open box is drawn as five items (its base and walls), every other object, the table and
+    /// the floor as one. A pixel's label mapped through it counts the pixel by object.
+    pub fn object_items(&self) -> Vec<usize> {
+        self.items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                self.items
+                    .iter()
+                    .position(|o| o.name == it.name)
+                    .unwrap_or(i)
+            })
+            .collect()
+    }
+
     /// [`RenderScene::render`], with the ground-truth label of every pixel: the index into
     /// [`RenderScene::items`] of the item it sees, `u16::MAX` for none (for tests and datasets;
     /// never on a topic).
