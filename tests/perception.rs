@@ -316,6 +316,28 @@ fn camera_frames_come_on_the_33_ms_schedule_and_show_the_world_at_their_tick() {
     assert_ne!(frames[2].frame.rgb, frames.last().unwrap().frame.rgb);
 }
 
+/// The object found whose pixels are mostly item `i`'s, and at least 300 of them.
+fn seen_well<'a>(
+    objects: &'a [robotd::perception::DetectedObject],
+    labels: &[u16],
+    i: usize,
+) -> Option<&'a robotd::perception::DetectedObject> {
+    objects.iter().find(|o| {
+        let hits = o
+            .pixels
+            .iter()
+            .filter(|&&p| labels[p] as usize == i)
+            .count();
+        hits * 2 > o.pixels.len() && hits >= 300
+    })
+}
+
+/// The median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 #[test]
 fn a_round_objects_centre_is_found_behind_the_side_the_camera_sees() {
     // The camera sees a bottle's front: the centroid of its points lies in front of its axis.
@@ -336,14 +358,7 @@ fn a_round_objects_centre_is_found_behind_the_side_the_camera_sees() {
             if !matches!(obj.shape, robotd::task::ShapeSpec::Cylinder { .. }) {
                 continue;
             }
-            let Some(o) = r.objects.iter().find(|o| {
-                let hits = o
-                    .pixels
-                    .iter()
-                    .filter(|&&p| labels[p] as usize == i)
-                    .count();
-                hits * 2 > o.pixels.len() && hits >= 300
-            }) else {
+            let Some(o) = seen_well(&r.objects, &labels, i) else {
                 continue;
             };
             let truth = Vector3::from(obj.position).xy();
@@ -352,10 +367,6 @@ fn a_round_objects_centre_is_found_behind_the_side_the_camera_sees() {
             centre_err.push((horizontal(o.centre) - truth).norm());
         }
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     let n = centre_err.len();
     let (a, b) = (median(&mut centroid_err), median(&mut centre_err));
     println!(
@@ -366,6 +377,62 @@ fn a_round_objects_centre_is_found_behind_the_side_the_camera_sees() {
     assert!(n >= 50, "{n} cylinders seen");
     assert!(b < 0.003, "centre {b}");
     assert!(b < a / 4.0, "centre {b} vs centroid {a}");
+}
+
+#[test]
+fn a_containers_top_is_found_at_its_rim() {
+    // The camera sees a bowl's or a flowerpot's rim and inner wall more than its outer side,
+    // so the centroid of its points lies centimetres above its middle. The centre's height is
+    // the middle of what is seen, so that the centre plus the half height is the rim: the
+    // height over which a move carries what it pours, and onto which a put down sets it.
+    // Measured on the pour's bowl and the watering's flowerpot, each moved to 15 places across
+    // the table in its task's scene.
+    let (cam, k) = head_camera();
+    let (mut centre_err, mut centroid_err) = (Vec::new(), Vec::new());
+    for (task, container) in [("pour", "bowl"), ("water-flowers", "flowerpot")] {
+        let task = robotd::task::load_task(&common::data().tasks(), task).unwrap();
+        for (j, (dx, dy)) in [-0.08, 0.0, 0.08]
+            .into_iter()
+            .flat_map(|dx| [-0.2, -0.1, 0.0, 0.1, 0.2].map(|dy| (dx, dy)))
+            .enumerate()
+        {
+            let mut scene = task.scene.clone();
+            // The others out of the way: the container alone on the table.
+            scene.objects.retain(|o| o.name == container);
+            let obj = &mut scene.objects[0];
+            obj.position[0] += dx;
+            obj.position[1] += dy;
+            let robotd::task::ShapeSpec::Container { height, .. } = obj.shape else {
+                panic!("{container} is not a container");
+            };
+            let rim = obj.position[2] + height / 2.0;
+            let rs = RenderScene::from_scene(&scene, &|_| None);
+            let (frame, labels) = rs.render_labelled(&cam, &k, &CameraNoise::default(), j as u64);
+            let r = perceive_table(&frame, &SegmentSettings::default()).unwrap();
+            let i = rs.items.iter().position(|it| it.name == container).unwrap();
+            let Some(o) = seen_well(&r.objects, &labels, i) else {
+                continue;
+            };
+            let up = o.box_half_extents[0];
+            let world_z = |p: [f64; 3]| (cam * Point3::from(p)).z;
+            centre_err.push((world_z(o.centre) + up - rim).abs());
+            centroid_err.push((world_z(o.centroid) + up - rim).abs());
+        }
+    }
+    let n = centre_err.len();
+    assert!(n >= 20, "{n} containers seen of 30");
+    let (a, b) = (median(&mut centroid_err), median(&mut centre_err));
+    println!(
+        "{n} containers: median error of the rim's height {:.1} mm from the centroid, {:.1} mm \
+         from the centre",
+        a * 1e3,
+        b * 1e3
+    );
+    assert!(b < 0.005, "rim from the centre {b}");
+    assert!(
+        b < a / 2.0,
+        "rim from the centre {b} vs from the centroid {a}"
+    );
 }
 
 /// A posture of Mybot-KSR's right arm that holds an upright bottle before the head camera

@@ -54,7 +54,10 @@ pub struct DetectedObject {
     pub centroid: [f64; 3],
     /// Its centre, with its hidden back completed (m, optical frame; see the module's note):
     /// the footprint's middle across the line of sight, its nearest point plus half the larger
-    /// of its seen depth and width along it, the centroid's height above the table.
+    /// of its seen depth and width along it, and the middle of its seen height above the
+    /// table (so that half its height above the centre is its highest point seen: the
+    /// centroid of a bowl or a flowerpot, whose rim and inner wall the camera sees most of,
+    /// lies centimetres above its middle).
     pub centre: [f64; 3],
     /// Oriented bounding box: centre, axes (unit, rows) and half extents along them.
     pub box_center: [f64; 3],
@@ -430,7 +433,9 @@ fn describe(
         .fold(Vector3::zeros(), |acc, (k, ax)| {
             acc + ax * ((lo[k] + hi[k]) / 2.0)
         });
-    let completed = completed_centre(pixels, pts, n, &c);
+    // The footprint completed at the centroid's height, raised or lowered to the middle of the
+    // seen height (`completed_centre` moves it across the plane only).
+    let completed = completed_centre(pixels, pts, n, &c) + n * ((lo[0] + hi[0]) / 2.0);
     DetectedObject {
         centroid: [c.x, c.y, c.z],
         centre: [completed.x, completed.y, completed.z],
