@@ -511,6 +511,14 @@ impl SimHardware {
             .ok_or_else(|| format!("no object '{object}' in the scene"))
     }
 
+    /// Lets go of an object held in place (the experimenter's hand opens): it is dynamic
+    /// again, and falls or rests where it is. Errors if there is no such object.
+    pub fn let_go_in_place(&mut self, object: &str) -> Result<(), String> {
+        self.world
+            .set_held_in_place(object, false)
+            .ok_or_else(|| format!("no object '{object}' in the scene"))
+    }
+
     /// Moves an object held in place (the experimenter's hand) to `pose` for the next physics
     /// step. Errors if there is no such object.
     pub fn move_held_in_place(&mut self, object: &str, pose: Isometry3<f64>) -> Result<(), String> {

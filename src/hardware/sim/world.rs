@@ -160,8 +160,10 @@ struct Carriage {
     latched: bool,
 }
 
-/// The carriage's spring: stiffness (N/m) and damping (N s/m): it holds up a slice of bread
-/// (50 g sags it 1 mm) and gives way to a hand.
+/// The carriage's spring: stiffness (N/m) and damping (N s/m), as forces (rapier's
+/// force-based motor model; its default scales them by the carriage's 50 g, which a slice of
+/// bread dropped in pushed past the latch): it holds up a slice of bread (50 g sags it 1 mm)
+/// and gives way to a hand, which latches it pressing about 18 N.
 const CARRIAGE_STIFFNESS: f32 = 500.0;
 const CARRIAGE_DAMPING: f32 = 20.0;
 /// The carriage plate's thickness (m) and its clearance in the slot on each side (m).
@@ -224,6 +226,7 @@ fn add_carriage(
         .local_anchor2(Vector::ZERO)
         .limits([0.0, travel as f32])
         .motor_position(0.0, CARRIAGE_STIFFNESS, CARRIAGE_DAMPING)
+        .motor_model(MotorModel::ForceBased)
         .contacts_enabled(false);
     let joint = physics.impulse_joints.insert(parent, body, joint, true);
     Carriage {
