@@ -715,13 +715,13 @@ fn the_bowl_moved_while_the_robot_walks_is_poured_into_where_it_now_stands() {
 #[test]
 fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_back() {
     // The experimenter takes the bowl off the table, out of every view (onto the floor 1.5 m
-    // to the robot's left), while the robot grasps (22 s), and puts it back 5 cm to the left of
+    // to the robot's left), while the robot grasps (21.5 s), and puts it back 5 cm to the left of
     // where it stood at 30 s. The bottle is in the hand by then; the bowl, unseen, is dropped
     // by the tracker, so the selector looks around and the gaze sweeps, the neck alone (the
     // waist carries the arm), along the table, until it sees the bowl again.
     let out = run_changed_pour(
         "bowl-out-of-view",
-        bowl_moves(vec![(22.0, [0.0, 1.5, -0.7]), (30.0, [0.0, -1.45, 0.7])]),
+        bowl_moves(vec![(21.5, [0.0, 1.5, -0.7]), (30.0, [0.0, -1.45, 0.7])]),
     );
     let log = out.events.bytes();
     let chosen: Vec<(u64, String, String)> = messages(log, "behaviour")
@@ -734,13 +734,15 @@ fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_ba
             )
         })
         .collect();
-    // The choice in force from 27 s (the grasp done, the bowl forgotten), and every choice
-    // made until 30 s, is to look around.
+    // The choice in force from 25.5 s (the bowl forgotten 3 s after it went, the grasp done
+    // at 24.6 s), and every choice made until 30 s, is to look around. (Taken later, at 22 s,
+    // the bowl is still tracked where it stood when the move begins, and the bottle is poured
+    // there.)
     let gone: Vec<&(u64, String, String)> = chosen
         .iter()
         .filter(|(t, _, _)| *t < 30_000_000)
-        .skip_while(|(t, _, _)| *t < 27_000_000)
-        .chain(chosen.iter().rfind(|(t, _, _)| *t < 27_000_000))
+        .skip_while(|(t, _, _)| *t < 25_500_000)
+        .chain(chosen.iter().rfind(|(t, _, _)| *t < 25_500_000))
         .collect();
     assert!(
         gone.iter()
@@ -755,7 +757,7 @@ fn the_bowl_taken_out_of_view_is_looked_around_for_and_poured_into_once_it_is_ba
     );
     let heads: Vec<serde_json::Value> = messages(log, "head_commands")
         .into_iter()
-        .filter(|h| (27_000_000..30_000_000).contains(&h["t_us"].as_u64().unwrap()))
+        .filter(|h| (25_500_000..30_000_000).contains(&h["t_us"].as_u64().unwrap()))
         .collect();
     let yaws: Vec<f64> = heads
         .iter()
@@ -889,10 +891,11 @@ fn a_can_node_dropping_out_mid_task_ends_the_run_in_a_safe_hold_naming_it() {
 
 #[test]
 fn a_pour_aimed_where_the_bowl_no_longer_is_spills_and_the_run_fails() {
-    // The experimenter pulls the bowl 20 cm away just as the bottle tips (29 s): the pour was
+    // The experimenter pulls the bowl 20 cm away just as the bottle tips (27.5 s; the tilt
+    // begins at 26.6 s, and the first balls leave the mouth about 0.8 s later): the pour was
     // aimed where the bowl stood, 20 cm beside where it now is. The balls land on the table,
     // and the physics says so: particles-in fails, and so does the run.
-    let out = run_changed_pour("bowl-pulled-away", bowl_moved(29.0, [0.2, 0.0, 0.0]));
+    let out = run_changed_pour("bowl-pulled-away", bowl_moved(27.5, [0.2, 0.0, 0.0]));
     // The tilt had begun before the bowl went.
     let tl = &out.report.timeline;
     let tilt = tl
@@ -900,7 +903,7 @@ fn a_pour_aimed_where_the_bowl_no_longer_is_spills_and_the_run_fails() {
         .iter()
         .find(|e| e.behaviour == "tilt")
         .unwrap_or_else(|| panic!("no tilt: {:?}", tl.executed));
-    assert!(tilt.t_s < 29.0, "{tilt:?}");
+    assert!(tilt.t_s < 27.5, "{tilt:?}");
     let poured = out
         .report
         .criteria
@@ -1034,6 +1037,25 @@ fn toy_on_dish_learned_after_the_other_five_is_inferred_and_done_in_11_of_12_see
     let passed = results.iter().filter(|(_, f)| f.is_empty()).count();
     assert_eq!(results.len(), 12);
     assert!(passed >= 11, "{passed} of 12 passed: {results:?}");
+}
+
+#[test]
+fn water_flowers_is_inferred_and_done_in_7_of_8_seeds() {
+    // The watering: inferred from the scene, the watering pot grasped and carried over the
+    // flowerpot, the learned tilt played whole (tipping and righting in one procedure), at
+    // least 90 % of its 30 balls in the flowerpot, the pot set back upright where it stood.
+    // Measured: 11 of seeds 1 to 12 (on 7 the carried pot knocks the flowerpot 5 cm). Before,
+    // 0 of 4: the tilt's plan did not count the pot's axis (the one the arm followed most
+    // smoothly left it upright, the wrist at its limit), its stream's lead shifted the whole
+    // phase and so moved nothing, and its righting ended the pot higher than the arm could
+    // hold it upright to carry it back.
+    let results = seeded_runs("water-flowers", 1..=8, &common::IOA_TASKS, None);
+    for (seed, failed) in &results {
+        println!("seed {seed}: {failed:?}");
+    }
+    let passed = results.iter().filter(|(_, f)| f.is_empty()).count();
+    assert_eq!(results.len(), 8);
+    assert!(passed >= 7, "{passed} of 8 passed: {results:?}");
 }
 
 #[test]

@@ -21,7 +21,7 @@ use super::grasping::{Grasp, perceived_scene};
 use crate::config::{CarryConfig, PourConfig};
 use crate::motion::Chain;
 use crate::motion::Validity;
-use crate::motion::carry::{self, CarryPath, Held, tilt_of, tipped};
+use crate::motion::carry::{self, CarryError, CarryPath, Held, tilt_of, tipped};
 use crate::motion::learned::LearnedMotion;
 use crate::motion::learned::profile::min_jerk;
 use crate::motion::planning::arm::{ArmProblem, arm_chain};
@@ -224,14 +224,15 @@ impl Carry {
         let problem = ArmProblem::new(spec, &holding.arm, q_full, &planning)?;
         let from = start_top;
         // The path rises to clear what stands between; straight over (or under) its goal, it
-        // goes straight there.
+        // goes straight there. Where the arm cannot rise so high (it holds the object near the
+        // top of its reach already: a tall one carried over a tall one), it rises half as much,
+        // then not at all; every such path is still checked clear of the scene.
         let across = (goal - from).xy().norm();
-        let height = if across < STRAIGHT_M {
-            from.z.max(goal.z)
+        let rises: &[f64] = if across < STRAIGHT_M {
+            &[0.0]
         } else {
-            (from.z + config.lift).max(goal.z)
+            &[1.0, 0.5, 0.0]
         };
-        let points = carry::waypoints(&from, &goal, height);
         let clear = |q: &[f64], p: &Vector3<f64>| -> Option<String> {
             if !problem.checker.is_valid(q) {
                 return Some(format!(
@@ -245,22 +246,34 @@ impl Carry {
                 .find(|o| held_hits(p, o))
                 .map(|o| format!("the held {} would hit the {}", holding.class, o.class))
         };
-        let path = carry::plan(
-            &top_chain,
-            &holding.held.geometry.axis_in_palm,
-            &q0,
-            &points,
-            config.speed,
-            dt,
-            &clear,
-        )
-        // Either way it cannot be done from this stance: out of the arm's reach, or only
-        // through the robot's own body or what stands beside the goal; from elsewhere it may
-        // (the right hand carrying across the body to a goal on the left, say).
-        .map_err(|e| CannotBegin {
-            out_of_reach: true,
-            why: e.to_string(),
-        })?;
+        let plan = |rise: f64| {
+            let height = (from.z + rise * config.lift).max(goal.z);
+            let points = carry::waypoints(&from, &goal, height);
+            carry::plan(
+                &top_chain,
+                &holding.held.geometry.axis_in_palm,
+                &q0,
+                &points,
+                config.speed,
+                dt,
+                &clear,
+            )
+        };
+        let mut planned = plan(rises[0]);
+        for &rise in &rises[1..] {
+            match planned {
+                Err(CarryError::Unreachable { .. }) => planned = plan(rise),
+                _ => break,
+            }
+        }
+        let path = planned
+            // Either way it cannot be done from this stance: out of the arm's reach, or only
+            // through the robot's own body or what stands beside the goal; from elsewhere it may
+            // (the right hand carrying across the body to a goal on the left, say).
+            .map_err(|e| CannotBegin {
+                out_of_reach: true,
+                why: e.to_string(),
+            })?;
         let palm = problem.chain.clone();
         let back = if release {
             let end = path.q.last().cloned().unwrap_or_else(|| q0.clone());
@@ -477,8 +490,15 @@ fn learned_goal(start: &[f64], a: &[f64], b: &[f64]) -> [f64; 4] {
     ]
 }
 
-/// A miss following a pour: by how much (m), at which row, and where the top should have been.
-type Miss = (f64, usize, Vector3<f64>);
+/// A miss following a pour: by how much the top (m) and the bottle's axis (rad) miss, at which
+/// row, and where the top should have been.
+type Miss = (f64, f64, usize, Vector3<f64>);
+
+/// How far a miss is beyond what is still played, as a multiple of it (the worse of the top's
+/// and the axis's).
+fn beyond(m: &Miss) -> f64 {
+    (m.0 / POUR_MISS_M).max(m.1 / POUR_TURN_MISS_RAD)
+}
 
 /// The fractions of the stream's lead a pour tries, most first, until the arm can follow one.
 const LEAD_FRACTIONS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
@@ -486,6 +506,11 @@ const LEAD_FRACTIONS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
 /// Largest miss of the tracking inverse kinematics along a morphed pour that is still played
 /// (m): tipped near the wrist's limit, tracking from the measured joints, it misses by up to 3 cm.
 const POUR_MISS_M: f64 = 0.035;
+
+/// Largest miss of the bottle's axis along a morphed pour that is still played (rad): a wrist
+/// at its limit holds the mouth where it should be and the bottle less tipped than learned,
+/// and then nothing pours (a plan that does not tip the bottle moves the arm least of all).
+const POUR_TURN_MISS_RAD: f64 = 0.15;
 
 impl Pour {
     /// Morphs rows `from..=to` of `motion` from where the held bottle is (joints `q_full`),
@@ -516,6 +541,16 @@ impl Pour {
         let (Some(a), Some(b)) = (motion.mean.get(from), motion.mean.get(to)) else {
             return Err("the learned pour is too short".into());
         };
+        // The steepest the phase tips the bottle, and whether it rights it again (a tilt of its
+        // own, tipping and righting in one).
+        let peak = motion
+            .mean
+            .get(from..=to)
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|r| r.get(3).copied())
+            .fold(a[3], f64::max);
+        let in_place = peak > a[3] + UPRIGHT_RAD && b[3] < UPRIGHT_RAD;
         let mut pour = Self {
             rows: Vec::new(),
             // DMP temporal scaling: the same path, `pace` times as fast.
@@ -529,9 +564,12 @@ impl Pour {
             q,
             lead: config.lead_m,
             // Tipping, the lead comes in as the mouth goes down to horizontal (where the stream
-            // begins), or to the phase's steepest tilt if it stays above; righting, it stays.
-            lead_tilt: if b[3] >= a[3] {
-                b[3].min(std::f64::consts::FRAC_PI_2)
+            // begins), or to the phase's steepest tilt if it stays above, and a phase that
+            // rights the bottle after tipping it (a tilt of its own) takes it out again; a
+            // phase that only rights it keeps it whole. (Kept whole all along, the lead would
+            // shift the whole phase, start and all, and so not move the mouth at all.)
+            lead_tilt: if peak > a[3] {
+                peak.min(std::f64::consts::FRAC_PI_2)
             } else {
                 0.0
             },
@@ -567,7 +605,7 @@ impl Pour {
         // (tipping, rows, largest joint step)
         type Followed = (Tipping, Vec<Vec<f64>>, f64);
         let mut best: Option<Followed> = None;
-        let mut worst_miss: Option<(f64, usize, Vector3<f64>)> = None;
+        let mut worst_miss: Option<Miss> = None;
         for c in candidates {
             if best.as_ref().is_some_and(|b| b.0.lead > c.lead) {
                 break;
@@ -578,7 +616,15 @@ impl Pour {
             let tilt = tilt_of(&(tip.rotation * axis));
             let here = turn.inverse() * (tip.translation.vector - bowl - pour.aim(tilt));
             let start = [here.x, here.y, here.z, tilt];
-            let goal = learned_goal(&start, a, b);
+            // Tipped and righted in one, the bottle ends where it began: what the learned rows
+            // drift across the whole phase (a centimetre or two, up) is the demonstrator's
+            // hand wandering, and it would end the bottle higher than the arm can hold it
+            // upright when it began near the top of its reach.
+            let goal = if in_place {
+                [start[0], start[1], start[2], b[3]]
+            } else {
+                learned_goal(&start, a, b)
+            };
             pour.rows = motion
                 .morph_part(from, to, &start, &goal, settle)
                 .map_err(|e| format!("the learned pour cannot be morphed: {e}"))?;
@@ -595,25 +641,27 @@ impl Pour {
                     }
                 }
                 Err(m) => {
-                    if worst_miss.is_none_or(|w| m.0 < w.0) {
+                    if worst_miss.as_ref().is_none_or(|w| beyond(&m) < beyond(w)) {
                         worst_miss = Some(m);
                     }
                 }
             }
         }
         let Some((c, rows, _)) = best else {
-            let Some((miss, i, p)) = worst_miss else {
+            let Some((miss, turn, i, p)) = worst_miss else {
                 return Err("no axis to tip the bottle about".into());
             };
             return Err(CannotBegin {
                 why: format!(
                     "the morphed pour is out of the {} arm's reach: at {:.2} s the bottle's \
-                     top should be at ({:.3}, {:.3}, {:.3}) and stops {miss:.3} m from it",
+                     top should be at ({:.3}, {:.3}, {:.3}) and stops {miss:.3} m from it, the \
+                     bottle tipped {:.0} deg off the learned tilt",
                     holding.arm.name,
                     i as f64 * pour.dt,
                     p.x,
                     p.y,
-                    p.z
+                    p.z,
+                    turn.to_degrees()
                 ),
                 out_of_reach: true,
             });
@@ -626,15 +674,16 @@ impl Pour {
 
     /// Follows the whole phase kinematically (the tracking IK, from the arm where it is): the
     /// largest joint step between rows (rad) and the arm at the end, or the first miss beyond
-    /// [`POUR_MISS_M`] (m), its row and where the top should have been.
+    /// [`POUR_MISS_M`] (m) or [`POUR_TURN_MISS_RAD`], its row and where the top should have
+    /// been.
     fn follow(&self) -> Result<(f64, Vec<f64>), Miss> {
         let mut q = self.q.clone();
         let mut largest: f64 = 0.0;
         for (i, r) in self.rows.iter().enumerate() {
             let (p, d) = self.place(r);
-            let (qn, miss, _) = self.top.ik_point_axis(&p, &self.axis, &d, &q, 60, 0.02);
-            if miss > POUR_MISS_M {
-                return Err((miss, i, p));
+            let (qn, miss, turn) = self.top.ik_point_axis(&p, &self.axis, &d, &q, 60, 0.02);
+            if miss > POUR_MISS_M || turn > POUR_TURN_MISS_RAD {
+                return Err((miss, turn, i, p));
             }
             let step = qn
                 .iter()
@@ -656,7 +705,7 @@ impl Pour {
         settle: f64,
         q_end: Vec<f64>,
     ) -> Result<f64, Miss> {
-        let unreachable = || (f64::INFINITY, 0, Vector3::zeros());
+        let unreachable = || (f64::INFINITY, f64::INFINITY, 0, Vector3::zeros());
         let (Some(last), Some(a), Some(b)) =
             (self.rows.last(), motion.mean.get(from), motion.mean.get(to))
         else {
