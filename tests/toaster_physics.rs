@@ -11,34 +11,74 @@ use robotd::clock::Schedule;
 use robotd::config::Config;
 use robotd::hardware::{Hardware, SimBuilder, SimHardware, SimTruth};
 use robotd::run::criteria::Scorer;
-use robotd::task::{ResolvedScript, load_task};
+use robotd::task::{ResolvedScript, ShapeSpec, TaskSpec, load_task};
 
-/// The bread's half height (m), `tasks/toast.toml`.
-const BREAD_HALF_M: f64 = 0.11;
-
-/// Where the toaster's carriage rests when nothing is on it (m, world z): 4 cm below its top.
-fn carriage_top(sim: &SimHardware) -> f64 {
-    sim.object_pose("toaster").unwrap().translation.z + 0.06 - 0.04
+/// The toast task, as its file gives it.
+fn task() -> TaskSpec {
+    load_task(&common::data().tasks(), "toast").unwrap()
 }
 
-/// The bread upright over the toaster's slot, its bottom at `bottom` (world z).
-fn over_slot(sim: &SimHardware, bottom: f64) -> Isometry3<f64> {
-    let t = sim.object_pose("toaster").unwrap().translation;
-    Isometry3::from_parts(
-        Translation3::new(t.x, t.y, bottom + BREAD_HALF_M),
-        UnitQuaternion::identity(),
-    )
+/// What the test needs of the task file's shapes (m): the bread's half height, the toaster's
+/// half height, and how far below the toaster's top its carriage rests with nothing on it.
+struct Geometry {
+    bread_half: f64,
+    toaster_half: f64,
+    depth: f64,
 }
 
-/// Runs the toast scene for `seconds`, the experimenter's hand doing `hand` at each time;
+impl Geometry {
+    fn of(task: &TaskSpec) -> Self {
+        let shape = |name: &str| {
+            &task
+                .scene
+                .objects
+                .iter()
+                .find(|o| o.name == name)
+                .unwrap()
+                .shape
+        };
+        let ShapeSpec::Cylinder { height, .. } = shape("bread") else {
+            panic!("the bread is not a cylinder");
+        };
+        let ShapeSpec::Slotted {
+            half_extents,
+            depth,
+            ..
+        } = shape("toaster")
+        else {
+            panic!("the toaster is not slotted");
+        };
+        Self {
+            bread_half: height / 2.0,
+            toaster_half: half_extents[2],
+            depth: *depth,
+        }
+    }
+
+    /// The toaster's top (m, world z).
+    fn toaster_top(&self, sim: &SimHardware) -> f64 {
+        sim.object_pose("toaster").unwrap().translation.z + self.toaster_half
+    }
+
+    /// The bread upright over the toaster's slot, its bottom at `bottom` (world z).
+    fn over_slot(&self, sim: &SimHardware, bottom: f64) -> Isometry3<f64> {
+        let t = sim.object_pose("toaster").unwrap().translation;
+        Isometry3::from_parts(
+            Translation3::new(t.x, t.y, bottom + self.bread_half),
+            UnitQuaternion::identity(),
+        )
+    }
+}
+
+/// Runs `task`'s scene for `seconds`, the experimenter's hand doing `hand` at each time;
 /// returns the criteria's verdicts (kind, passed, detail) and how far the carriage slid (m).
 fn run(
+    task: &TaskSpec,
     seconds: f64,
     mut hand: impl FnMut(f64, &mut SimHardware),
 ) -> (Vec<(String, bool, String)>, f64) {
     let spec = common::robot("mybot-ksr");
     let config = Config::load(None, &[]).unwrap();
-    let task = load_task(&common::data().tasks(), "toast").unwrap();
     let mut sim: SimHardware = SimBuilder::new(spec.clone(), &config)
         .scene(&task.scene)
         .build();
@@ -69,15 +109,17 @@ fn verdict<'a>(results: &'a [(String, bool, String)], kind: &str) -> &'a (String
 
 #[test]
 fn bread_dropped_into_the_slot_rests_on_the_carriage_and_does_not_latch_it() {
-    let mut placed = false;
-    let (results, slide) = run(3.0, |t, sim| {
-        if !placed {
-            // 2 cm over the toaster's top, let go at once.
-            let top = carriage_top(sim) + 0.04;
-            let pose = over_slot(sim, top + 0.02);
+    let task = task();
+    let g = Geometry::of(&task);
+    let (mut held, mut dropped) = (false, false);
+    let (results, slide) = run(&task, 3.0, |t, sim| {
+        if !held {
+            held = true;
+            // Held 2 cm over the toaster's top, let go of at 0.2 s.
+            let pose = g.over_slot(sim, g.toaster_top(sim) + 0.02);
             sim.place_held_in_place("bread", pose).unwrap();
-            placed = true;
-        } else if t > 0.2 && t < 0.21 {
+        } else if t >= 0.2 && !dropped {
+            dropped = true;
             sim.let_go_in_place("bread").unwrap();
         }
     });
@@ -93,20 +135,25 @@ fn bread_dropped_into_the_slot_rests_on_the_carriage_and_does_not_latch_it() {
 
 #[test]
 fn bread_pressed_five_centimetres_down_latches_the_carriage() {
-    let mut start = None;
-    let (results, slide) = run(4.0, |t, sim| {
-        let rest = *start.get_or_insert_with(|| carriage_top(sim));
-        // Down onto the carriage, 5 cm further, and back up to 2 cm over the toaster's top.
+    let task = task();
+    let g = Geometry::of(&task);
+    let (mut rest, mut held) = (None, false);
+    let (results, slide) = run(&task, 4.0, |t, sim| {
+        // Where the carriage rests, and 2 cm over the toaster's top.
+        let rest = *rest.get_or_insert_with(|| g.toaster_top(sim) - g.depth);
+        let over = rest + g.depth + 0.02;
+        // Down onto the carriage, 5 cm further, and back up over the toaster's top.
         let bottom = match t {
-            t if t < 0.5 => rest + 0.06,
-            t if t < 1.0 => rest + 0.06 - 0.06 * (t - 0.5) / 0.5,
+            t if t < 0.5 => over,
+            t if t < 1.0 => over + (rest - over) * (t - 0.5) / 0.5,
             t if t < 2.0 => rest - 0.05 * (t - 1.0),
             t if t < 2.5 => rest - 0.05,
-            t if t < 3.5 => rest - 0.05 + 0.11 * (t - 2.5),
-            _ => rest + 0.06,
+            t if t < 3.5 => rest - 0.05 + (over - rest + 0.05) * (t - 2.5),
+            _ => over,
         };
-        let pose = over_slot(sim, bottom);
-        if t < 1e-3 {
+        let pose = g.over_slot(sim, bottom);
+        if !held {
+            held = true;
             sim.place_held_in_place("bread", pose).unwrap();
         } else {
             sim.move_held_in_place("bread", pose).unwrap();

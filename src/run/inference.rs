@@ -2,9 +2,9 @@
 //! be best fit in the given situation, mainly by identifying objects". Each task's scene has
 //! its objects drawn anywhere on the table, at least [`MIN_GAP_M`] apart, and one or two
 //! distractors added (objects of other classes, [`distractors`]). The head camera glances at it
-//! from before the table, looking left, ahead and right, high and low ([`HEAD_POSES`]), and the procedural
-//! memory recalls a task from the classes seen. The verdicts are tallied in a [`Confusion`]
-//! matrix (`robotd memory evaluate`).
+//! from before the table, looking left, ahead and right, high and low ([`HEAD_POSES`]), and the
+//! procedural memory recalls a task from the classes seen. The verdicts are tallied in a
+//! [`Confusion`] matrix (`robotd memory evaluate`).
 //!
 //! Perception, the CNN and recall are the run's; what differs from a run is the stance (the
 //! glance's, not one the robot walked to) and the looking (six head poses, not the gaze's
